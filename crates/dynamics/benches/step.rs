@@ -1,0 +1,86 @@
+//! Criterion benches: one RK4 step of one marine vehicle, and 10 000 vehicles stepped once.
+//!
+//! Inputs are seeded and built outside the timed closures. Run with
+//! `cargo bench -p towfleet-dynamics -- --warm-up-time 1 --measurement-time 3`.
+
+use std::hint::black_box;
+
+use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
+use nalgebra::Vector2;
+use towfleet_dynamics::*;
+
+fn marine() -> VehicleModel {
+    VehicleModel::Marine {
+        params: MarineParams::preset(Preset::PaperDefault),
+        guidance: GuidanceParams::default(),
+    }
+}
+
+/// Deterministic spread of initial states and commands (splitmix-style hash, no RNG crate).
+fn fleet(n: usize) -> (Vec<Vehicle>, Vec<Vector2<f64>>) {
+    let h = |i: u64| {
+        let mut z = i.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        (z ^ (z >> 31)) as f64 / u64::MAX as f64
+    };
+    let vehicles = (0..n as u64)
+        .map(|i| {
+            let s = VehicleState::at_rest(
+                100.0 * h(3 * i),
+                100.0 * h(3 * i + 1),
+                6.0 * h(3 * i + 2) - 3.0,
+            );
+            Vehicle::new(marine(), s).expect("valid")
+        })
+        .collect();
+    let commands = (0..n as u64)
+        .map(|i| Vector2::new(h(7 * i) - 0.5, h(7 * i + 1) - 0.5) * 2.0)
+        .collect();
+    (vehicles, commands)
+}
+
+fn bench(c: &mut Criterion) {
+    let mut g = c.benchmark_group("step");
+    let (mut one, cmd) = fleet(1);
+    g.throughput(Throughput::Elements(1));
+    g.bench_function("marine_rk4_1", |b| {
+        b.iter(|| {
+            one[0].step(
+                black_box(cmd[0]),
+                black_box(Vector2::zeros()),
+                black_box(0.05),
+                Integrator::Rk4,
+            );
+        })
+    });
+    let (many, cmds) = fleet(10_000);
+    g.throughput(Throughput::Elements(10_000));
+    g.bench_function("marine_rk4_10000", |b| {
+        b.iter_batched_ref(
+            || many.clone(),
+            |vs| {
+                for (v, c) in vs.iter_mut().zip(&cmds) {
+                    v.step(*c, Vector2::zeros(), 0.05, Integrator::Rk4);
+                }
+            },
+            BatchSize::LargeInput,
+        )
+    });
+    let kin = Vehicle::new(
+        VehicleModel::Kinematic(KinematicParams { speed_max: 1.0 }),
+        VehicleState::default(),
+    )
+    .expect("valid");
+    let mut kins = vec![kin; 10_000];
+    g.bench_function("kinematic_10000", |b| {
+        b.iter(|| {
+            for (v, c) in kins.iter_mut().zip(&cmds) {
+                v.step(*c, Vector2::zeros(), 0.05, Integrator::Euler);
+            }
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,192 @@
+//! Guidance to force: a desired earth-frame planar velocity becomes surge and heading
+//! references (u_d, ψ_d), tracked by surge and heading controllers that produce a bounded τ.
+//!
+//! References: ψ_d = atan2(v_dy, v_dx), u_d = min(|v_d|, u_max)·max(0, cos e_ψ)ⁿ with
+//! e_ψ = wrap_angle(ψ_d − ψ), so the vehicle slows while pointing away and turns on the spot
+//! (u_d = 0) when the error exceeds 90°, except at low desired speed, where it backs up (see
+//! [`GuidanceParams::reverse_below`]). Below `speed_threshold` the last heading reference
+//! is held (no atan2 of noise) and u_d = 0.
+//!
+//! Heading (cascade P–P with model feed-forward, equivalent to PD on ψ):
+//! r_d = clip(k_ψ e_ψ, ±r_max),
+//! τ_r = m33·(k_r (r_d − r) + k_ψi ∫e_ψ) + d33 r_d + d_rr|r_d|r_d − (m11 − m22)·u·v.
+//!
+//! Surge (PI with damping feed-forward and Coriolis cancellation):
+//! τ_u = m11·(k_u (u_d − u) + k_ui ∫(u_d − u)) + d11 u_d + d_uu|u_d|u_d − m22·v·r.
+//!
+//! Both are saturated at Assumption 1's τ limits; the integrals only run inside a small error
+//! band and while the channel is not saturated (conditional-integration anti-windup). The
+//! wrap of e_ψ makes the heading loop always turn the short way across ±π. The controller
+//! uses the measured velocity over ground (Assumption 3); it does not know the current.
+
+use nalgebra::{Vector2, Vector3};
+
+use crate::model::{MarineParams, VehicleState, clip};
+use crate::wrap_angle;
+
+/// Gains and thresholds of the [`GuidanceController`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GuidanceParams {
+    /// Below this desired speed the heading reference is held (default 1e-3, m/s).
+    pub speed_threshold: f64,
+    /// Below this desired speed a vehicle whose desired velocity lies behind it (|e_ψ| > 90°)
+    /// backs up instead of turning round: ψ_d = atan2(−v_d), u_d = |v_d| cos e_ψ < 0 (default
+    /// 0.3, m/s; 0 disables). The paper's vehicles steer with two reversible horizontal
+    /// propellers (Section 2), so slow reversing is within their means; without it an
+    /// underactuated vehicle cannot settle on a point and orbits it.
+    pub reverse_below: f64,
+    /// Exponent n of the surge reduction u_d = |v_d|·max(0, cos e_ψ)ⁿ (default 3,
+    /// dimensionless): the vehicle all but stops to turn when the heading error is large, so it
+    /// can settle on a point closer than its turning radius instead of orbiting it.
+    pub heading_slowdown: f64,
+    /// Heading gain k_ψ: yaw-rate reference per heading error (default 1.0, 1/s).
+    pub heading_gain: f64,
+    /// Yaw-rate gain k_r (default 4.0, 1/s).
+    pub yaw_rate_gain: f64,
+    /// Heading integral gain k_ψi (default 0.0, 1/s²); off by default, useful in a current.
+    pub heading_integral_gain: f64,
+    /// Heading error band inside which the heading integral runs (default 0.2, rad).
+    pub heading_integral_band: f64,
+    /// Surge gain k_u (default 3.0, 1/s): a 0.33 s surge time constant, fast enough for the
+    /// formation and barrier references of the paper reproduction to be tracked without orbiting.
+    pub surge_gain: f64,
+    /// Surge integral gain k_ui (default 0.2, 1/s²).
+    pub surge_integral_gain: f64,
+    /// Surge error band inside which the surge integral runs (default 0.1, m/s).
+    pub surge_integral_band: f64,
+    /// Feed-forward cancellation of the Coriolis terms m22·v·r and the Munk moment
+    /// (m11 − m22)·u·v with the measured velocity (default true).
+    pub cancel_coupling: bool,
+}
+
+impl Default for GuidanceParams {
+    fn default() -> Self {
+        Self {
+            speed_threshold: 1e-3,
+            reverse_below: 0.3,
+            heading_slowdown: 3.0,
+            heading_gain: 1.0,
+            yaw_rate_gain: 4.0,
+            heading_integral_gain: 0.0,
+            heading_integral_band: 0.2,
+            surge_gain: 3.0,
+            surge_integral_gain: 0.2,
+            surge_integral_band: 0.1,
+            cancel_coupling: true,
+        }
+    }
+}
+
+impl GuidanceParams {
+    /// Reject negative or non-finite gains and thresholds, naming the field.
+    pub fn validate(&self) -> Result<(), crate::DynamicsError> {
+        use crate::error::non_negative;
+        non_negative("guidance.speed_threshold", self.speed_threshold)?;
+        non_negative("guidance.reverse_below", self.reverse_below)?;
+        non_negative("guidance.heading_slowdown", self.heading_slowdown)?;
+        non_negative("guidance.heading_gain", self.heading_gain)?;
+        non_negative("guidance.yaw_rate_gain", self.yaw_rate_gain)?;
+        non_negative("guidance.heading_integral_gain", self.heading_integral_gain)?;
+        non_negative("guidance.heading_integral_band", self.heading_integral_band)?;
+        non_negative("guidance.surge_gain", self.surge_gain)?;
+        non_negative("guidance.surge_integral_gain", self.surge_integral_gain)?;
+        non_negative("guidance.surge_integral_band", self.surge_integral_band)
+    }
+}
+
+/// Surge and heading controller with its integrator state and held heading; `Copy`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GuidanceController {
+    params: GuidanceParams,
+    surge_integral: f64,
+    heading_integral: f64,
+    held_heading: Option<f64>,
+}
+
+impl GuidanceController {
+    /// A controller with zero integrators and no held heading.
+    pub fn new(p: GuidanceParams) -> Self {
+        Self {
+            params: p,
+            surge_integral: 0.0,
+            heading_integral: 0.0,
+            held_heading: None,
+        }
+    }
+
+    /// The gains in use.
+    pub fn params(&self) -> &GuidanceParams {
+        &self.params
+    }
+
+    /// Replace the gains, keeping the integrator state.
+    pub fn set_params(&mut self, p: GuidanceParams) {
+        self.params = p;
+    }
+
+    /// Clear integrators and the held heading.
+    pub fn reset(&mut self) {
+        *self = Self::new(self.params);
+    }
+
+    /// Surge and heading references (u_d in m/s, ψ_d in (−π, π]) for the desired earth-frame
+    /// velocity `v_desired` (m/s). u_d is not capped at the vehicle's u_max here (the
+    /// controller does not know it); [`GuidanceController::force`] caps it. A non-finite
+    /// `v_desired` is treated as zero.
+    pub fn reference(&self, v_desired: Vector2<f64>, s: &VehicleState) -> (f64, f64) {
+        let speed = v_desired.norm();
+        if !speed.is_finite() || speed < self.params.speed_threshold {
+            return (0.0, wrap_angle(self.held_heading.unwrap_or(s.eta.z)));
+        }
+        let psi_d = v_desired.y.atan2(v_desired.x);
+        let e = wrap_angle(psi_d - s.eta.z);
+        let n = self.params.heading_slowdown;
+        if e.cos() < 0.0 && speed < self.params.reverse_below {
+            return (-speed * (-e.cos()).powf(n), wrap_angle(psi_d + std::f64::consts::PI));
+        }
+        (speed * e.cos().max(0.0).powf(n), psi_d)
+    }
+
+    /// Bounded force τ = [τ_u, 0, τ_r] (N, N, N·m) for this step, updating the integrators over
+    /// `dt` (s; non-positive or non-finite `dt` updates nothing). Never exceeds `params.limits`.
+    pub fn force(
+        &mut self,
+        params: &MarineParams,
+        s: &VehicleState,
+        v_desired: Vector2<f64>,
+        dt: f64,
+    ) -> Vector3<f64> {
+        let g = self.params;
+        let lim = params.limits;
+        let (u_ref, psi_d) = self.reference(v_desired, s);
+        if psi_d.is_finite() {
+            self.held_heading = Some(psi_d);
+        }
+        let u_d = u_ref.clamp(-lim.u_max, lim.u_max);
+        let (u, v, r) = (s.nu.x, s.nu.y, s.nu.z);
+        let cancel = if g.cancel_coupling { 1.0 } else { 0.0 };
+
+        let e_psi = wrap_angle(psi_d - s.eta.z);
+        let r_d = clip(g.heading_gain * e_psi, lim.r_max);
+        let tau_r = params.m33
+            * (g.yaw_rate_gain * (r_d - r) + g.heading_integral_gain * self.heading_integral)
+            + (params.d33 + params.quadratic[2] * r_d.abs()) * r_d
+            - cancel * (params.m11 - params.m22) * u * v;
+
+        let e_u = u_d - u;
+        let tau_u = params.m11 * (g.surge_gain * e_u + g.surge_integral_gain * self.surge_integral)
+            + params.steady_surge_force(u_d)
+            - cancel * params.m22 * v * r;
+
+        let tau = lim.saturate_force(Vector3::new(tau_u, 0.0, tau_r));
+        if dt > 0.0 && dt.is_finite() {
+            if e_u.abs() < g.surge_integral_band && tau_u.abs() < lim.tau_u_max {
+                self.surge_integral += e_u * dt;
+            }
+            if e_psi.abs() < g.heading_integral_band && tau_r.abs() < lim.tau_r_max {
+                self.heading_integral += e_psi * dt;
+            }
+        }
+        tau
+    }
+}

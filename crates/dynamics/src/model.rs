@@ -1,0 +1,420 @@
+//! The 3-DOF horizontal-plane marine model of the paper's eq. 1-2, its parameters and presets.
+//!
+//! See the crate documentation for the equations. Everything here is per-vehicle and uses
+//! nalgebra static types only: [`MarineParams::derivative`] allocates nothing.
+
+use core::str::FromStr;
+
+use nalgebra::{Matrix3, Vector2, Vector3};
+
+use crate::error::{self, DynamicsError, PRESET_NAMES};
+
+/// State of one vehicle: pose η = [x, y, ψ] (m, m, rad, earth frame, ψ from the x axis towards
+/// y) and body-frame velocity over ground ν = [u, v, r] (m/s, m/s, rad/s).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VehicleState {
+    /// η = [x, y, ψ] (m, m, rad).
+    pub eta: Vector3<f64>,
+    /// ν = [u, v, r] (m/s, m/s, rad/s), velocity over ground in the body frame.
+    pub nu: Vector3<f64>,
+}
+
+impl VehicleState {
+    /// At rest at position (x, y) (m) with heading ψ (rad).
+    pub fn at_rest(x: f64, y: f64, psi: f64) -> Self {
+        Self {
+            eta: Vector3::new(x, y, psi),
+            nu: Vector3::zeros(),
+        }
+    }
+
+    /// Planar position [x, y] (m).
+    pub fn position(&self) -> Vector2<f64> {
+        Vector2::new(self.eta.x, self.eta.y)
+    }
+
+    /// Earth-frame velocity over ground [ẋ, ẏ] = R(ψ)[u, v] (m/s).
+    pub fn ground_velocity(&self) -> Vector2<f64> {
+        rotate(self.eta.z, Vector2::new(self.nu.x, self.nu.y))
+    }
+
+    /// Whether all six components are finite.
+    pub fn is_finite(&self) -> bool {
+        self.eta.iter().chain(self.nu.iter()).all(|c| c.is_finite())
+    }
+}
+
+impl Default for VehicleState {
+    fn default() -> Self {
+        Self::at_rest(0.0, 0.0, 0.0)
+    }
+}
+
+/// Rotate a planar body-frame vector into the earth frame: R(ψ)·a (the upper-left block of the
+/// paper's J(η), eq. 1).
+#[inline]
+pub fn rotate(psi: f64, a: Vector2<f64>) -> Vector2<f64> {
+    let (s, c) = psi.sin_cos();
+    Vector2::new(c * a.x - s * a.y, s * a.x + c * a.y)
+}
+
+/// Rotate a planar earth-frame vector into the body frame: R(ψ)ᵀ·a.
+#[inline]
+pub fn rotate_to_body(psi: f64, a: Vector2<f64>) -> Vector2<f64> {
+    let (s, c) = psi.sin_cos();
+    Vector2::new(c * a.x + s * a.y, -s * a.x + c * a.y)
+}
+
+/// The bounds of the paper's Assumption 1.
+///
+/// How each is applied:
+/// - `tau_u_max`, `tau_r_max`: hard actuator saturation. [`crate::Vehicle::step`], the guidance
+///   controller and [`crate::simulate_open_loop`] clip τ with [`Limits::saturate_force`];
+///   [`MarineParams::derivative`] itself is the unsaturated physics.
+/// - `u_max`: the guidance never asks for more surge than this; the state is not clamped (a
+///   current or a transient may exceed it, and [`Limits::velocity_excess`] reports that).
+/// - `r_max`: the heading controller's yaw-rate reference is clipped to it.
+/// - `v_max`: sway is not actuated, so it cannot be enforced; it is reported only.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    /// Largest surge speed |u| the guidance requests (m/s).
+    pub u_max: f64,
+    /// Sway speed bound |v|, reported not enforced (m/s).
+    pub v_max: f64,
+    /// Largest yaw rate |r| the heading controller requests (rad/s).
+    pub r_max: f64,
+    /// Surge force saturation |τ_u| (N).
+    pub tau_u_max: f64,
+    /// Yaw moment saturation |τ_r| (N·m).
+    pub tau_r_max: f64,
+}
+
+/// Which velocity bound was exceeded (see [`Limits::velocity_excess`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Axis {
+    /// Surge, u.
+    Surge,
+    /// Sway, v.
+    Sway,
+    /// Yaw rate, r.
+    Yaw,
+}
+
+impl Limits {
+    /// Reject non-finite or non-positive bounds, naming the field.
+    pub fn validate(&self) -> Result<(), DynamicsError> {
+        error::positive("limits.u_max", self.u_max)?;
+        error::positive("limits.v_max", self.v_max)?;
+        error::positive("limits.r_max", self.r_max)?;
+        error::positive("limits.tau_u_max", self.tau_u_max)?;
+        error::positive("limits.tau_r_max", self.tau_r_max)
+    }
+
+    /// Clip τ = [τ_u, τ_y, τ_r] to the actuator bounds. The sway component is set to 0 (the
+    /// vehicle is underactuated); a non-finite component becomes 0.
+    #[inline]
+    pub fn saturate_force(&self, tau: Vector3<f64>) -> Vector3<f64> {
+        Vector3::new(
+            clip(tau.x, self.tau_u_max),
+            0.0,
+            clip(tau.z, self.tau_r_max),
+        )
+    }
+
+    /// The first velocity component whose magnitude exceeds its bound by more than the
+    /// relative `margin` (dimensionless, e.g. 0.01 for 1 %), with its value, or `None`.
+    pub fn velocity_excess(&self, nu: &Vector3<f64>, margin: f64) -> Option<(Axis, f64)> {
+        let f = 1.0 + margin.max(0.0);
+        if nu.x.abs() > self.u_max * f {
+            Some((Axis::Surge, nu.x))
+        } else if nu.y.abs() > self.v_max * f {
+            Some((Axis::Sway, nu.y))
+        } else if nu.z.abs() > self.r_max * f {
+            Some((Axis::Yaw, nu.z))
+        } else {
+            None
+        }
+    }
+}
+
+/// Clip `x` to [−bound, bound]; NaN becomes 0.
+#[inline]
+pub(crate) fn clip(x: f64, bound: f64) -> f64 {
+    if x.is_nan() {
+        0.0
+    } else {
+        x.clamp(-bound, bound)
+    }
+}
+
+/// Parameters of the 3-DOF model of eq. 2: diagonal inertia (rigid body plus added mass) M,
+/// diagonal linear damping D, optional quadratic damping, and the bounds of Assumption 1.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MarineParams {
+    /// Surge inertia m11 = m − X_u̇ (kg).
+    pub m11: f64,
+    /// Sway inertia m22 = m − Y_v̇ (kg).
+    pub m22: f64,
+    /// Yaw inertia m33 = I_z − N_ṙ (kg·m²).
+    pub m33: f64,
+    /// Linear surge damping d11 = −X_u (kg/s).
+    pub d11: f64,
+    /// Linear sway damping d22 = −Y_v (kg/s).
+    pub d22: f64,
+    /// Linear yaw damping d33 = −N_r (kg·m²/s).
+    pub d33: f64,
+    /// Quadratic damping [d_uu (kg/m), d_vv (kg/m), d_rr (kg·m²)] acting as d_uu|u|u etc.
+    /// (default 0 for every preset).
+    pub quadratic: [f64; 3],
+    /// Bounds of Assumption 1.
+    pub limits: Limits,
+}
+
+/// Named parameter sets. Parse from the config names with [`FromStr`]; [`Preset::name`] gives
+/// the name back.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Preset {
+    /// CyberShip II, a 1:70 scale model supply ship (1.255 m, 23.8 kg): inertia and linear
+    /// damping from Skjetne, Smogeli and Fossen (2004), "A nonlinear ship manoeuvering model:
+    /// identification and adaptive control with experiments for a model ship", Modeling,
+    /// Identification and Control 25(1). Only the linear damping is kept, as given in issue 4.
+    /// Limits are assumed (not from that paper): 0.3 m/s, 2 N, 1.5 N·m.
+    /// Name `"cybership2"`.
+    CyberShip2,
+    /// The underactuated AUV set widely used in tracking-control studies (m11 = 215 kg,
+    /// m22 = 265 kg, m33 = 80 kg·m², d11 = 70 kg/s, d22 = 100 kg/s, d33 = 50 kg·m²/s), values as
+    /// listed in issue 4; the original hull is not identified here. Limits assumed: 2 m/s,
+    /// 300 N, 150 N·m. Name `"small_auv"`.
+    SmallAuv,
+    /// A controllable two-part towfish (secondary towed body, about 2 m, 100 kg). The numbers
+    /// are **assumed**, of published scale for such bodies but not taken from one source; they
+    /// are chosen so the straight course is directionally stable up to u_max (large sway/yaw
+    /// damping from the tail fins), unlike the AUV sets. The cable is neglected, as in the
+    /// paper's Section 2 ("in a small area ... the towfish is regarded as an AUV").
+    /// Limits: 1 m/s (the paper's Section 4 maximum velocity), 80 N, 60 N·m. Name `"towfish"`.
+    Towfish,
+    /// The set used by the paper reproduction. The paper gives no numbers: this is the
+    /// [`Preset::SmallAuv`] model with the paper's Section 4 maximum velocity, u_max = 1 m/s,
+    /// v_max = 0.5 m/s, r_max = 1 rad/s, τ_u ≤ 200 N (steady 1 m/s needs d11·1 = 70 N) and
+    /// τ_r ≤ 150 N·m (steady 1 rad/s needs d33·1 = 50 N·m plus the Munk moment).
+    /// Name `"paper_default"`.
+    PaperDefault,
+}
+
+impl Preset {
+    /// Every preset, in the order of [`PRESET_NAMES`].
+    pub const ALL: [Preset; 4] = [
+        Preset::CyberShip2,
+        Preset::SmallAuv,
+        Preset::Towfish,
+        Preset::PaperDefault,
+    ];
+
+    /// The config name: `"cybership2"`, `"small_auv"`, `"towfish"` or `"paper_default"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::CyberShip2 => PRESET_NAMES[0],
+            Preset::SmallAuv => PRESET_NAMES[1],
+            Preset::Towfish => PRESET_NAMES[2],
+            Preset::PaperDefault => PRESET_NAMES[3],
+        }
+    }
+}
+
+impl core::fmt::Display for Preset {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Preset {
+    type Err = DynamicsError;
+
+    /// Parse a config name (exact, lower case); an unknown name yields
+    /// [`DynamicsError::UnknownPreset`] listing the valid names.
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Preset::ALL
+            .into_iter()
+            .find(|p| p.name() == s)
+            .ok_or_else(|| DynamicsError::UnknownPreset {
+                name: s.to_owned(),
+                valid: PRESET_NAMES,
+            })
+    }
+}
+
+impl MarineParams {
+    /// The parameter set of a [`Preset`].
+    pub fn preset(p: Preset) -> MarineParams {
+        match p {
+            Preset::CyberShip2 => MarineParams {
+                m11: 25.8,
+                m22: 33.8,
+                m33: 2.76,
+                d11: 0.7225,
+                d22: 0.8897,
+                d33: 1.9,
+                quadratic: [0.0; 3],
+                limits: Limits {
+                    u_max: 0.3,
+                    v_max: 0.3,
+                    r_max: 0.5,
+                    tau_u_max: 2.0,
+                    tau_r_max: 1.5,
+                },
+            },
+            Preset::SmallAuv => MarineParams {
+                m11: 215.0,
+                m22: 265.0,
+                m33: 80.0,
+                d11: 70.0,
+                d22: 100.0,
+                d33: 50.0,
+                quadratic: [0.0; 3],
+                limits: Limits {
+                    u_max: 2.0,
+                    v_max: 1.0,
+                    r_max: 1.0,
+                    tau_u_max: 300.0,
+                    tau_r_max: 150.0,
+                },
+            },
+            Preset::Towfish => MarineParams {
+                m11: 120.0,
+                m22: 190.0,
+                m33: 40.0,
+                d11: 40.0,
+                d22: 200.0,
+                d33: 60.0,
+                quadratic: [0.0; 3],
+                limits: Limits {
+                    u_max: 1.0,
+                    v_max: 0.5,
+                    r_max: 0.8,
+                    tau_u_max: 80.0,
+                    tau_r_max: 60.0,
+                },
+            },
+            Preset::PaperDefault => MarineParams {
+                limits: Limits {
+                    u_max: 1.0,
+                    v_max: 0.5,
+                    r_max: 1.0,
+                    tau_u_max: 200.0,
+                    tau_r_max: 150.0,
+                },
+                ..MarineParams::preset(Preset::SmallAuv)
+            },
+        }
+    }
+
+    /// Reject non-positive or non-finite inertia, negative or non-finite damping and invalid
+    /// limits, naming the field ([`DynamicsError::InvalidParameter`]).
+    pub fn validate(&self) -> Result<(), DynamicsError> {
+        error::positive("m11", self.m11)?;
+        error::positive("m22", self.m22)?;
+        error::positive("m33", self.m33)?;
+        error::non_negative("d11", self.d11)?;
+        error::non_negative("d22", self.d22)?;
+        error::non_negative("d33", self.d33)?;
+        error::non_negative("quadratic[0]", self.quadratic[0])?;
+        error::non_negative("quadratic[1]", self.quadratic[1])?;
+        error::non_negative("quadratic[2]", self.quadratic[2])?;
+        self.limits.validate()
+    }
+
+    /// Inertia matrix M = diag(m11, m22, m33).
+    pub fn mass_matrix(&self) -> Matrix3<f64> {
+        Matrix3::from_diagonal(&Vector3::new(self.m11, self.m22, self.m33))
+    }
+
+    /// The paper's Coriolis–centripetal matrix C(ν) (eq. 2), including added mass:
+    /// `[[0, 0, −m22 v], [0, 0, m11 u], [m22 v, −m11 u, 0]]`. It is skew-symmetric.
+    pub fn coriolis_matrix(&self, nu: &Vector3<f64>) -> Matrix3<f64> {
+        let (u, v) = (nu.x, nu.y);
+        Matrix3::new(
+            0.0,
+            0.0,
+            -self.m22 * v,
+            0.0,
+            0.0,
+            self.m11 * u,
+            self.m22 * v,
+            -self.m11 * u,
+            0.0,
+        )
+    }
+
+    /// −C(ν)ν = [m22·v·r, −m11·u·r, (m11 − m22)·u·v]; the yaw row is the Munk moment.
+    #[inline]
+    pub fn coriolis_force(&self, nu: &Vector3<f64>) -> Vector3<f64> {
+        let (u, v, r) = (nu.x, nu.y, nu.z);
+        Vector3::new(
+            self.m22 * v * r,
+            -self.m11 * u * r,
+            (self.m11 - self.m22) * u * v,
+        )
+    }
+
+    /// Damping force D(ν)ν = [d11 u + d_uu|u|u, d22 v + d_vv|v|v, d33 r + d_rr|r|r].
+    #[inline]
+    pub fn damping_force(&self, nu: &Vector3<f64>) -> Vector3<f64> {
+        let [quu, qvv, qrr] = self.quadratic;
+        Vector3::new(
+            (self.d11 + quu * nu.x.abs()) * nu.x,
+            (self.d22 + qvv * nu.y.abs()) * nu.y,
+            (self.d33 + qrr * nu.z.abs()) * nu.z,
+        )
+    }
+
+    /// Body-frame acceleration of the water-relative velocity,
+    /// ν̇_r = M⁻¹(−C(ν_r)ν_r − D(ν_r)ν_r + τ) (eq. 2 written in ν_r).
+    #[inline]
+    pub fn relative_acceleration(&self, nu_r: &Vector3<f64>, tau: &Vector3<f64>) -> Vector3<f64> {
+        let f = self.coriolis_force(nu_r) - self.damping_force(nu_r) + tau;
+        Vector3::new(f.x / self.m11, f.y / self.m22, f.z / self.m33)
+    }
+
+    /// The state derivative (η̇, ν̇) returned as a [`VehicleState`] (`eta` holds η̇, `nu` holds
+    /// ν̇), for force τ (N, N, N·m, used as given: saturate it first) and an earth-frame
+    /// current V_c (m/s).
+    ///
+    /// η̇ = R(ψ)ν (eq. 1); ν_c = R(ψ)ᵀ[V_c; 0], ν_r = ν − ν_c; ν̇ = ν̇_r + ν̇_c with ν̇_r from
+    /// eq. 2 in the relative velocity and ν̇_c = [r·v_c, −r·u_c, 0], the rotation of a current
+    /// that is constant in the earth frame. See the crate docs for the approximation used when
+    /// the current varies slowly. With V_c = 0 this is exactly eq. 1-2.
+    #[inline]
+    pub fn derivative(
+        &self,
+        s: &VehicleState,
+        tau: Vector3<f64>,
+        current: Vector2<f64>,
+    ) -> VehicleState {
+        let psi = s.eta.z;
+        let (sn, cs) = psi.sin_cos();
+        let nu = s.nu;
+        let eta_dot = Vector3::new(cs * nu.x - sn * nu.y, sn * nu.x + cs * nu.y, nu.z);
+        let uc = cs * current.x + sn * current.y;
+        let vc = -sn * current.x + cs * current.y;
+        let nu_r = Vector3::new(nu.x - uc, nu.y - vc, nu.z);
+        let nu_r_dot = self.relative_acceleration(&nu_r, &tau);
+        let nu_c_dot = Vector3::new(nu.z * vc, -nu.z * uc, 0.0);
+        VehicleState {
+            eta: eta_dot,
+            nu: nu_r_dot + nu_c_dot,
+        }
+    }
+
+    /// Kinetic energy ½νᵀMν (J). With τ = 0 and no current it never increases:
+    /// Ė = νᵀ(−C(ν)ν − D(ν)ν) = −νᵀD(ν)ν ≤ 0, C being skew-symmetric.
+    #[inline]
+    pub fn kinetic_energy(&self, nu: &Vector3<f64>) -> f64 {
+        0.5 * (self.m11 * nu.x * nu.x + self.m22 * nu.y * nu.y + self.m33 * nu.z * nu.z)
+    }
+
+    /// The steady surge force needed to hold surge speed `u` on a straight course in still
+    /// water: d11·u + d_uu·|u|·u (N).
+    pub fn steady_surge_force(&self, u: f64) -> f64 {
+        (self.d11 + self.quadratic[0] * u.abs()) * u
+    }
+}

@@ -1,0 +1,219 @@
+//! [`Vehicle`]: one agent behind a single interface, either a speed-capped kinematic point
+//! (the paper's Case 1, large swarms) or the marine model with its guidance controller.
+
+use nalgebra::{Vector2, Vector3};
+
+use crate::error::{self, DynamicsError};
+use crate::guidance::{GuidanceController, GuidanceParams};
+use crate::integrate::Integrator;
+use crate::model::{MarineParams, VehicleState, rotate_to_body};
+use crate::wrap_angle;
+
+/// A single integrator ẋ = sat(v_d, speed_max) (+ current), heading along the velocity.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct KinematicParams {
+    /// Speed cap on the commanded velocity (m/s, > 0).
+    pub speed_max: f64,
+}
+
+impl KinematicParams {
+    /// Below this commanded speed the heading is kept (1e-6, m/s).
+    pub const HEADING_SPEED_THRESHOLD: f64 = 1e-6;
+
+    /// Reject a non-positive or non-finite speed cap.
+    pub fn validate(&self) -> Result<(), DynamicsError> {
+        error::positive("speed_max", self.speed_max)
+    }
+}
+
+/// Which kind of vehicle, with its parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum VehicleModel {
+    /// Speed-capped single integrator.
+    Kinematic(KinematicParams),
+    /// 3-DOF marine model (eq. 1-2) tracked by the guidance controller.
+    Marine {
+        /// Model parameters and limits.
+        params: MarineParams,
+        /// Guidance gains.
+        guidance: GuidanceParams,
+    },
+}
+
+impl VehicleModel {
+    /// Validate the parameters of either kind.
+    pub fn validate(&self) -> Result<(), DynamicsError> {
+        match self {
+            VehicleModel::Kinematic(k) => k.validate(),
+            VehicleModel::Marine { params, guidance } => {
+                params.validate()?;
+                guidance.validate()
+            }
+        }
+    }
+}
+
+/// One vehicle: model, state, and (private) controller memory.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Vehicle {
+    /// Model and parameters. Changing them is allowed; the guidance gains are re-read every
+    /// step (invalid values do not panic but can make the state non-finite).
+    pub model: VehicleModel,
+    /// Current state; ψ is kept in (−π, π].
+    pub state: VehicleState,
+    controller: GuidanceController,
+    last_force: Vector3<f64>,
+}
+
+impl Vehicle {
+    /// A vehicle with validated parameters and a finite initial state (ψ is wrapped).
+    ///
+    /// # Example
+    /// ```
+    /// use nalgebra::Vector2;
+    /// use towfleet_dynamics::*;
+    /// let model = VehicleModel::Marine {
+    ///     params: MarineParams::preset(Preset::PaperDefault),
+    ///     guidance: GuidanceParams::default(),
+    /// };
+    /// let mut v = Vehicle::new(model, VehicleState::at_rest(0.0, 0.0, 0.0)).unwrap();
+    /// for _ in 0..200 {
+    ///     v.step(Vector2::new(1.0, 0.0), Vector2::zeros(), 0.05, Integrator::Rk4);
+    /// }
+    /// assert!((v.state.nu.x - 1.0).abs() < 0.05);
+    /// ```
+    pub fn new(model: VehicleModel, state: VehicleState) -> Result<Vehicle, DynamicsError> {
+        model.validate()?;
+        let names = ["state.eta.x", "state.eta.y", "state.eta.psi"];
+        for (i, n) in names.into_iter().enumerate() {
+            error::finite(n, state.eta[i])?;
+        }
+        let names = ["state.nu.u", "state.nu.v", "state.nu.r"];
+        for (i, n) in names.into_iter().enumerate() {
+            error::finite(n, state.nu[i])?;
+        }
+        let guidance = match model {
+            VehicleModel::Marine { guidance, .. } => guidance,
+            VehicleModel::Kinematic(_) => GuidanceParams::default(),
+        };
+        let mut state = state;
+        state.eta.z = wrap_angle(state.eta.z);
+        Ok(Vehicle {
+            model,
+            state,
+            controller: GuidanceController::new(guidance),
+            last_force: Vector3::zeros(),
+        })
+    }
+
+    /// Advance by `dt` (s) following the desired earth-frame planar velocity `v_desired` (m/s),
+    /// with `current` (m/s, earth frame).
+    ///
+    /// Marine: τ is computed once per step by the guidance controller (zero-order hold,
+    /// saturated) and the model integrated with `integrator`, the current held constant.
+    /// Kinematic: position += dt·(sat(v_desired, speed_max) + current), ψ = direction of the
+    /// commanded velocity when its speed exceeds [`KinematicParams::HEADING_SPEED_THRESHOLD`],
+    /// ν = R(ψ)ᵀ(ground velocity) with r the mean yaw rate over the step (so ν = [speed, 0, 0]
+    /// in still water).
+    ///
+    /// `dt <= 0` or non-finite: no-op. Non-finite `v_desired` or `current` is treated as zero.
+    /// Never panics; check [`Vehicle::is_finite`] to detect a diverged state.
+    pub fn step(
+        &mut self,
+        v_desired: Vector2<f64>,
+        current: Vector2<f64>,
+        dt: f64,
+        integrator: Integrator,
+    ) {
+        if !(dt > 0.0 && dt.is_finite()) {
+            return;
+        }
+        let v_desired = finite_or_zero(v_desired);
+        let current = finite_or_zero(current);
+        match self.model {
+            VehicleModel::Kinematic(k) => {
+                let speed = v_desired.norm();
+                let v = if speed > k.speed_max {
+                    v_desired * (k.speed_max / speed)
+                } else {
+                    v_desired
+                };
+                let ground = v + current;
+                let psi_old = self.state.eta.z;
+                let psi = if v.norm() > KinematicParams::HEADING_SPEED_THRESHOLD {
+                    v.y.atan2(v.x)
+                } else {
+                    psi_old
+                };
+                let body = rotate_to_body(psi, ground);
+                self.state.eta.x += dt * ground.x;
+                self.state.eta.y += dt * ground.y;
+                self.state.eta.z = wrap_angle(psi);
+                self.state.nu = Vector3::new(body.x, body.y, wrap_angle(psi - psi_old) / dt);
+                self.last_force = Vector3::zeros();
+            }
+            VehicleModel::Marine { params, guidance } => {
+                self.controller.set_params(guidance);
+                let tau = self.controller.force(&params, &self.state, v_desired, dt);
+                let mut next =
+                    integrator.step(&self.state, dt, |x| params.derivative(x, tau, current));
+                next.eta.z = wrap_angle(next.eta.z);
+                self.state = next;
+                self.last_force = tau;
+            }
+        }
+    }
+
+    /// Planar position [x, y] (m).
+    pub fn position(&self) -> Vector2<f64> {
+        self.state.position()
+    }
+
+    /// The vehicle's speed bound (m/s): `speed_max` or `limits.u_max`.
+    pub fn max_speed(&self) -> f64 {
+        match &self.model {
+            VehicleModel::Kinematic(k) => k.speed_max,
+            VehicleModel::Marine { params, .. } => params.limits.u_max,
+        }
+    }
+
+    /// τ applied during the last step (N, N, N·m); zero for kinematic vehicles.
+    pub fn last_force(&self) -> Vector3<f64> {
+        self.last_force
+    }
+
+    /// The first velocity bound of Assumption 1 exceeded by more than the relative `margin`
+    /// (e.g. 0.01 for 1 %), with its value; always `None` for kinematic vehicles, whose speed
+    /// cap is enforced exactly.
+    pub fn velocity_excess(&self, margin: f64) -> Option<(crate::Axis, f64)> {
+        match &self.model {
+            VehicleModel::Kinematic(_) => None,
+            VehicleModel::Marine { params, .. } => {
+                params.limits.velocity_excess(&self.state.nu, margin)
+            }
+        }
+    }
+
+    /// Whether the state is finite (a diverged vehicle is reported, not a panic).
+    pub fn is_finite(&self) -> bool {
+        self.state.is_finite()
+    }
+
+    /// The guidance controller's state (read only).
+    pub fn controller(&self) -> &GuidanceController {
+        &self.controller
+    }
+
+    /// Clear the controller's integrators and held heading.
+    pub fn reset_controller(&mut self) {
+        self.controller.reset();
+    }
+}
+
+fn finite_or_zero(a: Vector2<f64>) -> Vector2<f64> {
+    if a.x.is_finite() && a.y.is_finite() {
+        a
+    } else {
+        Vector2::zeros()
+    }
+}

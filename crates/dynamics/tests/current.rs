@@ -1,0 +1,72 @@
+//! Gauss–Markov current: reproducible, bounded, with the stated statistics.
+
+#![allow(clippy::unwrap_used, reason = "a test panics on failure by design")]
+
+use nalgebra::Vector2;
+use towfleet_dynamics::*;
+
+#[test]
+fn same_seed_same_bits_other_seed_differs() {
+    let make =
+        |seed| GaussMarkovCurrent::new(Vector2::new(0.2, 0.0), 60.0, 0.05, 0.5, seed).unwrap();
+    let (mut a, mut b, mut c) = (make(7), make(7), make(8));
+    let mut differs = false;
+    for _ in 0..1000 {
+        let (x, y, z) = (a.sample(0.1), b.sample(0.1), c.sample(0.1));
+        assert_eq!(x.x.to_bits(), y.x.to_bits());
+        assert_eq!(x.y.to_bits(), y.y.to_bits());
+        differs |= x != z;
+    }
+    assert!(differs);
+}
+
+/// Stationary statistics: mean ≈ `mean`, per-axis standard deviation ≈ `sigma`, and the lag-T
+/// autocorrelation ≈ e⁻¹. 2·10⁶ samples with dt = T/20 give ~10⁵ correlation times, so the
+/// standard errors are about 0.5 % of σ; the bands are 5 standard errors.
+#[test]
+fn stationary_statistics_match_parameters() {
+    let (t_c, sigma, dt) = (10.0, 0.1, 0.5);
+    let mean = Vector2::new(0.3, -0.1);
+    let mut g = GaussMarkovCurrent::new(mean, t_c, sigma, 10.0, 42).unwrap();
+    for _ in 0..1000 {
+        g.sample(dt);
+    }
+    let n = 2_000_000;
+    let lag = (t_c / dt) as usize;
+    let mut xs = Vec::with_capacity(n);
+    for _ in 0..n {
+        xs.push(g.sample(dt) - mean);
+    }
+    let m = xs.iter().sum::<Vector2<f64>>() / n as f64;
+    let var = xs.iter().map(|x| x.x * x.x).sum::<f64>() / n as f64;
+    let ac = xs.windows(lag + 1).map(|w| w[0].x * w[lag].x).sum::<f64>() / (n - lag) as f64 / var;
+    // Standard error of the mean of a GM process: σ·sqrt(2T/(n dt)).
+    let se_mean = sigma * (2.0 * t_c / (n as f64 * dt)).sqrt();
+    assert!(m.norm() < 5.0 * se_mean, "mean offset {m:?}");
+    assert!(
+        (var.sqrt() / sigma - 1.0).abs() < 0.025,
+        "sd {}",
+        var.sqrt()
+    );
+    assert!((ac - (-1.0f64).exp()).abs() < 0.025, "autocorrelation {ac}");
+}
+
+#[test]
+fn speed_bound_holds() {
+    let mut g = GaussMarkovCurrent::new(Vector2::new(0.4, 0.0), 5.0, 0.5, 0.5, 3).unwrap();
+    let mut hit = false;
+    for _ in 0..10_000 {
+        let c = g.sample(0.5);
+        assert!(c.norm() <= 0.5 * (1.0 + 1e-12));
+        hit |= c.norm() > 0.499;
+    }
+    assert!(hit, "the bound should be active at this intensity");
+    let mut cur = Current::GaussMarkov(g);
+    let a = cur.at();
+    assert_eq!(cur.sample(0.0), a, "dt = 0 does not advance");
+    assert_eq!(
+        Current::Constant(Vector2::new(1.0, 2.0)).sample(1.0),
+        Vector2::new(1.0, 2.0)
+    );
+    assert_eq!(Current::None.at(), Vector2::zeros());
+}

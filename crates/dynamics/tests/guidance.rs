@@ -1,0 +1,231 @@
+//! Guidance to force: surge tracking, the ±π wrap, force bounds, heading hold, kinematic agents.
+
+#![allow(clippy::unwrap_used, reason = "a test panics on failure by design")]
+
+use std::f64::consts::PI;
+
+use nalgebra::{Vector2, Vector3};
+use proptest::prelude::*;
+use proptest::test_runner::FileFailurePersistence;
+use towfleet_dynamics::*;
+
+fn marine(preset: Preset, s: VehicleState) -> Vehicle {
+    let model = VehicleModel::Marine {
+        params: MarineParams::preset(preset),
+        guidance: GuidanceParams::default(),
+    };
+    Vehicle::new(model, s).unwrap()
+}
+
+/// PaperDefault from rest, v_d = (1, 0): |u − 1| < 0.05 within 3 s (measured 2.3 s) and stays there, with no
+/// overshoot above 1.05 m/s and the heading kept at 0.
+#[test]
+fn paper_default_reaches_one_metre_per_second() {
+    let mut v = marine(Preset::PaperDefault, VehicleState::default());
+    let dt = 0.05;
+    let mut reached = None;
+    for k in 1..=1200 {
+        v.step(
+            Vector2::new(1.0, 0.0),
+            Vector2::zeros(),
+            dt,
+            Integrator::Rk4,
+        );
+        let t = k as f64 * dt;
+        let u = v.state.nu.x;
+        assert!(u < 1.05, "overshoot {u} at {t}");
+        if (u - 1.0).abs() < 0.05 {
+            reached.get_or_insert(t);
+        } else {
+            assert!(reached.is_none(), "left the band at {t}: u = {u}");
+        }
+    }
+    let t = reached.expect("reaches 1 m/s");
+    println!("reached |u - 1| < 0.05 at t = {t} s");
+    assert!(t <= 3.0, "took {t} s");
+    assert!(
+        (v.state.nu.x - 1.0).abs() < 1e-3,
+        "final u {}",
+        v.state.nu.x
+    );
+    assert!(v.state.eta.z.abs() < 1e-9 && v.state.nu.y.abs() < 1e-9);
+}
+
+/// ψ = 170°, desired −170°: the short way is +20° through 180°. r must be positive, ψ passes
+/// through ±180° and never gets near 0.
+#[test]
+fn heading_control_turns_the_short_way_across_pi() {
+    for preset in [Preset::PaperDefault, Preset::Towfish, Preset::CyberShip2] {
+        let psi0 = 170f64.to_radians();
+        let mut v = marine(preset, VehicleState::at_rest(0.0, 0.0, psi0));
+        let target = -170f64.to_radians();
+        let vd = Vector2::new(target.cos(), target.sin()) * 0.5 * v.max_speed();
+        let mut crossed = false;
+        for _ in 0..2000 {
+            v.step(vd, Vector2::zeros(), 0.02, Integrator::Rk4);
+            let psi = v.state.eta.z;
+            assert!(
+                psi.abs() > 160f64.to_radians(),
+                "{preset}: ψ = {psi} went the long way"
+            );
+            crossed |= psi < 0.0;
+            if !crossed {
+                assert!(
+                    v.state.nu.z >= 0.0,
+                    "{preset}: r = {} before crossing",
+                    v.state.nu.z
+                );
+            }
+        }
+        assert!(crossed, "{preset}: never crossed ±π");
+        assert!(
+            wrap_angle(v.state.eta.z - target).abs() < 1f64.to_radians(),
+            "{preset}: ψ = {}",
+            v.state.eta.z
+        );
+    }
+}
+
+#[test]
+fn reference_reduces_surge_with_heading_error() {
+    let c = GuidanceController::new(GuidanceParams::default());
+    let s = VehicleState::at_rest(0.0, 0.0, 0.0);
+    let (u, psi) = c.reference(Vector2::new(1.0, 0.0), &s);
+    assert_eq!((u, psi), (1.0, 0.0));
+    let (u, psi) = c.reference(Vector2::new(1.0, 1.0), &s);
+    assert!((u - 2f64.sqrt() * (PI / 4.0).cos()).abs() < 1e-12 && (psi - PI / 4.0).abs() < 1e-15);
+    let (u, _) = c.reference(Vector2::new(-1.0, 0.1), &s);
+    assert_eq!(u, 0.0, "turn on the spot when pointing away");
+}
+
+/// Below the speed threshold the heading reference is held: a tiny noisy v_d does not spin the
+/// vehicle.
+#[test]
+fn tiny_desired_velocity_holds_heading() {
+    let mut v = marine(Preset::PaperDefault, VehicleState::at_rest(0.0, 0.0, 0.5));
+    for k in 0..400 {
+        let noise = Vector2::new((k as f64 * 1.7).sin(), (k as f64 * 2.3).cos()) * 1e-4;
+        v.step(noise, Vector2::zeros(), 0.05, Integrator::Rk4);
+    }
+    assert!(
+        (v.state.eta.z - 0.5).abs() < 1e-9,
+        "ψ drifted to {}",
+        v.state.eta.z
+    );
+    assert!(v.position().norm() < 1e-9);
+    // After a real command, the held heading is the last commanded one.
+    for _ in 0..400 {
+        v.step(
+            Vector2::new(0.0, 1.0),
+            Vector2::zeros(),
+            0.05,
+            Integrator::Rk4,
+        );
+    }
+    for _ in 0..400 {
+        v.step(Vector2::zeros(), Vector2::zeros(), 0.05, Integrator::Rk4);
+    }
+    assert!(
+        (v.state.eta.z - PI / 2.0).abs() < 1e-2,
+        "ψ = {}",
+        v.state.eta.z
+    );
+    assert!(v.state.nu.x.abs() < 1e-2);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        failure_persistence: Some(Box::new(FileFailurePersistence::WithSource("regressions"))),
+        ..ProptestConfig::default()
+    })]
+
+    /// Whatever the state and command, τ respects Assumption 1's bounds and has no sway part.
+    #[test]
+    fn force_never_exceeds_limits(
+        preset in prop::sample::select(Preset::ALL.to_vec()),
+        u in -3.0..3.0f64, v in -2.0..2.0f64, r in -3.0..3.0f64, psi in -10.0..10.0f64,
+        vx in -5.0..5.0f64, vy in -5.0..5.0f64, dt in 0.001..0.5f64,
+    ) {
+        let p = MarineParams::preset(preset);
+        let mut c = GuidanceController::new(GuidanceParams::default());
+        let s = VehicleState { eta: Vector3::new(0.0, 0.0, psi), nu: Vector3::new(u, v, r) };
+        for _ in 0..5 {
+            let tau = c.force(&p, &s, Vector2::new(vx, vy), dt);
+            prop_assert!(tau.x.abs() <= p.limits.tau_u_max);
+            prop_assert!(tau.z.abs() <= p.limits.tau_r_max);
+            prop_assert_eq!(tau.y, 0.0);
+        }
+    }
+
+    /// Closed loop from random states under random commands: τ stays bounded along the run,
+    /// the state stays finite, and u never exceeds u_max by more than 5 % (a transient).
+    #[test]
+    fn closed_loop_stays_bounded(
+        u in -0.5..1.0f64, r in -0.5..0.5f64, psi in -PI..PI, heading in -PI..PI, frac in 0.0..1.5f64,
+    ) {
+        let mut veh = marine(Preset::PaperDefault, VehicleState { eta: Vector3::new(0.0, 0.0, psi), nu: Vector3::new(u, 0.0, r) });
+        let vd = Vector2::new(heading.cos(), heading.sin()) * frac;
+        let lim = MarineParams::preset(Preset::PaperDefault).limits;
+        for _ in 0..400 {
+            veh.step(vd, Vector2::zeros(), 0.05, Integrator::Rk4);
+            let t = veh.last_force();
+            prop_assert!(t.x.abs() <= lim.tau_u_max && t.z.abs() <= lim.tau_r_max);
+            prop_assert!(veh.is_finite());
+            prop_assert!(veh.state.nu.x <= lim.u_max * 1.05, "u = {}", veh.state.nu.x);
+        }
+    }
+}
+
+#[test]
+fn kinematic_vehicle_is_speed_capped_and_points_along_motion() {
+    let model = VehicleModel::Kinematic(KinematicParams { speed_max: 1.0 });
+    let mut v = Vehicle::new(model, VehicleState::default()).unwrap();
+    v.step(
+        Vector2::new(3.0, 4.0),
+        Vector2::zeros(),
+        0.5,
+        Integrator::Rk4,
+    );
+    assert!((v.position() - Vector2::new(0.3, 0.4)).norm() < 1e-15);
+    assert!((v.state.eta.z - 4f64.atan2(3.0)).abs() < 1e-15);
+    assert!((v.state.nu.xy() - Vector2::new(1.0, 0.0)).norm() < 1e-15);
+    assert_eq!(v.max_speed(), 1.0);
+    assert_eq!(v.last_force(), Vector3::zeros());
+    // Zero command keeps the heading; a current carries the vehicle.
+    let psi = v.state.eta.z;
+    v.step(
+        Vector2::zeros(),
+        Vector2::new(0.2, 0.0),
+        1.0,
+        Integrator::Euler,
+    );
+    assert_eq!(v.state.eta.z, psi);
+    assert!((v.position() - Vector2::new(0.5, 0.4)).norm() < 1e-15);
+}
+
+#[test]
+fn step_ignores_bad_input_without_panicking() {
+    let mut v = marine(Preset::PaperDefault, VehicleState::default());
+    let before = v.state;
+    v.step(
+        Vector2::new(1.0, 0.0),
+        Vector2::zeros(),
+        -1.0,
+        Integrator::Rk4,
+    );
+    v.step(
+        Vector2::new(1.0, 0.0),
+        Vector2::zeros(),
+        f64::NAN,
+        Integrator::Rk4,
+    );
+    assert_eq!(v.state, before);
+    v.step(
+        Vector2::new(f64::NAN, 0.0),
+        Vector2::new(f64::INFINITY, 0.0),
+        0.1,
+        Integrator::Rk4,
+    );
+    assert!(v.is_finite());
+    assert!(v.position().norm() < 1e-12);
+}

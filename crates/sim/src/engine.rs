@@ -1,0 +1,479 @@
+//! The simulation loop: graph feedback → task stacks → composition → vehicle steps → metrics.
+//!
+//! One step (time step dt):
+//! 1. positions xᵢ are read from the vehicles; the graph layer computes uᵢ = −Σₖ dᵢₖψₖ(zₖ)
+//!    (eq. 28) in one O(N + ℓ) pass;
+//! 2. each vehicle builds its stack, highest priority first: the obstacle tasks of obstacles near
+//!    it (scenario order), the separation tasks of vehicles near it (index order), then its
+//!    mission task: the leader's go-to-target (eq. 43-47; to its X^f slot while forming in the
+//!    anchored reading), a follower's formation task tᵢ = uᵢ + v(t) (eq. 14, Fig. 7) where v(t)
+//!    is the leader's velocity over ground once formed and 0 before (Fig. 6);
+//! 3. the stack is composed ([`towfleet_task::compose`]) into a desired planar velocity, which
+//!    the vehicle layer tracks for one step;
+//! 4. the metrics are updated (O(N + ℓ + nearby)).
+//!
+//! [`Simulation`] owns every buffer; after construction a step allocates nothing (the test
+//! `tests/no_alloc.rs` proves it with a counting allocator). Obstacle and neighbour look-ups go
+//! through uniform grids ([`crate::grid`]). The result is a pure function of the scenario:
+//! same scenario, bit-identical trajectory and metrics.
+
+use std::time::Instant;
+
+use nalgebra::Vector2;
+use towfleet_dynamics::{Current, Vehicle};
+use towfleet_graph::{DisplacementPotential, DistancePotential, Graph, Potential};
+use towfleet_task::{
+    compose, BarrierParams, FormationTask, ObstacleTask, SeparationTask, TargetTask, Task, TaskContext, TaskEval,
+};
+
+use crate::grid::Grid;
+use crate::metrics::Metrics;
+use crate::record::{ObstacleInfo, Recording, Role, RunOutput, Sample, SceneInfo, VehicleInfo};
+use crate::scenario::{Anchoring, FormationKind, Scenario};
+use crate::SimError;
+
+/// Scenes with at most this many vehicle–obstacle pairs (or vehicle pairs) compute clearance
+/// metrics exactly over all pairs; larger scenes use the grids (default 4096).
+pub const EXACT_METRIC_PAIRS: usize = 4096;
+
+/// The barriers' influence band is at least this factor times v_max/Λ (default 1.1).
+pub const BAND_SPEED_FACTOR: f64 = 1.1;
+
+/// Initial capacity of the per-vehicle task stack (tasks); it grows, once, if a vehicle ever
+/// has more obstacles and neighbours nearby.
+const STACK_CAPACITY: usize = 32;
+
+/// The formation feedback of the scenario.
+#[derive(Clone, Debug)]
+enum FormationPotential {
+    Displacement(DisplacementPotential<2>),
+    Distance(DistancePotential),
+}
+
+impl FormationPotential {
+    fn as_dyn(&self) -> &dyn Potential<2> {
+        match self {
+            FormationPotential::Displacement(p) => p,
+            FormationPotential::Distance(p) => p,
+        }
+    }
+
+    /// The error of link k at relative position z (m).
+    fn link_error(&self, k: usize, z: &Vector2<f64>) -> f64 {
+        match self {
+            FormationPotential::Displacement(p) => (z - p.desired[k]).norm(),
+            FormationPotential::Distance(p) => (z.norm() - p.desired[k]).abs(),
+        }
+    }
+}
+
+/// The formation phase of Fig. 6.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Phase {
+    /// v(t) = 0: the vehicles form.
+    Forming,
+    /// v(t) active: the leader goes to the target.
+    Moving,
+}
+
+/// Per-thread scratch of the planning pass.
+#[derive(Clone, Debug)]
+struct Planner {
+    evals: Vec<TaskEval>,
+    scratch: Vec<f64>,
+    near: Vec<u32>,
+}
+
+impl Planner {
+    fn new() -> Self {
+        Self {
+            evals: Vec::with_capacity(STACK_CAPACITY),
+            scratch: Vec::with_capacity(STACK_CAPACITY),
+            near: Vec::with_capacity(STACK_CAPACITY),
+        }
+    }
+}
+
+/// A running simulation. Build with [`Simulation::new`], advance with [`Simulation::step`] or
+/// run to the end with [`Simulation::run`]. Reuse is cheap; every buffer lives here.
+#[derive(Clone, Debug)]
+pub struct Simulation {
+    scenario: Scenario,
+    vehicles: Vec<Vehicle>,
+    graph: Option<Graph>,
+    potential: Option<FormationPotential>,
+    slots: Vec<Vector2<f64>>,
+    leader: Option<usize>,
+    positions: Vec<Vector2<f64>>,
+    velocities: Vec<Vector2<f64>>,
+    feedback: Vec<Vector2<f64>>,
+    desired: Vec<Vector2<f64>>,
+    obstacle_centres: Vec<Vector2<f64>>,
+    obstacle_grid: Grid,
+    obstacle_reach: f64,
+    barrier: BarrierParams,
+    neighbour_grid: Grid,
+    neighbour_reach: f64,
+    planner: Planner,
+    current: Current,
+    phase: Phase,
+    time: f64,
+    steps: u64,
+    metrics: Metrics,
+    recording: Recording,
+}
+
+impl Simulation {
+    /// Validates `scenario` and prepares a simulation at t = 0.
+    pub fn new(scenario: &Scenario) -> Result<Self, SimError> {
+        scenario.validate()?;
+        let n = scenario.vehicles.len();
+        let mut vehicles = Vec::with_capacity(n);
+        for v in &scenario.vehicles {
+            vehicles.push(Vehicle::new(v.model, v.initial).map_err(|source| SimError::Vehicle {
+                vehicle: v.name.clone(),
+                source,
+            })?);
+        }
+        let (graph, potential, slots) = match &scenario.formation {
+            Some(f) => {
+                let shape = towfleet_graph::Formation::new(f.positions.clone());
+                let potential = match f.kind {
+                    FormationKind::Displacement => FormationPotential::Displacement(
+                        DisplacementPotential::from_formation(&shape, &f.graph, f.gain)?,
+                    ),
+                    FormationKind::Distance => {
+                        FormationPotential::Distance(DistancePotential::from_formation(&shape, &f.graph, f.gain)?)
+                    }
+                };
+                (Some(f.graph.clone()), Some(potential), f.positions.clone())
+            }
+            None => (None, None, scenario.vehicles.iter().map(|v| v.initial.eta.xy()).collect()),
+        };
+        // The influence band must exceed v_max/Λ: beyond it the barrier could only bind an
+        // approach faster than Λδ, so it never drops out while it constrains.
+        let v_max = vehicles.iter().map(|v| v.max_speed()).fold(0.0, f64::max);
+        let mut barrier = scenario.avoidance.barrier;
+        barrier.activation_band = barrier.activation_band.max(BAND_SPEED_FACTOR * v_max / barrier.gain);
+        let obstacle_centres: Vec<Vector2<f64>> = scenario.obstacles.iter().map(|o| o.centre).collect();
+        let max_safety = scenario.obstacles.iter().map(|o| o.safety_distance).fold(0.0, f64::max);
+        let obstacle_reach = max_safety + barrier.activation_band.max(0.0);
+        let mut obstacle_grid = Grid::new();
+        obstacle_grid.rebuild(&obstacle_centres, obstacle_reach.max(1e-3));
+        let separation = scenario.avoidance.separation;
+        let neighbour_reach = if separation > 0.0 { separation + barrier.activation_band.max(0.0) } else { 0.0 };
+        let positions: Vec<Vector2<f64>> = vehicles.iter().map(|v| v.position()).collect();
+        let mut neighbour_grid = Grid::new();
+        if neighbour_reach > 0.0 {
+            neighbour_grid.rebuild(&positions, neighbour_reach);
+        }
+        let leader = scenario.leader();
+        let phase = if scenario.mission.form_first && graph.is_some() { Phase::Forming } else { Phase::Moving };
+        let total_steps = (scenario.numerics.duration / scenario.numerics.dt).ceil() as u64;
+        let every = scenario.numerics.record_every as u64;
+        let records = (total_steps / every + 2) as usize;
+        let mut recording = Recording {
+            vehicles: n,
+            times: Vec::with_capacity(records),
+            samples: Vec::with_capacity(records * n),
+        };
+        let metrics = Metrics::new(scenario, graph.as_ref());
+        let mut sim = Self {
+            scenario: scenario.clone(),
+            vehicles,
+            graph,
+            potential,
+            slots,
+            leader,
+            velocities: vec![Vector2::zeros(); n],
+            feedback: vec![Vector2::zeros(); n],
+            desired: vec![Vector2::zeros(); n],
+            positions,
+            obstacle_centres,
+            obstacle_grid,
+            obstacle_reach,
+            barrier,
+            neighbour_grid,
+            neighbour_reach,
+            planner: Planner::new(),
+            current: scenario.current.clone(),
+            phase,
+            time: 0.0,
+            steps: 0,
+            metrics,
+            recording: Recording::default(),
+        };
+        sim.record_into(&mut recording);
+        sim.recording = recording;
+        sim.observe();
+        Ok(sim)
+    }
+
+    /// Simulation time (s).
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// The current phase.
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    /// The vehicles, in scenario order.
+    pub fn vehicles(&self) -> &[Vehicle] {
+        &self.vehicles
+    }
+
+    /// The desired velocities of the last step (m/s), in scenario order.
+    pub fn desired_velocities(&self) -> &[Vector2<f64>] {
+        &self.desired
+    }
+
+    /// True when the run should stop: duration reached, or target reached with
+    /// `stop_at_target`.
+    pub fn finished(&self) -> bool {
+        let n = &self.scenario.numerics;
+        self.time >= n.duration - 0.5 * n.dt
+            || (self.scenario.mission.stop_at_target && self.metrics.time_to_target().is_some())
+    }
+
+    fn record_into(&self, rec: &mut Recording) {
+        rec.times.push(self.time);
+        for v in &self.vehicles {
+            let s = &v.state;
+            rec.samples.push(Sample {
+                x: s.eta.x,
+                y: s.eta.y,
+                psi: s.eta.z,
+                u: s.nu.x,
+                v: s.nu.y,
+                r: s.nu.z,
+            });
+        }
+    }
+
+    fn refresh_positions(&mut self) {
+        for (i, v) in self.vehicles.iter().enumerate() {
+            self.positions[i] = v.position();
+            self.velocities[i] = v.state.ground_velocity();
+        }
+    }
+
+    /// Metrics of the current state, and the phase switch.
+    fn observe(&mut self) {
+        let formation_error = self.formation_error();
+        let formed = self.metrics.observe(
+            self.time,
+            &self.positions,
+            &self.scenario,
+            &self.obstacle_grid,
+            self.obstacle_reach,
+            &self.neighbour_grid,
+            self.neighbour_reach,
+            formation_error,
+            self.leader_slot_error(),
+            self.graph.as_ref(),
+            |k, z| self.potential.as_ref().map_or(0.0, |p| p.link_error(k, z)),
+        );
+        if self.phase == Phase::Forming && formed {
+            self.phase = Phase::Moving;
+        }
+    }
+
+    /// Largest link error (m); 0 without a formation.
+    fn formation_error(&self) -> f64 {
+        match (&self.graph, &self.potential) {
+            (Some(g), Some(p)) => g
+                .links()
+                .enumerate()
+                .map(|(k, (t, h))| p.link_error(k, &(self.positions[t] - self.positions[h])))
+                .fold(0.0, f64::max),
+            _ => 0.0,
+        }
+    }
+
+    /// In the anchored reading, the leader's distance to its X^f slot (m); else 0.
+    fn leader_slot_error(&self) -> f64 {
+        match (self.leader, &self.scenario.formation) {
+            (Some(l), Some(f)) if f.anchoring == Anchoring::Anchored => (self.positions[l] - self.slots[l]).norm(),
+            _ => 0.0,
+        }
+    }
+
+    /// Advances one time step.
+    pub fn step(&mut self) -> Result<(), SimError> {
+        let dt = self.scenario.numerics.dt;
+        // 1. Graph feedback uᵢ (eq. 28).
+        if let (Some(g), Some(p)) = (&self.graph, &self.potential) {
+            g.formation_feedback(p.as_dyn(), &self.positions, &mut self.feedback)?;
+        }
+        if self.neighbour_reach > 0.0 {
+            self.neighbour_grid.rebuild(&self.positions, self.neighbour_reach);
+        }
+        // v(t): the leader's velocity over ground once moving (Fig. 6).
+        let v_mission = match (self.phase, self.leader) {
+            (Phase::Moving, Some(l)) => self.velocities[l],
+            _ => Vector2::zeros(),
+        };
+        // 2-3. Stacks and composition.
+        for i in 0..self.vehicles.len() {
+            self.desired[i] = self.plan(i, v_mission);
+        }
+        // 3. Vehicle steps.
+        let current = self.current.sample(dt);
+        let integrator = self.scenario.numerics.integrator;
+        for (i, v) in self.vehicles.iter_mut().enumerate() {
+            v.step(self.desired[i], current, dt, integrator);
+            if !v.is_finite() {
+                return Err(SimError::NonFiniteState {
+                    vehicle: self.scenario.vehicles[i].name.clone(),
+                    time: self.time + dt,
+                });
+            }
+        }
+        self.steps += 1;
+        self.time = self.steps as f64 * dt;
+        self.refresh_positions();
+        // 4. Metrics and recording.
+        self.observe();
+        if self.steps % self.scenario.numerics.record_every as u64 == 0 || self.finished() {
+            let mut rec = std::mem::take(&mut self.recording);
+            self.record_into(&mut rec);
+            self.recording = rec;
+        }
+        Ok(())
+    }
+
+    /// Builds vehicle i's task stack and composes it.
+    fn plan(&mut self, i: usize, v_mission: Vector2<f64>) -> Vector2<f64> {
+        let sc = &self.scenario;
+        let p = self.positions[i];
+        let state = &self.vehicles[i].state;
+        let ctx = TaskContext {
+            time: self.time,
+            position: p,
+            velocity: self.velocities[i],
+            heading: state.eta.z,
+        };
+        let pl = &mut self.planner;
+        pl.evals.clear();
+        // Obstacles near i, scenario order.
+        pl.near.clear();
+        let reach = self.obstacle_reach;
+        let centres = &self.obstacle_centres;
+        self.obstacle_grid.for_each_near(&p, reach, |k| {
+            if (centres[k] - p).norm() <= reach {
+                pl.near.push(k as u32);
+            }
+        });
+        pl.near.sort_unstable();
+        let band = self.barrier;
+        for &k in &pl.near {
+            let o = &sc.obstacles[k as usize];
+            let params = BarrierParams { safety_distance: o.safety_distance, ..band };
+            pl.evals.push(ObstacleTask { centre: o.centre, params }.evaluate(&ctx));
+        }
+        // Neighbours near i, index order.
+        if self.neighbour_reach > 0.0 {
+            pl.near.clear();
+            let reach = self.neighbour_reach;
+            let positions = &self.positions;
+            self.neighbour_grid.for_each_near(&p, reach, |j| {
+                if j != i && (positions[j] - p).norm() <= reach {
+                    pl.near.push(j as u32);
+                }
+            });
+            pl.near.sort_unstable();
+            let params = BarrierParams { safety_distance: sc.avoidance.separation, ..band };
+            for &j in &pl.near {
+                pl.evals.push(SeparationTask { neighbour: self.positions[j as usize], params }.evaluate(&ctx));
+            }
+        }
+        // The mission task.
+        let max_speed = self.vehicles[i].max_speed();
+        let anchored = sc.formation.as_ref().is_some_and(|f| f.anchoring == Anchoring::Anchored);
+        let is_leader = sc.vehicles[i].role == Role::Leader;
+        let mission = if is_leader {
+            match (self.phase, sc.mission.target) {
+                (Phase::Moving, Some(target)) => TargetTask {
+                    target,
+                    gain: sc.mission.target_gain,
+                    speed_max: sc.mission.speed.min(max_speed),
+                }
+                .evaluate(&ctx),
+                _ if anchored || self.graph.is_none() => TargetTask {
+                    target: self.slots[i],
+                    gain: sc.mission.target_gain,
+                    speed_max: sc.mission.speed.min(max_speed),
+                }
+                .evaluate(&ctx),
+                _ => FormationTask { velocity: self.feedback[i], speed_max: max_speed }.evaluate(&ctx),
+            }
+        } else if self.graph.is_some() {
+            FormationTask { velocity: self.feedback[i] + v_mission, speed_max: max_speed }.evaluate(&ctx)
+        } else {
+            // No formation: a follower holds its start point.
+            TargetTask { target: self.slots[i], gain: sc.mission.target_gain, speed_max: max_speed }.evaluate(&ctx)
+        };
+        pl.evals.push(mission);
+        pl.scratch.resize(pl.evals.len(), 0.0);
+        match compose(&pl.evals, &mut pl.scratch, &sc.avoidance.compose) {
+            Ok(c) => c.velocity,
+            Err(_) => Vector2::zeros(),
+        }
+    }
+
+    /// Runs to the end, calling `progress(step, total_steps, time)` after every step.
+    pub fn run(mut self, progress: &mut dyn FnMut(u64, u64, f64)) -> Result<RunOutput, SimError> {
+        let total = (self.scenario.numerics.duration / self.scenario.numerics.dt).round() as u64;
+        let start = Instant::now();
+        while !self.finished() {
+            self.step()?;
+            progress(self.steps, total, self.time);
+        }
+        let wall = start.elapsed().as_secs_f64();
+        Ok(self.finish(wall))
+    }
+
+    /// Ends the run: the recording, scene and summary.
+    pub fn finish(self, wall_time_s: f64) -> RunOutput {
+        let sc = &self.scenario;
+        let scene = SceneInfo {
+            name: sc.name.clone(),
+            vehicles: sc
+                .vehicles
+                .iter()
+                .map(|v| VehicleInfo {
+                    name: v.name.clone(),
+                    role: v.role,
+                    kind: match v.model {
+                        towfleet_dynamics::VehicleModel::Kinematic(_) => "kinematic",
+                        towfleet_dynamics::VehicleModel::Marine { .. } => "marine",
+                    },
+                })
+                .collect(),
+            links: self.graph.as_ref().map(|g| g.links().collect()).unwrap_or_default(),
+            obstacles: sc
+                .obstacles
+                .iter()
+                .map(|o| ObstacleInfo { centre: o.centre, radius: o.radius, safety_distance: o.safety_distance })
+                .collect(),
+            target: sc.mission.target,
+        };
+        let final_error = self.formation_error();
+        let summary = self.metrics.summary(sc, self.steps, self.time, wall_time_s, final_error);
+        RunOutput { scene, recording: self.recording, summary }
+    }
+}
+
+/// Validates and runs `scenario` to the end, calling `progress(step, total_steps, time)` after
+/// every step.
+pub fn run(scenario: &Scenario, progress: &mut dyn FnMut(u64, u64, f64)) -> Result<RunOutput, SimError> {
+    Simulation::new(scenario)?.run(progress)
+}
+

@@ -1,0 +1,180 @@
+//! A uniform spatial grid for "what is within r of this point" queries: obstacles near a vehicle
+//! and neighbours near a vehicle, in O(1) per query for bounded density, never all pairs.
+//!
+//! Points are bucketed by a counting sort into cells of side `cell` over their bounding box.
+//! The cell count is capped at [`MAX_CELLS_PER_POINT`]·n + 64 (the cell side grows when the
+//! points spread out), so memory stays O(n). Buffers are kept between rebuilds: after warm-up a
+//! rebuild allocates only if the point count or the cell count grew beyond what it has seen.
+//! Within a cell, points are stored in increasing index order, so queries are deterministic.
+
+use nalgebra::Vector2;
+
+/// Cells per point at most (default 4): bounds memory when points are sparse.
+pub const MAX_CELLS_PER_POINT: usize = 4;
+
+/// A uniform grid over a set of points.
+#[derive(Clone, Debug, Default)]
+pub struct Grid {
+    cell: f64,
+    origin: Vector2<f64>,
+    nx: usize,
+    ny: usize,
+    /// `start[c]..start[c + 1]` indexes `items` for cell c.
+    start: Vec<u32>,
+    items: Vec<u32>,
+    cell_of: Vec<u32>,
+}
+
+impl Grid {
+    /// An empty grid.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Rebuilds the grid over `points` with cells of side at least `cell` (m, > 0).
+    pub fn rebuild(&mut self, points: &[Vector2<f64>], cell: f64) {
+        let n = points.len();
+        self.items.clear();
+        self.cell_of.clear();
+        if n == 0 || !(cell.is_finite() && cell > 0.0) {
+            self.nx = 0;
+            self.ny = 0;
+            self.start.clear();
+            self.start.push(0);
+            return;
+        }
+        let (mut lo, mut hi) = (points[0], points[0]);
+        for p in points {
+            if p.x.is_finite() && p.y.is_finite() {
+                lo = lo.inf(p);
+                hi = hi.sup(p);
+            }
+        }
+        let extent = hi - lo;
+        let max_cells = MAX_CELLS_PER_POINT * n + 64;
+        let mut side = cell;
+        // Grow the side until the box fits the cell budget.
+        loop {
+            let nx = (extent.x / side).floor() as usize + 1;
+            let ny = (extent.y / side).floor() as usize + 1;
+            if nx.saturating_mul(ny) <= max_cells {
+                self.nx = nx;
+                self.ny = ny;
+                break;
+            }
+            side *= 2.0;
+        }
+        self.cell = side;
+        self.origin = lo;
+        let cells = self.nx * self.ny;
+        self.start.clear();
+        self.start.resize(cells + 1, 0);
+        for p in points {
+            let c = self.cell_index(p) as u32;
+            self.cell_of.push(c);
+            self.start[c as usize + 1] += 1;
+        }
+        for c in 0..cells {
+            self.start[c + 1] += self.start[c];
+        }
+        self.items.resize(n, 0);
+        // Stable placement: `start[c]` serves as the running cursor of cell c, then is shifted
+        // back to the cell's beginning.
+        for (i, &c) in self.cell_of.iter().enumerate() {
+            let slot = self.start[c as usize];
+            self.items[slot as usize] = i as u32;
+            self.start[c as usize] += 1;
+        }
+        for c in (1..=cells).rev() {
+            self.start[c] = self.start[c - 1];
+        }
+        self.start[0] = 0;
+    }
+
+    fn cell_index(&self, p: &Vector2<f64>) -> usize {
+        let (ix, iy) = self.cell_coords(p);
+        iy * self.nx + ix
+    }
+
+    fn cell_coords(&self, p: &Vector2<f64>) -> (usize, usize) {
+        let fx = ((p.x - self.origin.x) / self.cell).floor();
+        let fy = ((p.y - self.origin.y) / self.cell).floor();
+        let ix = if fx.is_finite() && fx > 0.0 { (fx as usize).min(self.nx - 1) } else { 0 };
+        let iy = if fy.is_finite() && fy > 0.0 { (fy as usize).min(self.ny - 1) } else { 0 };
+        (ix, iy)
+    }
+
+    /// Calls `f(i)` for every point i whose cell overlaps the square of half-side `radius`
+    /// around `p` (a superset of the points within `radius`; the caller checks distances).
+    /// Cells are visited row by row, points in increasing index order within a cell.
+    pub fn for_each_near(&self, p: &Vector2<f64>, radius: f64, mut f: impl FnMut(usize)) {
+        if self.nx == 0 || !(p.x.is_finite() && p.y.is_finite()) {
+            return;
+        }
+        let r = radius.max(0.0);
+        let lo = self.cell_coords(&Vector2::new(p.x - r, p.y - r));
+        let hi = self.cell_coords(&Vector2::new(p.x + r, p.y + r));
+        // A point far outside the box maps onto a border cell; skip if the disc misses the box.
+        let (bx0, by0) = (self.origin.x - r, self.origin.y - r);
+        let (bx1, by1) = (
+            self.origin.x + self.cell * self.nx as f64 + r,
+            self.origin.y + self.cell * self.ny as f64 + r,
+        );
+        if p.x < bx0 || p.y < by0 || p.x > bx1 || p.y > by1 {
+            return;
+        }
+        for iy in lo.1..=hi.1 {
+            for ix in lo.0..=hi.0 {
+                let c = iy * self.nx + ix;
+                for &i in &self.items[self.start[c] as usize..self.start[c + 1] as usize] {
+                    f(i as usize);
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finds_exactly_the_brute_force_set() {
+        let mut s = 0x1234_5678_u64;
+        let mut rnd = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let pts: Vec<Vector2<f64>> = (0..500).map(|_| Vector2::new(rnd() * 50.0, rnd() * 20.0)).collect();
+        let mut g = Grid::new();
+        g.rebuild(&pts, 1.5);
+        for q in pts.iter().take(50) {
+            let mut found = Vec::new();
+            g.for_each_near(q, 1.5, |i| {
+                if (pts[i] - q).norm() <= 1.5 {
+                    found.push(i)
+                }
+            });
+            found.sort_unstable();
+            let brute: Vec<usize> = (0..pts.len()).filter(|&i| (pts[i] - q).norm() <= 1.5).collect();
+            assert_eq!(found, brute);
+        }
+        // A query far away finds nothing.
+        let mut any = false;
+        g.for_each_near(&Vector2::new(1e6, 1e6), 1.0, |_| any = true);
+        assert!(!any);
+    }
+
+    #[test]
+    fn sparse_points_respect_the_cell_budget() {
+        let pts = vec![Vector2::new(0.0, 0.0), Vector2::new(1e9, 1e9)];
+        let mut g = Grid::new();
+        g.rebuild(&pts, 0.1);
+        assert!(g.nx * g.ny <= MAX_CELLS_PER_POINT * 2 + 64);
+        let mut found = Vec::new();
+        g.for_each_near(&Vector2::new(1e9, 1e9), 0.1, |i| found.push(i));
+        assert!(found.contains(&1));
+    }
+}

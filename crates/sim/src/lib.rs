@@ -1,0 +1,23 @@
+//! # towfleet-sim: scenarios, configuration and the simulation loop
+//!
+//! Wires the layers together: the graph layer's formation feedback (eq. 28) becomes each
+//! follower's formation task, the task layer composes it with obstacle and separation tasks
+//! (eq. 48 and its exact generalisation), and the vehicle layer turns the desired velocity into
+//! bounded forces and integrates the dynamics (eq. 1-2).
+//!
+//! - [`Scenario`]: the validated experiment (built in code or from TOML by [`config`]);
+//! - [`Simulation`] / [`run`]: the loop; [`RunOutput`]: trajectory, scene and [`Summary`].
+#![deny(missing_docs)]
+
+pub mod config;
+mod engine;
+mod error;
+pub mod grid;
+mod metrics;
+pub mod record;
+pub mod scenario;
+
+pub use engine::{run, Phase, Simulation, EXACT_METRIC_PAIRS};
+pub use error::SimError;
+pub use record::{ObstacleInfo, Recording, Role, RunOutput, Sample, SceneInfo, Summary, VehicleInfo};
+pub use scenario::{Anchoring, Avoidance, FormationKind, FormationSpec, Mission, Numerics, Obstacle, Scenario, VehicleSpec};

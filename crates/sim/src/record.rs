@@ -1,0 +1,151 @@
+//! What a run produces: the scene description, the recorded trajectory and the summary metrics.
+//! These are plain data, shared with the command line's writers and plots.
+
+use nalgebra::Vector2;
+use serde::Serialize;
+
+/// A vehicle's role in the formation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Role {
+    /// The towfish (or any vehicle) that leads: it goes to the target and distributes v(t).
+    Leader,
+    /// An AUV that keeps its place in the formation.
+    Follower,
+}
+
+/// One vehicle as a report describes it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct VehicleInfo {
+    /// Name from the scenario (unique).
+    pub name: String,
+    /// Leader or follower.
+    pub role: Role,
+    /// `"marine"` (3-DOF dynamics) or `"kinematic"`.
+    pub kind: &'static str,
+}
+
+/// An obstacle as a report describes it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ObstacleInfo {
+    /// Centre (m).
+    pub centre: Vector2<f64>,
+    /// Physical radius (m).
+    pub radius: f64,
+    /// Safety distance from the centre (m): the obstacle task keeps |η − P₀| ≥ this.
+    pub safety_distance: f64,
+}
+
+/// The static description of a run's scene, for plots.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneInfo {
+    /// Scenario name.
+    pub name: String,
+    /// Vehicles, in scenario order (index = vehicle id).
+    pub vehicles: Vec<VehicleInfo>,
+    /// Formation links as (tail, head) vehicle indices.
+    pub links: Vec<(usize, usize)>,
+    /// Obstacles.
+    pub obstacles: Vec<ObstacleInfo>,
+    /// Target of the leader (m), if any.
+    pub target: Option<Vector2<f64>>,
+}
+
+/// One recorded vehicle state: η = (x, y, ψ) and ν = (u, v, r).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Sample {
+    /// x (m, earth frame).
+    pub x: f64,
+    /// y (m, earth frame).
+    pub y: f64,
+    /// Heading ψ (rad, wrapped to (−π, π]).
+    pub psi: f64,
+    /// Surge u (m/s).
+    pub u: f64,
+    /// Sway v (m/s).
+    pub v: f64,
+    /// Yaw rate r (rad/s).
+    pub r: f64,
+}
+
+/// The trajectory of every vehicle at the recorded times.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Recording {
+    /// Number of vehicles.
+    pub vehicles: usize,
+    /// Recorded times (s), increasing.
+    pub times: Vec<f64>,
+    /// Samples, row-major: `samples[k * vehicles + i]` is vehicle i at `times[k]`.
+    pub samples: Vec<Sample>,
+}
+
+impl Recording {
+    /// The samples of time index `k` (one per vehicle).
+    pub fn at(&self, k: usize) -> &[Sample] {
+        let start = k * self.vehicles;
+        self.samples.get(start..start + self.vehicles).unwrap_or(&[])
+    }
+
+    /// Number of recorded times.
+    pub fn len(&self) -> usize {
+        self.times.len()
+    }
+
+    /// True when nothing was recorded.
+    pub fn is_empty(&self) -> bool {
+        self.times.is_empty()
+    }
+}
+
+/// The verdict of a run: every metric is computed during the run.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Summary {
+    /// Scenario name.
+    pub scenario: String,
+    /// Composition method (`"nsb"`, `"nsb-nested"`, `"weighted-sum"`, `"layered"`).
+    pub method: &'static str,
+    /// True when the leader came within the target tolerance of the target.
+    pub reached_target: bool,
+    /// Time at which the target was reached (s), or null.
+    pub time_to_target_s: Option<f64>,
+    /// First time the formation error fell below the formed threshold (s), or null.
+    pub formation_time_s: Option<f64>,
+    /// Times at which the formation was formed again after being broken (s).
+    pub reformed_times_s: Vec<f64>,
+    /// Smallest (distance to an obstacle centre − that obstacle's safety distance) over the
+    /// run and all vehicles (m); negative means the safety distance was violated. Null without
+    /// obstacles.
+    pub min_safety_margin_m: Option<f64>,
+    /// Smallest distance between two vehicles over the run (m); null with one vehicle.
+    pub min_vehicle_separation_m: Option<f64>,
+    /// Formation error at the end of the run (m): the largest link error.
+    pub final_formation_error_m: f64,
+    /// Largest formation error after the formation first formed (m), or null.
+    pub max_formation_error_after_formed_m: Option<f64>,
+    /// Largest leader–follower distance once formed (m), or null (the paper's Assumption 2
+    /// bounds it by 6 m).
+    pub max_comm_range_m: Option<f64>,
+    /// Names of vehicles that made no progress toward their goal for longer than the stall time.
+    pub stalled: Vec<String>,
+    /// Path length travelled by each vehicle (m), in scenario order.
+    pub path_length_m: Vec<f64>,
+    /// Leader position where the formation first formed (m), or null.
+    pub leader_position_when_formed_m: Option<[f64; 2]>,
+    /// Simulation steps taken.
+    pub steps: u64,
+    /// Simulated time (s).
+    pub simulated_time_s: f64,
+    /// Wall-clock time of the stepping loop (s), excluding file output.
+    pub wall_time_s: f64,
+}
+
+/// Everything a run returns.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunOutput {
+    /// The scene.
+    pub scene: SceneInfo,
+    /// The recorded trajectory.
+    pub recording: Recording,
+    /// The metrics.
+    pub summary: Summary,
+}

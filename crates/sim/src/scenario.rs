@@ -1,0 +1,365 @@
+//! The validated description of an experiment: vehicles, formation, obstacles, mission, phases
+//! and numerics. Built from TOML by [`crate::config`] or directly by a planner in code.
+
+use nalgebra::Vector2;
+use towfleet_dynamics::{Current, Integrator, VehicleModel, VehicleState};
+use towfleet_graph::Graph;
+use towfleet_task::{BarrierParams, ComposeOptions};
+
+use crate::record::Role;
+use crate::SimError;
+
+/// One vehicle of a scenario.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VehicleSpec {
+    /// Unique name (used in outputs and errors).
+    pub name: String,
+    /// Leader or follower.
+    pub role: Role,
+    /// Dynamics (marine 3-DOF with guidance, or kinematic).
+    pub model: VehicleModel,
+    /// Initial state: η = (x m, y m, ψ rad), ν = (u m/s, v m/s, r rad/s).
+    pub initial: VehicleState,
+}
+
+/// The target set of the formation (NOTES.md §1.2).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FormationKind {
+    /// z_k → (D_kᵀ ⊗ I) X^f, ψ_k = K (z_k − z_k^d).
+    Displacement,
+    /// |z_k| → |(D_kᵀ ⊗ I) X^f|, ψ_k = K (|z_k|² − d_k²) z_k (needs a rigid graph).
+    Distance,
+}
+
+/// Whether the forming phase pins the formation to X^f in the earth frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Anchoring {
+    /// The leader moves to its X^f position while the followers form on it (the reading that
+    /// reproduces "formed when the leader towfish reaches 4 m", Fig. 13c).
+    Anchored,
+    /// Pure Arcak feedback: every vehicle, leader included, follows uᵢ; only the shape is
+    /// controlled and the centroid is preserved.
+    ShapeOnly,
+}
+
+/// The formation: graph, shape and feedback gain.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FormationSpec {
+    /// Formation graph over the vehicles (node i = vehicle i).
+    pub graph: Graph,
+    /// X^f: desired position of each vehicle (m), scenario order.
+    pub positions: Vec<Vector2<f64>>,
+    /// Displacement- or distance-based.
+    pub kind: FormationKind,
+    /// Anchored or shape-only.
+    pub anchoring: Anchoring,
+    /// Feedback gain K (1/s for displacement; 1/(m²·s) for distance-based).
+    pub gain: f64,
+}
+
+/// An obstacle: a disc with a safety distance measured from its centre.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Obstacle {
+    /// Centre (m).
+    pub centre: Vector2<f64>,
+    /// Physical radius (m), for plots and the clearance report.
+    pub radius: f64,
+    /// Safety distance from the centre (m): the obstacle task keeps |η − P₀| ≥ this (≥ radius).
+    pub safety_distance: f64,
+}
+
+/// The leader's mission and the phases of Fig. 6.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mission {
+    /// Target of the leader (m); `None` for a formation-only run (the paper's Case 1).
+    pub target: Option<Vector2<f64>>,
+    /// Mission speed |v(t)| once formed (m/s, default 1.0).
+    pub speed: f64,
+    /// Gain Λ₂ of the go-to-target task (1/s, default 1.0).
+    pub target_gain: f64,
+    /// Distance at which the target counts as reached (m, default 0.1).
+    pub target_tolerance: f64,
+    /// Stop the run when the target is reached (default true).
+    pub stop_at_target: bool,
+    /// Form the formation first with v(t) = 0, then move (Fig. 6; default true).
+    pub form_first: bool,
+    /// The formation counts as formed when its error falls below this (m, default 0.05). It
+    /// counts as broken again above twice this value (hysteresis, for the re-formed report).
+    pub formed_threshold: f64,
+}
+
+impl Default for Mission {
+    fn default() -> Self {
+        Self {
+            target: None,
+            speed: 1.0,
+            target_gain: 1.0,
+            target_tolerance: 0.1,
+            stop_at_target: true,
+            form_first: true,
+            formed_threshold: 0.05,
+        }
+    }
+}
+
+/// Obstacle and vehicle–vehicle avoidance settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Avoidance {
+    /// Activation band δ outside each safety distance (m, default 0.3) and gain Λ₁ (1/s,
+    /// default 1.0); the safety distance itself comes from each obstacle.
+    pub barrier: BarrierParams,
+    /// Minimum vehicle–vehicle distance (m, default 0: no separation task).
+    pub separation: f64,
+    /// Composition method, tolerances and tie-break.
+    pub compose: ComposeOptions,
+}
+
+impl Default for Avoidance {
+    fn default() -> Self {
+        Self {
+            barrier: BarrierParams::default(),
+            separation: 0.0,
+            compose: ComposeOptions::default(),
+        }
+    }
+}
+
+/// Numerics and stop conditions.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Numerics {
+    /// Time step (s, default 0.01).
+    pub dt: f64,
+    /// Simulated duration (s, default 60).
+    pub duration: f64,
+    /// Fixed-step integrator (default RK4).
+    pub integrator: Integrator,
+    /// Record every k-th step (default 1; the initial and final states are always recorded).
+    pub record_every: usize,
+    /// A vehicle that reduces its goal error by less than `stall_progress` within
+    /// `stall_time` while away from its goal is reported stalled (s, default 10).
+    pub stall_time: f64,
+    /// See `stall_time` (m, default 0.05).
+    pub stall_progress: f64,
+}
+
+impl Default for Numerics {
+    fn default() -> Self {
+        Self {
+            dt: 0.01,
+            duration: 60.0,
+            integrator: Integrator::Rk4,
+            record_every: 1,
+            stall_time: 10.0,
+            stall_progress: 0.05,
+        }
+    }
+}
+
+/// A complete, validated experiment.
+#[derive(Clone, Debug)]
+pub struct Scenario {
+    /// Name (used for the default output folder `runs/<name>/`).
+    pub name: String,
+    /// Vehicles (index = graph node).
+    pub vehicles: Vec<VehicleSpec>,
+    /// Formation; `None` for vehicles without a formation (each follower then holds still).
+    pub formation: Option<FormationSpec>,
+    /// Obstacles.
+    pub obstacles: Vec<Obstacle>,
+    /// Mission and phases.
+    pub mission: Mission,
+    /// Avoidance settings.
+    pub avoidance: Avoidance,
+    /// Numerics.
+    pub numerics: Numerics,
+    /// Ocean current (default none).
+    pub current: Current,
+}
+
+/// Two vehicles closer than this at the start count as the same point (m, default 1e-6).
+pub const SAME_POINT_DISTANCE: f64 = 1e-6;
+
+fn positive(field: &str, value: f64) -> Result<(), SimError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(SimError::InvalidValue {
+            field: field.to_string(),
+            value,
+            reason: "must be a finite number > 0",
+        })
+    }
+}
+
+fn non_negative(field: &str, value: f64) -> Result<(), SimError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(SimError::InvalidValue {
+            field: field.to_string(),
+            value,
+            reason: "must be a finite number ≥ 0",
+        })
+    }
+}
+
+fn finite(field: &str, value: f64) -> Result<(), SimError> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(SimError::InvalidValue {
+            field: field.to_string(),
+            value,
+            reason: "must be finite",
+        })
+    }
+}
+
+impl Scenario {
+    /// Index of the leader, if any.
+    pub fn leader(&self) -> Option<usize> {
+        self.vehicles.iter().position(|v| v.role == Role::Leader)
+    }
+
+    /// Checks everything that can be checked before running. Errors name the field, vehicle,
+    /// link or obstacle.
+    pub fn validate(&self) -> Result<(), SimError> {
+        let n = &self.numerics;
+        positive("simulation.dt", n.dt)?;
+        positive("simulation.duration", n.duration)?;
+        positive("simulation.stall_time", n.stall_time)?;
+        non_negative("simulation.stall_progress", n.stall_progress)?;
+        if n.record_every == 0 {
+            return Err(SimError::InvalidValue {
+                field: "simulation.record_every".into(),
+                value: 0.0,
+                reason: "must be ≥ 1",
+            });
+        }
+        let m = &self.mission;
+        positive("mission.speed", m.speed)?;
+        positive("mission.target_gain", m.target_gain)?;
+        positive("mission.target_tolerance", m.target_tolerance)?;
+        positive("mission.formed_threshold", m.formed_threshold)?;
+        if let Some(t) = m.target {
+            finite("mission.target[0]", t.x)?;
+            finite("mission.target[1]", t.y)?;
+        }
+        let a = &self.avoidance;
+        non_negative("avoidance.activation_band", a.barrier.activation_band)?;
+        positive("avoidance.gain", a.barrier.gain)?;
+        non_negative("avoidance.separation", a.separation)?;
+        non_negative("avoidance.tie_break_ratio", a.compose.tie_break_ratio)?;
+        if self.vehicles.is_empty() {
+            return Err(SimError::InvalidValue {
+                field: "vehicles".into(),
+                value: 0.0,
+                reason: "at least one vehicle is needed",
+            });
+        }
+        for (i, v) in self.vehicles.iter().enumerate() {
+            if self.vehicles[..i].iter().any(|w| w.name == v.name) {
+                return Err(SimError::DuplicateVehicle { name: v.name.clone() });
+            }
+            v.model.validate().map_err(|source| SimError::Vehicle {
+                vehicle: v.name.clone(),
+                source,
+            })?;
+            for (k, x) in v.initial.eta.iter().chain(v.initial.nu.iter()).enumerate() {
+                finite(&format!("vehicles[{i}].initial[{k}]"), *x)?;
+            }
+        }
+        let leaders: Vec<&str> = self
+            .vehicles
+            .iter()
+            .filter(|v| v.role == Role::Leader)
+            .map(|v| v.name.as_str())
+            .collect();
+        if leaders.len() > 1 {
+            return Err(SimError::TooManyLeaders {
+                count: leaders.len(),
+                names: leaders.join(", "),
+            });
+        }
+        for (k, o) in self.obstacles.iter().enumerate() {
+            finite(&format!("obstacles[{k}].centre[0]"), o.centre.x)?;
+            finite(&format!("obstacles[{k}].centre[1]"), o.centre.y)?;
+            non_negative(&format!("obstacles[{k}].radius"), o.radius)?;
+            positive(&format!("obstacles[{k}].safety_distance"), o.safety_distance)?;
+            if o.safety_distance < o.radius {
+                return Err(SimError::InvalidValue {
+                    field: format!("obstacles[{k}].safety_distance"),
+                    value: o.safety_distance,
+                    reason: "must be at least the obstacle's radius",
+                });
+            }
+            for v in &self.vehicles {
+                let d = (v.initial.eta.xy() - o.centre).norm();
+                if d < o.safety_distance {
+                    return Err(SimError::StartsInsideObstacle {
+                        vehicle: v.name.clone(),
+                        obstacle: k,
+                        distance: d,
+                        safety: o.safety_distance,
+                    });
+                }
+            }
+        }
+        // Same-point check: sort by x so the scan is O(N log N) for large swarms.
+        let mut order: Vec<usize> = (0..self.vehicles.len()).collect();
+        order.sort_by(|&a, &b| self.vehicles[a].initial.eta.x.total_cmp(&self.vehicles[b].initial.eta.x));
+        for (w, &i) in order.iter().enumerate() {
+            let pi = self.vehicles[i].initial.eta.xy();
+            for &j in &order[w + 1..] {
+                let pj = self.vehicles[j].initial.eta.xy();
+                if pj.x - pi.x >= SAME_POINT_DISTANCE {
+                    break;
+                }
+                let d = (pi - pj).norm();
+                if d < SAME_POINT_DISTANCE {
+                    let (a, b) = (i.min(j), i.max(j));
+                    return Err(SimError::SamePosition {
+                        first: self.vehicles[a].name.clone(),
+                        second: self.vehicles[b].name.clone(),
+                        distance: d,
+                    });
+                }
+            }
+        }
+        if let Some(f) = &self.formation {
+            positive("formation.gain", f.gain)?;
+            if f.positions.len() != self.vehicles.len() {
+                return Err(SimError::FormationSize {
+                    expected: self.vehicles.len(),
+                    found: f.positions.len(),
+                });
+            }
+            let shape = towfleet_graph::Formation::new(f.positions.clone());
+            let kind = match f.kind {
+                FormationKind::Displacement => towfleet_graph::TargetKind::Displacement,
+                FormationKind::Distance => towfleet_graph::TargetKind::Distance,
+            };
+            towfleet_graph::validate_formation(&f.graph, &shape, kind).into_result()?;
+        }
+        Ok(())
+    }
+
+    /// Warnings worth printing before a run (parallel links, non-rigid distance graph, ...).
+    pub fn warnings(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        if let Some(f) = &self.formation {
+            let shape = towfleet_graph::Formation::new(f.positions.clone());
+            let kind = match f.kind {
+                FormationKind::Displacement => towfleet_graph::TargetKind::Displacement,
+                FormationKind::Distance => towfleet_graph::TargetKind::Distance,
+            };
+            for w in towfleet_graph::validate_formation(&f.graph, &shape, kind).warnings {
+                out.push(w.to_string());
+            }
+        }
+        if self.mission.target.is_some() && self.leader().is_none() {
+            out.push("mission.target is set but no vehicle has role 'leader': nobody goes there".into());
+        }
+        out
+    }
+}

@@ -1,0 +1,56 @@
+//! # towfleet-task: prioritized tasks and null-space-based (NSB) composition
+//!
+//! The behavioural layer of the paper's Section 3.2 (eq. 30-48). A task i is described by a
+//! value σᵢ(η), its Jacobian Jᵢ(η) = ∂σᵢ/∂η, a desired value σᵢ,d with rate σ̇ᵢ,d and a gain Λᵢ.
+//! Its velocity is (eq. 33)
+//!
+//! ```text
+//! vᵢ = Jᵢ† (σ̇ᵢ,d + Λᵢ (σᵢ,d − σᵢ))
+//! ```
+//!
+//! and tasks are stacked by priority through null-space projectors N = I − J†J (eq. 34):
+//! a lower task only acts in the directions that leave the higher ones untouched. For the
+//! paper's two tasks, v_d = v₁ + N₁v₂ (eq. 48).
+//!
+//! What this crate adds to the paper (see `ARCHITECTURE.md` and `docs/` in the repository):
+//! - [`pinv`]: SVD-based Moore–Penrose and damped least-squares pseudoinverses that never divide
+//!   by zero and report rank and smallest singular value (the paper's J† = Jᵀ(JJᵀ)⁻¹, eq. 32, is
+//!   undefined where J loses rank);
+//! - [`compose`]: the exact (augmented-Jacobian) composition as default, the paper's nested form
+//!   (eq. 35-36), and weighted-sum and layered arbitration for comparison (the paper's Fig. 11);
+//! - set-based obstacle and separation tasks with a smooth activation band and gating, and a
+//!   deterministic tie-break for a goal straight behind an obstacle centre;
+//! - [`Task`]: the extension point for downstream planners;
+//! - [`dynamic`]: the same composition on faer matrices for stacks sized at run time.
+//!
+//! Per-vehicle evaluation and composition use nalgebra static types only and never allocate.
+//!
+//! # Example
+//! ```
+//! use nalgebra::Vector2;
+//! use towfleet_task::{compose, BarrierParams, ComposeOptions, ObstacleTask, TargetTask, Task, TaskContext};
+//!
+//! let ctx = TaskContext::at(Vector2::new(4.1, 0.2)); // 0.447 m from the centre
+//! let obstacle = ObstacleTask { centre: Vector2::new(4.5, 0.0), params: BarrierParams::default() };
+//! let target = TargetTask::new(Vector2::new(15.0, 0.0));
+//! let stack = [obstacle.evaluate(&ctx), target.evaluate(&ctx)];
+//! let mut scratch = [0.0; 2];
+//! let out = compose(&stack, &mut scratch, &ComposeOptions::default()).unwrap();
+//! // Inside the 0.5 m safety distance the velocity never points further in.
+//! let n = (ctx.position - obstacle.centre).normalize();
+//! assert!(out.velocity.dot(&n) >= 0.0);
+//! ```
+#![deny(missing_docs)]
+
+pub mod compose;
+pub mod dynamic;
+mod error;
+pub mod pinv;
+mod task;
+pub mod tasks;
+
+pub use compose::{compose, task_velocity, ComposeOptions, Composition, Method, PassingSide};
+pub use error::TaskError;
+pub use pinv::{null_space_projector, pseudo_inverse, Damping, Pinv, PinvOptions};
+pub use task::{Task, TaskContext, TaskEval, TaskJacobian, TaskKind, TaskVector};
+pub use tasks::{BarrierParams, FormationTask, ObstacleTask, SeparationTask, TargetTask};

@@ -1,0 +1,289 @@
+//! Built-in tasks: obstacle avoidance (eq. 37-42), go-to-target (eq. 43-47), formation velocity
+//! (Fig. 7) and vehicle–vehicle separation.
+//!
+//! The obstacle and separation tasks are set-based (valid set σ = |η − P| ≥ d), read as a
+//! first-order barrier: the paper's eq. 41 reference Λ(d − σ) is kept with its sign, so outside
+//! the set it bounds the approach speed, σ̇ ≥ −Λ(σ − d), and inside it pushes back out. The
+//! composition's gating applies the task only while the lower tasks would approach faster than
+//! that. The approach slows smoothly and exponentially toward the boundary, which gives a
+//! vehicle with inertia room to brake, and the composed velocity is continuous in the state
+//! (no chattering). See [`BarrierParams`].
+
+use nalgebra::{Matrix2, Vector2};
+
+use crate::task::{Task, TaskContext, TaskJacobian, TaskKind, TaskVector};
+
+/// Below this distance to the centre (default 1e-9, m) the direction r̂ of eq. 39 is undefined
+/// (eq. 40) and [`barrier_normal`] falls back to the opposite of the vehicle's heading.
+pub const CENTRE_EPSILON: f64 = 1e-9;
+
+/// Parameters of a distance barrier (obstacle or separation task).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BarrierParams {
+    /// Safety distance d from the centre (m, default 0.5: the paper's Case 3 value). The valid
+    /// set is |η − P| ≥ d.
+    pub safety_distance: f64,
+    /// Influence band δ outside the safety distance (m, default 1.0): the task is evaluated
+    /// (activation 1) only while σ < d + δ. Beyond, it could only be active for an approach
+    /// faster than Λδ; a simulation keeps δ ≥ v_max/Λ so that the task never drops out while
+    /// it constrains.
+    pub activation_band: f64,
+    /// Gain Λ of eq. 41 (1/s, default 1.0): the allowed approach speed is Λ(σ − d) and a
+    /// vehicle inside d is pushed back at Λ(d − σ).
+    pub gain: f64,
+}
+
+impl Default for BarrierParams {
+    fn default() -> Self {
+        Self {
+            safety_distance: 0.5,
+            activation_band: 1.0,
+            gain: 1.0,
+        }
+    }
+}
+
+/// The activation of a barrier at distance σ: 1 inside the influence band (σ < d + δ), else 0.
+pub fn barrier_activation(sigma: f64, params: &BarrierParams) -> f64 {
+    if sigma < params.safety_distance + params.activation_band.max(0.0) {
+        1.0
+    } else {
+        0.0
+    }
+}
+
+/// The unit normal r̂ = (η − P)/|η − P| of eq. 39, and the distance |η − P|.
+///
+/// At the centre (|η − P| < [`CENTRE_EPSILON`], where eq. 40 fails) r̂ is taken as the opposite
+/// of the vehicle's heading, so a vehicle that reached the centre is pushed back the way it came;
+/// the result is always a finite unit vector.
+pub fn barrier_normal(position: &Vector2<f64>, centre: &Vector2<f64>, heading: f64) -> (Vector2<f64>, f64) {
+    let r = position - centre;
+    let dist = r.norm();
+    if dist.is_finite() && dist >= CENTRE_EPSILON {
+        (r / dist, dist)
+    } else {
+        let h = if heading.is_finite() { heading } else { 0.0 };
+        (Vector2::new(-h.cos(), -h.sin()), if dist.is_finite() { dist } else { 0.0 })
+    }
+}
+
+fn barrier_jacobian(n: &Vector2<f64>) -> TaskJacobian {
+    Matrix2::new(n.x, n.y, 0.0, 0.0)
+}
+
+/// Obstacle avoidance (eq. 37-42): σ₁ = |η − P₀|, J₁ = r̂ᵀ, v₁ = J₁†Λ₁(d − σ₁), N₁ = I − r̂r̂ᵀ.
+/// Set-based: it acts only inside d or when the lower tasks would cross d.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ObstacleTask {
+    /// Obstacle centre P₀ (m).
+    pub centre: Vector2<f64>,
+    /// Safety distance, band and gain.
+    pub params: BarrierParams,
+}
+
+/// Vehicle–vehicle separation: σ = |ηᵢ − ηⱼ| ≥ d_min against one neighbour j, the neighbour
+/// treated as a point obstacle at its current position (each vehicle of the pair carries its
+/// own copy, so the pair separates symmetrically).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SeparationTask {
+    /// The neighbour's position ηⱼ (m).
+    pub neighbour: Vector2<f64>,
+    /// Minimum distance, band and gain.
+    pub params: BarrierParams,
+}
+
+/// Implements [`Task`] for a distance barrier around the point in field `$centre`.
+macro_rules! barrier_task {
+    ($ty:ty, $centre:ident, $name:literal) => {
+        impl Task for $ty {
+            fn name(&self) -> &str {
+                $name
+            }
+            fn dim(&self) -> usize {
+                1
+            }
+            fn value(&self, ctx: &TaskContext) -> TaskVector {
+                Vector2::new(barrier_normal(&ctx.position, &self.$centre, ctx.heading).1, 0.0)
+            }
+            fn jacobian(&self, ctx: &TaskContext) -> TaskJacobian {
+                barrier_jacobian(&barrier_normal(&ctx.position, &self.$centre, ctx.heading).0)
+            }
+            fn desired(&self, _ctx: &TaskContext) -> TaskVector {
+                Vector2::new(self.params.safety_distance, 0.0)
+            }
+            fn gain(&self) -> f64 {
+                self.params.gain
+            }
+            fn kind(&self) -> TaskKind {
+                TaskKind::SetBased
+            }
+            fn activation(&self, ctx: &TaskContext) -> f64 {
+                let (_, dist) = barrier_normal(&ctx.position, &self.$centre, ctx.heading);
+                barrier_activation(dist, &self.params)
+            }
+        }
+    };
+}
+
+barrier_task!(ObstacleTask, centre, "obstacle");
+barrier_task!(SeparationTask, neighbour, "separation");
+
+/// Go to target (eq. 43-47): σ₂ = η, σ₂,d = P_target, J₂ = I, v₂ = Λ₂(P_target − η), N₂ = 0,
+/// with |v₂| saturated at `speed_max`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TargetTask {
+    /// Target P_target (m).
+    pub target: Vector2<f64>,
+    /// Gain Λ₂ (1/s, default 1.0).
+    pub gain: f64,
+    /// Speed bound on v₂ (m/s, default 1.0: the paper's maximum vehicle speed).
+    pub speed_max: f64,
+}
+
+impl TargetTask {
+    /// A target task with the default gain and speed bound.
+    pub fn new(target: Vector2<f64>) -> Self {
+        Self {
+            target,
+            gain: 1.0,
+            speed_max: 1.0,
+        }
+    }
+}
+
+impl Task for TargetTask {
+    fn name(&self) -> &str {
+        "target"
+    }
+    fn value(&self, ctx: &TaskContext) -> TaskVector {
+        ctx.position
+    }
+    fn jacobian(&self, _ctx: &TaskContext) -> TaskJacobian {
+        Matrix2::identity()
+    }
+    fn desired(&self, _ctx: &TaskContext) -> TaskVector {
+        self.target
+    }
+    fn gain(&self) -> f64 {
+        self.gain
+    }
+    fn speed_limit(&self) -> f64 {
+        self.speed_max
+    }
+}
+
+/// Formation as a task (Fig. 7): J = I, σ̇_d = tᵢ, the graph layer's internal feedback
+/// tᵢ = uᵢ + v(t) (eq. 14), Λσ̃ = 0.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FormationTask {
+    /// The formation velocity tᵢ supplied by the graph layer (m/s).
+    pub velocity: Vector2<f64>,
+    /// Speed bound (m/s, default ∞).
+    pub speed_max: f64,
+}
+
+impl FormationTask {
+    /// A formation task with reference velocity `velocity` and no speed bound.
+    pub fn new(velocity: Vector2<f64>) -> Self {
+        Self {
+            velocity,
+            speed_max: f64::INFINITY,
+        }
+    }
+}
+
+impl Task for FormationTask {
+    fn name(&self) -> &str {
+        "formation"
+    }
+    fn value(&self, ctx: &TaskContext) -> TaskVector {
+        ctx.position
+    }
+    fn jacobian(&self, _ctx: &TaskContext) -> TaskJacobian {
+        Matrix2::identity()
+    }
+    fn desired(&self, ctx: &TaskContext) -> TaskVector {
+        ctx.position
+    }
+    fn desired_rate(&self, _ctx: &TaskContext) -> TaskVector {
+        self.velocity
+    }
+    fn speed_limit(&self) -> f64 {
+        self.speed_max
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn eq39_jacobian_hand_value() {
+        // η = (3, 4), P₀ = (0, 0): r̂ = (0.6, 0.8), σ₁ = 5.
+        let t = ObstacleTask {
+            centre: Vector2::zeros(),
+            params: BarrierParams::default(),
+        };
+        let ctx = TaskContext::at(Vector2::new(3.0, 4.0));
+        assert_eq!(t.value(&ctx), Vector2::new(5.0, 0.0));
+        assert_eq!(t.jacobian(&ctx), Matrix2::new(0.6, 0.8, 0.0, 0.0));
+    }
+
+    #[test]
+    fn eq40_at_centre_is_finite() {
+        let t = ObstacleTask {
+            centre: Vector2::new(1.0, 1.0),
+            params: BarrierParams::default(),
+        };
+        let mut ctx = TaskContext::at(Vector2::new(1.0, 1.0));
+        ctx.heading = std::f64::consts::FRAC_PI_2;
+        let e = t.evaluate(&ctx);
+        assert!(e.jacobian.iter().all(|x| x.is_finite()));
+        // Pushed back against the heading (−y) at rate Λ·d = 0.5.
+        assert!((e.jacobian[(0, 0)]).abs() < 1e-15 && (e.jacobian[(0, 1)] + 1.0).abs() < 1e-15);
+        assert_eq!(e.rate, Vector2::new(0.5, 0.0));
+        assert_eq!(e.activation, 1.0);
+    }
+
+    #[test]
+    fn activation_covers_the_influence_band() {
+        let p = BarrierParams {
+            safety_distance: 1.0,
+            activation_band: 0.5,
+            gain: 1.0,
+        };
+        assert_eq!(barrier_activation(0.2, &p), 1.0);
+        assert_eq!(barrier_activation(1.49, &p), 1.0);
+        assert_eq!(barrier_activation(1.5, &p), 0.0);
+        assert_eq!(barrier_activation(9.0, &p), 0.0);
+    }
+
+    #[test]
+    fn set_based_reference_bounds_the_approach() {
+        let t = ObstacleTask {
+            centre: Vector2::zeros(),
+            params: BarrierParams::default(),
+        };
+        // Outside d: the allowed approach speed Λ(σ − d) = 0.2 m/s (a negative reference).
+        let e = t.evaluate(&TaskContext::at(Vector2::new(0.7, 0.0)));
+        assert!((e.rate.x + 0.2).abs() < 1e-15);
+        // Inside d: push out at Λ(d − σ) = 0.5 − 0.2 = 0.3 (eq. 41).
+        let e = t.evaluate(&TaskContext::at(Vector2::new(0.2, 0.0)));
+        assert!((e.rate.x - 0.3).abs() < 1e-15);
+    }
+
+    #[test]
+    fn eq46_target_velocity() {
+        let t = TargetTask {
+            target: Vector2::new(15.0, 0.0),
+            gain: 0.5,
+            speed_max: 10.0,
+        };
+        let e = t.evaluate(&TaskContext::at(Vector2::new(3.0, 4.0)));
+        // v₂ = Λ₂(p_target − η) = 0.5·(12, −4) = (6, −2), J₂ = I.
+        assert_eq!(e.rate, Vector2::new(6.0, -2.0));
+        assert_eq!(e.jacobian, Matrix2::identity());
+        assert_eq!(e.speed_limit, 10.0);
+    }
+}

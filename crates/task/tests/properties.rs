@@ -1,0 +1,222 @@
+//! Property tests of the task layer's algebra: the four Moore–Penrose conditions, the null-space
+//! projector identities, damped-pseudoinverse bounds, strict priority of the exact composition
+//! and totality (finite output for every finite input). Case counts follow `PROPTEST_CASES`
+//! (`cargo xtask proptest` raises it).
+
+use nalgebra::{Matrix2, SMatrix, Vector2};
+use proptest::prelude::*;
+use towfleet_task::pinv::{pseudo_inverse, null_space_projector, Damping, PinvOptions, SmallSvd};
+use towfleet_task::{compose, task_velocity, ComposeOptions, Method, TaskEval, TaskKind};
+
+/// A random R × C matrix B·diag(s)·C of rank ≤ k, with singular-value scales spanning
+/// `decades` orders of magnitude: well-conditioned, ill-conditioned and rank-deficient cases.
+fn matrix<const R: usize, const C: usize>() -> impl Strategy<Value = SMatrix<f64, R, C>> {
+    let n = R.min(C);
+    (
+        proptest::collection::vec(-1.0f64..1.0, R * n),
+        proptest::collection::vec(-1.0f64..1.0, n * C),
+        proptest::collection::vec(0u32..8, n),
+        0usize..=n,
+        -3.0f64..3.0,
+    )
+        .prop_map(move |(b, c, exps, rank, scale)| {
+            let b = nalgebra::DMatrix::from_row_slice(R, n, &b);
+            let c = nalgebra::DMatrix::from_row_slice(n, C, &c);
+            let mut s = nalgebra::DMatrix::zeros(n, n);
+            for i in 0..rank {
+                s[(i, i)] = 10f64.powi(-(exps[i] as i32));
+            }
+            let m = b * s * c * 10f64.powf(scale);
+            SMatrix::<f64, R, C>::from_fn(|i, j| m[(i, j)])
+        })
+}
+
+/// Reference singular values from nalgebra's SVD (descending).
+fn reference_sigma<const R: usize, const C: usize>(a: &SMatrix<f64, R, C>) -> Vec<f64> {
+    let d = nalgebra::DMatrix::from_fn(R, C, |i, j| a[(i, j)]);
+    let mut s: Vec<f64> = d.singular_values().iter().copied().collect();
+    s.sort_by(|x, y| y.total_cmp(x));
+    s
+}
+
+fn check_moore_penrose<const R: usize, const C: usize>(a: SMatrix<f64, R, C>) -> Result<(), TestCaseError> {
+    let opts = PinvOptions::default();
+    let p = pseudo_inverse(&a, &opts);
+    let x = p.matrix;
+    prop_assert!(x.iter().all(|v| v.is_finite()));
+    let sig = reference_sigma(&a);
+    let smax = sig[0];
+    let tau = opts.threshold(smax);
+    // Skip ranks that sit on the threshold (ambiguous in floating point).
+    prop_assume!(sig.iter().all(|&s| s == 0.0 || (s / tau).log10().abs() > 1.0));
+    let kept: Vec<f64> = sig.iter().copied().filter(|&s| s > tau).collect();
+    prop_assert_eq!(p.rank, kept.len(), "rank, σ = {:?}", sig);
+    if kept.is_empty() {
+        prop_assert!(x.amax() == 0.0 || x.amax() < 1e-300);
+        return Ok(());
+    }
+    let kappa = smax / kept[kept.len() - 1];
+    let tol = 1e-13 * kappa * (R.max(C) as f64);
+    let an = a.amax();
+    let xn = x.amax();
+    // Truncation drops singular values ≤ τ, so AXA − A is of that size.
+    prop_assert!((a * x * a - a).amax() <= tau + tol * an, "AXA = A: {} > {} (σ = {:?})", (a * x * a - a).amax(), tau + tol * an, sig);
+    prop_assert!((x * a * x - x).amax() <= tol * xn, "XAX = X: {} (σ = {:?})", (x * a * x - x).amax(), sig);
+    let ax = a * x;
+    let xa = x * a;
+    prop_assert!((ax - ax.transpose()).amax() <= tol, "(AX)ᵀ = AX: σ = {:?}", sig);
+    prop_assert!((xa - xa.transpose()).amax() <= tol, "(XA)ᵀ = XA: σ = {:?}", sig);
+    prop_assert!((p.sigma_max - smax).abs() <= 1e-12 * smax);
+    Ok(())
+}
+
+fn check_projector<const R: usize, const C: usize>(a: SMatrix<f64, R, C>) -> Result<(), TestCaseError> {
+    let opts = PinvOptions::default();
+    let n = null_space_projector(&a, &opts);
+    let an = a.amax();
+    // J N is the part of J along the truncated singular values (each ≤ τ) plus round-off.
+    let tau = opts.threshold(reference_sigma(&a)[0]);
+    prop_assert!((a * n).amax() <= tau + 1e-13 * an * (C as f64), "J N = 0: {}", (a * n).amax());
+    prop_assert!((n * n - n).amax() <= 1e-13, "N² = N");
+    prop_assert!((n - n.transpose()).amax() <= 1e-14, "Nᵀ = N");
+    Ok(())
+}
+
+proptest! {
+    // Matrices with a singular value within a decade of the threshold are skipped (rank is
+    // ambiguous there); at high case counts that needs more than the default reject budget.
+    #![proptest_config(ProptestConfig { max_global_rejects: 1 << 20, ..ProptestConfig::default() })]
+
+    #[test]
+    fn moore_penrose_1x2(a in matrix::<1, 2>()) { check_moore_penrose(a)?; }
+    #[test]
+    fn moore_penrose_2x2(a in matrix::<2, 2>()) { check_moore_penrose(a)?; }
+    #[test]
+    fn moore_penrose_2x3(a in matrix::<2, 3>()) { check_moore_penrose(a)?; }
+    #[test]
+    fn moore_penrose_3x2(a in matrix::<3, 2>()) { check_moore_penrose(a)?; }
+    #[test]
+    fn moore_penrose_4x4(a in matrix::<4, 4>()) { check_moore_penrose(a)?; }
+    #[test]
+    fn moore_penrose_3x6(a in matrix::<3, 6>()) { check_moore_penrose(a)?; }
+
+    #[test]
+    fn projector_identities_2x2(a in matrix::<2, 2>()) { check_projector(a)?; }
+    #[test]
+    fn projector_identities_1x2(a in matrix::<1, 2>()) { check_projector(a)?; }
+    #[test]
+    fn projector_identities_3x4(a in matrix::<3, 4>()) { check_projector(a)?; }
+
+    /// Damped least squares: finite, and every filtered σ/(σ² + λ²) ≤ 1/(2λ).
+    #[test]
+    fn damped_pinv_is_bounded(a in matrix::<2, 3>(), lambda in 1e-6f64..1.0) {
+        let p = pseudo_inverse(&a, &PinvOptions::damped(Damping::Constant { lambda }));
+        prop_assert!(p.matrix.iter().all(|v| v.is_finite()));
+        let s = SmallSvd::new(&p.matrix).sigma_max();
+        prop_assert!(s <= 1.0 / (2.0 * lambda) * (1.0 + 1e-12));
+    }
+
+    /// Variable damping vanishes outside the singular region and equals Moore–Penrose there.
+    #[test]
+    fn variable_damping_off_when_well_conditioned(
+        a in -3.2f64..3.2, b in -3.2f64..3.2, s1 in 0.2f64..5.0, s2 in 0.2f64..5.0,
+    ) {
+        let rot = |t: f64| Matrix2::new(t.cos(), -t.sin(), t.sin(), t.cos());
+        let m = rot(a) * Matrix2::new(s1, 0.0, 0.0, s2) * rot(b);
+        let exact = pseudo_inverse(&m, &PinvOptions::default());
+        let v = pseudo_inverse(&m, &PinvOptions::damped(Damping::Variable { epsilon: 0.1, lambda_max: 0.3 }));
+        prop_assert_eq!(v.damping, 0.0);
+        prop_assert!((v.matrix - exact.matrix).amax() <= 1e-12 * exact.matrix.amax());
+        prop_assert!((exact.matrix * m - Matrix2::identity()).amax() <= 1e-13 * s1.max(s2) / s1.min(s2));
+    }
+
+    /// Totality: any finite entries, huge or tiny, give finite results and never panic.
+    #[test]
+    fn pinv_total_on_finite_input(
+        e in proptest::collection::vec(prop_oneof![Just(0.0), -1e150f64..1e150, -1e-150f64..1e-150], 4),
+        damping in prop_oneof![Just(Damping::None), (0.0f64..2.0).prop_map(|l| Damping::Constant { lambda: l }),
+            (0.0f64..1.0, 0.0f64..1.0).prop_map(|(e, l)| Damping::Variable { epsilon: e, lambda_max: l })],
+    ) {
+        let a = Matrix2::new(e[0], e[1], e[2], e[3]);
+        let p = pseudo_inverse(&a, &PinvOptions::damped(damping));
+        prop_assert!(p.matrix.iter().all(|v| v.is_finite()));
+        prop_assert!(p.sigma_min.is_finite() && p.sigma_max.is_finite() && p.damping.is_finite());
+        let n = null_space_projector(&a, &PinvOptions::default());
+        prop_assert!(n.iter().all(|v| v.is_finite()));
+    }
+}
+
+/// A random equality task: a 1- or 2-row Jacobian (possibly rank-deficient) and a reference.
+fn equality_task() -> impl Strategy<Value = TaskEval> {
+    (matrix::<2, 2>(), any::<bool>(), -2.0f64..2.0, -2.0f64..2.0).prop_map(|(mut j, one_row, r0, r1)| {
+        if one_row {
+            j.row_mut(1).fill(0.0);
+        }
+        let m = j.amax();
+        if m > 0.0 {
+            j /= m;
+        }
+        TaskEval::equality(j, Vector2::new(r0, if one_row { 0.0 } else { r1 }))
+    })
+}
+
+fn velocity(stack: &[TaskEval]) -> Vector2<f64> {
+    let mut s = vec![0.0; stack.len()];
+    compose(stack, &mut s, &ComposeOptions::default()).expect("scratch fits").velocity
+}
+
+proptest! {
+    /// Strict priority of the exact form: adding a lower task, or changing the lowest one, never
+    /// changes what any higher task achieves (Jᵢv).
+    #[test]
+    fn exact_composition_keeps_priority(
+        stack in proptest::collection::vec(equality_task(), 1..5),
+        extra in equality_task(),
+        changed in equality_task(),
+    ) {
+        let v0 = velocity(&stack);
+        let mut longer = stack.clone();
+        longer.push(extra);
+        let v1 = velocity(&longer);
+        let mut other = longer.clone();
+        *other.last_mut().expect("non-empty") = changed;
+        let v2 = velocity(&other);
+        // Tolerance: N₁..ₖ is exact up to round-off ε/σ_min, where σ_min is the smallest kept
+        // singular value of a projected Jacobian JₖN₁..ₖ₋₁ (near an algorithmic singularity the
+        // removed direction is the difference of nearly equal rows), times the size of the
+        // unprojected lower velocities vₖ = Jₖ†·rate.
+        let opts = PinvOptions::default();
+        let mut s = vec![0.0; other.len()];
+        let sigma_min = [&stack[..], &longer[..], &other[..]].iter().map(|st| {
+            compose(st, &mut s, &ComposeOptions::default()).expect("scratch fits").sigma_min
+        }).fold(1.0f64, f64::min);
+        let scale = (1.0 + other.iter().chain(std::iter::once(&extra))
+            .map(|t| task_velocity(t, &opts).norm()).sum::<f64>()) / sigma_min;
+        // Plus truncation: singular values of Jᵢ at or below τᵢ = rtol·σ_max(Jᵢ) count as zero,
+        // so Jᵢ moves by up to τᵢ·|v_lower| along them.
+        let lower = task_velocity(&extra, &opts).norm() + task_velocity(&changed, &opts).norm();
+        for t in &stack {
+            let j = t.jacobian;
+            let tol = 1e-13 * scale + opts.threshold(SmallSvd::new(&j).sigma_max()) * lower;
+            prop_assert!((j * v1 - j * v0).norm() <= tol, "adding a lower task moved a higher one");
+            prop_assert!((j * v2 - j * v1).norm() <= tol, "changing the lowest task moved a higher one");
+        }
+    }
+
+    /// Every method returns a finite velocity for any stack, set-based tasks included.
+    #[test]
+    fn composition_is_total(
+        stack in proptest::collection::vec((equality_task(), any::<bool>(), 0.0f64..1.0), 0..6),
+        method in prop_oneof![Just(Method::Exact), Just(Method::Nested), Just(Method::WeightedSum), Just(Method::Layered)],
+    ) {
+        let evals: Vec<TaskEval> = stack.into_iter().map(|(mut t, set, a)| {
+            if set { t.kind = TaskKind::SetBased; t.jacobian.row_mut(1).fill(0.0); t.rate.y = 0.0; t.rate.x = t.rate.x.abs(); }
+            t.activation = a;
+            t
+        }).collect();
+        let mut s = vec![0.0; evals.len()];
+        let c = compose(&evals, &mut s, &ComposeOptions::with_method(method)).expect("scratch fits");
+        prop_assert!(c.velocity.iter().all(|v| v.is_finite()));
+        prop_assert!(c.rank <= 2);
+    }
+}

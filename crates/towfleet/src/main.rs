@@ -1,0 +1,328 @@
+//! The `towfleet` command line.
+//!
+//! ```text
+//! towfleet run [CONFIG] [--out DIR] [--no-plots]   run a scenario (default: the paper's Case 3)
+//! towfleet check CONFIG                            validate a scenario without running it
+//! towfleet bench --workload {case3,medium,large}   time a built-in workload
+//! ```
+//!
+//! `run` writes `trajectory.csv`, `summary.json` and the plots (SVG and PNG) into DIR (default
+//! `runs/<scenario name>/`), each file atomically, and prints a short summary on stdout. A
+//! progress bar is drawn on stderr for runs longer than a second when stderr is a terminal.
+//!
+//! # Exit codes
+//!
+//! - 0: success;
+//! - 1: internal failure (for example a vehicle's state became non-finite during the run);
+//! - 2: bad input: a configuration that cannot be read, parsed or validated, bad arguments, an
+//!   unknown workload;
+//! - 3: output error: a result file or directory cannot be written.
+//!
+//! Errors are printed on stderr as `error: <message>`, followed by one `caused by:` line per
+//! underlying cause.
+
+use std::error::Error;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand, ValueEnum};
+
+use towfleet::output::{OutputError, create_run_dir, write_data};
+use towfleet::plot::plot_run;
+use towfleet::progress::Progress;
+use towfleet::sim::{self, RunOutput, SimError};
+
+/// The paper's Case 3 scenario, run by `towfleet run` without a CONFIG.
+const DEFAULT_SCENARIO: &str = include_str!("../../../configs/paper/case3.toml");
+/// How error messages name the embedded scenario.
+const DEFAULT_ORIGIN: &str = "<embedded configs/paper/case3.toml>";
+
+const EXIT_CODES_HELP: &str = "\
+Exit codes:
+  0  success
+  1  internal failure (e.g. a vehicle's state became non-finite)
+  2  bad input (configuration cannot be read, parsed or validated; bad arguments; unknown workload)
+  3  output error (a result file or directory cannot be written)";
+
+/// Formation control of a towfish and AUVs with null-space-based obstacle avoidance.
+#[derive(Debug, Parser)]
+#[command(name = "towfleet", version, after_help = EXIT_CODES_HELP)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run a scenario and write trajectory.csv, summary.json and plots.
+    #[command(after_help = EXIT_CODES_HELP)]
+    Run {
+        /// Scenario file (TOML); without it, the paper's Case 3 embedded in the binary.
+        config: Option<PathBuf>,
+        /// Output directory [default: runs/<scenario name>/].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Write only trajectory.csv and summary.json.
+        #[arg(long)]
+        no_plots: bool,
+    },
+    /// Validate a scenario file without running it.
+    #[command(after_help = EXIT_CODES_HELP)]
+    Check {
+        /// Scenario file (TOML).
+        config: PathBuf,
+    },
+    /// Time a built-in workload.
+    #[command(after_help = EXIT_CODES_HELP)]
+    Bench {
+        /// Which workload.
+        #[arg(long, value_enum)]
+        workload: Workload,
+    },
+}
+
+/// The built-in bench workloads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum Workload {
+    /// The paper's Case 3.
+    Case3,
+    /// A medium swarm.
+    Medium,
+    /// A large swarm.
+    Large,
+}
+
+/// Why a command failed, and so which exit code it gets.
+#[derive(Debug)]
+enum Failure {
+    /// Exit 2.
+    BadInput(Box<dyn Error>),
+    /// Exit 3.
+    Output(OutputError),
+    /// Exit 1.
+    Internal(Box<dyn Error>),
+}
+
+impl Failure {
+    fn exit_code(&self) -> u8 {
+        match self {
+            Failure::Internal(_) => 1,
+            Failure::BadInput(_) => 2,
+            Failure::Output(_) => 3,
+        }
+    }
+
+    fn error(&self) -> &(dyn Error + 'static) {
+        match self {
+            Failure::BadInput(e) | Failure::Internal(e) => e.as_ref(),
+            Failure::Output(e) => e,
+        }
+    }
+}
+
+impl From<OutputError> for Failure {
+    fn from(e: OutputError) -> Self {
+        Failure::Output(e)
+    }
+}
+
+/// A run's error: bad input when it is about the scenario, internal otherwise.
+fn sim_failure(e: SimError) -> Failure {
+    match e {
+        SimError::InvalidValue { .. }
+        | SimError::Vehicle { .. }
+        | SimError::Graph(_)
+        | SimError::DuplicateVehicle { .. }
+        | SimError::UnknownVehicle { .. }
+        | SimError::TooManyLeaders { .. }
+        | SimError::StartsInsideObstacle { .. }
+        | SimError::SamePosition { .. }
+        | SimError::FormationSize { .. }
+        | SimError::UnknownWorkload { .. } => Failure::BadInput(Box::new(e)),
+        _ => Failure::Internal(Box::new(e)),
+    }
+}
+
+/// `error: <message>` and one `caused by:` line per cause (skipping a cause whose text the
+/// message above it already contains, as thiserror messages often embed their source).
+fn report(error: &(dyn Error + 'static)) -> String {
+    let mut text = format!("error: {error}");
+    let mut shown = error.to_string();
+    let mut cause = error.source();
+    while let Some(c) = cause {
+        let line = c.to_string();
+        if !shown.contains(&line) {
+            let _ = write!(text, "\n  caused by: {line}");
+        }
+        shown = line;
+        cause = c.source();
+    }
+    text
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run {
+            config,
+            out,
+            no_plots,
+        } => run(config.as_deref(), out, !no_plots),
+        Command::Check { config } => check(&config),
+        Command::Bench { workload } => bench(workload),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(failure) => {
+            eprintln!("{}", report(failure.error()));
+            ExitCode::from(failure.exit_code())
+        }
+    }
+}
+
+fn load(config: Option<&Path>) -> Result<sim::Scenario, Failure> {
+    let loaded = match config {
+        Some(path) => sim::config::load_file(path),
+        None => sim::config::load_str(DEFAULT_SCENARIO, DEFAULT_ORIGIN),
+    };
+    loaded.map_err(|e| Failure::BadInput(Box::new(e)))
+}
+
+/// `runs/<name>/`, with every character of the name other than ASCII letters, digits, `-`, `_`
+/// and `.` replaced by `_` (a name cannot escape `runs/`).
+fn default_out_dir(name: &str) -> PathBuf {
+    let mut safe: String = name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "-_.".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    if safe.is_empty() || safe.chars().all(|c| c == '.') {
+        safe = "unnamed".to_string();
+    }
+    Path::new("runs").join(safe)
+}
+
+fn run(config: Option<&Path>, out: Option<PathBuf>, plots: bool) -> Result<(), Failure> {
+    let scenario = load(config)?;
+    let dir = out.unwrap_or_else(|| default_out_dir(&scenario.name));
+    create_run_dir(&dir)?;
+    let mut progress = Progress::new(0, true);
+    let result = sim::run(&scenario, &mut |step, total, t| {
+        progress.update(step, total, t)
+    });
+    progress.finish();
+    let output = result.map_err(sim_failure)?;
+    let mut written = write_data(&dir, &output)?;
+    if plots {
+        written.extend(plot_run(&dir, &output)?);
+    }
+    print!("{}", human_summary(&output, &dir, written.len()));
+    Ok(())
+}
+
+fn check(config: &Path) -> Result<(), Failure> {
+    let scenario = load(Some(config))?;
+    println!(
+        "{}: ok (scenario '{}', {} vehicles)",
+        config.display(),
+        scenario.name,
+        scenario.vehicles.len()
+    );
+    Ok(())
+}
+
+fn bench(workload: Workload) -> Result<(), Failure> {
+    let _ = workload;
+    Err(Failure::Internal(
+        "bench workloads are not built yet".into(),
+    ))
+}
+
+fn seconds(t: Option<f64>) -> Option<String> {
+    t.map(|t| format!("{t:.2} s"))
+}
+
+/// The few lines `run` prints on stdout.
+fn human_summary(out: &RunOutput, dir: &Path, files: usize) -> String {
+    let s = &out.summary;
+    let target = match (s.reached_target, seconds(s.time_to_target_s)) {
+        (true, Some(t)) => format!("reached at t = {t}"),
+        (true, None) => "reached".to_string(),
+        (false, _) => "not reached".to_string(),
+    };
+    let mut formation = match seconds(s.formation_time_s) {
+        Some(t) => format!("formed at t = {t}"),
+        None => "never formed".to_string(),
+    };
+    if !s.reformed_times_s.is_empty() {
+        let times: Vec<String> = s
+            .reformed_times_s
+            .iter()
+            .map(|t| format!("{t:.2}"))
+            .collect();
+        let _ = write!(formation, ", formed again at t = {} s", times.join(", "));
+    }
+    let margin = match s.min_safety_margin_m {
+        Some(m) if m >= 0.0 => format!("{m:.3} m (safety distance held)"),
+        Some(m) => format!("{m:.3} m (safety distance VIOLATED)"),
+        None => "n/a (no obstacles)".to_string(),
+    };
+    let stalled = if s.stalled.is_empty() {
+        "none".to_string()
+    } else {
+        s.stalled.join(", ")
+    };
+    format!(
+        "scenario       {} (method {})\n\
+         target         {target}\n\
+         formation      {formation}\n\
+         safety margin  {margin}\n\
+         stalled        {stalled}\n\
+         steps          {} ({:.2} s simulated, {:.3} s wall)\n\
+         output         {} ({files} files)\n",
+        s.scenario,
+        s.method,
+        s.steps,
+        s.simulated_time_s,
+        s.wall_time_s,
+        dir.display(),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    #[test]
+    fn cli_is_well_formed() {
+        Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn default_out_dir_stays_under_runs() {
+        assert_eq!(default_out_dir("case3"), Path::new("runs/case3"));
+        assert_eq!(default_out_dir("../etc/x y"), Path::new("runs/.._etc_x_y"));
+        assert_eq!(default_out_dir(".."), Path::new("runs/unnamed"));
+        assert_eq!(default_out_dir(""), Path::new("runs/unnamed"));
+    }
+
+    #[test]
+    fn report_shows_the_cause_chain_once() {
+        let io = std::io::Error::other("disk full");
+        let e = OutputError::Io {
+            path: "runs/x/summary.json".into(),
+            source: io,
+        };
+        assert_eq!(
+            report(&e),
+            "error: cannot write runs/x/summary.json\n  caused by: disk full"
+        );
+    }
+}

@@ -1,0 +1,272 @@
+//! Run output on disk: `trajectory.csv`, `summary.json` and the plots, every file written
+//! atomically (a temporary file in the same directory, flushed and synced, then renamed over the
+//! target), so an interrupted run never leaves a half-written result behind.
+//!
+//! The CSV is long format, one row per recorded time per vehicle, header
+//! `t,vehicle,x,y,psi,u,v,r`; numbers use Rust's shortest round-trip formatting of `f64` (`{}`),
+//! so the same [`RunOutput`] always gives the same bytes and every value reads back exactly.
+
+use std::borrow::Cow;
+use std::fs::{self, File};
+use std::io::{self, BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use towfleet_sim::RunOutput;
+
+/// The CSV header of `trajectory.csv`.
+pub const TRAJECTORY_HEADER: &str = "t,vehicle,x,y,psi,u,v,r";
+
+/// File name of the trajectory inside a run directory.
+pub const TRAJECTORY_FILE: &str = "trajectory.csv";
+
+/// File name of the summary inside a run directory.
+pub const SUMMARY_FILE: &str = "summary.json";
+
+/// Writing a run's output failed. Every variant names the file (or directory) concerned.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum OutputError {
+    /// Creating, writing, syncing or renaming a file or directory failed.
+    #[error("cannot write {}", path.display())]
+    Io {
+        /// The target file or directory.
+        path: PathBuf,
+        /// The underlying error.
+        #[source]
+        source: io::Error,
+    },
+    /// Serializing the summary to JSON failed.
+    #[error("cannot serialize the summary for {}", path.display())]
+    Json {
+        /// The target file.
+        path: PathBuf,
+        /// The underlying error.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// Drawing a plot failed (a backend, font or image-encoding error).
+    #[error("cannot draw the plot {}", path.display())]
+    Plot {
+        /// The target file.
+        path: PathBuf,
+        /// The plotting library's error.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync + 'static>,
+    },
+}
+
+/// The temporary path used while writing `path`: `.<file>.tmp-<pid>` in the same directory,
+/// with `.<ext>` appended when `keep_extension` is given (image encoders pick the format from the
+/// extension).
+pub(crate) fn temp_path(path: &Path, keep_extension: Option<&str>) -> PathBuf {
+    let file = path
+        .file_name()
+        .map_or(Cow::Borrowed("output"), |f| f.to_string_lossy());
+    let mut name = format!(".{file}.tmp-{}", std::process::id());
+    if let Some(ext) = keep_extension {
+        name.push('.');
+        name.push_str(ext);
+    }
+    path.with_file_name(name)
+}
+
+/// Sync `tmp` to disk and rename it over `path`; on any error remove `tmp`.
+pub(crate) fn commit_temp(tmp: &Path, path: &Path) -> Result<(), OutputError> {
+    let result = File::open(tmp)
+        .and_then(|f| f.sync_all())
+        .and_then(|()| fs::rename(tmp, path));
+    if let Err(source) = result {
+        let _ = fs::remove_file(tmp);
+        return Err(OutputError::Io {
+            path: path.to_path_buf(),
+            source,
+        });
+    }
+    sync_parent(path);
+    Ok(())
+}
+
+/// Best effort: make the rename itself durable by syncing the directory (Unix only; a failure
+/// here does not make the written file any less complete, so it is not reported).
+fn sync_parent(path: &Path) {
+    #[cfg(unix)]
+    {
+        let parent = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => Path::new("."),
+        };
+        if let Ok(dir) = File::open(parent) {
+            let _ = dir.sync_all();
+        }
+    }
+    #[cfg(not(unix))]
+    let _ = path;
+}
+
+/// Write `path` atomically: `bytes_writer` writes into a buffered temporary file
+/// `.<file>.tmp-<pid>` in the same directory, which is then flushed, synced and renamed over
+/// `path`. If the closure or any step fails, the temporary file is removed and an existing
+/// `path` is left untouched.
+///
+/// # Example
+///
+/// ```
+/// use std::io::Write;
+/// let dir = std::env::temp_dir().join(format!("towfleet-doc-atomic-{}", std::process::id()));
+/// std::fs::create_dir_all(&dir).unwrap();
+/// let path = dir.join("hello.txt");
+/// towfleet::output::write_atomic(&path, |w| writeln!(w, "hello")).unwrap();
+/// assert_eq!(std::fs::read_to_string(&path).unwrap(), "hello\n");
+/// # std::fs::remove_dir_all(&dir).unwrap();
+/// ```
+pub fn write_atomic(
+    path: &Path,
+    bytes_writer: impl FnOnce(&mut dyn Write) -> io::Result<()>,
+) -> Result<(), OutputError> {
+    let tmp = temp_path(path, None);
+    let result = (|| {
+        let mut w = BufWriter::new(File::create(&tmp)?);
+        bytes_writer(&mut w)?;
+        let file = w.into_inner().map_err(io::IntoInnerError::into_error)?;
+        file.sync_all()?;
+        drop(file);
+        fs::rename(&tmp, path)
+    })();
+    if let Err(source) = result {
+        let _ = fs::remove_file(&tmp);
+        return Err(OutputError::Io {
+            path: path.to_path_buf(),
+            source,
+        });
+    }
+    sync_parent(path);
+    Ok(())
+}
+
+/// A CSV field: quoted (with doubled quotes) only when it contains a comma, quote or line break.
+fn csv_field(s: &str) -> Cow<'_, str> {
+    if s.contains([',', '"', '\n', '\r']) {
+        Cow::Owned(format!("\"{}\"", s.replace('"', "\"\"")))
+    } else {
+        Cow::Borrowed(s)
+    }
+}
+
+/// The name of vehicle `i` in the scene, or `#i` if the scene does not list it.
+pub(crate) fn vehicle_name(out: &RunOutput, i: usize) -> Cow<'_, str> {
+    out.scene.vehicles.get(i).map_or_else(
+        || Cow::Owned(format!("#{i}")),
+        |v| Cow::Borrowed(v.name.as_str()),
+    )
+}
+
+/// Write the trajectory as CSV (header [`TRAJECTORY_HEADER`], one row per recorded time per
+/// vehicle, in time then scenario order) to `w`.
+pub fn write_trajectory_csv(w: &mut dyn Write, out: &RunOutput) -> io::Result<()> {
+    let rec = &out.recording;
+    let names: Vec<String> = (0..rec.vehicles)
+        .map(|i| csv_field(&vehicle_name(out, i)).into_owned())
+        .collect();
+    writeln!(w, "{TRAJECTORY_HEADER}")?;
+    for (k, t) in rec.times.iter().enumerate() {
+        for (s, name) in rec.at(k).iter().zip(&names) {
+            writeln!(
+                w,
+                "{t},{name},{},{},{},{},{},{}",
+                s.x, s.y, s.psi, s.u, s.v, s.r
+            )?;
+        }
+    }
+    Ok(())
+}
+
+/// Write the summary as pretty JSON with a trailing newline to `w`.
+pub fn write_summary_json(w: &mut dyn Write, out: &RunOutput) -> io::Result<()> {
+    serde_json::to_writer_pretty(&mut *w, &out.summary)?;
+    writeln!(w)
+}
+
+/// Create the run directory `dir` (and its parents) if it does not exist. `towfleet run` calls
+/// it before the simulation, so that an unwritable output directory fails before the work.
+pub fn create_run_dir(dir: &Path) -> Result<(), OutputError> {
+    fs::create_dir_all(dir).map_err(|source| OutputError::Io {
+        path: dir.to_path_buf(),
+        source,
+    })
+}
+
+/// Create `dir` if needed and write `trajectory.csv` and `summary.json` into it (atomically),
+/// without plots. Returns the written paths.
+pub fn write_data(dir: &Path, out: &RunOutput) -> Result<Vec<PathBuf>, OutputError> {
+    create_run_dir(dir)?;
+    let csv = dir.join(TRAJECTORY_FILE);
+    write_atomic(&csv, |w| write_trajectory_csv(w, out))?;
+    let json = dir.join(SUMMARY_FILE);
+    // Serialize first so that a serialization failure is reported as such, not as an io error.
+    let mut bytes =
+        serde_json::to_vec_pretty(&out.summary).map_err(|source| OutputError::Json {
+            path: json.clone(),
+            source,
+        })?;
+    bytes.push(b'\n');
+    write_atomic(&json, |w| w.write_all(&bytes))?;
+    Ok(vec![csv, json])
+}
+
+/// Create `dir` if needed and write everything a run produces into it, each file atomically:
+/// `trajectory.csv`, `summary.json` and the plots of [`crate::plot::plot_run`] (SVG and PNG).
+/// Returns the written paths.
+///
+/// # Example
+///
+/// ```
+/// # use towfleet::sim::*;
+/// # let out = RunOutput {
+/// #     scene: SceneInfo { name: "doc".into(), links: vec![], obstacles: vec![], target: None,
+/// #         vehicles: vec![VehicleInfo { name: "A".into(), role: Role::Leader, kind: "kinematic" }] },
+/// #     recording: Recording { vehicles: 1, times: vec![0.0, 0.1],
+/// #         samples: vec![Sample::default(), Sample { x: 0.1, u: 1.0, ..Sample::default() }] },
+/// #     summary: Summary { scenario: "doc".into(), method: "nsb", reached_target: false,
+/// #         time_to_target_s: None, formation_time_s: None, reformed_times_s: vec![],
+/// #         min_safety_margin_m: None, min_vehicle_separation_m: None,
+/// #         final_formation_error_m: 0.0, max_formation_error_after_formed_m: None,
+/// #         max_comm_range_m: None, stalled: vec![], path_length_m: vec![0.1],
+/// #         leader_position_when_formed_m: None, steps: 1, simulated_time_s: 0.1,
+/// #         wall_time_s: 0.0 },
+/// # };
+/// let dir = std::env::temp_dir().join(format!("towfleet-doc-run-{}", std::process::id()));
+/// let written = towfleet::output::write_run(&dir, &out).unwrap();
+/// assert!(written.iter().any(|p| p.ends_with("trajectory.csv")));
+/// assert!(written.iter().any(|p| p.ends_with("paths.png")));
+/// # std::fs::remove_dir_all(&dir).unwrap();
+/// ```
+pub fn write_run(dir: &Path, out: &RunOutput) -> Result<Vec<PathBuf>, OutputError> {
+    let mut written = write_data(dir, out)?;
+    written.extend(crate::plot::plot_run(dir, out)?);
+    Ok(written)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn temp_path_is_hidden_in_the_same_directory() {
+        let pid = std::process::id();
+        assert_eq!(
+            temp_path(Path::new("runs/x/trajectory.csv"), None),
+            PathBuf::from(format!("runs/x/.trajectory.csv.tmp-{pid}"))
+        );
+        assert_eq!(
+            temp_path(Path::new("paths.png"), Some("png")),
+            PathBuf::from(format!(".paths.png.tmp-{pid}.png"))
+        );
+    }
+
+    #[test]
+    fn csv_fields_are_quoted_only_when_needed() {
+        assert_eq!(csv_field("AUV1"), "AUV1");
+        assert_eq!(csv_field("a,b"), "\"a,b\"");
+        assert_eq!(csv_field("say \"hi\""), "\"say \"\"hi\"\"\"");
+    }
+}

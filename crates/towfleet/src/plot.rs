@@ -1,0 +1,744 @@
+//! Plots of a run, each as SVG and PNG, drawn with plotters:
+//!
+//! - `paths`: x–y paths of every vehicle with the obstacles (filled disks of their radius), their
+//!   safety circles (dashed), the target and formation snapshots (the links drawn between the
+//!   vehicles at the first, the last and five evenly spaced recorded times), on equal axes (the
+//!   paper's Fig. 9, 12 and 13c-f);
+//! - `distances`: the length of every formation link over time (Fig. 10, 13a);
+//! - `yaw`: every vehicle's heading ψ in degrees over time (Fig. 13b), the line broken where ψ
+//!   wraps around ±180°.
+//!
+//! Text is drawn with DejaVu Sans, embedded in the binary and registered with plotters' pure-Rust
+//! `ab_glyph` renderer, so plots render on a machine without system fonts or font libraries.
+//!
+//! Large runs stay fast: above [`MANY_VEHICLES`] vehicles (or links) there is no legend and lines
+//! are thin, formation snapshots are skipped above [`SNAPSHOT_VEHICLE_LIMIT`] vehicles, and every
+//! line is decimated to at most [`MAX_POINTS_PER_LINE`] points (fewer when there are many lines,
+//! so that a figure holds at most about [`POINT_BUDGET`] points).
+
+use std::error::Error;
+use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
+use plotters::prelude::*;
+use plotters::style::{FontStyle, register_font};
+
+use crate::output::{OutputError, commit_temp, temp_path, vehicle_name, write_atomic};
+use towfleet_sim::{RunOutput, Sample};
+
+/// Above this many vehicles (or links, for the distance plot) plots have no legend and thin lines.
+pub const MANY_VEHICLES: usize = 20;
+/// Above this many vehicles the path plot draws no formation snapshots.
+pub const SNAPSHOT_VEHICLE_LIMIT: usize = 200;
+/// Largest number of points drawn for one line.
+pub const MAX_POINTS_PER_LINE: usize = 2000;
+/// Approximate largest number of line points in one figure (lines are decimated further when
+/// there are many of them, down to 50 points each).
+pub const POINT_BUDGET: usize = 400_000;
+
+/// The embedded font (DejaVu Sans, Bitstream Vera license: `assets/fonts/LICENSE-DejaVu.txt`).
+static FONT_BYTES: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
+static FONT_ONCE: Once = Once::new();
+const FONT: &str = "sans-serif";
+
+/// Register the embedded font as plotters' `sans-serif` (once per process).
+fn ensure_font() {
+    FONT_ONCE.call_once(|| {
+        // Cannot fail for the bundled font (a unit test checks it); if it ever did, drawing text
+        // would fail with plotters' "font unavailable", reported as `OutputError::Plot`.
+        let _ = register_font(FONT, FontStyle::Normal, FONT_BYTES);
+    });
+}
+
+/// One of the figures of a run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum Figure {
+    /// x–y paths, obstacles, safety circles, target and formation snapshots.
+    Paths,
+    /// Length of each formation link over time.
+    Distances,
+    /// Heading ψ of each vehicle over time.
+    Yaw,
+}
+
+impl Figure {
+    /// Every figure, in the order [`plot_run`] writes them.
+    pub const ALL: [Figure; 3] = [Figure::Paths, Figure::Distances, Figure::Yaw];
+
+    /// The file stem: `paths`, `distances` or `yaw`.
+    pub fn stem(self) -> &'static str {
+        match self {
+            Figure::Paths => "paths",
+            Figure::Distances => "distances",
+            Figure::Yaw => "yaw",
+        }
+    }
+}
+
+/// Create `dir` if needed and write every [`Figure`] into it as `<stem>.svg` and `<stem>.png`,
+/// each file atomically. Returns the written paths.
+pub fn plot_run(dir: &Path, out: &RunOutput) -> Result<Vec<PathBuf>, OutputError> {
+    std::fs::create_dir_all(dir).map_err(|source| OutputError::Io {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    let mut written = Vec::with_capacity(2 * Figure::ALL.len());
+    for figure in Figure::ALL {
+        written.extend(plot_figure(dir, figure, out)?);
+    }
+    Ok(written)
+}
+
+/// Write one figure into the existing directory `dir` as `<stem>.svg` and `<stem>.png`
+/// (atomically). Returns the two paths, SVG first.
+pub fn plot_figure(
+    dir: &Path,
+    figure: Figure,
+    out: &RunOutput,
+) -> Result<[PathBuf; 2], OutputError> {
+    ensure_font();
+    let size = figure_size(figure, out);
+
+    let svg_path = dir.join(format!("{}.svg", figure.stem()));
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+        draw(figure, &root, out).map_err(|e| plot_error(&svg_path, e))?;
+    }
+    write_atomic(&svg_path, |w| w.write_all(svg.as_bytes()))?;
+
+    let png_path = dir.join(format!("{}.png", figure.stem()));
+    // The image encoder picks the format from the extension: keep `.png` on the temporary name.
+    let tmp = temp_path(&png_path, Some("png"));
+    let drawn = {
+        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
+        draw(figure, &root, out)
+    };
+    if let Err(e) = drawn {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(plot_error(&png_path, e));
+    }
+    commit_temp(&tmp, &png_path)?;
+    Ok([svg_path, png_path])
+}
+
+fn plot_error<E: Error + Send + Sync + 'static>(
+    path: &Path,
+    e: DrawingAreaErrorKind<E>,
+) -> OutputError {
+    OutputError::Plot {
+        path: path.to_path_buf(),
+        source: Box::new(e),
+    }
+}
+
+type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+
+fn draw<DB: DrawingBackend>(
+    figure: Figure,
+    root: &DrawingArea<DB, Shift>,
+    out: &RunOutput,
+) -> DrawResult<DB> {
+    root.fill(&WHITE)?;
+    match figure {
+        Figure::Paths => draw_paths(root, out)?,
+        Figure::Distances => draw_distances(root, out)?,
+        Figure::Yaw => draw_yaw(root, out)?,
+    }
+    root.present()
+}
+
+// Layout (pixels).
+const WIDTH: u32 = 1000;
+const MARGIN: i32 = 15;
+const X_LABEL_AREA: i32 = 55;
+const Y_LABEL_AREA: i32 = 75;
+const TITLE_SIZE: i32 = 26;
+/// Height taken by the title drawn by `DrawingArea::titled` (text height plus padding), an
+/// estimate used only to choose the figure's height.
+const TITLE_ALLOWANCE: i32 = 40;
+
+fn figure_size(figure: Figure, out: &RunOutput) -> (u32, u32) {
+    match figure {
+        Figure::Paths => {
+            // Height from the scene's aspect ratio, so that equal axes waste little space.
+            let b = path_bounds(out);
+            let plot_w = f64::from(WIDTH as i32 - 2 * MARGIN - Y_LABEL_AREA);
+            let plot_h = plot_w * (b.y1 - b.y0) / (b.x1 - b.x0);
+            let h = plot_h + f64::from(2 * MARGIN + X_LABEL_AREA + TITLE_ALLOWANCE);
+            (WIDTH, h.clamp(500.0, 1000.0).round() as u32)
+        }
+        Figure::Distances | Figure::Yaw => (WIDTH, 600),
+    }
+}
+
+fn text(size: i32) -> TextStyle<'static> {
+    (FONT, size).into_font().color(&BLACK)
+}
+
+/// A distinct colour for line `i` of `n`: the Tableau 10 palette, or evenly spaced hues beyond.
+fn colour(i: usize, n: usize) -> RGBColor {
+    const TAB10: [(u8, u8, u8); 10] = [
+        (31, 119, 180),
+        (255, 127, 14),
+        (44, 160, 44),
+        (214, 39, 40),
+        (148, 103, 189),
+        (140, 86, 75),
+        (227, 119, 194),
+        (127, 127, 127),
+        (188, 189, 34),
+        (23, 190, 207),
+    ];
+    if n <= TAB10.len() {
+        let (r, g, b) = TAB10[i % TAB10.len()];
+        RGBColor(r, g, b)
+    } else {
+        let (r, g, b) = HSLColor(i as f64 / n as f64, 0.75, 0.42).rgb();
+        RGBColor(r, g, b)
+    }
+}
+
+fn line_width(lines: usize) -> u32 {
+    if lines > MANY_VEHICLES { 1 } else { 2 }
+}
+
+/// At most `max` indices of `0..n`, evenly strided, always including the first and last.
+fn decimated(n: usize, max: usize) -> impl Iterator<Item = usize> {
+    let max = max.max(2);
+    let stride = if n > max {
+        (n - 1).div_ceil(max - 1)
+    } else {
+        1
+    };
+    let last_missing = n > 0 && !(n - 1).is_multiple_of(stride);
+    (0..n).step_by(stride).chain(last_missing.then(|| n - 1))
+}
+
+fn points_per_line(lines: usize) -> usize {
+    (POINT_BUDGET / lines.max(1)).clamp(50, MAX_POINTS_PER_LINE)
+}
+
+/// Split a sequence of points into drawable runs: a non-finite point ends a run, and so does a
+/// step for which `breaks(previous, current)` is true.
+fn segments(
+    points: impl Iterator<Item = (f64, f64)>,
+    breaks: impl Fn((f64, f64), (f64, f64)) -> bool,
+) -> Vec<Vec<(f64, f64)>> {
+    let mut runs: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut current: Vec<(f64, f64)> = Vec::new();
+    for p in points {
+        if !(p.0.is_finite() && p.1.is_finite()) {
+            if !current.is_empty() {
+                runs.push(std::mem::take(&mut current));
+            }
+            continue;
+        }
+        if let Some(&prev) = current.last()
+            && breaks(prev, p)
+        {
+            runs.push(std::mem::take(&mut current));
+        }
+        current.push(p);
+    }
+    if !current.is_empty() {
+        runs.push(current);
+    }
+    runs
+}
+
+fn sample(out: &RunOutput, k: usize, i: usize) -> Option<&Sample> {
+    out.recording.at(k).get(i)
+}
+
+/// An axis-aligned box in data coordinates, never empty.
+#[derive(Clone, Copy, Debug)]
+struct Bounds {
+    x0: f64,
+    x1: f64,
+    y0: f64,
+    y1: f64,
+}
+
+impl Bounds {
+    fn empty() -> Self {
+        Bounds {
+            x0: f64::INFINITY,
+            x1: f64::NEG_INFINITY,
+            y0: f64::INFINITY,
+            y1: f64::NEG_INFINITY,
+        }
+    }
+
+    fn add(&mut self, x: f64, y: f64) {
+        if x.is_finite() && y.is_finite() {
+            self.x0 = self.x0.min(x);
+            self.x1 = self.x1.max(x);
+            self.y0 = self.y0.min(y);
+            self.y1 = self.y1.max(y);
+        }
+    }
+
+    /// Pad by `frac` of the larger side (at least `min_pad`); a box with nothing in it becomes
+    /// `[-1, 1]²`.
+    fn padded(self, frac: f64, min_pad: f64) -> Self {
+        if self.x0 > self.x1 {
+            return Bounds {
+                x0: -1.0,
+                x1: 1.0,
+                y0: -1.0,
+                y1: 1.0,
+            };
+        }
+        let pad = ((self.x1 - self.x0).max(self.y1 - self.y0) * frac).max(min_pad);
+        Bounds {
+            x0: self.x0 - pad,
+            x1: self.x1 + pad,
+            y0: self.y0 - pad,
+            y1: self.y1 + pad,
+        }
+    }
+}
+
+fn path_bounds(out: &RunOutput) -> Bounds {
+    let mut b = Bounds::empty();
+    for s in &out.recording.samples {
+        b.add(s.x, s.y);
+    }
+    for o in &out.scene.obstacles {
+        let r = o.radius.max(o.safety_distance);
+        b.add(o.centre.x - r, o.centre.y - r);
+        b.add(o.centre.x + r, o.centre.y + r);
+    }
+    if let Some(t) = out.scene.target {
+        b.add(t.x, t.y);
+    }
+    b.padded(0.05, 0.5)
+}
+
+/// Grow `b` about its centre so that both axes have the same metres per pixel on a plotting
+/// area of `w × h` pixels.
+fn equal_aspect(b: Bounds, w: i32, h: i32) -> Bounds {
+    let (w, h) = (f64::from(w.max(1)), f64::from(h.max(1)));
+    let scale = ((b.x1 - b.x0) / w).max((b.y1 - b.y0) / h);
+    let (cx, cy) = ((b.x0 + b.x1) / 2.0, (b.y0 + b.y1) / 2.0);
+    let (hw, hh) = (scale * w / 2.0, scale * h / 2.0);
+    Bounds {
+        x0: cx - hw,
+        x1: cx + hw,
+        y0: cy - hh,
+        y1: cy + hh,
+    }
+}
+
+/// A closed polygon approximating the circle of radius `r` about `(cx, cy)`.
+fn circle(cx: f64, cy: f64, r: f64, vertices: usize) -> Vec<(f64, f64)> {
+    (0..=vertices)
+        .map(|j| {
+            let a = 2.0 * PI * j as f64 / vertices as f64;
+            (cx + r * a.cos(), cy + r * a.sin())
+        })
+        .collect()
+}
+
+/// Time indices of the formation snapshots: the first, the last and five evenly spaced between.
+fn snapshot_indices(n: usize) -> Vec<usize> {
+    let mut ks: Vec<usize> = match n {
+        0 => Vec::new(),
+        1 => vec![0],
+        _ => (0..=6)
+            .map(|j| ((n - 1) as f64 * j as f64 / 6.0).round() as usize)
+            .collect(),
+    };
+    ks.dedup();
+    ks
+}
+
+fn draw_paths<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    out: &RunOutput,
+) -> DrawResult<DB> {
+    let scene = &out.scene;
+    let rec = &out.recording;
+    let n = rec.vehicles;
+    let area = root.titled(&scene.name, text(TITLE_SIZE))?;
+    let (w, h) = area.dim_in_pixel();
+    let b = equal_aspect(
+        path_bounds(out),
+        w as i32 - 2 * MARGIN - Y_LABEL_AREA,
+        h as i32 - 2 * MARGIN - X_LABEL_AREA,
+    );
+    let mut chart = ChartBuilder::on(&area)
+        .margin(MARGIN)
+        .x_label_area_size(X_LABEL_AREA)
+        .y_label_area_size(Y_LABEL_AREA)
+        .build_cartesian_2d(b.x0..b.x1, b.y0..b.y1)?;
+    chart
+        .configure_mesh()
+        .x_desc("x (m)")
+        .y_desc("y (m)")
+        .label_style(text(16))
+        .axis_desc_style(text(18))
+        .light_line_style(RGBColor(235, 235, 235))
+        .bold_line_style(RGBColor(210, 210, 210))
+        .draw()?;
+
+    let legend = n <= MANY_VEHICLES;
+    let vertices = if scene.obstacles.len() > 100 { 24 } else { 72 };
+    let obstacle_fill = RGBColor(120, 120, 120).mix(0.6);
+    let safety_line = RGBColor(200, 30, 30);
+    for (j, o) in scene.obstacles.iter().enumerate() {
+        let disk = chart.draw_series(std::iter::once(Polygon::new(
+            circle(o.centre.x, o.centre.y, o.radius, vertices),
+            obstacle_fill.filled(),
+        )))?;
+        if legend && j == 0 {
+            disk.label("obstacle")
+                .legend(move |(x, y)| Circle::new((x + 10, y), 6, obstacle_fill.filled()));
+        }
+        let ring = chart.draw_series(DashedLineSeries::new(
+            circle(o.centre.x, o.centre.y, o.safety_distance, vertices),
+            6,
+            4,
+            safety_line.stroke_width(1),
+        ))?;
+        if legend && j == 0 {
+            ring.label("safety distance").legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], safety_line.stroke_width(1))
+            });
+        }
+    }
+
+    if n <= SNAPSHOT_VEHICLE_LIMIT {
+        let link_style = RGBColor(60, 60, 60).mix(0.7).stroke_width(1);
+        for k in snapshot_indices(rec.len()) {
+            let at = rec.at(k);
+            let finite = |s: &Sample| s.x.is_finite() && s.y.is_finite();
+            chart.draw_series(scene.links.iter().filter_map(|&(a, c)| {
+                let (sa, sc) = (at.get(a)?, at.get(c)?);
+                (finite(sa) && finite(sc))
+                    .then(|| PathElement::new(vec![(sa.x, sa.y), (sc.x, sc.y)], link_style))
+            }))?;
+            chart.draw_series(
+                at.iter()
+                    .enumerate()
+                    .filter(|(_, s)| finite(s))
+                    .map(|(i, s)| {
+                        Circle::new(
+                            (s.x, s.y),
+                            if legend { 4 } else { 2 },
+                            colour(i, n).filled(),
+                        )
+                    }),
+            )?;
+        }
+    }
+
+    let width = line_width(n);
+    let per_line = points_per_line(n);
+    for i in 0..n {
+        let pts =
+            decimated(rec.len(), per_line).filter_map(|k| sample(out, k, i).map(|s| (s.x, s.y)));
+        let colour = colour(i, n);
+        for (j, run) in segments(pts, |_, _| false).into_iter().enumerate() {
+            let series = chart.draw_series(LineSeries::new(run, colour.stroke_width(width)))?;
+            if legend && j == 0 {
+                series.label(vehicle_name(out, i)).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+                });
+            }
+        }
+    }
+
+    if let Some(t) = scene.target {
+        let target = chart.draw_series(std::iter::once(Cross::new(
+            (t.x, t.y),
+            9,
+            BLACK.stroke_width(3),
+        )))?;
+        if legend {
+            target
+                .label("target")
+                .legend(|(x, y)| Cross::new((x + 10, y), 6, BLACK.stroke_width(2)));
+        }
+    }
+
+    if legend {
+        draw_legend(&mut chart)?;
+    }
+    Ok(())
+}
+
+type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+fn draw_legend<'a, DB: DrawingBackend + 'a>(chart: &mut Chart<'a, DB>) -> DrawResult<DB> {
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(160, 160, 160))
+        .label_font(text(15))
+        .draw()
+}
+
+/// The value axis of a time-series figure.
+struct ValueAxis {
+    /// Axis label.
+    desc: &'static str,
+    /// The drawn range, from the bounds of the data (empty bounds when there is no data).
+    range: fn(Bounds) -> (f64, f64),
+    /// Whether a step of more than 180 (a wrapped angle in degrees) breaks the line.
+    wraps: bool,
+}
+
+/// A time-series figure: one line per item, `value(k, item)` at each recorded time.
+fn draw_time_series<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    out: &RunOutput,
+    axis: ValueAxis,
+    items: usize,
+    names: impl Fn(usize) -> String,
+    value: impl Fn(usize, usize) -> Option<f64>,
+) -> DrawResult<DB> {
+    let ValueAxis {
+        desc: y_desc,
+        range: y_range,
+        wraps,
+    } = axis;
+    let breaks = move |(_, a): (f64, f64), (_, b): (f64, f64)| wraps && (a - b).abs() > 180.0;
+    let rec = &out.recording;
+    let area = root.titled(&out.scene.name, text(TITLE_SIZE))?;
+    let mut b = Bounds::empty();
+    for k in 0..rec.len() {
+        for item in 0..items {
+            if let Some(v) = value(k, item) {
+                b.add(rec.times[k], v);
+            }
+        }
+    }
+    let (t0, t1) = match (rec.times.first(), rec.times.last()) {
+        (Some(&a), Some(&z)) if a.is_finite() && z.is_finite() && z > a => (a, z),
+        (Some(&a), _) if a.is_finite() => (a, a + 1.0),
+        _ => (0.0, 1.0),
+    };
+    let (y0, y1) = y_range(b);
+    let mut chart = ChartBuilder::on(&area)
+        .margin(MARGIN)
+        .x_label_area_size(X_LABEL_AREA)
+        .y_label_area_size(Y_LABEL_AREA)
+        .build_cartesian_2d(t0..t1, y0..y1)?;
+    chart
+        .configure_mesh()
+        .x_desc("t (s)")
+        .y_desc(y_desc)
+        .label_style(text(16))
+        .axis_desc_style(text(18))
+        .light_line_style(RGBColor(235, 235, 235))
+        .bold_line_style(RGBColor(210, 210, 210))
+        .draw()?;
+    let legend = items <= MANY_VEHICLES;
+    let width = line_width(items);
+    let per_line = points_per_line(items);
+    for item in 0..items {
+        let pts = decimated(rec.len(), per_line)
+            .filter_map(|k| value(k, item).map(|v| (rec.times[k], v)));
+        let colour = colour(item, items);
+        for (j, run) in segments(pts, breaks).into_iter().enumerate() {
+            let series = chart.draw_series(LineSeries::new(run, colour.stroke_width(width)))?;
+            if legend && j == 0 {
+                series.label(names(item)).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+                });
+            }
+        }
+    }
+    if legend && items > 0 {
+        draw_legend(&mut chart)?;
+    }
+    Ok(())
+}
+
+/// The links of the scene, each unordered pair of vehicles once (the paper's incidence matrix
+/// lists one link in both directions; their distances are the same line).
+fn distinct_links(out: &RunOutput) -> Vec<(usize, usize)> {
+    let mut seen = std::collections::HashSet::new();
+    out.scene
+        .links
+        .iter()
+        .copied()
+        .filter(|&(a, b)| seen.insert((a.min(b), a.max(b))))
+        .collect()
+}
+
+fn draw_distances<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    out: &RunOutput,
+) -> DrawResult<DB> {
+    let links = &distinct_links(out);
+    draw_time_series(
+        root,
+        out,
+        ValueAxis {
+            desc: "distance (m)",
+            range: |b| {
+                if b.y1 >= b.y0 && b.y1 > 0.0 {
+                    (0.0, b.y1 * 1.08)
+                } else {
+                    (0.0, 1.0)
+                }
+            },
+            wraps: false,
+        },
+        links.len(),
+        |l| {
+            let (a, b) = links[l];
+            format!("{}–{}", vehicle_name(out, a), vehicle_name(out, b))
+        },
+        |k, l| {
+            let (a, b) = links[l];
+            let (sa, sb) = (sample(out, k, a)?, sample(out, k, b)?);
+            Some((sa.x - sb.x).hypot(sa.y - sb.y))
+        },
+    )
+}
+
+fn draw_yaw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, out: &RunOutput) -> DrawResult<DB> {
+    draw_time_series(
+        root,
+        out,
+        ValueAxis {
+            desc: "ψ (deg)",
+            range: |b| {
+                if b.y0 <= b.y1 {
+                    let pad = ((b.y1 - b.y0) * 0.05).max(5.0);
+                    ((b.y0 - pad).max(-190.0), (b.y1 + pad).min(190.0))
+                } else {
+                    (-180.0, 180.0)
+                }
+            },
+            // ψ is wrapped to (−180°, 180°]: do not draw the jump across the wrap.
+            wraps: true,
+        },
+        out.recording.vehicles,
+        |i| vehicle_name(out, i).into_owned(),
+        |k, i| sample(out, k, i).map(|s| s.psi.to_degrees()),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn links_in_both_directions_are_plotted_once() {
+        let mut out = RunOutput {
+            scene: towfleet_sim::SceneInfo {
+                name: String::new(),
+                vehicles: Vec::new(),
+                links: vec![(0, 1), (1, 2), (0, 2), (2, 1), (1, 2)],
+                obstacles: Vec::new(),
+                target: None,
+            },
+            recording: towfleet_sim::Recording::default(),
+            summary: summary(),
+        };
+        assert_eq!(distinct_links(&out), vec![(0, 1), (1, 2), (0, 2)]);
+        out.scene.links.clear();
+        assert!(distinct_links(&out).is_empty());
+    }
+
+    fn summary() -> towfleet_sim::Summary {
+        towfleet_sim::Summary {
+            scenario: String::new(),
+            method: "nsb",
+            reached_target: false,
+            time_to_target_s: None,
+            formation_time_s: None,
+            reformed_times_s: Vec::new(),
+            min_safety_margin_m: None,
+            min_vehicle_separation_m: None,
+            final_formation_error_m: 0.0,
+            max_formation_error_after_formed_m: None,
+            max_comm_range_m: None,
+            stalled: Vec::new(),
+            path_length_m: Vec::new(),
+            leader_position_when_formed_m: None,
+            steps: 0,
+            simulated_time_s: 0.0,
+            wall_time_s: 0.0,
+        }
+    }
+
+    #[test]
+    fn bundled_font_is_valid() {
+        assert!(register_font("towfleet-test", FontStyle::Normal, FONT_BYTES).is_ok());
+    }
+
+    #[test]
+    fn decimation_keeps_ends_and_cap() {
+        for n in [0, 1, 2, 3, 1999, 2000, 2001, 4001, 10_000, 123_457] {
+            let ks: Vec<usize> = decimated(n, MAX_POINTS_PER_LINE).collect();
+            assert!(
+                ks.len() <= MAX_POINTS_PER_LINE,
+                "n = {n}: {} points",
+                ks.len()
+            );
+            assert_eq!(ks.len() == n, n <= MAX_POINTS_PER_LINE);
+            if n > 0 {
+                assert_eq!(ks.first(), Some(&0));
+                assert_eq!(ks.last(), Some(&(n - 1)));
+            }
+            assert!(ks.windows(2).all(|w| w[0] < w[1]));
+        }
+        assert_eq!(decimated(5, 2000).collect::<Vec<_>>(), vec![0, 1, 2, 3, 4]);
+    }
+
+    #[test]
+    fn snapshots_are_first_last_and_five_between() {
+        assert_eq!(snapshot_indices(0), Vec::<usize>::new());
+        assert_eq!(snapshot_indices(1), vec![0]);
+        assert_eq!(snapshot_indices(61), vec![0, 10, 20, 30, 40, 50, 60]);
+        assert_eq!(snapshot_indices(3), vec![0, 1, 2]);
+    }
+
+    #[test]
+    fn equal_aspect_gives_equal_scale() {
+        let b = equal_aspect(
+            Bounds {
+                x0: 0.0,
+                x1: 15.0,
+                y0: -2.0,
+                y1: 4.0,
+            },
+            900,
+            400,
+        );
+        let (sx, sy) = ((b.x1 - b.x0) / 900.0, (b.y1 - b.y0) / 400.0);
+        assert!((sx - sy).abs() < 1e-12 * sx);
+        assert!(b.x0 <= 0.0 && b.x1 >= 15.0 && b.y0 <= -2.0 && b.y1 >= 4.0);
+    }
+
+    #[test]
+    fn segments_break_at_non_finite_and_wraps() {
+        let pts = [
+            (0.0, 170.0),
+            (1.0, 179.0),
+            (2.0, -179.0),
+            (3.0, f64::NAN),
+            (4.0, 0.0),
+        ];
+        let runs = segments(pts.into_iter(), |(_, a), (_, b)| (a - b).abs() > 180.0);
+        assert_eq!(
+            runs,
+            vec![
+                vec![(0.0, 170.0), (1.0, 179.0)],
+                vec![(2.0, -179.0)],
+                vec![(4.0, 0.0)]
+            ]
+        );
+    }
+}

@@ -1,0 +1,149 @@
+//! A minimal progress bar on stderr, `[#####.....] 42% t = 12.3 s`, for runs long enough to
+//! need one.
+//!
+//! It draws nothing when disabled, when stderr is not a terminal, or during the first second of
+//! the run (a run that finishes sooner never shows a bar); after that it redraws at most ten
+//! times a second, and [`Progress::finish`] (or dropping it) clears the line.
+
+use std::io::{IsTerminal, Write};
+use std::time::{Duration, Instant};
+
+/// Nothing is drawn before the run has taken this long.
+const DELAY: Duration = Duration::from_secs(1);
+/// Smallest time between two redraws.
+const INTERVAL: Duration = Duration::from_millis(100);
+/// Width of the bar in characters.
+const BAR_WIDTH: usize = 30;
+
+/// A progress bar on stderr, fed by the simulation's progress callback.
+///
+/// # Example
+///
+/// ```
+/// use towfleet::progress::Progress;
+/// let mut progress = Progress::new(1000, true);
+/// let mut callback = |step: u64, total: u64, t: f64| progress.update(step, total, t);
+/// for step in 0..=1000 {
+///     callback(step, 1000, step as f64 * 0.01);
+/// }
+/// progress.finish();
+/// ```
+#[derive(Debug)]
+pub struct Progress {
+    total: u64,
+    enabled: bool,
+    start: Instant,
+    last_draw: Option<Instant>,
+    /// Length of the last line drawn (characters), to clear it.
+    drawn: usize,
+}
+
+impl Progress {
+    /// A progress bar for a run of `total_steps` steps (a later [`Progress::update`] with a
+    /// non-zero total replaces it). It draws only if `enabled` and stderr is a terminal.
+    pub fn new(total_steps: u64, enabled: bool) -> Self {
+        Progress {
+            total: total_steps,
+            enabled: enabled && std::io::stderr().is_terminal(),
+            start: Instant::now(),
+            last_draw: None,
+            drawn: 0,
+        }
+    }
+
+    /// Report that `step` of `total` steps are done at simulated time `t` (s); redraws the bar
+    /// when it is due. Cheap enough to call on every step.
+    pub fn update(&mut self, step: u64, total: u64, t: f64) {
+        if !self.enabled {
+            return;
+        }
+        if total > 0 {
+            self.total = total;
+        }
+        let now = Instant::now();
+        if now.duration_since(self.start) < DELAY {
+            return;
+        }
+        if self
+            .last_draw
+            .is_some_and(|last| now.duration_since(last) < INTERVAL)
+        {
+            return;
+        }
+        self.last_draw = Some(now);
+        let line = render(step, self.total, t);
+        let pad = self.drawn.saturating_sub(line.chars().count());
+        let mut err = std::io::stderr().lock();
+        // A progress bar that cannot be drawn is not worth failing a run for.
+        let _ = write!(err, "\r{line}{:pad$}", "");
+        let _ = err.flush();
+        self.drawn = line.chars().count();
+    }
+
+    /// Clear the bar's line, if anything was drawn. Called by `Drop` too.
+    pub fn finish(&mut self) {
+        if self.drawn > 0 {
+            let mut err = std::io::stderr().lock();
+            let _ = write!(err, "\r{:width$}\r", "", width = self.drawn);
+            let _ = err.flush();
+            self.drawn = 0;
+        }
+    }
+}
+
+impl Drop for Progress {
+    fn drop(&mut self) {
+        self.finish();
+    }
+}
+
+/// The bar's text: `[#####.....] 42% t = 12.3 s` (the percentage is of steps; an unknown total
+/// shows only the time).
+fn render(step: u64, total: u64, t: f64) -> String {
+    if total == 0 {
+        return format!("t = {t:.1} s");
+    }
+    let frac = (step as f64 / total as f64).clamp(0.0, 1.0);
+    let filled = ((frac * BAR_WIDTH as f64).floor() as usize).min(BAR_WIDTH);
+    let percent = (frac * 100.0).floor() as u32;
+    format!(
+        "[{}{}] {percent:>3}% t = {t:.1} s",
+        "#".repeat(filled),
+        ".".repeat(BAR_WIDTH - filled)
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn renders_bar_percent_and_time() {
+        let line = render(42, 100, 12.34);
+        assert_eq!(
+            line,
+            format!("[{}{}]  42% t = 12.3 s", "#".repeat(12), ".".repeat(18))
+        );
+        assert_eq!(
+            render(0, 10, 0.0),
+            format!("[{}]   0% t = 0.0 s", ".".repeat(30))
+        );
+        assert_eq!(
+            render(10, 10, 5.0),
+            format!("[{}] 100% t = 5.0 s", "#".repeat(30))
+        );
+        assert_eq!(
+            render(20, 10, 5.0),
+            format!("[{}] 100% t = 5.0 s", "#".repeat(30))
+        );
+        assert_eq!(render(3, 0, 1.26), "t = 1.3 s");
+    }
+
+    #[test]
+    fn disabled_progress_draws_nothing() {
+        let mut p = Progress::new(10, false);
+        p.update(5, 10, 1.0);
+        assert_eq!(p.drawn, 0);
+        assert!(p.last_draw.is_none());
+    }
+}

@@ -1,0 +1,2 @@
+//! xtask (shell).
+fn main() {}
