@@ -24,6 +24,10 @@ use nalgebra::{Vector2, Vector3};
 use crate::model::{MarineParams, VehicleState, clip};
 use crate::wrap_angle;
 
+/// Sideslip compensation runs only above this surge speed (default 0.3, m/s): below, β =
+/// atan2(v, u) is dominated by the sway of turning on the spot, not by a crab angle.
+pub const SIDESLIP_MIN_SURGE: f64 = 0.3;
+
 /// Gains and thresholds of the [`GuidanceController`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GuidanceParams {
@@ -35,6 +39,15 @@ pub struct GuidanceParams {
     /// propellers (Section 2), so slow reversing is within their means; without it an
     /// underactuated vehicle cannot settle on a point and orbits it.
     pub reverse_below: f64,
+    /// Below this desired speed the vehicle keeps station: it holds its heading and follows
+    /// only the component of v_d along it, u_d = v_d·(cos ψ, sin ψ) (default 0.02, m/s). Near a
+    /// goal the direction of a small v_d swings with every centimetre of error; chasing it
+    /// would spin the vehicle on the spot.
+    pub hover_speed: f64,
+    /// Steer the course (direction of the velocity over ground) rather than the heading onto
+    /// v_d, by subtracting the sideslip angle β = atan2(v, u) from ψ_d while u > [`SIDESLIP_MIN_SURGE`]
+    /// (default true). Without it a turning AUV crabs sideways off its path.
+    pub sideslip_compensation: bool,
     /// Exponent n of the surge reduction u_d = |v_d|·max(0, cos e_ψ)ⁿ (default 3,
     /// dimensionless): the vehicle all but stops to turn when the heading error is large, so it
     /// can settle on a point closer than its turning radius instead of orbiting it.
@@ -64,6 +77,8 @@ impl Default for GuidanceParams {
         Self {
             speed_threshold: 1e-3,
             reverse_below: 0.3,
+            hover_speed: 0.02,
+            sideslip_compensation: true,
             heading_slowdown: 3.0,
             heading_gain: 1.0,
             yaw_rate_gain: 4.0,
@@ -83,6 +98,7 @@ impl GuidanceParams {
         use crate::error::non_negative;
         non_negative("guidance.speed_threshold", self.speed_threshold)?;
         non_negative("guidance.reverse_below", self.reverse_below)?;
+        non_negative("guidance.hover_speed", self.hover_speed)?;
         non_negative("guidance.heading_slowdown", self.heading_slowdown)?;
         non_negative("guidance.heading_gain", self.heading_gain)?;
         non_negative("guidance.yaw_rate_gain", self.yaw_rate_gain)?;
@@ -135,10 +151,24 @@ impl GuidanceController {
     /// `v_desired` is treated as zero.
     pub fn reference(&self, v_desired: Vector2<f64>, s: &VehicleState) -> (f64, f64) {
         let speed = v_desired.norm();
+        let held = wrap_angle(self.held_heading.unwrap_or(s.eta.z));
         if !speed.is_finite() || speed < self.params.speed_threshold {
-            return (0.0, wrap_angle(self.held_heading.unwrap_or(s.eta.z)));
+            return (0.0, held);
         }
-        let psi_d = v_desired.y.atan2(v_desired.x);
+        let heading = Vector2::new(s.eta.z.cos(), s.eta.z.sin());
+        if speed < self.params.hover_speed {
+            // Station keeping: hold the heading, creep along it (forward or back).
+            return (v_desired.dot(&heading), held);
+        }
+        // Course control: steer the velocity over ground, not the bow, onto v_d by removing
+        // the sideslip β = atan2(v, u) (Fossen 2011, §10.3) while moving ahead.
+        let (u, v) = (s.nu.x, s.nu.y);
+        let beta = if self.params.sideslip_compensation && u > SIDESLIP_MIN_SURGE {
+            v.atan2(u)
+        } else {
+            0.0
+        };
+        let psi_d = wrap_angle(v_desired.y.atan2(v_desired.x) - beta);
         let e = wrap_angle(psi_d - s.eta.z);
         let n = self.params.heading_slowdown;
         if e.cos() < 0.0 && speed < self.params.reverse_below {

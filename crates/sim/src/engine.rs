@@ -196,7 +196,7 @@ impl Simulation {
             neighbour_grid,
             neighbour_reach,
             planner: Planner::new(),
-            current: scenario.current.clone(),
+            current: scenario.current,
             phase,
             time: 0.0,
             steps: 0,
@@ -234,12 +234,13 @@ impl Simulation {
         &self.desired
     }
 
-    /// True when the run should stop: duration reached, or target reached with
-    /// `stop_at_target`.
+    /// True when the run should stop: duration reached, or (with `stop_at_target`) the target
+    /// reached and the formation formed again around the leader (or no formation).
     pub fn finished(&self) -> bool {
         let n = &self.scenario.numerics;
+        let formed = self.graph.is_none() || self.metrics.formed();
         self.time >= n.duration - 0.5 * n.dt
-            || (self.scenario.mission.stop_at_target && self.metrics.time_to_target().is_some())
+            || (self.scenario.mission.stop_at_target && self.metrics.time_to_target().is_some() && formed)
     }
 
     fn record_into(&self, rec: &mut Recording) {
@@ -297,10 +298,12 @@ impl Simulation {
         }
     }
 
-    /// In the anchored reading, the leader's distance to its X^f slot (m); else 0.
+    /// While forming in the anchored reading, the leader's distance to its X^f slot (m); else 0.
     fn leader_slot_error(&self) -> f64 {
         match (self.leader, &self.scenario.formation) {
-            (Some(l), Some(f)) if f.anchoring == Anchoring::Anchored => (self.positions[l] - self.slots[l]).norm(),
+            (Some(l), Some(f)) if f.anchoring == Anchoring::Anchored && self.phase == Phase::Forming => {
+                (self.positions[l] - self.slots[l]).norm()
+            }
             _ => 0.0,
         }
     }
@@ -315,9 +318,10 @@ impl Simulation {
         if self.neighbour_reach > 0.0 {
             self.neighbour_grid.rebuild(&self.positions, self.neighbour_reach);
         }
-        // v(t): the leader's velocity over ground once moving (Fig. 6).
+        // v(t): the leader's velocity over ground once moving (Fig. 6); zero again once the
+        // target is reached (the mission is over and the leader holds station).
         let v_mission = match (self.phase, self.leader) {
-            (Phase::Moving, Some(l)) => self.velocities[l],
+            (Phase::Moving, Some(l)) if self.metrics.time_to_target().is_none() => self.velocities[l],
             _ => Vector2::zeros(),
         };
         // 2-3. Stacks and composition.
@@ -341,7 +345,7 @@ impl Simulation {
         self.refresh_positions();
         // 4. Metrics and recording.
         self.observe();
-        if self.steps % self.scenario.numerics.record_every as u64 == 0 || self.finished() {
+        if self.steps.is_multiple_of(self.scenario.numerics.record_every as u64) || self.finished() {
             let mut rec = std::mem::take(&mut self.recording);
             self.record_into(&mut rec);
             self.recording = rec;
@@ -398,7 +402,12 @@ impl Simulation {
         let max_speed = self.vehicles[i].max_speed();
         let anchored = sc.formation.as_ref().is_some_and(|f| f.anchoring == Anchoring::Anchored);
         let is_leader = sc.vehicles[i].role == Role::Leader;
-        let mission = if is_leader {
+        let arrived = self.metrics.time_to_target().is_some();
+        let mission = if is_leader && arrived {
+            // Mission over: the leader stops (a zero velocity reference) rather than trying to
+            // hold a point, which an underactuated vehicle can only orbit (Brockett).
+            FormationTask { velocity: Vector2::zeros(), speed_max: max_speed }.evaluate(&ctx)
+        } else if is_leader {
             match (self.phase, sc.mission.target) {
                 (Phase::Moving, Some(target)) => TargetTask {
                     target,

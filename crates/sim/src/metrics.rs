@@ -9,6 +9,10 @@ use crate::grid::Grid;
 use crate::record::{Role, Summary};
 use crate::scenario::Scenario;
 
+/// A vehicle that moved farther than this (m, default 0.5) since its last progress is not
+/// stalled, even if its goal error did not fall (a follower keeping pace with a moving slot).
+pub const STALL_DISPLACEMENT: f64 = 0.5;
+
 /// Tracks every metric of [`Summary`] as the run goes.
 #[derive(Clone, Debug)]
 pub(crate) struct Metrics {
@@ -27,7 +31,10 @@ pub(crate) struct Metrics {
     prev: Vec<Vector2<f64>>,
     /// Per vehicle: (time, goal error) at the last progress.
     progress_ref: Vec<(f64, f64)>,
+    /// Per vehicle: position at the last progress.
+    progress_pos: Vec<Vector2<f64>>,
     stalled_at: Vec<Option<f64>>,
+    was_moving: bool,
 }
 
 /// What a vehicle's goal error is measured against.
@@ -77,12 +84,19 @@ impl Metrics {
             path: vec![0.0; n],
             prev: scenario.vehicles.iter().map(|v| v.initial.eta.xy()).collect(),
             progress_ref: vec![(0.0, f64::INFINITY); n],
+            progress_pos: scenario.vehicles.iter().map(|v| v.initial.eta.xy()).collect(),
             stalled_at: vec![None; n],
+            was_moving: false,
         }
     }
 
     pub(crate) fn time_to_target(&self) -> Option<f64> {
         self.time_to_target
+    }
+
+    /// True while the formation counts as formed (hysteresis of [`Metrics::observe`]).
+    pub(crate) fn formed(&self) -> bool {
+        self.formed
     }
 
     /// Updates every metric with the state at `time`; returns true when the formation counts
@@ -174,7 +188,11 @@ impl Metrics {
                 self.time_to_target = Some(time);
             }
         }
-        // Path lengths and stalls.
+        // Path lengths and stalls. A phase switch changes the leader's goal: restart the clocks.
+        if moving != self.was_moving {
+            self.was_moving = moving;
+            self.progress_ref.fill((time, f64::INFINITY));
+        }
         let tol = scenario.mission.formed_threshold.max(scenario.mission.target_tolerance);
         let (stall_time, stall_progress) = (scenario.numerics.stall_time, scenario.numerics.stall_progress);
         for i in 0..n {
@@ -182,8 +200,10 @@ impl Metrics {
             self.prev[i] = positions[i];
             let e = goal_error(i, positions, scenario, moving, leader_slot_error, graph, &link_error);
             let (t_ref, e_ref) = self.progress_ref[i];
-            if e <= tol || e < e_ref - stall_progress {
+            let moved = (positions[i] - self.progress_pos[i]).norm() > STALL_DISPLACEMENT;
+            if e <= tol || e < e_ref - stall_progress || moved {
                 self.progress_ref[i] = (time, e);
+                self.progress_pos[i] = positions[i];
             } else if time - t_ref > stall_time && self.stalled_at[i].is_none() && self.time_to_target.is_none() {
                 self.stalled_at[i] = Some(time);
             }

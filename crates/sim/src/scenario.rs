@@ -79,7 +79,7 @@ pub struct Mission {
     pub target_gain: f64,
     /// Distance at which the target counts as reached (m, default 0.1).
     pub target_tolerance: f64,
-    /// Stop the run when the target is reached (default true).
+    /// Stop the run once the target is reached and the formation has formed again (default true).
     pub stop_at_target: bool,
     /// Form the formation first with v(t) = 0, then move (Fig. 6; default true).
     pub form_first: bool,
@@ -135,8 +135,10 @@ pub struct Numerics {
     pub integrator: Integrator,
     /// Record every k-th step (default 1; the initial and final states are always recorded).
     pub record_every: usize,
-    /// A vehicle that reduces its goal error by less than `stall_progress` within
-    /// `stall_time` while away from its goal is reported stalled (s, default 10).
+    /// A vehicle that, within `stall_time`, neither reduces its goal error by `stall_progress`
+    /// nor moves more than 0.5 m, while away from its goal, is reported stalled (s, default
+    /// 10). The goal error is the distance to the target (leader) or the largest error of the
+    /// vehicle's formation links (follower).
     pub stall_time: f64,
     /// See `stall_time` (m, default 0.05).
     pub stall_progress: f64,
