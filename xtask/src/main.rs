@@ -1,2 +1,87 @@
-//! xtask (shell).
-fn main() {}
+//! `cargo xtask`: developer tasks that orchestrate cargo (plain `cargo test` and `cargo bench`
+//! keep working without it).
+//!
+//! - `cargo xtask ci`: everything `.ci/run` runs: fmt check, clippy with warnings denied, the
+//!   tests, doc build with warnings denied, and `tidy`.
+//! - `cargo xtask tidy`: machine-checked architecture invariants (see ARCHITECTURE.md).
+//! - `cargo xtask proptest [CASES]`: the property tests in release mode with many more cases
+//!   (default 20000 per property).
+//! - `cargo xtask bench [--quick]`: the criterion benches and the three workloads, written to
+//!   docs/benchmarks.md.
+
+mod bench;
+mod tidy;
+
+use std::process::Command;
+
+use anyhow::{Context, Result, bail};
+
+fn main() -> Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match args.first().map(String::as_str) {
+        Some("ci") => ci(),
+        Some("tidy") => tidy::run(),
+        Some("proptest") => proptest(args.get(1).map(String::as_str)),
+        Some("bench") => bench::run(args.iter().any(|a| a == "--quick")),
+        _ => {
+            eprintln!("usage: cargo xtask <ci | tidy | proptest [CASES] | bench [--quick]>");
+            bail!("unknown or missing subcommand")
+        }
+    }
+}
+
+/// Runs `cargo` with `args` (and extra environment), failing on a non-zero exit.
+pub(crate) fn cargo(args: &[&str], env: &[(&str, &str)]) -> Result<()> {
+    eprintln!("$ cargo {}", args.join(" "));
+    let status = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
+        .args(args)
+        .envs(env.iter().copied())
+        .status()
+        .with_context(|| format!("running cargo {}", args.join(" ")))?;
+    if !status.success() {
+        bail!("cargo {} failed ({status})", args.join(" "));
+    }
+    Ok(())
+}
+
+fn ci() -> Result<()> {
+    cargo(&["fmt", "--all", "--", "--check"], &[])?;
+    cargo(
+        &[
+            "clippy",
+            "--workspace",
+            "--all-targets",
+            "--",
+            "-D",
+            "warnings",
+        ],
+        &[],
+    )?;
+    cargo(&["test", "--workspace"], &[])?;
+    cargo(
+        &["doc", "--workspace", "--no-deps"],
+        &[("RUSTDOCFLAGS", "-D warnings")],
+    )?;
+    tidy::run()
+}
+
+fn proptest(cases: Option<&str>) -> Result<()> {
+    let cases = cases.unwrap_or("20000");
+    if cases.parse::<u32>().is_err() {
+        bail!("CASES must be a positive integer, got {cases:?}");
+    }
+    // The property suites: the task layer's algebra (null-space orthogonality, Moore–Penrose,
+    // priority), the graph layer's incidence algebra and potentials, the vehicle layer's energy.
+    for (package, test) in [
+        ("towfleet-task", "properties"),
+        ("towfleet-graph", "properties"),
+        ("towfleet-graph", "potentials"),
+        ("towfleet-dynamics", "model"),
+    ] {
+        cargo(
+            &["test", "--release", "-p", package, "--test", test],
+            &[("PROPTEST_CASES", cases)],
+        )?;
+    }
+    Ok(())
+}

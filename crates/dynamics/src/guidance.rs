@@ -172,7 +172,10 @@ impl GuidanceController {
         let e = wrap_angle(psi_d - s.eta.z);
         let n = self.params.heading_slowdown;
         if e.cos() < 0.0 && speed < self.params.reverse_below {
-            return (-speed * (-e.cos()).powf(n), wrap_angle(psi_d + std::f64::consts::PI));
+            return (
+                -speed * (-e.cos()).powf(n),
+                wrap_angle(psi_d + std::f64::consts::PI),
+            );
         }
         (speed * e.cos().max(0.0).powf(n), psi_d)
     }

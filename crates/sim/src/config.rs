@@ -10,17 +10,18 @@ use std::path::Path;
 use nalgebra::{Vector2, Vector3};
 use serde::Deserialize;
 use towfleet_dynamics::{
-    Current, GaussMarkovCurrent, GuidanceParams, Integrator, KinematicParams, MarineParams, Preset, VehicleModel,
-    VehicleState,
+    Current, GaussMarkovCurrent, GuidanceParams, Integrator, KinematicParams, MarineParams, Preset,
+    VehicleModel, VehicleState,
 };
 use towfleet_graph::Graph;
 use towfleet_task::{Method, PassingSide};
 
+use crate::SimError;
 use crate::record::Role;
 use crate::scenario::{
-    Anchoring, Avoidance, FormationKind, FormationSpec, Mission, Numerics, Obstacle, Scenario, VehicleSpec,
+    Anchoring, Avoidance, FormationKind, FormationSpec, Mission, Numerics, Obstacle, Scenario,
+    VehicleSpec,
 };
-use crate::SimError;
 
 /// Why a configuration could not be loaded.
 #[derive(Debug, thiserror::Error)]
@@ -367,7 +368,10 @@ struct RawObstacle {
 struct RawScenario {
     name: String,
     #[serde(default)]
-    #[allow(dead_code, reason = "documentation field, kept so that files may carry it")]
+    #[allow(
+        dead_code,
+        reason = "documentation field, kept so that files may carry it"
+    )]
     description: String,
     #[serde(default)]
     simulation: RawSimulation,
@@ -385,7 +389,10 @@ struct RawScenario {
 /// Loads and validates a scenario file.
 pub fn load_file(path: &Path) -> Result<Scenario, ConfigError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io { file: file.clone(), source })?;
+    let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+        file: file.clone(),
+        source,
+    })?;
     load_str(&text, &file)
 }
 
@@ -393,13 +400,23 @@ pub fn load_file(path: &Path) -> Result<Scenario, ConfigError> {
 pub fn load_str(text: &str, origin: &str) -> Result<Scenario, ConfigError> {
     let raw: RawScenario = toml::from_str(text).map_err(|e| {
         let (line, column) = e.span().map_or((1, 1), |s| line_col(text, s.start));
-        ConfigError::Parse { file: origin.to_string(), line, column, message: e.message().trim().to_string() }
+        ConfigError::Parse {
+            file: origin.to_string(),
+            line,
+            column,
+            message: e.message().trim().to_string(),
+        }
     })?;
     let names: Vec<String> = raw.vehicles.iter().map(|v| v.name.clone()).collect();
     let invalid = |source: SimError| {
         let field = field_of(&source, &names);
         let line = locate(text, &field);
-        ConfigError::Invalid { file: origin.to_string(), line, field, source }
+        ConfigError::Invalid {
+            file: origin.to_string(),
+            line,
+            field,
+            source,
+        }
     };
     let scenario = build(raw).map_err(invalid)?;
     scenario.validate().map_err(invalid)?;
@@ -418,7 +435,9 @@ fn field_of(err: &SimError, names: &[String]) -> String {
     let idx = |name: &str| names.iter().position(|n| n == name);
     let last_idx = |name: &str| names.iter().rposition(|n| n == name);
     match err {
-        SimError::InvalidValue { field, .. } | SimError::UnknownVehicle { field, .. } => field.clone(),
+        SimError::InvalidValue { field, .. } | SimError::UnknownVehicle { field, .. } => {
+            field.clone()
+        }
         SimError::Vehicle { vehicle, source } => {
             let base = idx(vehicle).map_or("vehicles".to_string(), |i| format!("vehicles[{i}]"));
             match source {
@@ -430,12 +449,16 @@ fn field_of(err: &SimError, names: &[String]) -> String {
                 _ => base,
             }
         }
-        SimError::DuplicateVehicle { name } => last_idx(name).map_or("vehicles".into(), |i| format!("vehicles[{i}].name")),
+        SimError::DuplicateVehicle { name } => {
+            last_idx(name).map_or("vehicles".into(), |i| format!("vehicles[{i}].name"))
+        }
         SimError::TooManyLeaders { .. } => "vehicles".into(),
         SimError::StartsInsideObstacle { vehicle, .. } => {
             idx(vehicle).map_or("vehicles".into(), |i| format!("vehicles[{i}].initial"))
         }
-        SimError::SamePosition { second, .. } => idx(second).map_or("vehicles".into(), |i| format!("vehicles[{i}].initial")),
+        SimError::SamePosition { second, .. } => {
+            idx(second).map_or("vehicles".into(), |i| format!("vehicles[{i}].initial"))
+        }
         SimError::FormationSize { .. } => "formation.positions".into(),
         SimError::Graph(_) => "formation".into(),
         _ => String::new(),
@@ -446,7 +469,9 @@ fn field_of(err: &SimError, names: &[String]) -> String {
 /// part of the path that exists; 1 if nothing matches.
 fn locate(text: &str, field: &str) -> usize {
     use toml::de::{DeTable, DeValue};
-    let Ok(doc) = DeTable::parse(text) else { return 1 };
+    let Ok(doc) = DeTable::parse(text) else {
+        return 1;
+    };
     let mut span = 0..0;
     let mut table: Option<&DeTable<'_>> = Some(doc.get_ref());
     let mut value: Option<&DeValue<'_>> = None;
@@ -466,7 +491,9 @@ fn locate(text: &str, field: &str) -> usize {
         value = Some(v.get_ref());
         table = None;
         for idx in indices.split(']').filter(|s| !s.is_empty()) {
-            let Ok(i) = idx.trim_start_matches('[').parse::<usize>() else { break };
+            let Ok(i) = idx.trim_start_matches('[').parse::<usize>() else {
+                break;
+            };
             match value {
                 Some(DeValue::Array(a)) if i < a.len() => {
                     span = a[i].span();
@@ -496,10 +523,10 @@ fn build(raw: RawScenario) -> Result<Scenario, SimError> {
                         reason: "applies to kinematic vehicles; set params.u_max for a marine one",
                     });
                 }
-                let preset: Preset = v
-                    .preset
-                    .parse()
-                    .map_err(|source| SimError::Vehicle { vehicle: v.name.clone(), source })?;
+                let preset: Preset = v.preset.parse().map_err(|source| SimError::Vehicle {
+                    vehicle: v.name.clone(),
+                    source,
+                })?;
                 let mut p = MarineParams::preset(preset);
                 let o = &v.params;
                 let set = |x: &mut f64, o: Option<f64>| {
@@ -521,12 +548,19 @@ fn build(raw: RawScenario) -> Result<Scenario, SimError> {
                 set(&mut p.limits.r_max, o.r_max);
                 set(&mut p.limits.tau_u_max, o.tau_u_max);
                 set(&mut p.limits.tau_r_max, o.tau_r_max);
-                VehicleModel::Marine { params: p, guidance: GuidanceParams::default() }
+                VehicleModel::Marine {
+                    params: p,
+                    guidance: GuidanceParams::default(),
+                }
             }
         };
         vehicles.push(VehicleSpec {
             name: v.name.clone(),
-            role: if v.role == RawRole::Leader { Role::Leader } else { Role::Follower },
+            role: if v.role == RawRole::Leader {
+                Role::Leader
+            } else {
+                Role::Follower
+            },
             model,
             initial: VehicleState {
                 eta: Vector3::new(v.initial[0], v.initial[1], v.initial[2]),
@@ -538,8 +572,15 @@ fn build(raw: RawScenario) -> Result<Scenario, SimError> {
         None => None,
         Some(f) => {
             let n = vehicles.len();
-            let positions: Vec<Vector2<f64>> = f.positions.iter().map(|p| Vector2::new(p[0], p[1])).collect();
-            let given = [f.links.is_some(), f.incidence.is_some(), f.graph.is_some()].iter().filter(|&&b| b).count();
+            let positions: Vec<Vector2<f64>> = f
+                .positions
+                .iter()
+                .map(|p| Vector2::new(p[0], p[1]))
+                .collect();
+            let given = [f.links.is_some(), f.incidence.is_some(), f.graph.is_some()]
+                .iter()
+                .filter(|&&b| b)
+                .count();
             if given != 1 {
                 return Err(SimError::InvalidValue {
                     field: "formation".into(),
@@ -551,9 +592,11 @@ fn build(raw: RawScenario) -> Result<Scenario, SimError> {
                 let mut idx = Vec::with_capacity(links.len());
                 for (k, [a, b]) in links.iter().enumerate() {
                     let find = |name: &str, end: usize| {
-                        names.iter().position(|n| *n == name).ok_or_else(|| SimError::UnknownVehicle {
-                            field: format!("formation.links[{k}][{end}]"),
-                            name: name.to_string(),
+                        names.iter().position(|n| *n == name).ok_or_else(|| {
+                            SimError::UnknownVehicle {
+                                field: format!("formation.links[{k}][{end}]"),
+                                name: name.to_string(),
+                            }
                         })
                     };
                     idx.push((find(a, 0)?, find(b, 1)?));
@@ -613,7 +656,11 @@ fn build(raw: RawScenario) -> Result<Scenario, SimError> {
                 o.radius + m
             }
         };
-        obstacles.push(Obstacle { centre: Vector2::new(o.centre[0], o.centre[1]), radius: o.radius, safety_distance: safety });
+        obstacles.push(Obstacle {
+            centre: Vector2::new(o.centre[0], o.centre[1]),
+            radius: o.radius,
+            safety_distance: safety,
+        });
     }
     let m = raw.mission;
     let a = raw.avoidance;
@@ -643,10 +690,20 @@ fn build(raw: RawScenario) -> Result<Scenario, SimError> {
                     c.seed,
                 )
                 .map_err(|source| match source {
-                    towfleet_dynamics::DynamicsError::InvalidParameter { field, value, reason } => {
-                        SimError::InvalidValue { field: format!("current.{}", field.trim_start_matches("current.")), value, reason }
-                    }
-                    other => SimError::InvalidValue { field: format!("current ({other})"), value: f64::NAN, reason: "invalid" },
+                    towfleet_dynamics::DynamicsError::InvalidParameter {
+                        field,
+                        value,
+                        reason,
+                    } => SimError::InvalidValue {
+                        field: format!("current.{}", field.trim_start_matches("current.")),
+                        value,
+                        reason,
+                    },
+                    other => SimError::InvalidValue {
+                        field: format!("current ({other})"),
+                        value: f64::NAN,
+                        reason: "invalid",
+                    },
                 })?,
             ),
         },

@@ -23,14 +23,15 @@ use nalgebra::Vector2;
 use towfleet_dynamics::{Current, Vehicle};
 use towfleet_graph::{DisplacementPotential, DistancePotential, Graph, Potential};
 use towfleet_task::{
-    compose, BarrierParams, FormationTask, ObstacleTask, SeparationTask, TargetTask, Task, TaskContext, TaskEval,
+    BarrierParams, FormationTask, ObstacleTask, SeparationTask, TargetTask, Task, TaskContext,
+    TaskEval, compose,
 };
 
+use crate::SimError;
 use crate::grid::Grid;
 use crate::metrics::Metrics;
 use crate::record::{ObstacleInfo, Recording, Role, RunOutput, Sample, SceneInfo, VehicleInfo};
 use crate::scenario::{Anchoring, FormationKind, Scenario};
-use crate::SimError;
 
 /// Scenes with at most this many vehicle–obstacle pairs (or vehicle pairs) compute clearance
 /// metrics exactly over all pairs; larger scenes use the grids (default 4096).
@@ -130,9 +131,11 @@ impl Simulation {
         let n = scenario.vehicles.len();
         let mut vehicles = Vec::with_capacity(n);
         for v in &scenario.vehicles {
-            vehicles.push(Vehicle::new(v.model, v.initial).map_err(|source| SimError::Vehicle {
-                vehicle: v.name.clone(),
-                source,
+            vehicles.push(Vehicle::new(v.model, v.initial).map_err(|source| {
+                SimError::Vehicle {
+                    vehicle: v.name.clone(),
+                    source,
+                }
             })?);
         }
         let (graph, potential, slots) = match &scenario.formation {
@@ -142,33 +145,56 @@ impl Simulation {
                     FormationKind::Displacement => FormationPotential::Displacement(
                         DisplacementPotential::from_formation(&shape, &f.graph, f.gain)?,
                     ),
-                    FormationKind::Distance => {
-                        FormationPotential::Distance(DistancePotential::from_formation(&shape, &f.graph, f.gain)?)
-                    }
+                    FormationKind::Distance => FormationPotential::Distance(
+                        DistancePotential::from_formation(&shape, &f.graph, f.gain)?,
+                    ),
                 };
                 (Some(f.graph.clone()), Some(potential), f.positions.clone())
             }
-            None => (None, None, scenario.vehicles.iter().map(|v| v.initial.eta.xy()).collect()),
+            None => (
+                None,
+                None,
+                scenario
+                    .vehicles
+                    .iter()
+                    .map(|v| v.initial.eta.xy())
+                    .collect(),
+            ),
         };
         // The influence band must exceed v_max/Λ: beyond it the barrier could only bind an
         // approach faster than Λδ, so it never drops out while it constrains.
         let v_max = vehicles.iter().map(|v| v.max_speed()).fold(0.0, f64::max);
         let mut barrier = scenario.avoidance.barrier;
-        barrier.activation_band = barrier.activation_band.max(BAND_SPEED_FACTOR * v_max / barrier.gain);
-        let obstacle_centres: Vec<Vector2<f64>> = scenario.obstacles.iter().map(|o| o.centre).collect();
-        let max_safety = scenario.obstacles.iter().map(|o| o.safety_distance).fold(0.0, f64::max);
+        barrier.activation_band = barrier
+            .activation_band
+            .max(BAND_SPEED_FACTOR * v_max / barrier.gain);
+        let obstacle_centres: Vec<Vector2<f64>> =
+            scenario.obstacles.iter().map(|o| o.centre).collect();
+        let max_safety = scenario
+            .obstacles
+            .iter()
+            .map(|o| o.safety_distance)
+            .fold(0.0, f64::max);
         let obstacle_reach = max_safety + barrier.activation_band.max(0.0);
         let mut obstacle_grid = Grid::new();
         obstacle_grid.rebuild(&obstacle_centres, obstacle_reach.max(1e-3));
         let separation = scenario.avoidance.separation;
-        let neighbour_reach = if separation > 0.0 { separation + barrier.activation_band.max(0.0) } else { 0.0 };
+        let neighbour_reach = if separation > 0.0 {
+            separation + barrier.activation_band.max(0.0)
+        } else {
+            0.0
+        };
         let positions: Vec<Vector2<f64>> = vehicles.iter().map(|v| v.position()).collect();
         let mut neighbour_grid = Grid::new();
         if neighbour_reach > 0.0 {
             neighbour_grid.rebuild(&positions, neighbour_reach);
         }
         let leader = scenario.leader();
-        let phase = if scenario.mission.form_first && graph.is_some() { Phase::Forming } else { Phase::Moving };
+        let phase = if scenario.mission.form_first && graph.is_some() {
+            Phase::Forming
+        } else {
+            Phase::Moving
+        };
         let total_steps = (scenario.numerics.duration / scenario.numerics.dt).ceil() as u64;
         let every = scenario.numerics.record_every as u64;
         let records = (total_steps / every + 2) as usize;
@@ -240,7 +266,9 @@ impl Simulation {
         let n = &self.scenario.numerics;
         let formed = self.graph.is_none() || self.metrics.formed();
         self.time >= n.duration - 0.5 * n.dt
-            || (self.scenario.mission.stop_at_target && self.metrics.time_to_target().is_some() && formed)
+            || (self.scenario.mission.stop_at_target
+                && self.metrics.time_to_target().is_some()
+                && formed)
     }
 
     fn record_into(&self, rec: &mut Recording) {
@@ -301,7 +329,9 @@ impl Simulation {
     /// While forming in the anchored reading, the leader's distance to its X^f slot (m); else 0.
     fn leader_slot_error(&self) -> f64 {
         match (self.leader, &self.scenario.formation) {
-            (Some(l), Some(f)) if f.anchoring == Anchoring::Anchored && self.phase == Phase::Forming => {
+            (Some(l), Some(f))
+                if f.anchoring == Anchoring::Anchored && self.phase == Phase::Forming =>
+            {
                 (self.positions[l] - self.slots[l]).norm()
             }
             _ => 0.0,
@@ -316,12 +346,15 @@ impl Simulation {
             g.formation_feedback(p.as_dyn(), &self.positions, &mut self.feedback)?;
         }
         if self.neighbour_reach > 0.0 {
-            self.neighbour_grid.rebuild(&self.positions, self.neighbour_reach);
+            self.neighbour_grid
+                .rebuild(&self.positions, self.neighbour_reach);
         }
         // v(t): the leader's velocity over ground once moving (Fig. 6); zero again once the
         // target is reached (the mission is over and the leader holds station).
         let v_mission = match (self.phase, self.leader) {
-            (Phase::Moving, Some(l)) if self.metrics.time_to_target().is_none() => self.velocities[l],
+            (Phase::Moving, Some(l)) if self.metrics.time_to_target().is_none() => {
+                self.velocities[l]
+            }
             _ => Vector2::zeros(),
         };
         // 2-3. Stacks and composition.
@@ -345,7 +378,11 @@ impl Simulation {
         self.refresh_positions();
         // 4. Metrics and recording.
         self.observe();
-        if self.steps.is_multiple_of(self.scenario.numerics.record_every as u64) || self.finished() {
+        if self
+            .steps
+            .is_multiple_of(self.scenario.numerics.record_every as u64)
+            || self.finished()
+        {
             let mut rec = std::mem::take(&mut self.recording);
             self.record_into(&mut rec);
             self.recording = rec;
@@ -379,8 +416,17 @@ impl Simulation {
         let band = self.barrier;
         for &k in &pl.near {
             let o = &sc.obstacles[k as usize];
-            let params = BarrierParams { safety_distance: o.safety_distance, ..band };
-            pl.evals.push(ObstacleTask { centre: o.centre, params }.evaluate(&ctx));
+            let params = BarrierParams {
+                safety_distance: o.safety_distance,
+                ..band
+            };
+            pl.evals.push(
+                ObstacleTask {
+                    centre: o.centre,
+                    params,
+                }
+                .evaluate(&ctx),
+            );
         }
         // Neighbours near i, index order.
         if self.neighbour_reach > 0.0 {
@@ -393,20 +439,36 @@ impl Simulation {
                 }
             });
             pl.near.sort_unstable();
-            let params = BarrierParams { safety_distance: sc.avoidance.separation, ..band };
+            let params = BarrierParams {
+                safety_distance: sc.avoidance.separation,
+                ..band
+            };
             for &j in &pl.near {
-                pl.evals.push(SeparationTask { neighbour: self.positions[j as usize], params }.evaluate(&ctx));
+                pl.evals.push(
+                    SeparationTask {
+                        neighbour: self.positions[j as usize],
+                        params,
+                    }
+                    .evaluate(&ctx),
+                );
             }
         }
         // The mission task.
         let max_speed = self.vehicles[i].max_speed();
-        let anchored = sc.formation.as_ref().is_some_and(|f| f.anchoring == Anchoring::Anchored);
+        let anchored = sc
+            .formation
+            .as_ref()
+            .is_some_and(|f| f.anchoring == Anchoring::Anchored);
         let is_leader = sc.vehicles[i].role == Role::Leader;
         let arrived = self.metrics.time_to_target().is_some();
         let mission = if is_leader && arrived {
             // Mission over: the leader stops (a zero velocity reference) rather than trying to
             // hold a point, which an underactuated vehicle can only orbit (Brockett).
-            FormationTask { velocity: Vector2::zeros(), speed_max: max_speed }.evaluate(&ctx)
+            FormationTask {
+                velocity: Vector2::zeros(),
+                speed_max: max_speed,
+            }
+            .evaluate(&ctx)
         } else if is_leader {
             match (self.phase, sc.mission.target) {
                 (Phase::Moving, Some(target)) => TargetTask {
@@ -421,13 +483,26 @@ impl Simulation {
                     speed_max: sc.mission.speed.min(max_speed),
                 }
                 .evaluate(&ctx),
-                _ => FormationTask { velocity: self.feedback[i], speed_max: max_speed }.evaluate(&ctx),
+                _ => FormationTask {
+                    velocity: self.feedback[i],
+                    speed_max: max_speed,
+                }
+                .evaluate(&ctx),
             }
         } else if self.graph.is_some() {
-            FormationTask { velocity: self.feedback[i] + v_mission, speed_max: max_speed }.evaluate(&ctx)
+            FormationTask {
+                velocity: self.feedback[i] + v_mission,
+                speed_max: max_speed,
+            }
+            .evaluate(&ctx)
         } else {
             // No formation: a follower holds its start point.
-            TargetTask { target: self.slots[i], gain: sc.mission.target_gain, speed_max: max_speed }.evaluate(&ctx)
+            TargetTask {
+                target: self.slots[i],
+                gain: sc.mission.target_gain,
+                speed_max: max_speed,
+            }
+            .evaluate(&ctx)
         };
         pl.evals.push(mission);
         pl.scratch.resize(pl.evals.len(), 0.0);
@@ -466,23 +541,39 @@ impl Simulation {
                     },
                 })
                 .collect(),
-            links: self.graph.as_ref().map(|g| g.links().collect()).unwrap_or_default(),
+            links: self
+                .graph
+                .as_ref()
+                .map(|g| g.links().collect())
+                .unwrap_or_default(),
             obstacles: sc
                 .obstacles
                 .iter()
-                .map(|o| ObstacleInfo { centre: o.centre, radius: o.radius, safety_distance: o.safety_distance })
+                .map(|o| ObstacleInfo {
+                    centre: o.centre,
+                    radius: o.radius,
+                    safety_distance: o.safety_distance,
+                })
                 .collect(),
             target: sc.mission.target,
         };
         let final_error = self.formation_error();
-        let summary = self.metrics.summary(sc, self.steps, self.time, wall_time_s, final_error);
-        RunOutput { scene, recording: self.recording, summary }
+        let summary = self
+            .metrics
+            .summary(sc, self.steps, self.time, wall_time_s, final_error);
+        RunOutput {
+            scene,
+            recording: self.recording,
+            summary,
+        }
     }
 }
 
 /// Validates and runs `scenario` to the end, calling `progress(step, total_steps, time)` after
 /// every step.
-pub fn run(scenario: &Scenario, progress: &mut dyn FnMut(u64, u64, f64)) -> Result<RunOutput, SimError> {
+pub fn run(
+    scenario: &Scenario,
+    progress: &mut dyn FnMut(u64, u64, f64),
+) -> Result<RunOutput, SimError> {
     Simulation::new(scenario)?.run(progress)
 }
-

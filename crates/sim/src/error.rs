@@ -52,7 +52,9 @@ pub enum SimError {
         names: String,
     },
     /// A vehicle starts inside an obstacle's safety distance.
-    #[error("vehicle '{vehicle}' starts {distance:.3} m from obstacle {obstacle}'s centre, inside its safety distance {safety:.3} m")]
+    #[error(
+        "vehicle '{vehicle}' starts {distance:.3} m from obstacle {obstacle}'s centre, inside its safety distance {safety:.3} m"
+    )]
     StartsInsideObstacle {
         /// Vehicle name.
         vehicle: String,

@@ -99,8 +99,16 @@ impl Grid {
     fn cell_coords(&self, p: &Vector2<f64>) -> (usize, usize) {
         let fx = ((p.x - self.origin.x) / self.cell).floor();
         let fy = ((p.y - self.origin.y) / self.cell).floor();
-        let ix = if fx.is_finite() && fx > 0.0 { (fx as usize).min(self.nx - 1) } else { 0 };
-        let iy = if fy.is_finite() && fy > 0.0 { (fy as usize).min(self.ny - 1) } else { 0 };
+        let ix = if fx.is_finite() && fx > 0.0 {
+            (fx as usize).min(self.nx - 1)
+        } else {
+            0
+        };
+        let iy = if fy.is_finite() && fy > 0.0 {
+            (fy as usize).min(self.ny - 1)
+        } else {
+            0
+        };
         (ix, iy)
     }
 
@@ -147,7 +155,9 @@ mod tests {
             s ^= s << 17;
             (s >> 11) as f64 / (1u64 << 53) as f64
         };
-        let pts: Vec<Vector2<f64>> = (0..500).map(|_| Vector2::new(rnd() * 50.0, rnd() * 20.0)).collect();
+        let pts: Vec<Vector2<f64>> = (0..500)
+            .map(|_| Vector2::new(rnd() * 50.0, rnd() * 20.0))
+            .collect();
         let mut g = Grid::new();
         g.rebuild(&pts, 1.5);
         for q in pts.iter().take(50) {
@@ -158,7 +168,9 @@ mod tests {
                 }
             });
             found.sort_unstable();
-            let brute: Vec<usize> = (0..pts.len()).filter(|&i| (pts[i] - q).norm() <= 1.5).collect();
+            let brute: Vec<usize> = (0..pts.len())
+                .filter(|&i| (pts[i] - q).norm() <= 1.5)
+                .collect();
             assert_eq!(found, brute);
         }
         // A query far away finds nothing.

@@ -17,7 +17,12 @@ mod metrics;
 pub mod record;
 pub mod scenario;
 
-pub use engine::{run, Phase, Simulation, EXACT_METRIC_PAIRS};
+pub use engine::{EXACT_METRIC_PAIRS, Phase, Simulation, run};
 pub use error::SimError;
-pub use record::{ObstacleInfo, Recording, Role, RunOutput, Sample, SceneInfo, Summary, VehicleInfo};
-pub use scenario::{Anchoring, Avoidance, FormationKind, FormationSpec, Mission, Numerics, Obstacle, Scenario, VehicleSpec};
+pub use record::{
+    ObstacleInfo, Recording, Role, RunOutput, Sample, SceneInfo, Summary, VehicleInfo,
+};
+pub use scenario::{
+    Anchoring, Avoidance, FormationKind, FormationSpec, Mission, Numerics, Obstacle, Scenario,
+    VehicleSpec,
+};

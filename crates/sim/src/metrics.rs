@@ -56,7 +56,11 @@ fn goal_error(
     } else if let Some(g) = graph {
         g.neighbors(NodeId(i))
             .map(|(k, j, sign)| {
-                let z = if sign > 0.0 { positions[i] - positions[j.0] } else { positions[j.0] - positions[i] };
+                let z = if sign > 0.0 {
+                    positions[i] - positions[j.0]
+                } else {
+                    positions[j.0] - positions[i]
+                };
                 link_error(k.0, &z)
             })
             .fold(0.0, f64::max)
@@ -82,9 +86,17 @@ impl Metrics {
             time_to_target: None,
             leader_when_formed: None,
             path: vec![0.0; n],
-            prev: scenario.vehicles.iter().map(|v| v.initial.eta.xy()).collect(),
+            prev: scenario
+                .vehicles
+                .iter()
+                .map(|v| v.initial.eta.xy())
+                .collect(),
             progress_ref: vec![(0.0, f64::INFINITY); n],
-            progress_pos: scenario.vehicles.iter().map(|v| v.initial.eta.xy()).collect(),
+            progress_pos: scenario
+                .vehicles
+                .iter()
+                .map(|v| v.initial.eta.xy())
+                .collect(),
             stalled_at: vec![None; n],
             was_moving: false,
         }
@@ -101,7 +113,10 @@ impl Metrics {
 
     /// Updates every metric with the state at `time`; returns true when the formation counts
     /// as formed for the first time (the phase switch of Fig. 6).
-    #[allow(clippy::too_many_arguments, reason = "one call site, the engine's state split by field")]
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "one call site, the engine's state split by field"
+    )]
     pub(crate) fn observe(
         &mut self,
         time: f64,
@@ -121,12 +136,16 @@ impl Metrics {
         for p in positions {
             if self.exact_obstacles {
                 for o in &scenario.obstacles {
-                    self.min_margin = self.min_margin.min((p - o.centre).norm() - o.safety_distance);
+                    self.min_margin = self
+                        .min_margin
+                        .min((p - o.centre).norm() - o.safety_distance);
                 }
             } else {
                 obstacle_grid.for_each_near(p, obstacle_reach, |k| {
                     let o = &scenario.obstacles[k];
-                    self.min_margin = self.min_margin.min((p - o.centre).norm() - o.safety_distance);
+                    self.min_margin = self
+                        .min_margin
+                        .min((p - o.centre).norm() - o.safety_distance);
                 });
             }
         }
@@ -134,7 +153,9 @@ impl Metrics {
         if self.exact_pairs {
             for i in 0..n {
                 for j in i + 1..n {
-                    self.min_separation = self.min_separation.min((positions[i] - positions[j]).norm());
+                    self.min_separation = self
+                        .min_separation
+                        .min((positions[i] - positions[j]).norm());
                 }
             }
         } else if neighbour_reach > 0.0 {
@@ -165,10 +186,12 @@ impl Metrics {
                 self.formed = false;
             }
             if self.formation_time.is_some() {
-                self.max_error_after = Some(self.max_error_after.unwrap_or(0.0).max(formation_error));
+                self.max_error_after =
+                    Some(self.max_error_after.unwrap_or(0.0).max(formation_error));
             }
         }
-        let moving = self.formation_time.is_some() || !scenario.mission.form_first || graph.is_none();
+        let moving =
+            self.formation_time.is_some() || !scenario.mission.form_first || graph.is_none();
         // Communication range and target.
         if let Some(l) = scenario.leader() {
             if self.formation_time.is_some() {
@@ -193,18 +216,35 @@ impl Metrics {
             self.was_moving = moving;
             self.progress_ref.fill((time, f64::INFINITY));
         }
-        let tol = scenario.mission.formed_threshold.max(scenario.mission.target_tolerance);
-        let (stall_time, stall_progress) = (scenario.numerics.stall_time, scenario.numerics.stall_progress);
+        let tol = scenario
+            .mission
+            .formed_threshold
+            .max(scenario.mission.target_tolerance);
+        let (stall_time, stall_progress) = (
+            scenario.numerics.stall_time,
+            scenario.numerics.stall_progress,
+        );
         for i in 0..n {
             self.path[i] += (positions[i] - self.prev[i]).norm();
             self.prev[i] = positions[i];
-            let e = goal_error(i, positions, scenario, moving, leader_slot_error, graph, &link_error);
+            let e = goal_error(
+                i,
+                positions,
+                scenario,
+                moving,
+                leader_slot_error,
+                graph,
+                &link_error,
+            );
             let (t_ref, e_ref) = self.progress_ref[i];
             let moved = (positions[i] - self.progress_pos[i]).norm() > STALL_DISPLACEMENT;
             if e <= tol || e < e_ref - stall_progress || moved {
                 self.progress_ref[i] = (time, e);
                 self.progress_pos[i] = positions[i];
-            } else if time - t_ref > stall_time && self.stalled_at[i].is_none() && self.time_to_target.is_none() {
+            } else if time - t_ref > stall_time
+                && self.stalled_at[i].is_none()
+                && self.time_to_target.is_none()
+            {
                 self.stalled_at[i] = Some(time);
             }
             if e <= tol {
@@ -216,7 +256,14 @@ impl Metrics {
     }
 
     /// The summary at the end of the run.
-    pub(crate) fn summary(&self, scenario: &Scenario, steps: u64, time: f64, wall: f64, final_error: f64) -> Summary {
+    pub(crate) fn summary(
+        &self,
+        scenario: &Scenario,
+        steps: u64,
+        time: f64,
+        wall: f64,
+        final_error: f64,
+    ) -> Summary {
         let band = scenario.avoidance.barrier.activation_band.max(0.0);
         let min_margin = if scenario.obstacles.is_empty() {
             None

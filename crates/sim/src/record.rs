@@ -83,7 +83,9 @@ impl Recording {
     /// The samples of time index `k` (one per vehicle).
     pub fn at(&self, k: usize) -> &[Sample] {
         let start = k * self.vehicles;
-        self.samples.get(start..start + self.vehicles).unwrap_or(&[])
+        self.samples
+            .get(start..start + self.vehicles)
+            .unwrap_or(&[])
     }
 
     /// Number of recorded times.

@@ -6,8 +6,8 @@ use towfleet_dynamics::{Current, Integrator, VehicleModel, VehicleState};
 use towfleet_graph::Graph;
 use towfleet_task::{BarrierParams, ComposeOptions};
 
-use crate::record::Role;
 use crate::SimError;
+use crate::record::Role;
 
 /// One vehicle of a scenario.
 #[derive(Clone, Debug, PartialEq)]
@@ -261,7 +261,9 @@ impl Scenario {
         }
         for (i, v) in self.vehicles.iter().enumerate() {
             if self.vehicles[..i].iter().any(|w| w.name == v.name) {
-                return Err(SimError::DuplicateVehicle { name: v.name.clone() });
+                return Err(SimError::DuplicateVehicle {
+                    name: v.name.clone(),
+                });
             }
             v.model.validate().map_err(|source| SimError::Vehicle {
                 vehicle: v.name.clone(),
@@ -287,7 +289,10 @@ impl Scenario {
             finite(&format!("obstacles[{k}].centre[0]"), o.centre.x)?;
             finite(&format!("obstacles[{k}].centre[1]"), o.centre.y)?;
             non_negative(&format!("obstacles[{k}].radius"), o.radius)?;
-            positive(&format!("obstacles[{k}].safety_distance"), o.safety_distance)?;
+            positive(
+                &format!("obstacles[{k}].safety_distance"),
+                o.safety_distance,
+            )?;
             if o.safety_distance < o.radius {
                 return Err(SimError::InvalidValue {
                     field: format!("obstacles[{k}].safety_distance"),
@@ -309,7 +314,13 @@ impl Scenario {
         }
         // Same-point check: sort by x so the scan is O(N log N) for large swarms.
         let mut order: Vec<usize> = (0..self.vehicles.len()).collect();
-        order.sort_by(|&a, &b| self.vehicles[a].initial.eta.x.total_cmp(&self.vehicles[b].initial.eta.x));
+        order.sort_by(|&a, &b| {
+            self.vehicles[a]
+                .initial
+                .eta
+                .x
+                .total_cmp(&self.vehicles[b].initial.eta.x)
+        });
         for (w, &i) in order.iter().enumerate() {
             let pi = self.vehicles[i].initial.eta.xy();
             for &j in &order[w + 1..] {
@@ -360,7 +371,9 @@ impl Scenario {
             }
         }
         if self.mission.target.is_some() && self.leader().is_none() {
-            out.push("mission.target is set but no vehicle has role 'leader': nobody goes there".into());
+            out.push(
+                "mission.target is set but no vehicle has role 'leader': nobody goes there".into(),
+            );
         }
         out
     }

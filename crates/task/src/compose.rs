@@ -40,7 +40,7 @@
 
 use nalgebra::{Matrix2, Vector2};
 
-use crate::pinv::{PinvOptions, SmallSvd};
+use crate::pinv::{Damping, PinvOptions, SmallSvd};
 use crate::task::{TaskEval, TaskKind};
 
 /// Tangential parts below this fraction of |v| count as exactly zero in the tie-break
@@ -63,7 +63,12 @@ pub enum Method {
 
 impl Method {
     /// All methods, in documentation order.
-    pub const ALL: [Method; 4] = [Method::Exact, Method::Nested, Method::WeightedSum, Method::Layered];
+    pub const ALL: [Method; 4] = [
+        Method::Exact,
+        Method::Nested,
+        Method::WeightedSum,
+        Method::Layered,
+    ];
 
     /// The configuration name: `"nsb"`, `"nsb-nested"`, `"weighted-sum"`, `"layered"`.
     pub fn name(self) -> &'static str {
@@ -159,8 +164,45 @@ pub struct Composition {
 
 /// The velocity of one task, vₖ = Jₖ†·rate, capped at its speed limit.
 pub fn task_velocity(eval: &TaskEval, pinv: &PinvOptions) -> Vector2<f64> {
-    let p = SmallSvd::new(&eval.jacobian).pinv(pinv);
-    cap(p.matrix * eval.rate, eval.speed_limit)
+    let v = if pinv.damping == Damping::None {
+        match shape(&eval.jacobian) {
+            Shape::Identity => eval.rate,
+            Shape::Row(r) => {
+                let s2 = r.norm_squared();
+                let s = s2.sqrt();
+                if s > pinv.threshold(s) && s > 0.0 {
+                    r * (eval.rate.x / s2)
+                } else {
+                    Vector2::zeros()
+                }
+            }
+            Shape::General => SmallSvd::new(&eval.jacobian).pinv(pinv).matrix * eval.rate,
+        }
+    } else {
+        SmallSvd::new(&eval.jacobian).pinv(pinv).matrix * eval.rate
+    };
+    cap(v, eval.speed_limit)
+}
+
+/// The structure of a padded planar Jacobian, for closed-form fast paths.
+#[derive(Clone, Copy, Debug)]
+enum Shape {
+    /// J = I (go-to-target, formation).
+    Identity,
+    /// One row r (obstacle, separation): the second row is zero.
+    Row(Vector2<f64>),
+    /// Anything else: through the SVD.
+    General,
+}
+
+fn shape(j: &Matrix2<f64>) -> Shape {
+    if j[(1, 0)] == 0.0 && j[(1, 1)] == 0.0 {
+        Shape::Row(Vector2::new(j[(0, 0)], j[(0, 1)]))
+    } else if *j == Matrix2::identity() {
+        Shape::Identity
+    } else {
+        Shape::General
+    }
 }
 
 /// A set-based task's velocity in the arbitration methods (weighted sum, layered): the push-out
@@ -188,12 +230,47 @@ fn symmetrize(p: &Matrix2<f64>) -> Matrix2<f64> {
     (p + p.transpose()) * 0.5
 }
 
+/// The null space N₁..ₖ of the stack so far. In the plane, with full activations and no
+/// damping, it is always the whole plane, a line or nothing: those cases are closed-form.
+#[derive(Clone, Copy, Debug)]
+enum Null {
+    /// N = I.
+    Plane,
+    /// N = t tᵀ for the unit vector t.
+    Line(Vector2<f64>),
+    /// N = 0.
+    Nothing,
+    /// Partial activations or damping: N is only known as a matrix.
+    General,
+}
+
+/// Rank and truncation threshold τ = rtol·σ_max(J) of a task's own Jacobian.
+fn own_rank(j: &Matrix2<f64>, opts: &PinvOptions) -> (usize, f64, Option<Vector2<f64>>) {
+    match shape(j) {
+        Shape::Identity => (2, opts.threshold(1.0), None),
+        Shape::Row(r) => {
+            let s = r.norm();
+            let t = opts.threshold(s);
+            (usize::from(s > t && s > 0.0), t, Some(r))
+        }
+        Shape::General => {
+            let svd = SmallSvd::new(j);
+            let t = opts.threshold(svd.sigma_max());
+            (svd.rank(t), t, None)
+        }
+    }
+}
+
 /// Tracks the augmented null-space projector N₁..ₖ down a stack.
 struct Projector {
     /// N₁..ₖ with partial activations (what the composition uses).
     p: Matrix2<f64>,
-    /// N₁..ₖ with every active task taken as fully active (what the rank report uses).
+    /// Structure of `p`.
+    null: Null,
+    /// N₁..ₖ with every active task taken as fully active (what the rank report uses); equal to
+    /// `p` until a partial activation occurs.
     p_full: Matrix2<f64>,
+    partial: bool,
     rank: usize,
     rank_loss: bool,
     sigma_min: f64,
@@ -203,7 +280,9 @@ impl Projector {
     fn new() -> Self {
         Self {
             p: Matrix2::identity(),
+            null: Null::Plane,
             p_full: Matrix2::identity(),
+            partial: false,
             rank: 0,
             rank_loss: false,
             sigma_min: f64::INFINITY,
@@ -212,11 +291,44 @@ impl Projector {
 
     /// Applies a set-based task: the minimal correction v ← v + a (J N)†(ρ − J v), which makes
     /// J v = ρ exactly when a = 1 and J N has full row rank, then removes J's row space from N.
-    fn constrain(&mut self, jacobian: &Matrix2<f64>, rate: &Vector2<f64>, a: f64, v: &mut Vector2<f64>, opts: &PinvOptions) {
-        let own = SmallSvd::new(jacobian);
-        let threshold = opts.threshold(own.sigma_max());
-        let jp = SmallSvd::new(&(jacobian * self.p)).pinv_above(threshold, opts);
-        let correction = jp.matrix * (rate - jacobian * *v) * a;
+    fn constrain(
+        &mut self,
+        jacobian: &Matrix2<f64>,
+        rate: &Vector2<f64>,
+        a: f64,
+        v: &mut Vector2<f64>,
+        opts: &PinvOptions,
+    ) {
+        let residual = rate - jacobian * *v;
+        let correction = match (self.null, shape(jacobian)) {
+            (Null::Nothing, _) => Vector2::zeros(),
+            (Null::Plane, Shape::Row(r)) if opts.damping == Damping::None => {
+                let s2 = r.norm_squared();
+                let s = s2.sqrt();
+                if s > opts.threshold(s) && s > 0.0 {
+                    r * (residual.x / s2)
+                } else {
+                    Vector2::zeros()
+                }
+            }
+            (Null::Line(t), Shape::Row(r)) if opts.damping == Damping::None => {
+                // J N = (r·t) tᵀ: (J N)† = t / (r·t).
+                let s = r.dot(&t);
+                if s.abs() > opts.threshold(r.norm()) {
+                    t * (residual.x / s)
+                } else {
+                    Vector2::zeros()
+                }
+            }
+            _ => {
+                let threshold = own_rank(jacobian, opts).1;
+                SmallSvd::new(&(jacobian * self.p))
+                    .pinv_above(threshold, opts)
+                    .matrix
+                    * residual
+            }
+        };
+        let correction = correction * a;
         if correction.iter().all(|x| x.is_finite()) {
             *v += correction;
         }
@@ -228,15 +340,27 @@ impl Projector {
     /// in the span of the rows above leaves a round-off residue in J·N that must not count as
     /// a new direction.
     fn push(&mut self, jacobian: &Matrix2<f64>, a: f64, opts: &PinvOptions) {
-        let own = SmallSvd::new(jacobian);
-        let threshold = opts.threshold(own.sigma_max());
-        let own_rank = own.rank(threshold);
+        let (own, threshold, row) = own_rank(jacobian, opts);
+        if a == 1.0 && !self.partial && opts.damping == Damping::None {
+            if let Some(added) = self.push_closed_form(jacobian, row, threshold) {
+                if added < own {
+                    self.rank_loss = true;
+                }
+                self.rank += added;
+                self.p_full = self.p;
+                return;
+            }
+        }
+        self.null = Null::General;
+        if a != 1.0 {
+            self.partial = true;
+        }
         let svd = SmallSvd::new(&(jacobian * self.p));
         self.p = symmetrize(&(self.p - svd.row_space_projector_above(threshold) * a));
         // Rank report on the binary stack.
         let full = SmallSvd::new(&(jacobian * self.p_full));
         let r = full.rank(threshold);
-        if r < own_rank {
+        if r < own {
             self.rank_loss = true;
         }
         for &s in &full.sigma {
@@ -246,6 +370,50 @@ impl Projector {
         }
         self.rank += r;
         self.p_full = symmetrize(&(self.p_full - full.row_space_projector_above(threshold)));
+    }
+
+    /// The closed-form update for a fully active task; returns the rank it added, or `None`
+    /// when the general path is needed.
+    fn push_closed_form(
+        &mut self,
+        j: &Matrix2<f64>,
+        row: Option<Vector2<f64>>,
+        threshold: f64,
+    ) -> Option<usize> {
+        match (self.null, row) {
+            (Null::Nothing, _) => Some(0),
+            (Null::Plane, Some(r)) => {
+                let s = r.norm();
+                if s > threshold && s > 0.0 {
+                    let t = Vector2::new(-r.y, r.x) / s;
+                    self.null = Null::Line(t);
+                    self.p = t * t.transpose();
+                    self.sigma_min = self.sigma_min.min(s);
+                    Some(1)
+                } else {
+                    Some(0)
+                }
+            }
+            (Null::Line(t), _) => {
+                // J N = (J t) tᵀ has the single singular value |J t|.
+                let s = (j * t).norm();
+                if s > threshold {
+                    self.null = Null::Nothing;
+                    self.p = Matrix2::zeros();
+                    self.sigma_min = self.sigma_min.min(s);
+                    Some(1)
+                } else {
+                    Some(0)
+                }
+            }
+            (Null::Plane, None) if *j == Matrix2::identity() => {
+                self.null = Null::Nothing;
+                self.p = Matrix2::zeros();
+                self.sigma_min = self.sigma_min.min(1.0);
+                Some(2)
+            }
+            _ => None,
+        }
     }
 }
 
@@ -260,7 +428,10 @@ fn gate(
     // v_free: the equality tasks alone, exact composition.
     let mut proj = Projector::new();
     let mut v_free = Vector2::zeros();
-    for e in evals.iter().filter(|e| e.kind == TaskKind::Equality && e.activation > 0.0) {
+    for e in evals
+        .iter()
+        .filter(|e| e.kind == TaskKind::Equality && e.activation > 0.0)
+    {
         v_free += proj.p * task_velocity(e, &opts.pinv) * e.activation;
         proj.push(&e.jacobian, e.activation, &opts.pinv);
     }
@@ -277,7 +448,11 @@ fn gate(
             continue;
         }
         let approach = e.jacobian * candidate;
-        let rows = if e.jacobian.row(1).iter().all(|&x| x == 0.0) { 1 } else { 2 };
+        let rows = if e.jacobian.row(1).iter().all(|&x| x == 0.0) {
+            1
+        } else {
+            2
+        };
         let inward = (0..rows).any(|r| approach[r] < e.rate[r]);
         if !inward {
             effective[k] = 0.0;
@@ -307,7 +482,13 @@ fn gate(
         }
         // The candidate becomes what the exact composition gives so far: the set-based
         // corrections, plus N₁..ₖ (v_free + Δ).
-        set_proj.constrain(&e.jacobian, &e.rate, e.activation, &mut set_velocity, &opts.pinv);
+        set_proj.constrain(
+            &e.jacobian,
+            &e.rate,
+            e.activation,
+            &mut set_velocity,
+            &opts.pinv,
+        );
         candidate = set_velocity + set_proj.p * (v_free + delta);
     }
     (delta, last, kept, tie)
@@ -498,7 +679,11 @@ mod tests {
         assert!((n1 - Matrix2::new(0.64, -0.48, -0.48, 0.36)).amax() < 1e-15);
         for m in [Method::Exact, Method::Nested] {
             let c = run(&evals, m);
-            assert!((c.velocity - Vector2::new(-0.68, 1.76)).norm() < 1e-14, "{m:?}: {}", c.velocity);
+            assert!(
+                (c.velocity - Vector2::new(-0.68, 1.76)).norm() < 1e-14,
+                "{m:?}: {}",
+                c.velocity
+            );
             assert_eq!(c.constraints_active, 1);
             assert!(!c.tie_break);
         }
@@ -511,10 +696,21 @@ mod tests {
         let ctx = TaskContext::at(Vector2::new(0.3, 0.4));
         let obstacle = ObstacleTask {
             centre: Vector2::zeros(),
-            params: BarrierParams { safety_distance: 1.0, activation_band: 0.0, gain: 2.0 },
+            params: BarrierParams {
+                safety_distance: 1.0,
+                activation_band: 0.0,
+                gain: 2.0,
+            },
         };
-        let target = TargetTask { target: Vector2::new(2.3, 0.4), gain: 1.0, speed_max: 100.0 };
-        let c = run(&[obstacle.evaluate(&ctx), target.evaluate(&ctx)], Method::Exact);
+        let target = TargetTask {
+            target: Vector2::new(2.3, 0.4),
+            gain: 1.0,
+            speed_max: 100.0,
+        };
+        let c = run(
+            &[obstacle.evaluate(&ctx), target.evaluate(&ctx)],
+            Method::Exact,
+        );
         assert_eq!(c.constraints_active, 0);
         assert!((c.velocity - Vector2::new(2.0, 0.0)).norm() < 1e-14);
     }
@@ -528,7 +724,10 @@ mod tests {
         };
         // Target away from the obstacle: the constraint is gated off.
         let target = TargetTask::new(Vector2::new(5.0, 0.0));
-        let c = run(&[obstacle.evaluate(&ctx), target.evaluate(&ctx)], Method::Exact);
+        let c = run(
+            &[obstacle.evaluate(&ctx), target.evaluate(&ctx)],
+            Method::Exact,
+        );
         assert_eq!(c.constraints_active, 0);
         assert!((c.velocity - Vector2::new(1.0, 0.0)).norm() < 1e-15);
     }
@@ -553,11 +752,19 @@ mod tests {
             },
         )
         .expect("scratch fits");
-        assert!(no_tie.velocity.norm() < 1e-15, "pure NSB stalls: {}", no_tie.velocity);
+        assert!(
+            no_tie.velocity.norm() < 1e-15,
+            "pure NSB stalls: {}",
+            no_tie.velocity
+        );
         let c = run(&evals, Method::Exact);
         assert!(c.tie_break);
         // r̂ = (−1, 0), t = (0, −1): counter-clockwise about the centre passes below it.
-        assert!((c.velocity - Vector2::new(0.0, -0.1)).norm() < 1e-15, "{}", c.velocity);
+        assert!(
+            (c.velocity - Vector2::new(0.0, -0.1)).norm() < 1e-15,
+            "{}",
+            c.velocity
+        );
     }
 
     #[test]
@@ -593,7 +800,11 @@ mod tests {
         assert!((ws.velocity - Vector2::new(1.0, -0.9)).norm() < 1e-14);
         // Layered: the obstacle wins, circles at |rest| = √2 with the rest's tangential sign.
         let l = run(&evals, Method::Layered);
-        assert!((l.velocity - Vector2::new(2f64.sqrt(), 0.1)).norm() < 1e-14, "{}", l.velocity);
+        assert!(
+            (l.velocity - Vector2::new(2f64.sqrt(), 0.1)).norm() < 1e-14,
+            "{}",
+            l.velocity
+        );
         let e = run(&evals, Method::Exact);
         assert!((e.velocity - Vector2::new(1.0, 0.1)).norm() < 1e-14);
     }

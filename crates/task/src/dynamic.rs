@@ -8,9 +8,9 @@
 
 use faer::{Col, Mat, MatRef};
 
-use crate::compose::Method;
-use crate::pinv::{pseudo_inverse_dyn, PinvOptions};
 use crate::TaskError;
+use crate::compose::Method;
+use crate::pinv::{PinvOptions, pseudo_inverse_dyn};
 
 /// One dynamic-size task: J (m × n), reference σ̇_d + Λσ̃ (m), activation a ∈ [0, 1].
 #[derive(Clone, Copy, Debug)]
@@ -65,7 +65,11 @@ impl DynComposer {
     /// Composes `tasks` (highest priority first) with [`Method::Exact`] or [`Method::Nested`]
     /// (other methods are computed as the exact form's weighted or layered analogues are not
     /// defined here and fall back to [`Method::Exact`]).
-    pub fn compose(&mut self, tasks: &[DynTask<'_>], method: Method) -> Result<DynComposition, TaskError> {
+    pub fn compose(
+        &mut self,
+        tasks: &[DynTask<'_>],
+        method: Method,
+    ) -> Result<DynComposition, TaskError> {
         let n = self.n;
         for (i, t) in tasks.iter().enumerate() {
             if t.jacobian.ncols() != n || t.jacobian.nrows() != t.rate.len() {
@@ -94,7 +98,8 @@ impl DynComposer {
                 rank_loss = true;
             }
             rank += pj.rank;
-            if method == Method::Exact || method == Method::WeightedSum || method == Method::Layered {
+            if method == Method::Exact || method == Method::WeightedSum || method == Method::Layered
+            {
                 self.velocity += &self.projector * own.last().unwrap_or(&Col::zeros(n));
             }
             let removed = &pj.matrix * &jp * a;
@@ -129,8 +134,16 @@ mod tests {
         let out = c
             .compose(
                 &[
-                    DynTask { jacobian: j1.as_ref(), rate: &r1, activation: 1.0 },
-                    DynTask { jacobian: j2.as_ref(), rate: &r2, activation: 1.0 },
+                    DynTask {
+                        jacobian: j1.as_ref(),
+                        rate: &r1,
+                        activation: 1.0,
+                    },
+                    DynTask {
+                        jacobian: j2.as_ref(),
+                        rate: &r2,
+                        activation: 1.0,
+                    },
                 ],
                 Method::Exact,
             )
@@ -147,7 +160,14 @@ mod tests {
     fn shape_mismatch_is_reported() {
         let j = Mat::<f64>::identity(2, 3);
         let mut c = DynComposer::new(4, PinvOptions::default());
-        let err = c.compose(&[DynTask { jacobian: j.as_ref(), rate: &[0.0, 0.0], activation: 1.0 }], Method::Exact);
+        let err = c.compose(
+            &[DynTask {
+                jacobian: j.as_ref(),
+                rate: &[0.0, 0.0],
+                activation: 1.0,
+            }],
+            Method::Exact,
+        );
         assert!(matches!(err, Err(TaskError::ShapeMismatch { task: 0, .. })));
     }
 }

@@ -32,7 +32,9 @@ pub enum TaskError {
         got: usize,
     },
     /// A dynamic-size task's shapes do not fit the stack.
-    #[error("task {task}: Jacobian is {rows} x {cols} and reference has {rate_len} entries, stack has {dof} degrees of freedom")]
+    #[error(
+        "task {task}: Jacobian is {rows} x {cols} and reference has {rate_len} entries, stack has {dof} degrees of freedom"
+    )]
     ShapeMismatch {
         /// Index of the task in the stack.
         task: usize,

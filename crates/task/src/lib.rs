@@ -49,8 +49,8 @@ pub mod pinv;
 mod task;
 pub mod tasks;
 
-pub use compose::{compose, task_velocity, ComposeOptions, Composition, Method, PassingSide};
+pub use compose::{ComposeOptions, Composition, Method, PassingSide, compose, task_velocity};
 pub use error::TaskError;
-pub use pinv::{null_space_projector, pseudo_inverse, Damping, Pinv, PinvOptions};
+pub use pinv::{Damping, Pinv, PinvOptions, null_space_projector, pseudo_inverse};
 pub use task::{Task, TaskContext, TaskEval, TaskJacobian, TaskKind, TaskVector};
 pub use tasks::{BarrierParams, FormationTask, ObstacleTask, SeparationTask, TargetTask};

@@ -204,8 +204,7 @@ impl<const R: usize, const C: usize> SmallSvd<R, C> {
                         beta += wq * wq;
                         gamma += wp * wq;
                     }
-                    if gamma == 0.0 || gamma.abs() <= JACOBI_ORTHOGONALITY * (alpha * beta).sqrt()
-                    {
+                    if gamma == 0.0 || gamma.abs() <= JACOBI_ORTHOGONALITY * (alpha * beta).sqrt() {
                         continue;
                     }
                     rotated = true;
@@ -377,7 +376,10 @@ pub struct DynPinv {
 
 /// Pseudoinverse of a dynamic-size matrix through faer's SVD, with the same filters as
 /// [`pseudo_inverse`]. Errors on a non-finite input or if the SVD does not converge.
-pub fn pseudo_inverse_dyn(a: faer::MatRef<'_, f64>, opts: &PinvOptions) -> Result<DynPinv, TaskError> {
+pub fn pseudo_inverse_dyn(
+    a: faer::MatRef<'_, f64>,
+    opts: &PinvOptions,
+) -> Result<DynPinv, TaskError> {
     let (m, n) = (a.nrows(), a.ncols());
     for j in 0..n {
         for i in 0..m {
@@ -441,7 +443,11 @@ mod tests {
     use super::*;
     use nalgebra::{Matrix2, Matrix2x3, Matrix3};
 
-    fn close<const R: usize, const C: usize>(a: &SMatrix<f64, R, C>, b: &SMatrix<f64, R, C>, tol: f64) {
+    fn close<const R: usize, const C: usize>(
+        a: &SMatrix<f64, R, C>,
+        b: &SMatrix<f64, R, C>,
+        tol: f64,
+    ) {
         assert!((a - b).amax() <= tol, "{a} != {b}");
     }
 

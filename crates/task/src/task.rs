@@ -186,7 +186,11 @@ pub trait Task {
         TaskEval {
             jacobian,
             rate,
-            activation: if activation.is_finite() { activation.clamp(0.0, 1.0) } else { 0.0 },
+            activation: if activation.is_finite() {
+                activation.clamp(0.0, 1.0)
+            } else {
+                0.0
+            },
             kind: self.kind(),
             speed_limit: self.speed_limit(),
             weight: self.weight(),

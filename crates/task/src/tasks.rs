@@ -57,14 +57,21 @@ pub fn barrier_activation(sigma: f64, params: &BarrierParams) -> f64 {
 /// At the centre (|η − P| < [`CENTRE_EPSILON`], where eq. 40 fails) r̂ is taken as the opposite
 /// of the vehicle's heading, so a vehicle that reached the centre is pushed back the way it came;
 /// the result is always a finite unit vector.
-pub fn barrier_normal(position: &Vector2<f64>, centre: &Vector2<f64>, heading: f64) -> (Vector2<f64>, f64) {
+pub fn barrier_normal(
+    position: &Vector2<f64>,
+    centre: &Vector2<f64>,
+    heading: f64,
+) -> (Vector2<f64>, f64) {
     let r = position - centre;
     let dist = r.norm();
     if dist.is_finite() && dist >= CENTRE_EPSILON {
         (r / dist, dist)
     } else {
         let h = if heading.is_finite() { heading } else { 0.0 };
-        (Vector2::new(-h.cos(), -h.sin()), if dist.is_finite() { dist } else { 0.0 })
+        (
+            Vector2::new(-h.cos(), -h.sin()),
+            if dist.is_finite() { dist } else { 0.0 },
+        )
     }
 }
 
@@ -104,7 +111,10 @@ macro_rules! barrier_task {
                 1
             }
             fn value(&self, ctx: &TaskContext) -> TaskVector {
-                Vector2::new(barrier_normal(&ctx.position, &self.$centre, ctx.heading).1, 0.0)
+                Vector2::new(
+                    barrier_normal(&ctx.position, &self.$centre, ctx.heading).1,
+                    0.0,
+                )
             }
             fn jacobian(&self, ctx: &TaskContext) -> TaskJacobian {
                 barrier_jacobian(&barrier_normal(&ctx.position, &self.$centre, ctx.heading).0)

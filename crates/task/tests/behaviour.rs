@@ -4,8 +4,8 @@
 
 use nalgebra::Vector2;
 use towfleet_task::{
-    compose, BarrierParams, ComposeOptions, Composition, ObstacleTask, SeparationTask, TargetTask, Task, TaskContext,
-    TaskEval,
+    BarrierParams, ComposeOptions, Composition, ObstacleTask, SeparationTask, TargetTask, Task,
+    TaskContext, TaskEval, compose,
 };
 
 /// Time step of the closed-loop checks (s).
@@ -20,11 +20,22 @@ struct Run {
 
 /// Integrates ṗ = v_d for `steps` steps through obstacles `obstacles` toward `target`,
 /// with static neighbours `neighbours` kept at `BarrierParams::default()` distance.
-fn simulate(start: Vector2<f64>, target: Vector2<f64>, obstacles: &[Vector2<f64>], neighbours: &[Vector2<f64>], steps: usize) -> Run {
+fn simulate(
+    start: Vector2<f64>,
+    target: Vector2<f64>,
+    obstacles: &[Vector2<f64>],
+    neighbours: &[Vector2<f64>],
+    steps: usize,
+) -> Run {
     let params = BarrierParams::default();
     let mut p = start;
     let mut prev: Option<(Composition, Vector2<f64>)> = None;
-    let mut run = Run { min_clearance: f64::INFINITY, toggles: 0, max_velocity_jump: 0.0, final_position: p };
+    let mut run = Run {
+        min_clearance: f64::INFINITY,
+        toggles: 0,
+        max_velocity_jump: 0.0,
+        final_position: p,
+    };
     let mut evals: Vec<TaskEval> = Vec::with_capacity(8);
     let mut scratch = [0.0; 8];
     for _ in 0..steps {
@@ -32,11 +43,21 @@ fn simulate(start: Vector2<f64>, target: Vector2<f64>, obstacles: &[Vector2<f64>
         evals.clear();
         for &c in obstacles {
             evals.push(ObstacleTask { centre: c, params }.evaluate(&ctx));
-            run.min_clearance = run.min_clearance.min((p - c).norm() - params.safety_distance);
+            run.min_clearance = run
+                .min_clearance
+                .min((p - c).norm() - params.safety_distance);
         }
         for &n in neighbours {
-            evals.push(SeparationTask { neighbour: n, params }.evaluate(&ctx));
-            run.min_clearance = run.min_clearance.min((p - n).norm() - params.safety_distance);
+            evals.push(
+                SeparationTask {
+                    neighbour: n,
+                    params,
+                }
+                .evaluate(&ctx),
+            );
+            run.min_clearance = run
+                .min_clearance
+                .min((p - n).norm() - params.safety_distance);
         }
         evals.push(TargetTask::new(target).evaluate(&ctx));
         let c = compose(&evals, &mut scratch, &ComposeOptions::default()).expect("scratch fits");
@@ -44,7 +65,12 @@ fn simulate(start: Vector2<f64>, target: Vector2<f64>, obstacles: &[Vector2<f64>
             if (pc.constraints_active > 0) != (c.constraints_active > 0) {
                 run.toggles += 1;
             }
-            if std::env::var("DBG").is_ok() && (c.velocity - pv).norm() > 0.05 { eprintln!("p={p:?} v={:?} prev={:?} active={} tie={}", c.velocity, pv, c.constraints_active, c.tie_break); }
+            if std::env::var("DBG").is_ok() && (c.velocity - pv).norm() > 0.05 {
+                eprintln!(
+                    "p={p:?} v={:?} prev={:?} active={} tie={}",
+                    c.velocity, pv, c.constraints_active, c.tie_break
+                );
+            }
             run.max_velocity_jump = run.max_velocity_jump.max((c.velocity - pv).norm());
         }
         p += c.velocity * DT;
@@ -57,21 +83,45 @@ fn simulate(start: Vector2<f64>, target: Vector2<f64>, obstacles: &[Vector2<f64>
 #[test]
 fn glancing_pass_holds_distance_without_chattering() {
     // Goal slightly off the line through the centre: the vehicle slides around the circle.
-    let r = simulate(Vector2::new(0.0, 0.1), Vector2::new(6.0, 0.0), &[Vector2::new(3.0, 0.0)], &[], 1200);
-    assert!(r.min_clearance > -1e-3, "safety distance violated by {}", -r.min_clearance);
+    let r = simulate(
+        Vector2::new(0.0, 0.1),
+        Vector2::new(6.0, 0.0),
+        &[Vector2::new(3.0, 0.0)],
+        &[],
+        1200,
+    );
+    assert!(
+        r.min_clearance > -1e-3,
+        "safety distance violated by {}",
+        -r.min_clearance
+    );
     // On once when the band is entered, off once when the obstacle is passed.
     assert!(r.toggles <= 2, "constraint toggled {} times", r.toggles);
     // Smooth: the velocity changes by less than 0.1 m/s in any 0.01 s step.
-    assert!(r.max_velocity_jump < 0.1, "velocity jumped by {}", r.max_velocity_jump);
+    assert!(
+        r.max_velocity_jump < 0.1,
+        "velocity jumped by {}",
+        r.max_velocity_jump
+    );
     assert!((r.final_position - Vector2::new(6.0, 0.0)).norm() < 0.05);
 }
 
 #[test]
 fn head_on_goal_is_passed_not_stalled() {
     // The paper's Case 3 geometry: goal straight behind the obstacle centre.
-    let r = simulate(Vector2::new(3.0, 0.0), Vector2::new(15.0, 0.0), &[Vector2::new(6.0, 0.0)], &[], 2000);
+    let r = simulate(
+        Vector2::new(3.0, 0.0),
+        Vector2::new(15.0, 0.0),
+        &[Vector2::new(6.0, 0.0)],
+        &[],
+        2000,
+    );
     assert!(r.min_clearance > -1e-3, "violated by {}", -r.min_clearance);
-    assert!((r.final_position - Vector2::new(15.0, 0.0)).norm() < 0.05, "stalled at {}", r.final_position);
+    assert!(
+        (r.final_position - Vector2::new(15.0, 0.0)).norm() < 0.05,
+        "stalled at {}",
+        r.final_position
+    );
 }
 
 #[test]
@@ -86,6 +136,14 @@ fn two_constraints_at_once_stay_smooth() {
         1500,
     );
     assert!(r.min_clearance > -1e-3, "violated by {}", -r.min_clearance);
-    assert!(r.max_velocity_jump < 0.1, "velocity jumped by {}", r.max_velocity_jump);
-    assert!(r.final_position.x < 3.0, "passed through a gap narrower than 2d: {}", r.final_position);
+    assert!(
+        r.max_velocity_jump < 0.1,
+        "velocity jumped by {}",
+        r.max_velocity_jump
+    );
+    assert!(
+        r.final_position.x < 3.0,
+        "passed through a gap narrower than 2d: {}",
+        r.final_position
+    );
 }

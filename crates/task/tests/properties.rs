@@ -5,8 +5,8 @@
 
 use nalgebra::{Matrix2, SMatrix, Vector2};
 use proptest::prelude::*;
-use towfleet_task::pinv::{pseudo_inverse, null_space_projector, Damping, PinvOptions, SmallSvd};
-use towfleet_task::{compose, task_velocity, ComposeOptions, Method, TaskEval, TaskKind};
+use towfleet_task::pinv::{Damping, PinvOptions, SmallSvd, null_space_projector, pseudo_inverse};
+use towfleet_task::{ComposeOptions, Method, TaskEval, TaskKind, compose, task_velocity};
 
 /// A random R × C matrix B·diag(s)·C of rank ≤ k, with singular-value scales spanning
 /// `decades` orders of magnitude: well-conditioned, ill-conditioned and rank-deficient cases.
@@ -39,7 +39,9 @@ fn reference_sigma<const R: usize, const C: usize>(a: &SMatrix<f64, R, C>) -> Ve
     s
 }
 
-fn check_moore_penrose<const R: usize, const C: usize>(a: SMatrix<f64, R, C>) -> Result<(), TestCaseError> {
+fn check_moore_penrose<const R: usize, const C: usize>(
+    a: SMatrix<f64, R, C>,
+) -> Result<(), TestCaseError> {
     let opts = PinvOptions::default();
     let p = pseudo_inverse(&a, &opts);
     let x = p.matrix;
@@ -48,7 +50,10 @@ fn check_moore_penrose<const R: usize, const C: usize>(a: SMatrix<f64, R, C>) ->
     let smax = sig[0];
     let tau = opts.threshold(smax);
     // Skip ranks that sit on the threshold (ambiguous in floating point).
-    prop_assume!(sig.iter().all(|&s| s == 0.0 || (s / tau).log10().abs() > 1.0));
+    prop_assume!(
+        sig.iter()
+            .all(|&s| s == 0.0 || (s / tau).log10().abs() > 1.0)
+    );
     let kept: Vec<f64> = sig.iter().copied().filter(|&s| s > tau).collect();
     prop_assert_eq!(p.rank, kept.len(), "rank, σ = {:?}", sig);
     if kept.is_empty() {
@@ -60,23 +65,48 @@ fn check_moore_penrose<const R: usize, const C: usize>(a: SMatrix<f64, R, C>) ->
     let an = a.amax();
     let xn = x.amax();
     // Truncation drops singular values ≤ τ, so AXA − A is of that size.
-    prop_assert!((a * x * a - a).amax() <= tau + tol * an, "AXA = A: {} > {} (σ = {:?})", (a * x * a - a).amax(), tau + tol * an, sig);
-    prop_assert!((x * a * x - x).amax() <= tol * xn, "XAX = X: {} (σ = {:?})", (x * a * x - x).amax(), sig);
+    prop_assert!(
+        (a * x * a - a).amax() <= tau + tol * an,
+        "AXA = A: {} > {} (σ = {:?})",
+        (a * x * a - a).amax(),
+        tau + tol * an,
+        sig
+    );
+    prop_assert!(
+        (x * a * x - x).amax() <= tol * xn,
+        "XAX = X: {} (σ = {:?})",
+        (x * a * x - x).amax(),
+        sig
+    );
     let ax = a * x;
     let xa = x * a;
-    prop_assert!((ax - ax.transpose()).amax() <= tol, "(AX)ᵀ = AX: σ = {:?}", sig);
-    prop_assert!((xa - xa.transpose()).amax() <= tol, "(XA)ᵀ = XA: σ = {:?}", sig);
+    prop_assert!(
+        (ax - ax.transpose()).amax() <= tol,
+        "(AX)ᵀ = AX: σ = {:?}",
+        sig
+    );
+    prop_assert!(
+        (xa - xa.transpose()).amax() <= tol,
+        "(XA)ᵀ = XA: σ = {:?}",
+        sig
+    );
     prop_assert!((p.sigma_max - smax).abs() <= 1e-12 * smax);
     Ok(())
 }
 
-fn check_projector<const R: usize, const C: usize>(a: SMatrix<f64, R, C>) -> Result<(), TestCaseError> {
+fn check_projector<const R: usize, const C: usize>(
+    a: SMatrix<f64, R, C>,
+) -> Result<(), TestCaseError> {
     let opts = PinvOptions::default();
     let n = null_space_projector(&a, &opts);
     let an = a.amax();
     // J N is the part of J along the truncated singular values (each ≤ τ) plus round-off.
     let tau = opts.threshold(reference_sigma(&a)[0]);
-    prop_assert!((a * n).amax() <= tau + 1e-13 * an * (C as f64), "J N = 0: {}", (a * n).amax());
+    prop_assert!(
+        (a * n).amax() <= tau + 1e-13 * an * (C as f64),
+        "J N = 0: {}",
+        (a * n).amax()
+    );
     prop_assert!((n * n - n).amax() <= 1e-13, "N² = N");
     prop_assert!((n - n.transpose()).amax() <= 1e-14, "Nᵀ = N");
     Ok(())
@@ -148,21 +178,25 @@ proptest! {
 
 /// A random equality task: a 1- or 2-row Jacobian (possibly rank-deficient) and a reference.
 fn equality_task() -> impl Strategy<Value = TaskEval> {
-    (matrix::<2, 2>(), any::<bool>(), -2.0f64..2.0, -2.0f64..2.0).prop_map(|(mut j, one_row, r0, r1)| {
-        if one_row {
-            j.row_mut(1).fill(0.0);
-        }
-        let m = j.amax();
-        if m > 0.0 {
-            j /= m;
-        }
-        TaskEval::equality(j, Vector2::new(r0, if one_row { 0.0 } else { r1 }))
-    })
+    (matrix::<2, 2>(), any::<bool>(), -2.0f64..2.0, -2.0f64..2.0).prop_map(
+        |(mut j, one_row, r0, r1)| {
+            if one_row {
+                j.row_mut(1).fill(0.0);
+            }
+            let m = j.amax();
+            if m > 0.0 {
+                j /= m;
+            }
+            TaskEval::equality(j, Vector2::new(r0, if one_row { 0.0 } else { r1 }))
+        },
+    )
 }
 
 fn velocity(stack: &[TaskEval]) -> Vector2<f64> {
     let mut s = vec![0.0; stack.len()];
-    compose(stack, &mut s, &ComposeOptions::default()).expect("scratch fits").velocity
+    compose(stack, &mut s, &ComposeOptions::default())
+        .expect("scratch fits")
+        .velocity
 }
 
 proptest! {
@@ -218,5 +252,33 @@ proptest! {
         let c = compose(&evals, &mut s, &ComposeOptions::with_method(method)).expect("scratch fits");
         prop_assert!(c.velocity.iter().all(|v| v.is_finite()));
         prop_assert!(c.rank <= 2);
+    }
+}
+
+proptest! {
+    /// The closed-form fast paths (identity and one-row Jacobians, line/plane null spaces) agree
+    /// with the general SVD path, which `Damping::Constant { lambda: 0 }` forces with the same
+    /// filter (λ = 0 is the truncated Moore–Penrose inverse).
+    #[test]
+    fn fast_paths_match_the_svd_path(
+        stack in proptest::collection::vec((equality_task(), any::<bool>(), any::<bool>()), 1..5),
+    ) {
+        let evals: Vec<TaskEval> = stack.into_iter().map(|(mut t, set, identity)| {
+            if identity { t.jacobian = nalgebra::Matrix2::identity(); }
+            if set { t.kind = TaskKind::SetBased; t.jacobian.row_mut(1).fill(0.0); t.rate.y = 0.0; }
+            t
+        }).collect();
+        let mut s = vec![0.0; evals.len()];
+        let fast = compose(&evals, &mut s, &ComposeOptions::default()).expect("scratch fits");
+        let general_opts = ComposeOptions {
+            pinv: PinvOptions::damped(Damping::Constant { lambda: 0.0 }),
+            ..ComposeOptions::default()
+        };
+        let slow = compose(&evals, &mut s, &general_opts).expect("scratch fits");
+        let scale = 1.0 + evals.iter().map(|t| task_velocity(t, &PinvOptions::default()).norm()).sum::<f64>();
+        prop_assert!((fast.velocity - slow.velocity).norm() <= 1e-9 * scale / fast.sigma_min.min(1.0),
+            "fast {} vs svd {}", fast.velocity, slow.velocity);
+        prop_assert_eq!(fast.rank, slow.rank);
+        prop_assert_eq!(fast.constraints_active, slow.constraints_active);
     }
 }

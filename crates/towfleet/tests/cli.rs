@@ -160,3 +160,175 @@ fn no_plots_writes_only_the_data() {
     names.sort();
     assert_eq!(names, vec!["summary.json", "trajectory.csv"]);
 }
+
+// ---------------------------------------------------------------------------------------------
+// Bad configuration files at the command line: `check` and `run` both exit 2 with an `error:`
+// line naming the file and the line (issue 5). Each case is the paper's Case 3 with one change.
+
+/// The paper's Case 3 with the single occurrence of `old` replaced by `new`.
+fn case3_with(old: &str, new: &str) -> String {
+    let text = fs::read_to_string(CASE3).expect("read case3");
+    assert_eq!(
+        text.matches(old).count(),
+        1,
+        "{old:?} must occur once in case3.toml"
+    );
+    text.replacen(old, new, 1)
+}
+
+/// 1-based line of the single line of `text` containing `needle`.
+fn line_of(text: &str, needle: &str) -> usize {
+    let hits: Vec<usize> = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| l.contains(needle))
+        .map(|(i, _)| i + 1)
+        .collect();
+    assert_eq!(hits.len(), 1, "{needle:?} on lines {hits:?}");
+    hits[0]
+}
+
+/// Write case3 with `old` → `new` as `name`, then expect `check` and `run` to exit 2 with
+/// `<file>:<line of offending>:` and `words` in the message, and `run` to create no output.
+fn rejects(name: &str, old: &str, new: &str, offending: &str, words: &[&str]) {
+    let dir = scratch(&format!("reject-{name}"));
+    let text = case3_with(old, new);
+    let path = write(&dir, &format!("{name}.toml"), &text);
+    let located = format!("{path}:{}:", line_of(&text, offending));
+    let out_dir = dir.join("out").display().to_string();
+    for args in [
+        vec!["check", path.as_str()],
+        vec![
+            "run",
+            path.as_str(),
+            "--out",
+            out_dir.as_str(),
+            "--no-plots",
+        ],
+    ] {
+        let out = check(&args, 2, &located);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        for w in words {
+            assert!(stderr.contains(w), "{args:?}: {w:?} not in {stderr}");
+        }
+        assert!(
+            out.stdout.is_empty(),
+            "{args:?}: stdout {:?}",
+            String::from_utf8_lossy(&out.stdout)
+        );
+    }
+    assert!(
+        !dir.join("out").exists(),
+        "run wrote output for a bad config"
+    );
+}
+
+#[test]
+fn unknown_nested_field_exits_2_with_file_and_line() {
+    rejects(
+        "unknown-field",
+        "speed = 1.0              # m/s",
+        "speeed = 1.0",
+        "speeed",
+        &["unknown field", "speeed"],
+    );
+}
+
+#[test]
+fn negative_radius_exits_2_with_file_line_and_field() {
+    rejects(
+        "negative-radius",
+        "radius = 0.4             # m",
+        "radius = -0.4",
+        "radius = -0.4",
+        &["obstacles[0].radius", "-0.4"],
+    );
+}
+
+#[test]
+fn vehicle_inside_an_obstacle_exits_2_with_file_line_and_field() {
+    rejects(
+        "inside-obstacle",
+        "initial = [0.0, -1.0, -1.5707963267948966]",
+        "initial = [6.1, 0.0, 0.0]",
+        "initial = [6.1, 0.0, 0.0]",
+        &["vehicles[2].initial", "auv2", "safety distance"],
+    );
+}
+
+#[test]
+fn unknown_method_exits_2_with_file_and_line() {
+    rejects(
+        "unknown-method",
+        "method = \"nsb\"",
+        "method = \"magic\"",
+        "magic",
+        &["magic", "nsb"],
+    );
+}
+
+#[test]
+fn zero_time_step_exits_2_with_file_line_and_field() {
+    rejects(
+        "zero-dt",
+        "dt = 0.01            # s",
+        "dt = 0.0",
+        "dt = 0.0",
+        &["simulation.dt", "> 0"],
+    );
+}
+
+#[test]
+fn a_missing_config_file_exits_2() {
+    let dir = scratch("missing-file");
+    let missing = dir.join("nope.toml").display().to_string();
+    check(&["check", &missing], 2, "cannot read");
+    let out = dir.join("out").display().to_string();
+    check(&["run", &missing, "--out", &out], 2, "nope.toml");
+    assert!(!dir.join("out").exists());
+}
+
+#[test]
+fn check_accepts_every_paper_config() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/paper");
+    let mut seen = 0;
+    for entry in fs::read_dir(dir).expect("configs/paper") {
+        let path = entry.expect("entry").path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let out = check(&["check", &path.display().to_string()], 0, "");
+            assert!(String::from_utf8_lossy(&out.stdout).contains(": ok"));
+            seen += 1;
+        }
+    }
+    assert!(seen >= 5, "only {seen} paper configs");
+}
+
+#[test]
+fn an_output_directory_under_proc_exits_with_3() {
+    check(
+        &[
+            "run",
+            CASE3,
+            "--out",
+            "/proc/towfleet-forbidden/run",
+            "--no-plots",
+        ],
+        3,
+        "cannot write /proc/towfleet-forbidden/run",
+    );
+}
+
+#[test]
+fn a_bad_config_is_reported_before_an_unwritable_output_directory() {
+    let dir = scratch("bad-and-unwritable");
+    let bad = write(
+        &dir,
+        "bad.toml",
+        &case3_with("dt = 0.01            # s", "dt = -1.0"),
+    );
+    check(
+        &["run", &bad, "--out", "/proc/towfleet-forbidden/run"],
+        2,
+        "simulation.dt",
+    );
+}

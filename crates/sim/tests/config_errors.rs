@@ -1,0 +1,1186 @@
+//! Bad configuration input, one class per test: every error is a [`ConfigError`] (never a
+//! panic) that names the file, the field and the line it concerns.
+//!
+//! Each test starts from [`BASE`], a small valid scenario, changes one thing, and checks the
+//! error variant, its message and its line. Expected lines are found by searching the mutated
+//! text for the offending key, never hard-coded.
+
+use towfleet_sim::SimError;
+use towfleet_sim::config::{ConfigError, load_str};
+
+const FILE: &str = "test.toml";
+
+/// A valid scenario touching every table: a marine leader, two kinematic followers, a
+/// displacement formation given by links, one obstacle.
+const BASE: &str = r#"name = "base"
+description = "minimal valid scenario for the error tests"
+
+[simulation]
+dt = 0.01
+duration = 10.0
+integrator = "rk4"
+
+[mission]
+target = [15.0, 0.0]
+speed = 1.0
+
+[formation]
+kind = "displacement"
+gain = 1.0
+positions = [[4.0, 0.0], [1.0, 3.0], [1.0, -3.0]]
+links = [
+  ["towfish", "auv1"],
+  ["towfish", "auv2"],
+  ["auv1", "auv2"],
+]
+
+[avoidance]
+method = "nsb"
+activation_band = 0.3
+
+[[vehicles]]
+name = "towfish"
+role = "leader"
+preset = "towfish"
+initial = [3.0, 0.0, 0.0]
+
+[[vehicles]]
+name = "auv1"
+model = "kinematic"
+speed_max = 1.0
+initial = [0.0, 1.0, 0.0]
+
+[[vehicles]]
+name = "auv2"
+model = "kinematic"
+speed_max = 1.0
+initial = [0.0, -1.0, 0.0]
+
+[[obstacles]]
+centre = [6.0, 0.0]
+radius = 0.4
+safety_distance = 0.5
+"#;
+
+// ---------------------------------------------------------------------------------------------
+// Helpers
+
+/// `BASE` with the single occurrence of `old` replaced by `new`.
+fn with(old: &str, new: &str) -> String {
+    replace_in(BASE, old, new)
+}
+
+fn replace_in(text: &str, old: &str, new: &str) -> String {
+    assert_eq!(
+        text.matches(old).count(),
+        1,
+        "{old:?} must occur exactly once"
+    );
+    text.replacen(old, new, 1)
+}
+
+/// 1-based line of the single line of `text` containing `needle`.
+fn line_of(text: &str, needle: &str) -> usize {
+    let hits: Vec<usize> = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| l.contains(needle))
+        .map(|(i, _)| i + 1)
+        .collect();
+    assert_eq!(
+        hits.len(),
+        1,
+        "{needle:?} must be on exactly one line, found {hits:?}"
+    );
+    hits[0]
+}
+
+/// 1-based line of the `n`-th (0-based) line of `text` equal to `header` (e.g. `[[vehicles]]`).
+fn nth_header(text: &str, header: &str, n: usize) -> usize {
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| l.trim() == header)
+        .nth(n)
+        .map(|(i, _)| i + 1)
+        .unwrap_or_else(|| panic!("no {header} number {n}"))
+}
+
+/// The lines of the table that starts at `header_line` (1-based): from the header to the line
+/// before the next table header (or the end).
+fn block(text: &str, header_line: usize) -> std::ops::RangeInclusive<usize> {
+    let lines: Vec<&str> = text.lines().collect();
+    let end = (header_line..lines.len())
+        .find(|&i| lines[i].trim_start().starts_with('['))
+        .unwrap_or(lines.len());
+    header_line..=end
+}
+
+fn load_err(text: &str) -> ConfigError {
+    match load_str(text, FILE) {
+        Ok(_) => panic!("accepted:\n{text}"),
+        Err(e) => {
+            // Every error names the file and its line in its message.
+            let msg = e.to_string();
+            assert!(msg.starts_with(&format!("{FILE}:")), "no file in {msg:?}");
+            let line = e.line().expect("a load_str error has a line");
+            assert!(
+                msg.starts_with(&format!("{FILE}:{line}:")),
+                "no line in {msg:?}"
+            );
+            e
+        }
+    }
+}
+
+/// Expect `ConfigError::Parse` at `line`, with `words` in the message; returns the message.
+fn parse_err(text: &str, line: usize, words: &[&str]) -> String {
+    let e = load_err(text);
+    let ConfigError::Parse {
+        line: got, message, ..
+    } = &e
+    else {
+        panic!("expected Parse, got {e:?}");
+    };
+    let shown = e.to_string();
+    assert_eq!(*got, line, "{shown}");
+    for w in words {
+        assert!(shown.contains(w), "{w:?} not in {shown:?}");
+    }
+    message.clone()
+}
+
+/// Expect `ConfigError::Invalid` for `field` at `line`, with `words` in the message; returns
+/// the underlying `SimError`.
+fn invalid(text: &str, field: &str, line: usize, words: &[&str]) -> SimError {
+    let e = load_err(text);
+    let shown = e.to_string();
+    let ConfigError::Invalid {
+        field: got_field,
+        line: got_line,
+        source,
+        ..
+    } = e
+    else {
+        panic!("expected Invalid, got {e:?}");
+    };
+    assert_eq!(got_field, field, "{shown}");
+    assert_eq!(got_line, line, "{shown}");
+    assert!(shown.contains(field), "field {field:?} not in {shown:?}");
+    for w in words {
+        assert!(shown.contains(w), "{w:?} not in {shown:?}");
+    }
+    source
+}
+
+/// The offending line of a mutation: the last line of `new` (the changed or inserted one).
+fn last_line(new: &str) -> &str {
+    new.lines().last().expect("non-empty")
+}
+
+/// `invalid` for a mutation `old` → `new`, expected at the line holding the last line of `new`.
+fn invalid_at(old: &str, new: &str, field: &str, words: &[&str]) -> SimError {
+    let text = with(old, new);
+    let line = line_of(&text, last_line(new));
+    invalid(&text, field, line, words)
+}
+
+/// `parse_err` for a mutation `old` → `new`, expected at the line holding the last line of `new`.
+fn parse_at(old: &str, new: &str, words: &[&str]) -> String {
+    let text = with(old, new);
+    let line = line_of(&text, last_line(new));
+    parse_err(&text, line, words)
+}
+
+// ---------------------------------------------------------------------------------------------
+// The base is valid, and the helpers find what they should.
+
+#[test]
+fn base_is_valid() {
+    let s = load_str(BASE, FILE).expect("BASE loads");
+    assert_eq!(s.vehicles.len(), 3);
+    assert_eq!(s.obstacles.len(), 1);
+}
+
+#[test]
+fn io_error_names_the_file_and_has_no_line() {
+    let path = std::path::Path::new("/nonexistent/towfleet/missing.toml");
+    let e = towfleet_sim::config::load_file(path).expect_err("missing file");
+    assert!(matches!(e, ConfigError::Io { .. }), "{e:?}");
+    assert_eq!(e.line(), None);
+    assert!(e.to_string().contains("missing.toml"), "{e}");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Syntax
+
+#[test]
+fn syntax_error() {
+    parse_at("duration = 10.0", "duration = 10.0 10", &[]);
+}
+
+#[test]
+fn duplicate_key() {
+    let text = with("dt = 0.01\n", "dt = 0.01\ndt = 0.02\n");
+    parse_err(&text, line_of(&text, "dt = 0.02"), &["duplicate key"]);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Unknown fields
+
+#[test]
+fn unknown_top_level_field() {
+    parse_at(
+        "name = \"base\"",
+        "name = \"base\"\nbogus = 1",
+        &["unknown field", "bogus"],
+    );
+}
+
+#[test]
+fn unknown_field_in_mission() {
+    parse_at("speed = 1.0", "speeed = 1", &["unknown field", "speeed"]);
+}
+
+#[test]
+fn unknown_field_in_simulation() {
+    parse_at(
+        "integrator = \"rk4\"",
+        "integrator = \"rk4\"\ntime_step = 0.1",
+        &["time_step"],
+    );
+}
+
+#[test]
+fn unknown_field_in_a_vehicle() {
+    let text = with("name = \"auv2\"", "name = \"auv2\"\ncolour = \"red\"");
+    parse_err(
+        &text,
+        line_of(&text, "colour"),
+        &["unknown field", "colour"],
+    );
+}
+
+#[test]
+fn unknown_field_in_an_obstacle() {
+    parse_at(
+        "radius = 0.4",
+        "radius = 0.4\ndiameter = 0.8",
+        &["unknown field", "diameter"],
+    );
+}
+
+#[test]
+fn unknown_table() {
+    let text = with(
+        "[avoidance]",
+        "[obstacle]\ncentre = [1.0, 1.0]\n\n[avoidance]",
+    );
+    parse_err(
+        &text,
+        line_of(&text, "[obstacle]"),
+        &["unknown field", "obstacle"],
+    );
+}
+
+#[test]
+fn unknown_vehicle_parameter() {
+    parse_at(
+        "preset = \"towfish\"",
+        "preset = \"towfish\"\nparams = { m11 = 30.0, m12 = 1.0 }",
+        &["unknown field", "m12"],
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// Wrong types
+
+#[test]
+fn wrong_type_string_for_number() {
+    parse_at("dt = 0.01", "dt = \"fast\"", &["invalid type", "fast"]);
+}
+
+#[test]
+#[ignore = "bug: wrong-type, wrong-length and duplicate-key parse errors do not name the key (only file:line:column)"]
+fn every_parse_error_names_the_key() {
+    parse_at("dt = 0.01", "dt = \"fast\"", &["dt"]);
+    parse_at(
+        "initial = [0.0, 1.0, 0.0]",
+        "initial = [0.0, 1.0]",
+        &["initial"],
+    );
+    let text = with("dt = 0.01\n", "dt = 0.01\ndt = 0.02\n");
+    parse_err(&text, line_of(&text, "dt = 0.02"), &["dt"]);
+}
+
+#[test]
+fn wrong_type_number_for_string() {
+    parse_at("name = \"auv1\"", "name = 1", &["invalid type"]);
+}
+
+#[test]
+fn wrong_array_length() {
+    parse_at(
+        "initial = [0.0, 1.0, 0.0]",
+        "initial = [0.0, 1.0]",
+        &["invalid length 2", "3"],
+    );
+}
+
+#[test]
+fn negative_integer_for_a_count() {
+    parse_at(
+        "integrator = \"rk4\"",
+        "integrator = \"rk4\"\nrecord_every = -1",
+        &["-1"],
+    );
+}
+
+#[test]
+fn boolean_for_a_table() {
+    parse_at(
+        "[[obstacles]]\ncentre = [6.0, 0.0]",
+        "[[obstacles]]\ncentre = true",
+        &["invalid type"],
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// Missing values
+
+#[test]
+fn missing_name() {
+    let text = with("name = \"base\"\n", "");
+    let msg = parse_err(&text, 1, &["missing field", "name"]);
+    assert!(msg.contains("`name`"), "{msg}");
+}
+
+#[test]
+fn missing_vehicle_initial() {
+    let text = with(
+        "speed_max = 1.0\ninitial = [0.0, 1.0, 0.0]\n",
+        "speed_max = 1.0\n",
+    );
+    let e = load_err(&text);
+    let ConfigError::Parse { line, message, .. } = &e else {
+        panic!("expected Parse, got {e:?}")
+    };
+    assert!(
+        message.contains("missing field") && message.contains("initial"),
+        "{e}"
+    );
+    // The line is inside the second [[vehicles]] table, the one lacking `initial`.
+    let table = block(&text, nth_header(&text, "[[vehicles]]", 1));
+    assert!(table.contains(line), "{e}: line {line} not in {table:?}");
+}
+
+#[test]
+fn missing_vehicle_name() {
+    let text = with("name = \"auv2\"\n", "");
+    let e = load_err(&text);
+    let ConfigError::Parse { line, message, .. } = &e else {
+        panic!("expected Parse, got {e:?}")
+    };
+    assert!(
+        message.contains("missing field") && message.contains("name"),
+        "{e}"
+    );
+    let table = block(&text, nth_header(&text, "[[vehicles]]", 2));
+    assert!(table.contains(line), "{e}: line {line} not in {table:?}");
+}
+
+#[test]
+fn missing_obstacle_radius() {
+    let text = with("radius = 0.4\n", "");
+    let e = load_err(&text);
+    let ConfigError::Parse { line, message, .. } = &e else {
+        panic!("expected Parse, got {e:?}")
+    };
+    assert!(
+        message.contains("missing field") && message.contains("radius"),
+        "{e}"
+    );
+    let table = block(&text, nth_header(&text, "[[obstacles]]", 0));
+    assert!(table.contains(line), "{e}: line {line} not in {table:?}");
+}
+
+#[test]
+fn missing_formation_positions() {
+    let text = with("positions = [[4.0, 0.0], [1.0, 3.0], [1.0, -3.0]]\n", "");
+    let e = load_err(&text);
+    let ConfigError::Parse { line, message, .. } = &e else {
+        panic!("expected Parse, got {e:?}")
+    };
+    assert!(
+        message.contains("missing field") && message.contains("positions"),
+        "{e}"
+    );
+    let table = block(&text, line_of(&text, "[formation]"));
+    assert!(table.contains(line), "{e}: line {line} not in {table:?}");
+}
+
+#[test]
+fn no_vehicles_at_all() {
+    let start = BASE.find("[[vehicles]]").expect("vehicles");
+    let end = BASE.find("[[obstacles]]").expect("obstacles");
+    let text = format!("{}{}", &BASE[..start], &BASE[end..]);
+    let e = load_err(&text);
+    assert!(matches!(e, ConfigError::Parse { .. }), "{e:?}");
+    assert!(e.to_string().contains("vehicles"), "{e}");
+}
+
+#[test]
+fn empty_vehicle_list() {
+    // The key present but empty: a validation error, not a parse error.
+    let text = "name = \"empty\"\nvehicles = []\n".to_string();
+    let e = load_err(&text);
+    let ConfigError::Invalid { field, line, .. } = &e else {
+        panic!("expected Invalid, got {e:?}")
+    };
+    assert_eq!(field, "vehicles", "{e}");
+    assert_eq!(*line, line_of(&text, "vehicles = []"), "{e}");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Non-finite numbers
+
+#[test]
+fn nan_time_step() {
+    invalid_at("dt = 0.01", "dt = nan", "simulation.dt", &["NaN", "finite"]);
+}
+
+#[test]
+fn infinite_radius() {
+    invalid_at(
+        "radius = 0.4",
+        "radius = inf",
+        "obstacles[0].radius",
+        &["inf", "finite"],
+    );
+}
+
+#[test]
+fn infinite_initial_position() {
+    invalid_at(
+        "initial = [0.0, -1.0, 0.0]",
+        "initial = [0.0, -inf, 0.0]",
+        "vehicles[2].initial[1]",
+        &["finite"],
+    );
+}
+
+#[test]
+fn nan_target() {
+    invalid_at(
+        "target = [15.0, 0.0]",
+        "target = [nan, 0.0]",
+        "mission.target[0]",
+        &["finite"],
+    );
+}
+
+#[test]
+fn nan_formation_position() {
+    let text = with("[1.0, 3.0], [1.0, -3.0]]", "[1.0, nan], [1.0, -3.0]]");
+    let e = load_err(&text);
+    assert!(matches!(e, ConfigError::Invalid { .. }), "{e:?}");
+    assert!(e.to_string().contains("positions[1] is not finite"), "{e}");
+    let table = block(&text, line_of(&text, "[formation]"));
+    assert!(table.contains(&e.line().expect("line")), "{e}");
+}
+
+#[test]
+#[ignore = "bug: a non-finite formation position is located at field `formation` (the [formation] header), not `formation.positions[1]`"]
+fn nan_formation_position_points_at_positions() {
+    let text = with("[1.0, 3.0], [1.0, -3.0]]", "[1.0, nan], [1.0, -3.0]]");
+    invalid(
+        &text,
+        "formation.positions[1]",
+        line_of(&text, "positions"),
+        &["not finite"],
+    );
+}
+
+#[test]
+fn nan_vehicle_parameter() {
+    invalid_at(
+        "preset = \"towfish\"",
+        "preset = \"towfish\"\nparams = { d11 = nan }",
+        "vehicles[0].params.d11",
+        &["towfish", "finite"],
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// Physically impossible numbers
+
+#[test]
+fn negative_radius() {
+    invalid_at(
+        "radius = 0.4",
+        "radius = -0.4",
+        "obstacles[0].radius",
+        &["-0.4", "≥ 0"],
+    );
+}
+
+#[test]
+fn zero_time_step() {
+    invalid_at("dt = 0.01", "dt = 0.0", "simulation.dt", &["> 0"]);
+}
+
+#[test]
+fn negative_time_step() {
+    invalid_at(
+        "dt = 0.01",
+        "dt = -0.01",
+        "simulation.dt",
+        &["-0.01", "> 0"],
+    );
+}
+
+#[test]
+fn zero_duration() {
+    invalid_at(
+        "duration = 10.0",
+        "duration = 0.0",
+        "simulation.duration",
+        &["> 0"],
+    );
+}
+
+#[test]
+fn zero_record_every() {
+    invalid_at(
+        "integrator = \"rk4\"",
+        "integrator = \"rk4\"\nrecord_every = 0",
+        "simulation.record_every",
+        &["≥ 1"],
+    );
+}
+
+#[test]
+fn negative_mission_speed() {
+    invalid_at("speed = 1.0", "speed = -1.0", "mission.speed", &["> 0"]);
+}
+
+#[test]
+fn zero_formation_gain() {
+    invalid_at("gain = 1.0", "gain = 0.0", "formation.gain", &["> 0"]);
+}
+
+#[test]
+fn negative_activation_band() {
+    invalid_at(
+        "activation_band = 0.3",
+        "activation_band = -0.3",
+        "avoidance.activation_band",
+        &["≥ 0"],
+    );
+}
+
+#[test]
+fn zero_mass() {
+    let e = invalid_at(
+        "preset = \"towfish\"",
+        "preset = \"towfish\"\nparams = { m11 = 0.0 }",
+        "vehicles[0].params.m11",
+        &["towfish", "m11", "positive"],
+    );
+    assert!(matches!(e, SimError::Vehicle { .. }), "{e:?}");
+}
+
+#[test]
+fn zero_mass_in_a_multi_line_params_table() {
+    // A `[vehicles.params]` sub-table: the line is that of m33 itself.
+    let text = with(
+        "initial = [3.0, 0.0, 0.0]\n",
+        "initial = [3.0, 0.0, 0.0]\n[vehicles.params]\nm11 = 120.0\nm33 = 0.0\n",
+    );
+    invalid(
+        &text,
+        "vehicles[0].params.m33",
+        line_of(&text, "m33"),
+        &["m33", "positive"],
+    );
+}
+
+#[test]
+fn negative_damping() {
+    invalid_at(
+        "preset = \"towfish\"",
+        "preset = \"towfish\"\nparams = { d22 = -1.0 }",
+        "vehicles[0].params.d22",
+        &["d22", "non-negative"],
+    );
+}
+
+#[test]
+#[ignore = "bug: a negative quadratic damping d_vv is reported as field `vehicles[0].params.quadratic[1]`, not `params.d_vv`"]
+fn negative_quadratic_damping_names_the_config_key() {
+    invalid_at(
+        "preset = \"towfish\"",
+        "preset = \"towfish\"\nparams = { d_vv = -1.0 }",
+        "vehicles[0].params.d_vv",
+        &["non-negative"],
+    );
+}
+
+#[test]
+fn negative_quadratic_damping_is_rejected_at_its_line() {
+    let text = with(
+        "preset = \"towfish\"",
+        "preset = \"towfish\"\nparams = { d_vv = -1.0 }",
+    );
+    let e = load_err(&text);
+    assert!(matches!(e, ConfigError::Invalid { .. }), "{e:?}");
+    assert_eq!(e.line(), Some(line_of(&text, "d_vv")), "{e}");
+    assert!(e.to_string().contains("non-negative"), "{e}");
+}
+
+#[test]
+fn zero_surge_force_limit() {
+    invalid_at(
+        "preset = \"towfish\"",
+        "preset = \"towfish\"\nparams = { tau_u_max = 0.0 }",
+        "vehicles[0].params.tau_u_max",
+        &["positive"],
+    );
+}
+
+#[test]
+#[ignore = "bug: a kinematic speed_max = 0 is reported as `vehicles[1].params.speed_max` at the [[vehicles]] header, not `vehicles[1].speed_max` at its line"]
+fn zero_kinematic_speed() {
+    let text = with(
+        "name = \"auv1\"\nmodel = \"kinematic\"\nspeed_max = 1.0",
+        "name = \"auv1\"\nmodel = \"kinematic\"\nspeed_max = 0.0",
+    );
+    invalid(
+        &text,
+        "vehicles[1].speed_max",
+        line_of(&text, "speed_max = 0.0"),
+        &["auv1", "positive"],
+    );
+}
+
+#[test]
+fn zero_kinematic_speed_is_rejected() {
+    let text = with(
+        "name = \"auv1\"\nmodel = \"kinematic\"\nspeed_max = 1.0",
+        "name = \"auv1\"\nmodel = \"kinematic\"\nspeed_max = 0.0",
+    );
+    let e = load_err(&text);
+    let ConfigError::Invalid { source, .. } = &e else {
+        panic!("expected Invalid, got {e:?}")
+    };
+    assert!(
+        matches!(source, SimError::Vehicle { vehicle, .. } if vehicle == "auv1"),
+        "{e:?}"
+    );
+    assert!(e.to_string().contains("speed_max"), "{e}");
+}
+
+#[test]
+fn speed_max_on_a_marine_vehicle() {
+    invalid_at(
+        "preset = \"towfish\"",
+        "preset = \"towfish\"\nspeed_max = 2.0",
+        "vehicles[0].speed_max",
+        &["kinematic", "u_max"],
+    );
+}
+
+#[test]
+fn safety_distance_below_radius() {
+    invalid_at(
+        "safety_distance = 0.5",
+        "safety_distance = 0.3",
+        "obstacles[0].safety_distance",
+        &["radius"],
+    );
+}
+
+#[test]
+fn negative_margin() {
+    invalid_at(
+        "safety_distance = 0.5",
+        "margin = -0.1",
+        "obstacles[0].margin",
+        &["≥ 0"],
+    );
+}
+
+#[test]
+fn both_safety_distance_and_margin() {
+    invalid_at(
+        "safety_distance = 0.5",
+        "safety_distance = 0.5\nmargin = 0.1",
+        "obstacles[0].margin",
+        &["not both"],
+    );
+}
+
+#[test]
+fn negative_current_sigma() {
+    let text = format!("{BASE}\n[current]\nkind = \"gauss-markov\"\nsigma = -0.1\n");
+    invalid(
+        &text,
+        "current.sigma",
+        line_of(&text, "sigma"),
+        &["non-negative"],
+    );
+}
+
+#[test]
+fn current_mean_above_its_bound() {
+    let text = format!(
+        "{BASE}\n[current]\nkind = \"gauss-markov\"\nvelocity = [0.3, 0.0]\nspeed_max = 0.2\n"
+    );
+    invalid(
+        &text,
+        "current.speed_max",
+        line_of(&text, "speed_max = 0.2"),
+        &["mean"],
+    );
+}
+
+#[test]
+fn nan_constant_current() {
+    let text = format!("{BASE}\n[current]\nkind = \"constant\"\nvelocity = [0.1, nan]\n");
+    invalid(
+        &text,
+        "current.velocity[1]",
+        line_of(&text, "velocity = [0.1, nan]"),
+        &["finite"],
+    );
+}
+
+#[test]
+#[ignore = "bug: a non-finite gauss-markov mean is reported as field `current.mean.y`, a key that does not exist (it is `current.velocity[1]`)"]
+fn nan_gauss_markov_mean_names_the_config_key() {
+    let text = format!("{BASE}\n[current]\nkind = \"gauss-markov\"\nvelocity = [0.1, nan]\n");
+    invalid(
+        &text,
+        "current.velocity[1]",
+        line_of(&text, "velocity = [0.1, nan]"),
+        &["finite"],
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// Initial positions
+
+#[test]
+fn vehicle_inside_an_obstacle_safety_distance() {
+    let e = invalid_at(
+        "initial = [0.0, -1.0, 0.0]",
+        "initial = [6.1, 0.2, 0.0]",
+        "vehicles[2].initial",
+        &["auv2", "obstacle 0", "inside its safety distance"],
+    );
+    assert!(matches!(e, SimError::StartsInsideObstacle { .. }), "{e:?}");
+}
+
+#[test]
+fn vehicle_between_radius_and_safety_distance() {
+    // 0.45 m from the centre: outside the 0.4 m disc, inside the 0.5 m safety distance.
+    invalid_at(
+        "initial = [0.0, -1.0, 0.0]",
+        "initial = [6.0, -0.45, 0.0]",
+        "vehicles[2].initial",
+        &["auv2", "0.450 m", "0.500 m"],
+    );
+}
+
+#[test]
+fn two_vehicles_at_the_same_point() {
+    let e = invalid_at(
+        "initial = [0.0, -1.0, 0.0]",
+        "initial = [0.0, 1.0, 1.5]",
+        "vehicles[2].initial",
+        &["auv1", "auv2", "same point"],
+    );
+    assert!(matches!(e, SimError::SamePosition { .. }), "{e:?}");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Formation and graph
+
+#[test]
+fn link_naming_a_missing_vehicle() {
+    let e = invalid_at(
+        "  [\"towfish\", \"auv2\"],",
+        "  [\"towfish\", \"auv9\"],",
+        "formation.links[1][1]",
+        &["auv9", "does not exist"],
+    );
+    assert!(matches!(e, SimError::UnknownVehicle { .. }), "{e:?}");
+}
+
+#[test]
+fn self_loop_link() {
+    let text = with("  [\"auv1\", \"auv2\"],", "  [\"auv1\", \"auv1\"],");
+    let e = load_err(&text);
+    let ConfigError::Invalid { source, .. } = &e else {
+        panic!("expected Invalid, got {e:?}")
+    };
+    assert!(matches!(source, SimError::Graph(_)), "{e:?}");
+    assert!(e.to_string().contains("self-loop"), "{e}");
+    let table = block(&text, line_of(&text, "[formation]"));
+    assert!(table.contains(&e.line().expect("line")), "{e}");
+}
+
+#[test]
+fn disconnected_formation_graph() {
+    // auv2 is in no link: two components.
+    let text = with("  [\"towfish\", \"auv2\"],\n  [\"auv1\", \"auv2\"],\n", "");
+    let e = load_err(&text);
+    let ConfigError::Invalid {
+        field,
+        source,
+        line,
+        ..
+    } = &e
+    else {
+        panic!("expected Invalid, got {e:?}")
+    };
+    assert!(
+        matches!(
+            source,
+            SimError::Graph(towfleet_graph::GraphError::Disconnected { components: 2 })
+        ),
+        "{e:?}"
+    );
+    assert!(field.starts_with("formation"), "{e}");
+    assert!(e.to_string().contains("2 connected components"), "{e}");
+    let table = block(&text, line_of(&text, "[formation]"));
+    assert!(table.contains(line), "{e}: line {line} not in {table:?}");
+}
+
+#[test]
+fn incidence_matrix_with_a_bad_column() {
+    // Column 1 holds two +1: not a link.
+    let text = with(
+        "links = [\n  [\"towfish\", \"auv1\"],\n  [\"towfish\", \"auv2\"],\n  [\"auv1\", \"auv2\"],\n]",
+        "incidence = [[1, 1], [-1, 1], [0, -1]]",
+    );
+    let e = load_err(&text);
+    assert!(matches!(e, ConfigError::Invalid { .. }), "{e:?}");
+    assert!(e.to_string().contains("incidence column 1"), "{e}");
+    let table = block(&text, line_of(&text, "[formation]"));
+    assert!(table.contains(&e.line().expect("line")), "{e}");
+}
+
+#[test]
+fn incidence_matrix_with_an_entry_other_than_plus_minus_one() {
+    let text = with(
+        "links = [\n  [\"towfish\", \"auv1\"],\n  [\"towfish\", \"auv2\"],\n  [\"auv1\", \"auv2\"],\n]",
+        "incidence = [[1, 0], [-1, 2], [0, -1]]",
+    );
+    let e = load_err(&text);
+    assert!(e.to_string().contains("incidence column 1"), "{e}");
+    assert!(e.to_string().contains("1 entries other than"), "{e}");
+}
+
+#[test]
+#[ignore = "bug: incidence/graph errors are located at field `formation` (the [formation] header), not `formation.incidence`"]
+fn incidence_errors_point_at_the_incidence_line() {
+    let text = with(
+        "links = [\n  [\"towfish\", \"auv1\"],\n  [\"towfish\", \"auv2\"],\n  [\"auv1\", \"auv2\"],\n]",
+        "incidence = [[1, 1], [-1, 1], [0, -1]]",
+    );
+    invalid(
+        &text,
+        "formation.incidence",
+        line_of(&text, "incidence"),
+        &["incidence column 1"],
+    );
+}
+
+#[test]
+fn incidence_matrix_with_a_row_missing() {
+    let text = with(
+        "links = [\n  [\"towfish\", \"auv1\"],\n  [\"towfish\", \"auv2\"],\n  [\"auv1\", \"auv2\"],\n]",
+        "incidence = [[1, 0], [-1, 1]]",
+    );
+    invalid(
+        &text,
+        "formation.incidence",
+        line_of(&text, "incidence"),
+        &["one row per vehicle"],
+    );
+}
+
+#[test]
+fn ragged_incidence_matrix() {
+    let text = with(
+        "links = [\n  [\"towfish\", \"auv1\"],\n  [\"towfish\", \"auv2\"],\n  [\"auv1\", \"auv2\"],\n]",
+        "incidence = [[1, 0], [-1, 1, 0], [0, -1]]",
+    );
+    let e = load_err(&text);
+    assert!(matches!(e, ConfigError::Invalid { .. }), "{e:?}");
+    assert!(
+        e.to_string()
+            .contains("incidence row 1 has 3 entries, expected 2"),
+        "{e}"
+    );
+}
+
+#[test]
+fn no_graph_given() {
+    let text = with(
+        "links = [\n  [\"towfish\", \"auv1\"],\n  [\"towfish\", \"auv2\"],\n  [\"auv1\", \"auv2\"],\n]\n",
+        "",
+    );
+    invalid(
+        &text,
+        "formation",
+        line_of(&text, "[formation]"),
+        &["exactly one of"],
+    );
+}
+
+#[test]
+fn two_graphs_given() {
+    let text = with(
+        "kind = \"displacement\"",
+        "kind = \"displacement\"\ngraph = \"ring\"",
+    );
+    invalid(
+        &text,
+        "formation",
+        line_of(&text, "[formation]"),
+        &["exactly one of"],
+    );
+}
+
+#[test]
+fn wrong_number_of_formation_positions() {
+    let e = invalid_at(
+        "positions = [[4.0, 0.0], [1.0, 3.0], [1.0, -3.0]]",
+        "positions = [[4.0, 0.0], [1.0, 3.0]]",
+        "formation.positions",
+        &["2 entries for 3 vehicles"],
+    );
+    assert!(
+        matches!(
+            e,
+            SimError::FormationSize {
+                expected: 3,
+                found: 2
+            }
+        ),
+        "{e:?}"
+    );
+}
+
+#[test]
+fn too_many_formation_positions_with_a_generated_graph() {
+    let text = with(
+        "links = [\n  [\"towfish\", \"auv1\"],\n  [\"towfish\", \"auv2\"],\n  [\"auv1\", \"auv2\"],\n]",
+        "graph = \"minimally-rigid\"",
+    )
+    .replace("[1.0, -3.0]]", "[1.0, -3.0], [2.0, 2.0]]");
+    invalid(
+        &text,
+        "formation.positions",
+        line_of(&text, "positions"),
+        &["4 entries for 3 vehicles"],
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// Vehicles: roles and names
+
+#[test]
+fn two_leaders() {
+    let text = with("name = \"auv1\"\n", "name = \"auv1\"\nrole = \"leader\"\n");
+    let e = load_err(&text);
+    let ConfigError::Invalid { source, line, .. } = &e else {
+        panic!("expected Invalid, got {e:?}")
+    };
+    assert!(
+        matches!(source, SimError::TooManyLeaders { count: 2, .. }),
+        "{e:?}"
+    );
+    assert!(e.to_string().contains("towfish, auv1"), "{e}");
+    // At least inside the vehicles (not line 1 or elsewhere).
+    assert!(*line >= nth_header(&text, "[[vehicles]]", 0), "{e}");
+}
+
+#[test]
+#[ignore = "bug: two leaders are located at field `vehicles` (the first [[vehicles]] header), not at the second leader's `role` line"]
+fn two_leaders_point_at_the_second_leader() {
+    let text = with("name = \"auv1\"\n", "name = \"auv1\"\nrole = \"leader\"\n");
+    let lines: Vec<usize> = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| l.contains("role = \"leader\""))
+        .map(|(i, _)| i + 1)
+        .collect();
+    invalid(&text, "vehicles[1].role", lines[1], &["towfish, auv1"]);
+}
+
+#[test]
+fn duplicate_vehicle_names() {
+    // The formation references names, so drop it: the duplicate is the only fault.
+    let start = BASE.find("[formation]").expect("formation");
+    let end = BASE.find("[avoidance]").expect("avoidance");
+    let text = format!("{}{}", &BASE[..start], &BASE[end..]);
+    let text = replace_in(&text, "name = \"auv2\"", "name = \"auv1\"");
+    let lines: Vec<usize> = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| l.contains("name = \"auv1\""))
+        .map(|(i, _)| i + 1)
+        .collect();
+    let e = invalid(
+        &text,
+        "vehicles[2].name",
+        lines[1],
+        &["two vehicles are named 'auv1'"],
+    );
+    assert!(matches!(e, SimError::DuplicateVehicle { .. }), "{e:?}");
+}
+
+#[test]
+#[ignore = "bug: with three vehicles of the same name the error points at the last one, not the second (the first repeat)"]
+fn triplicate_vehicle_names_point_at_the_first_repeat() {
+    let start = BASE.find("[formation]").expect("formation");
+    let end = BASE.find("[avoidance]").expect("avoidance");
+    let text = format!("{}{}", &BASE[..start], &BASE[end..])
+        .replace("name = \"auv1\"", "name = \"x\"")
+        .replace("name = \"auv2\"", "name = \"x\"")
+        .replace("name = \"towfish\"", "name = \"x\"");
+    let second = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| l.contains("name = \"x\""))
+        .map(|(i, _)| i + 1)
+        .nth(1)
+        .expect("two");
+    invalid(&text, "vehicles[1].name", second, &["'x'"]);
+}
+
+#[test]
+#[ignore = "bug: names are resolved in links before duplicates are checked, so a copy-pasted [[vehicles]] block is reported as a link to a missing vehicle"]
+fn duplicate_names_with_a_formation_still_report_the_duplicate() {
+    // The usual mistake: a [[vehicles]] block copied and not renamed, the links unchanged.
+    let text = with("name = \"auv2\"", "name = \"auv1\"");
+    let e = load_err(&text);
+    assert!(
+        e.to_string().contains("two vehicles are named 'auv1'"),
+        "{e}"
+    );
+}
+
+#[test]
+fn duplicate_names_with_a_formation_are_rejected() {
+    let text = with("name = \"auv2\"", "name = \"auv1\"");
+    let e = load_err(&text);
+    assert!(matches!(e, ConfigError::Invalid { .. }), "{e:?}");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Unknown enum values
+
+#[test]
+fn unknown_method() {
+    let msg = parse_at("method = \"nsb\"", "method = \"magic\"", &["magic"]);
+    for v in ["nsb", "nsb-nested", "weighted-sum", "layered"] {
+        assert!(msg.contains(v), "{v} not listed in {msg}");
+    }
+}
+
+#[test]
+fn unknown_model() {
+    let msg = parse_at(
+        "name = \"auv1\"\nmodel = \"kinematic\"",
+        "name = \"auv1\"\nmodel = \"boat\"",
+        &["boat"],
+    );
+    assert!(msg.contains("kinematic") && msg.contains("marine"), "{msg}");
+}
+
+#[test]
+fn unknown_preset() {
+    let e = invalid_at(
+        "preset = \"towfish\"",
+        "preset = \"titanic\"",
+        "vehicles[0].preset",
+        &[
+            "titanic",
+            "cybership2",
+            "small_auv",
+            "towfish",
+            "paper_default",
+        ],
+    );
+    assert!(matches!(e, SimError::Vehicle { .. }), "{e:?}");
+}
+
+#[test]
+fn unknown_integrator() {
+    parse_at(
+        "integrator = \"rk4\"",
+        "integrator = \"leapfrog\"",
+        &["leapfrog", "rk4", "euler"],
+    );
+}
+
+#[test]
+fn unknown_role() {
+    parse_at(
+        "role = \"leader\"",
+        "role = \"captain\"",
+        &["captain", "leader", "follower"],
+    );
+}
+
+#[test]
+fn unknown_formation_kind() {
+    parse_at(
+        "kind = \"displacement\"",
+        "kind = \"bearing\"",
+        &["bearing", "displacement", "distance"],
+    );
+}
+
+#[test]
+fn unknown_current_kind() {
+    let text = format!("{BASE}\n[current]\nkind = \"tidal\"\n");
+    parse_err(&text, line_of(&text, "tidal"), &["tidal", "gauss-markov"]);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Nothing panics
+
+/// Every prefix of the base (cut at a line or inside one) and every single-line deletion gives
+/// `Ok` or an error with a line inside the text; never a panic.
+#[test]
+fn truncations_and_deletions_never_panic() {
+    let n = BASE.lines().count();
+    let mut cuts: Vec<String> = BASE
+        .char_indices()
+        .map(|(i, _)| BASE[..i].to_string())
+        .collect();
+    for k in 0..n {
+        let kept: Vec<&str> = BASE
+            .lines()
+            .enumerate()
+            .filter(|&(i, _)| i != k)
+            .map(|(_, l)| l)
+            .collect();
+        cuts.push(kept.join("\n"));
+    }
+    for text in &cuts {
+        let result = std::panic::catch_unwind(|| load_str(text, FILE));
+        let result = result.unwrap_or_else(|_| panic!("panicked on:\n{text}"));
+        if let Err(e) = result {
+            let line = e.line().expect("line");
+            assert!(
+                line >= 1 && line <= text.lines().count().max(1),
+                "{e}: line out of range for\n{text}"
+            );
+        }
+    }
+}
