@@ -171,13 +171,13 @@ impl GuidanceController {
         let psi_d = wrap_angle(v_desired.y.atan2(v_desired.x) - beta);
         let e = wrap_angle(psi_d - s.eta.z);
         let n = self.params.heading_slowdown;
-        if e.cos() < 0.0 && speed < self.params.reverse_below {
-            return (
-                -speed * (-e.cos()).powf(n),
-                wrap_angle(psi_d + std::f64::consts::PI),
-            );
+        // cⁿ, with the default n = 3 multiplied out (powf is the costliest call of a step).
+        let pow = |c: f64| if n == 3.0 { c * c * c } else { c.powf(n) };
+        let c = e.cos();
+        if c < 0.0 && speed < self.params.reverse_below {
+            return (-speed * pow(-c), wrap_angle(psi_d + std::f64::consts::PI));
         }
-        (speed * e.cos().max(0.0).powf(n), psi_d)
+        (speed * pow(c.max(0.0)), psi_d)
     }
 
     /// Bounded force τ = [τ_u, 0, τ_r] (N, N, N·m) for this step, updating the integrators over

@@ -140,12 +140,17 @@ impl Vehicle {
                 };
                 let ground = v + current;
                 let psi_old = self.state.eta.z;
-                let psi = if v.norm() > KinematicParams::HEADING_SPEED_THRESHOLD {
-                    v.y.atan2(v.x)
+                let vn = v.norm();
+                let (psi, body) = if vn > KinematicParams::HEADING_SPEED_THRESHOLD {
+                    // Heading along v: cos ψ = vₓ/|v|, sin ψ = v_y/|v|, no trigonometry needed.
+                    let (c, s) = (v.x / vn, v.y / vn);
+                    (
+                        v.y.atan2(v.x),
+                        Vector2::new(c * ground.x + s * ground.y, -s * ground.x + c * ground.y),
+                    )
                 } else {
-                    psi_old
+                    (psi_old, rotate_to_body(psi_old, ground))
                 };
-                let body = rotate_to_body(psi, ground);
                 self.state.eta.x += dt * ground.x;
                 self.state.eta.y += dt * ground.y;
                 self.state.eta.z = wrap_angle(psi);

@@ -51,8 +51,10 @@ fn paper_default_reaches_one_metre_per_second() {
     assert!(v.state.eta.z.abs() < 1e-9 && v.state.nu.y.abs() < 1e-9);
 }
 
-/// ψ = 170°, desired −170°: the short way is +20° through 180°. r must be positive, ψ passes
-/// through ±180° and never gets near 0.
+/// ψ = 170°, desired −170°: the short way is +20° through 180°. r must be positive until ψ
+/// crosses ±180°, and ψ never gets near 0 (the long way would sweep through it). The bound is
+/// |ψ| > 135°: with sideslip compensation the heading overshoots the course by the sideslip
+/// angle during the turn (about 10° here), which is not the long way.
 #[test]
 fn heading_control_turns_the_short_way_across_pi() {
     for preset in [Preset::PaperDefault, Preset::Towfish, Preset::CyberShip2] {
@@ -65,7 +67,7 @@ fn heading_control_turns_the_short_way_across_pi() {
             v.step(vd, Vector2::zeros(), 0.02, Integrator::Rk4);
             let psi = v.state.eta.z;
             assert!(
-                psi.abs() > 160f64.to_radians(),
+                psi.abs() > 135f64.to_radians(),
                 "{preset}: ψ = {psi} went the long way"
             );
             crossed |= psi < 0.0;
@@ -92,10 +94,23 @@ fn reference_reduces_surge_with_heading_error() {
     let s = VehicleState::at_rest(0.0, 0.0, 0.0);
     let (u, psi) = c.reference(Vector2::new(1.0, 0.0), &s);
     assert_eq!((u, psi), (1.0, 0.0));
+    // u_d = |v_d| cos³(e_ψ) (GuidanceParams::heading_slowdown = 3).
     let (u, psi) = c.reference(Vector2::new(1.0, 1.0), &s);
-    assert!((u - 2f64.sqrt() * (PI / 4.0).cos()).abs() < 1e-12 && (psi - PI / 4.0).abs() < 1e-15);
+    assert!(
+        (u - 2f64.sqrt() * (PI / 4.0).cos().powi(3)).abs() < 1e-12
+            && (psi - PI / 4.0).abs() < 1e-15
+    );
     let (u, _) = c.reference(Vector2::new(-1.0, 0.1), &s);
-    assert_eq!(u, 0.0, "turn on the spot when pointing away");
+    assert_eq!(u, 0.0, "turn on the spot when pointing away at speed");
+    // Slow and behind (|v_d| < reverse_below = 0.3 m/s): back up, bow kept on the line.
+    let (u, psi) = c.reference(Vector2::new(-0.2, 0.0), &s);
+    assert!(
+        (u + 0.2).abs() < 1e-12 && psi.abs() < 1e-12,
+        "reverse: u = {u}, ψ = {psi}"
+    );
+    // Below hover_speed = 0.02 m/s: hold the heading, creep along it.
+    let (u, psi) = c.reference(Vector2::new(0.01, 0.01), &s);
+    assert!((u - 0.01).abs() < 1e-15 && psi == 0.0);
 }
 
 /// Below the speed threshold the heading reference is held: a tiny noisy v_d does not spin the

@@ -56,8 +56,8 @@ pub enum ConfigError {
         line: usize,
         /// Field path, e.g. `obstacles[1].radius`.
         field: String,
-        /// What is wrong.
-        source: SimError,
+        /// What is wrong (boxed: it keeps `Result<Scenario, ConfigError>` small).
+        source: Box<SimError>,
     },
 }
 
@@ -107,9 +107,6 @@ fn d_tie() -> f64 {
 fn d_margin() -> f64 {
     0.1
 }
-fn d_preset() -> String {
-    "paper_default".into()
-}
 
 /// `[simulation]`.
 #[derive(Debug, Deserialize)]
@@ -127,6 +124,8 @@ struct RawSimulation {
     stall_time: f64,
     #[serde(default = "d_stall_progress")]
     stall_progress: f64,
+    #[serde(default)]
+    threads: usize,
 }
 
 impl Default for RawSimulation {
@@ -138,6 +137,7 @@ impl Default for RawSimulation {
             record_every: 1,
             stall_time: d_stall_time(),
             stall_progress: d_stall_progress(),
+            threads: 0,
         }
     }
 }
@@ -333,6 +333,33 @@ struct RawParams {
     tau_r_max: Option<f64>,
 }
 
+/// The preset of a marine vehicle that names none.
+const DEFAULT_PRESET: &str = "paper_default";
+
+impl RawParams {
+    /// True when any override is given.
+    fn any(&self) -> bool {
+        [
+            self.m11,
+            self.m22,
+            self.m33,
+            self.d11,
+            self.d22,
+            self.d33,
+            self.d_uu,
+            self.d_vv,
+            self.d_rr,
+            self.u_max,
+            self.v_max,
+            self.r_max,
+            self.tau_u_max,
+            self.tau_r_max,
+        ]
+        .iter()
+        .any(Option::is_some)
+    }
+}
+
 /// `[[vehicles]]`.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -342,8 +369,7 @@ struct RawVehicle {
     role: RawRole,
     #[serde(default)]
     model: RawModel,
-    #[serde(default = "d_preset")]
-    preset: String,
+    preset: Option<String>,
     #[serde(default)]
     params: RawParams,
     speed_max: Option<f64>,
@@ -400,22 +426,41 @@ pub fn load_file(path: &Path) -> Result<Scenario, ConfigError> {
 pub fn load_str(text: &str, origin: &str) -> Result<Scenario, ConfigError> {
     let raw: RawScenario = toml::from_str(text).map_err(|e| {
         let (line, column) = e.span().map_or((1, 1), |s| line_col(text, s.start));
+        let mut message = e.message().trim().to_string();
+        // serde's type and length messages do not name the key: add it from the line.
+        if let Some(key) = text
+            .lines()
+            .nth(line - 1)
+            .and_then(|l| l.split_once('='))
+            .map(|(k, _)| k.trim())
+            && !key.is_empty()
+            && !key.starts_with('[')
+            && !message.contains(&format!("`{key}`"))
+        {
+            message.push_str(&format!(" (key `{key}`)"));
+        }
         ConfigError::Parse {
             file: origin.to_string(),
             line,
             column,
-            message: e.message().trim().to_string(),
+            message,
         }
     })?;
     let names: Vec<String> = raw.vehicles.iter().map(|v| v.name.clone()).collect();
+    let graph_key = match &raw.formation {
+        Some(f) if f.links.is_some() => "formation.links",
+        Some(f) if f.incidence.is_some() => "formation.incidence",
+        Some(f) if f.graph.is_some() => "formation.graph",
+        _ => "formation",
+    };
     let invalid = |source: SimError| {
-        let field = field_of(&source, &names);
+        let field = field_of(&source, &names, graph_key);
         let line = locate(text, &field);
         ConfigError::Invalid {
             file: origin.to_string(),
             line,
             field,
-            source,
+            source: Box::new(source),
         }
     };
     let scenario = build(raw).map_err(invalid)?;
@@ -431,9 +476,8 @@ fn line_col(text: &str, offset: usize) -> (usize, usize) {
 }
 
 /// The field path a semantic error concerns.
-fn field_of(err: &SimError, names: &[String]) -> String {
+fn field_of(err: &SimError, names: &[String], graph_key: &str) -> String {
     let idx = |name: &str| names.iter().position(|n| n == name);
-    let last_idx = |name: &str| names.iter().rposition(|n| n == name);
     match err {
         SimError::InvalidValue { field, .. } | SimError::UnknownVehicle { field, .. } => {
             field.clone()
@@ -443,16 +487,31 @@ fn field_of(err: &SimError, names: &[String]) -> String {
             match source {
                 towfleet_dynamics::DynamicsError::InvalidParameter { field, .. } => {
                     let leaf = field.rsplit('.').next().unwrap_or(field);
-                    format!("{base}.params.{leaf}")
+                    match leaf {
+                        // The kinematic speed bound is a vehicle key, not a `params` key.
+                        "speed_max" => format!("{base}.speed_max"),
+                        "quadratic[0]" => format!("{base}.params.d_uu"),
+                        "quadratic[1]" => format!("{base}.params.d_vv"),
+                        "quadratic[2]" => format!("{base}.params.d_rr"),
+                        _ => format!("{base}.params.{leaf}"),
+                    }
                 }
                 towfleet_dynamics::DynamicsError::UnknownPreset { .. } => format!("{base}.preset"),
                 _ => base,
             }
         }
-        SimError::DuplicateVehicle { name } => {
-            last_idx(name).map_or("vehicles".into(), |i| format!("vehicles[{i}].name"))
-        }
-        SimError::TooManyLeaders { .. } => "vehicles".into(),
+        // The first repeat: the second vehicle with that name.
+        SimError::DuplicateVehicle { name } => names
+            .iter()
+            .enumerate()
+            .filter(|(_, n)| *n == name)
+            .nth(1)
+            .map_or("vehicles".into(), |(i, _)| format!("vehicles[{i}].name")),
+        SimError::TooManyLeaders { names, .. } => names
+            .split(", ")
+            .nth(1)
+            .and_then(idx)
+            .map_or("vehicles".into(), |i| format!("vehicles[{i}].role")),
         SimError::StartsInsideObstacle { vehicle, .. } => {
             idx(vehicle).map_or("vehicles".into(), |i| format!("vehicles[{i}].initial"))
         }
@@ -460,7 +519,13 @@ fn field_of(err: &SimError, names: &[String]) -> String {
             idx(second).map_or("vehicles".into(), |i| format!("vehicles[{i}].initial"))
         }
         SimError::FormationSize { .. } => "formation.positions".into(),
-        SimError::Graph(_) => "formation".into(),
+        SimError::Graph(g) => match g {
+            towfleet_graph::GraphError::NonFinite { what, index } if what.contains("position") => {
+                format!("formation.positions[{index}]")
+            }
+            towfleet_graph::GraphError::LengthMismatch { .. } => "formation.positions".into(),
+            _ => graph_key.to_string(),
+        },
         _ => String::new(),
     }
 }
@@ -508,10 +573,34 @@ fn locate(text: &str, field: &str) -> usize {
 
 fn build(raw: RawScenario) -> Result<Scenario, SimError> {
     let names: Vec<&str> = raw.vehicles.iter().map(|v| v.name.as_str()).collect();
+    // Duplicates first: a copy-pasted [[vehicles]] block would otherwise surface as a link to a
+    // "missing" vehicle.
+    let mut seen = std::collections::HashSet::with_capacity(names.len());
+    for n in &names {
+        if !seen.insert(*n) {
+            return Err(SimError::DuplicateVehicle {
+                name: (*n).to_string(),
+            });
+        }
+    }
     let mut vehicles = Vec::with_capacity(raw.vehicles.len());
     for (i, v) in raw.vehicles.iter().enumerate() {
         let model = match v.model {
             RawModel::Kinematic => {
+                if v.preset.is_some() {
+                    return Err(SimError::InvalidValue {
+                        field: format!("vehicles[{i}].preset"),
+                        value: f64::NAN,
+                        reason: "applies to marine vehicles; a kinematic one takes only speed_max",
+                    });
+                }
+                if v.params.any() {
+                    return Err(SimError::InvalidValue {
+                        field: format!("vehicles[{i}].params"),
+                        value: f64::NAN,
+                        reason: "applies to marine vehicles; a kinematic one takes only speed_max",
+                    });
+                }
                 let speed_max = v.speed_max.unwrap_or(1.0);
                 VehicleModel::Kinematic(KinematicParams { speed_max })
             }
@@ -523,10 +612,15 @@ fn build(raw: RawScenario) -> Result<Scenario, SimError> {
                         reason: "applies to kinematic vehicles; set params.u_max for a marine one",
                     });
                 }
-                let preset: Preset = v.preset.parse().map_err(|source| SimError::Vehicle {
-                    vehicle: v.name.clone(),
-                    source,
-                })?;
+                let preset: Preset = v
+                    .preset
+                    .as_deref()
+                    .unwrap_or(DEFAULT_PRESET)
+                    .parse()
+                    .map_err(|source| SimError::Vehicle {
+                        vehicle: v.name.clone(),
+                        source,
+                    })?;
                 let mut p = MarineParams::preset(preset);
                 let o = &v.params;
                 let set = |x: &mut f64, o: Option<f64>| {
@@ -695,7 +789,12 @@ fn build(raw: RawScenario) -> Result<Scenario, SimError> {
                         value,
                         reason,
                     } => SimError::InvalidValue {
-                        field: format!("current.{}", field.trim_start_matches("current.")),
+                        // The vehicle layer names the mean `mean.x/y`; the file calls it `velocity`.
+                        field: match field.trim_start_matches("current.") {
+                            "mean.x" => "current.velocity[0]".to_string(),
+                            "mean.y" => "current.velocity[1]".to_string(),
+                            leaf => format!("current.{leaf}"),
+                        },
                         value,
                         reason,
                     },
@@ -754,6 +853,7 @@ fn build(raw: RawScenario) -> Result<Scenario, SimError> {
             record_every: s.record_every,
             stall_time: s.stall_time,
             stall_progress: s.stall_progress,
+            threads: s.threads,
         },
         current,
     })

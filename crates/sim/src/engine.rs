@@ -17,20 +17,19 @@
 //! through uniform grids ([`crate::grid`]). The result is a pure function of the scenario:
 //! same scenario, bit-identical trajectory and metrics.
 
+use std::sync::Arc;
 use std::time::Instant;
 
 use nalgebra::Vector2;
 use towfleet_dynamics::{Current, Vehicle};
-use towfleet_graph::{DisplacementPotential, DistancePotential, Graph, Potential};
-use towfleet_task::{
-    BarrierParams, FormationTask, ObstacleTask, SeparationTask, TargetTask, Task, TaskContext,
-    TaskEval, compose,
-};
+use towfleet_graph::{DisplacementPotential, DistancePotential, Graph};
+use towfleet_task::BarrierParams;
 
 use crate::SimError;
 use crate::grid::Grid;
 use crate::metrics::Metrics;
-use crate::record::{ObstacleInfo, Recording, Role, RunOutput, Sample, SceneInfo, VehicleInfo};
+use crate::plan::{Clearance, Planner, Shared, plan_range};
+use crate::record::{ObstacleInfo, Recording, RunOutput, Sample, SceneInfo, VehicleInfo};
 use crate::scenario::{Anchoring, FormationKind, Scenario};
 
 /// Scenes with at most this many vehicle–obstacle pairs (or vehicle pairs) compute clearance
@@ -40,10 +39,6 @@ pub const EXACT_METRIC_PAIRS: usize = 4096;
 /// The barriers' influence band is at least this factor times v_max/Λ (default 1.1).
 pub const BAND_SPEED_FACTOR: f64 = 1.1;
 
-/// Initial capacity of the per-vehicle task stack (tasks); it grows, once, if a vehicle ever
-/// has more obstacles and neighbours nearby.
-const STACK_CAPACITY: usize = 32;
-
 /// The formation feedback of the scenario.
 #[derive(Clone, Debug)]
 enum FormationPotential {
@@ -52,13 +47,6 @@ enum FormationPotential {
 }
 
 impl FormationPotential {
-    fn as_dyn(&self) -> &dyn Potential<2> {
-        match self {
-            FormationPotential::Displacement(p) => p,
-            FormationPotential::Distance(p) => p,
-        }
-    }
-
     /// The error of link k at relative position z (m).
     fn link_error(&self, k: usize, z: &Vector2<f64>) -> f64 {
         match self {
@@ -77,27 +65,31 @@ pub enum Phase {
     Moving,
 }
 
-/// Per-thread scratch of the planning pass.
-#[derive(Clone, Debug)]
-struct Planner {
-    evals: Vec<TaskEval>,
-    scratch: Vec<f64>,
-    near: Vec<u32>,
-}
+/// Scenes with fewer vehicles than this are stepped on one thread (default 512): below, the
+/// cost of starting threads each step exceeds the work.
+pub const PARALLEL_MIN_VEHICLES: usize = 512;
 
-impl Planner {
-    fn new() -> Self {
-        Self {
-            evals: Vec::with_capacity(STACK_CAPACITY),
-            scratch: Vec::with_capacity(STACK_CAPACITY),
-            near: Vec::with_capacity(STACK_CAPACITY),
-        }
+/// Chunks of vehicles per stepping thread (default 8), for load balance.
+const CHUNKS_PER_THREAD: usize = 8;
+
+/// Number of stepping threads: `numerics.threads`, or the machine's parallelism when 0, and 1
+/// for small scenes.
+fn threads_for(scenario: &Scenario) -> usize {
+    let n = scenario.vehicles.len();
+    let wanted = match scenario.numerics.threads {
+        0 => std::thread::available_parallelism().map_or(1, |p| p.get()),
+        t => t,
+    };
+    if n < PARALLEL_MIN_VEHICLES {
+        1
+    } else {
+        wanted.clamp(1, n)
     }
 }
 
 /// A running simulation. Build with [`Simulation::new`], advance with [`Simulation::step`] or
 /// run to the end with [`Simulation::run`]. Reuse is cheap; every buffer lives here.
-#[derive(Clone, Debug)]
+#[derive(Clone)]
 pub struct Simulation {
     scenario: Scenario,
     vehicles: Vec<Vehicle>,
@@ -109,13 +101,16 @@ pub struct Simulation {
     velocities: Vec<Vector2<f64>>,
     feedback: Vec<Vector2<f64>>,
     desired: Vec<Vector2<f64>>,
+    link_errors: Vec<f64>,
     obstacle_centres: Vec<Vector2<f64>>,
     obstacle_grid: Grid,
     obstacle_reach: f64,
     barrier: BarrierParams,
     neighbour_grid: Grid,
     neighbour_reach: f64,
-    planner: Planner,
+    planners: Vec<Planner>,
+    /// The worker pool for scenes of [`PARALLEL_MIN_VEHICLES`] or more vehicles, built once.
+    pool: Option<Arc<rayon::ThreadPool>>,
     current: Current,
     phase: Phase,
     time: f64,
@@ -189,6 +184,17 @@ impl Simulation {
         if neighbour_reach > 0.0 {
             neighbour_grid.rebuild(&positions, neighbour_reach);
         }
+        let threads = threads_for(scenario);
+        let pool = if threads > 1 {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .ok()
+                .map(Arc::new)
+        } else {
+            None
+        };
+        let threads = if pool.is_some() { threads } else { 1 };
         let leader = scenario.leader();
         let phase = if scenario.mission.form_first && graph.is_some() {
             Phase::Forming
@@ -214,6 +220,13 @@ impl Simulation {
             velocities: vec![Vector2::zeros(); n],
             feedback: vec![Vector2::zeros(); n],
             desired: vec![Vector2::zeros(); n],
+            link_errors: vec![
+                0.0;
+                scenario
+                    .formation
+                    .as_ref()
+                    .map_or(0, |f| f.graph.link_count())
+            ],
             positions,
             obstacle_centres,
             obstacle_grid,
@@ -221,7 +234,14 @@ impl Simulation {
             barrier,
             neighbour_grid,
             neighbour_reach,
-            planner: Planner::new(),
+            planners: (0..if threads > 1 {
+                threads * CHUNKS_PER_THREAD
+            } else {
+                1
+            })
+                .map(|_| Planner::new())
+                .collect(),
+            pool,
             current: scenario.current,
             phase,
             time: 0.0,
@@ -243,6 +263,11 @@ impl Simulation {
     /// Steps taken.
     pub fn steps(&self) -> u64 {
         self.steps
+    }
+
+    /// Stepping threads in use.
+    pub fn threads(&self) -> usize {
+        self.pool.as_ref().map_or(1, |p| p.current_num_threads())
     }
 
     /// The current phase.
@@ -295,35 +320,33 @@ impl Simulation {
 
     /// Metrics of the current state, and the phase switch.
     fn observe(&mut self) {
-        let formation_error = self.formation_error();
+        let formation_error = self.update_link_errors();
         let formed = self.metrics.observe(
             self.time,
             &self.positions,
             &self.scenario,
-            &self.obstacle_grid,
-            self.obstacle_reach,
-            &self.neighbour_grid,
-            self.neighbour_reach,
             formation_error,
             self.leader_slot_error(),
             self.graph.as_ref(),
-            |k, z| self.potential.as_ref().map_or(0.0, |p| p.link_error(k, z)),
+            &self.link_errors,
+            self.pool.as_deref(),
         );
         if self.phase == Phase::Forming && formed {
             self.phase = Phase::Moving;
         }
     }
 
-    /// Largest link error (m); 0 without a formation.
-    fn formation_error(&self) -> f64 {
-        match (&self.graph, &self.potential) {
-            (Some(g), Some(p)) => g
-                .links()
-                .enumerate()
-                .map(|(k, (t, h))| p.link_error(k, &(self.positions[t] - self.positions[h])))
-                .fold(0.0, f64::max),
-            _ => 0.0,
+    /// Recomputes every link's error (m) and returns the largest; 0 without a formation.
+    fn update_link_errors(&mut self) -> f64 {
+        let mut worst = 0.0f64;
+        if let (Some(g), Some(p)) = (&self.graph, &self.potential) {
+            for (k, (t, h)) in g.links().enumerate() {
+                let e = p.link_error(k, &(self.positions[t] - self.positions[h]));
+                self.link_errors[k] = e;
+                worst = worst.max(e);
+            }
         }
+        worst
     }
 
     /// While forming in the anchored reading, the leader's distance to its X^f slot (m); else 0.
@@ -343,7 +366,14 @@ impl Simulation {
         let dt = self.scenario.numerics.dt;
         // 1. Graph feedback uᵢ (eq. 28).
         if let (Some(g), Some(p)) = (&self.graph, &self.potential) {
-            g.formation_feedback(p.as_dyn(), &self.positions, &mut self.feedback)?;
+            match p {
+                FormationPotential::Displacement(p) => {
+                    g.formation_feedback(p, &self.positions, &mut self.feedback)?
+                }
+                FormationPotential::Distance(p) => {
+                    g.formation_feedback(p, &self.positions, &mut self.feedback)?
+                }
+            }
         }
         if self.neighbour_reach > 0.0 {
             self.neighbour_grid
@@ -357,21 +387,80 @@ impl Simulation {
             }
             _ => Vector2::zeros(),
         };
-        // 2-3. Stacks and composition.
-        for i in 0..self.vehicles.len() {
-            self.desired[i] = self.plan(i, v_mission);
-        }
-        // 3. Vehicle steps.
+        // 2-3. Stacks and composition, in parallel over contiguous chunks of vehicles. Each
+        // vehicle's plan reads only the state at the start of the step, so the result does not
+        // depend on the number of threads.
+        let shared = Shared {
+            scenario: &self.scenario,
+            vehicles: &self.vehicles,
+            positions: &self.positions,
+            velocities: &self.velocities,
+            feedback: &self.feedback,
+            slots: &self.slots,
+            obstacle_grid: &self.obstacle_grid,
+            obstacle_reach: self.obstacle_reach,
+            obstacle_centres: &self.obstacle_centres,
+            neighbour_grid: &self.neighbour_grid,
+            neighbour_reach: self.neighbour_reach,
+            barrier: self.barrier,
+            phase: self.phase,
+            time: self.time,
+            v_mission,
+            has_graph: self.graph.is_some(),
+            arrived: self.metrics.time_to_target().is_some(),
+        };
+        // Work is split into more chunks than threads (CHUNKS_PER_THREAD each), so that rayon
+        // can balance vehicles with long stacks (near obstacles) across threads.
+        let chunks = self.planners.len();
+        let chunk = self.vehicles.len().div_ceil(chunks).max(1);
         let current = self.current.sample(dt);
         let integrator = self.scenario.numerics.integrator;
-        for (i, v) in self.vehicles.iter_mut().enumerate() {
-            v.step(self.desired[i], current, dt, integrator);
-            if !v.is_finite() {
-                return Err(SimError::NonFiniteState {
-                    vehicle: self.scenario.vehicles[i].name.clone(),
-                    time: self.time + dt,
-                });
+        let step_chunk = |vehicles: &mut [Vehicle], desired: &[Vector2<f64>]| -> Option<usize> {
+            let mut bad = None;
+            for (k, (v, d)) in vehicles.iter_mut().zip(desired).enumerate() {
+                v.step(*d, current, dt, integrator);
+                if bad.is_none() && !v.is_finite() {
+                    bad = Some(k);
+                }
             }
+            bad
+        };
+        let (clearance, bad) = match &self.pool {
+            None => {
+                let c = plan_range(&shared, 0, &mut self.desired, &mut self.planners[0]);
+                (c, step_chunk(&mut self.vehicles, &self.desired))
+            }
+            Some(pool) => {
+                use rayon::prelude::*;
+                let planners = &mut self.planners;
+                let desired = &mut self.desired;
+                let c = pool.install(|| {
+                    desired
+                        .par_chunks_mut(chunk)
+                        .zip(planners.par_iter_mut())
+                        .enumerate()
+                        .map(|(t, (out, planner))| plan_range(&shared, t * chunk, out, planner))
+                        .reduce(Clearance::default, Clearance::merge)
+                });
+                let vehicles = &mut self.vehicles;
+                let desired = &self.desired;
+                let bad = pool.install(|| {
+                    vehicles
+                        .par_chunks_mut(chunk)
+                        .zip(desired.par_chunks(chunk))
+                        .enumerate()
+                        .filter_map(|(t, (vs, ds))| step_chunk(vs, ds).map(|k| t * chunk + k))
+                        .min()
+                });
+                (c, bad)
+            }
+        };
+        self.metrics.clearance(clearance);
+        if let Some(i) = bad {
+            return Err(SimError::NonFiniteState {
+                vehicle: self.scenario.vehicles[i].name.clone(),
+                time: self.time + dt,
+            });
         }
         self.steps += 1;
         self.time = self.steps as f64 * dt;
@@ -388,128 +477,6 @@ impl Simulation {
             self.recording = rec;
         }
         Ok(())
-    }
-
-    /// Builds vehicle i's task stack and composes it.
-    fn plan(&mut self, i: usize, v_mission: Vector2<f64>) -> Vector2<f64> {
-        let sc = &self.scenario;
-        let p = self.positions[i];
-        let state = &self.vehicles[i].state;
-        let ctx = TaskContext {
-            time: self.time,
-            position: p,
-            velocity: self.velocities[i],
-            heading: state.eta.z,
-        };
-        let pl = &mut self.planner;
-        pl.evals.clear();
-        // Obstacles near i, scenario order.
-        pl.near.clear();
-        let reach = self.obstacle_reach;
-        let centres = &self.obstacle_centres;
-        self.obstacle_grid.for_each_near(&p, reach, |k| {
-            if (centres[k] - p).norm() <= reach {
-                pl.near.push(k as u32);
-            }
-        });
-        pl.near.sort_unstable();
-        let band = self.barrier;
-        for &k in &pl.near {
-            let o = &sc.obstacles[k as usize];
-            let params = BarrierParams {
-                safety_distance: o.safety_distance,
-                ..band
-            };
-            pl.evals.push(
-                ObstacleTask {
-                    centre: o.centre,
-                    params,
-                }
-                .evaluate(&ctx),
-            );
-        }
-        // Neighbours near i, index order.
-        if self.neighbour_reach > 0.0 {
-            pl.near.clear();
-            let reach = self.neighbour_reach;
-            let positions = &self.positions;
-            self.neighbour_grid.for_each_near(&p, reach, |j| {
-                if j != i && (positions[j] - p).norm() <= reach {
-                    pl.near.push(j as u32);
-                }
-            });
-            pl.near.sort_unstable();
-            let params = BarrierParams {
-                safety_distance: sc.avoidance.separation,
-                ..band
-            };
-            for &j in &pl.near {
-                pl.evals.push(
-                    SeparationTask {
-                        neighbour: self.positions[j as usize],
-                        params,
-                    }
-                    .evaluate(&ctx),
-                );
-            }
-        }
-        // The mission task.
-        let max_speed = self.vehicles[i].max_speed();
-        let anchored = sc
-            .formation
-            .as_ref()
-            .is_some_and(|f| f.anchoring == Anchoring::Anchored);
-        let is_leader = sc.vehicles[i].role == Role::Leader;
-        let arrived = self.metrics.time_to_target().is_some();
-        let mission = if is_leader && arrived {
-            // Mission over: the leader stops (a zero velocity reference) rather than trying to
-            // hold a point, which an underactuated vehicle can only orbit (Brockett).
-            FormationTask {
-                velocity: Vector2::zeros(),
-                speed_max: max_speed,
-            }
-            .evaluate(&ctx)
-        } else if is_leader {
-            match (self.phase, sc.mission.target) {
-                (Phase::Moving, Some(target)) => TargetTask {
-                    target,
-                    gain: sc.mission.target_gain,
-                    speed_max: sc.mission.speed.min(max_speed),
-                }
-                .evaluate(&ctx),
-                _ if anchored || self.graph.is_none() => TargetTask {
-                    target: self.slots[i],
-                    gain: sc.mission.target_gain,
-                    speed_max: sc.mission.speed.min(max_speed),
-                }
-                .evaluate(&ctx),
-                _ => FormationTask {
-                    velocity: self.feedback[i],
-                    speed_max: max_speed,
-                }
-                .evaluate(&ctx),
-            }
-        } else if self.graph.is_some() {
-            FormationTask {
-                velocity: self.feedback[i] + v_mission,
-                speed_max: max_speed,
-            }
-            .evaluate(&ctx)
-        } else {
-            // No formation: a follower holds its start point.
-            TargetTask {
-                target: self.slots[i],
-                gain: sc.mission.target_gain,
-                speed_max: max_speed,
-            }
-            .evaluate(&ctx)
-        };
-        pl.evals.push(mission);
-        pl.scratch.resize(pl.evals.len(), 0.0);
-        match compose(&pl.evals, &mut pl.scratch, &sc.avoidance.compose) {
-            Ok(c) => c.velocity,
-            Err(_) => Vector2::zeros(),
-        }
     }
 
     /// Runs to the end, calling `progress(step, total_steps, time)` after every step.
@@ -557,7 +524,7 @@ impl Simulation {
                 .collect(),
             target: sc.mission.target,
         };
-        let final_error = self.formation_error();
+        let final_error = self.link_errors.iter().copied().fold(0.0, f64::max);
         let summary = self
             .metrics
             .summary(sc, self.steps, self.time, wall_time_s, final_error);

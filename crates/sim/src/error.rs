@@ -27,7 +27,7 @@ pub enum SimError {
         source: DynamicsError,
     },
     /// The formation graph or shape was rejected by the graph layer.
-    #[error("formation: {0}")]
+    #[error("{0}")]
     Graph(#[from] GraphError),
     /// Two vehicles share a name.
     #[error("two vehicles are named '{name}'")]

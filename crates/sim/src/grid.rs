@@ -97,19 +97,14 @@ impl Grid {
     }
 
     fn cell_coords(&self, p: &Vector2<f64>) -> (usize, usize) {
-        let fx = ((p.x - self.origin.x) / self.cell).floor();
-        let fy = ((p.y - self.origin.y) / self.cell).floor();
-        let ix = if fx.is_finite() && fx > 0.0 {
-            (fx as usize).min(self.nx - 1)
-        } else {
-            0
-        };
-        let iy = if fy.is_finite() && fy > 0.0 {
-            (fy as usize).min(self.ny - 1)
-        } else {
-            0
-        };
-        (ix, iy)
+        // Truncation is floor for the non-negative values kept; negatives clamp to cell 0
+        // (`as usize` saturates, NaN gives 0). This avoids a libm `floor` call per query.
+        let fx = (p.x - self.origin.x) / self.cell;
+        let fy = (p.y - self.origin.y) / self.cell;
+        (
+            (fx as usize).min(self.nx - 1),
+            (fy as usize).min(self.ny - 1),
+        )
     }
 
     /// Calls `f(i)` for every point i whose cell overlaps the square of half-side `radius`

@@ -9,11 +9,13 @@
 //! - [`Simulation`] / [`run`]: the loop; [`RunOutput`]: trajectory, scene and [`Summary`].
 #![deny(missing_docs)]
 
+pub mod bench;
 pub mod config;
 mod engine;
 mod error;
 pub mod grid;
 mod metrics;
+mod plan;
 pub mod record;
 pub mod scenario;
 

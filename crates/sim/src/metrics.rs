@@ -5,13 +5,64 @@ use nalgebra::Vector2;
 use towfleet_graph::{Graph, NodeId};
 
 use crate::engine::EXACT_METRIC_PAIRS;
-use crate::grid::Grid;
 use crate::record::{Role, Summary};
 use crate::scenario::Scenario;
 
 /// A vehicle that moved farther than this (m, default 0.5) since its last progress is not
 /// stalled, even if its goal error did not fall (a follower keeping pace with a moving slot).
 pub const STALL_DISPLACEMENT: f64 = 0.5;
+
+/// One vehicle's running path length and stall clock.
+#[derive(Clone, Copy, Debug)]
+struct Track {
+    path: f64,
+    prev: Vector2<f64>,
+    /// Time and goal error at the last progress.
+    t_ref: f64,
+    e_ref: f64,
+    /// Position at the last progress.
+    pos_ref: Vector2<f64>,
+    stalled_at: Option<f64>,
+}
+
+/// What a track update reads.
+struct TrackContext<'a> {
+    time: f64,
+    positions: &'a [Vector2<f64>],
+    scenario: &'a Scenario,
+    moving: bool,
+    leader_slot_error: f64,
+    graph: Option<&'a Graph>,
+    link_errors: &'a [f64],
+    tol: f64,
+    arrived: bool,
+}
+
+impl Track {
+    fn update(&mut self, i: usize, c: &TrackContext<'_>) {
+        let p = c.positions[i];
+        self.path += (p - self.prev).norm();
+        self.prev = p;
+        let e = goal_error(
+            i,
+            c.positions,
+            c.scenario,
+            c.moving,
+            c.leader_slot_error,
+            c.graph,
+            c.link_errors,
+        );
+        let n = &c.scenario.numerics;
+        let moved = (p - self.pos_ref).norm_squared() > STALL_DISPLACEMENT * STALL_DISPLACEMENT;
+        if e <= c.tol || e < self.e_ref - n.stall_progress || moved {
+            self.t_ref = c.time;
+            self.e_ref = e;
+            self.pos_ref = p;
+        } else if c.time - self.t_ref > n.stall_time && self.stalled_at.is_none() && !c.arrived {
+            self.stalled_at = Some(c.time);
+        }
+    }
+}
 
 /// Tracks every metric of [`Summary`] as the run goes.
 #[derive(Clone, Debug)]
@@ -27,13 +78,8 @@ pub(crate) struct Metrics {
     max_comm: Option<f64>,
     time_to_target: Option<f64>,
     leader_when_formed: Option<[f64; 2]>,
-    path: Vec<f64>,
-    prev: Vec<Vector2<f64>>,
-    /// Per vehicle: (time, goal error) at the last progress.
-    progress_ref: Vec<(f64, f64)>,
-    /// Per vehicle: position at the last progress.
-    progress_pos: Vec<Vector2<f64>>,
-    stalled_at: Vec<Option<f64>>,
+    /// Per-vehicle tracks, updated in parallel for large scenes.
+    tracks: Vec<Track>,
     was_moving: bool,
 }
 
@@ -45,7 +91,7 @@ fn goal_error(
     moving: bool,
     leader_slot_error: f64,
     graph: Option<&Graph>,
-    link_error: &dyn Fn(usize, &Vector2<f64>) -> f64,
+    link_errors: &[f64],
 ) -> f64 {
     let v = &scenario.vehicles[i];
     if v.role == Role::Leader {
@@ -55,14 +101,7 @@ fn goal_error(
         }
     } else if let Some(g) = graph {
         g.neighbors(NodeId(i))
-            .map(|(k, j, sign)| {
-                let z = if sign > 0.0 {
-                    positions[i] - positions[j.0]
-                } else {
-                    positions[j.0] - positions[i]
-                };
-                link_error(k.0, &z)
-            })
+            .map(|(k, _, _)| link_errors.get(k.0).copied().unwrap_or(0.0))
             .fold(0.0, f64::max)
     } else {
         0.0
@@ -85,25 +124,35 @@ impl Metrics {
             max_comm: None,
             time_to_target: None,
             leader_when_formed: None,
-            path: vec![0.0; n],
-            prev: scenario
+            tracks: scenario
                 .vehicles
                 .iter()
-                .map(|v| v.initial.eta.xy())
+                .map(|v| Track {
+                    path: 0.0,
+                    prev: v.initial.eta.xy(),
+                    t_ref: 0.0,
+                    e_ref: f64::INFINITY,
+                    pos_ref: v.initial.eta.xy(),
+                    stalled_at: None,
+                })
                 .collect(),
-            progress_ref: vec![(0.0, f64::INFINITY); n],
-            progress_pos: scenario
-                .vehicles
-                .iter()
-                .map(|v| v.initial.eta.xy())
-                .collect(),
-            stalled_at: vec![None; n],
             was_moving: false,
         }
     }
 
     pub(crate) fn time_to_target(&self) -> Option<f64> {
         self.time_to_target
+    }
+
+    /// Folds in the clearances measured while planning (used where exact all-pairs checks
+    /// would be too costly).
+    pub(crate) fn clearance(&mut self, c: crate::plan::Clearance) {
+        if !self.exact_obstacles {
+            self.min_margin = self.min_margin.min(c.obstacle_margin);
+        }
+        if !self.exact_pairs {
+            self.min_separation = self.min_separation.min(c.separation);
+        }
     }
 
     /// True while the formation counts as formed (hysteresis of [`Metrics::observe`]).
@@ -122,34 +171,24 @@ impl Metrics {
         time: f64,
         positions: &[Vector2<f64>],
         scenario: &Scenario,
-        obstacle_grid: &Grid,
-        obstacle_reach: f64,
-        neighbour_grid: &Grid,
-        neighbour_reach: f64,
         formation_error: f64,
         leader_slot_error: f64,
         graph: Option<&Graph>,
-        link_error: impl Fn(usize, &Vector2<f64>) -> f64,
+        link_errors: &[f64],
+        pool: Option<&rayon::ThreadPool>,
     ) -> bool {
         let n = positions.len();
-        // Clearance to obstacles.
-        for p in positions {
-            if self.exact_obstacles {
+        // Clearances: exactly over all pairs in small scenes; large scenes take them from the
+        // planning pass (pairs within the barriers' reach), see `clearance`.
+        if self.exact_obstacles {
+            for p in positions {
                 for o in &scenario.obstacles {
                     self.min_margin = self
                         .min_margin
                         .min((p - o.centre).norm() - o.safety_distance);
                 }
-            } else {
-                obstacle_grid.for_each_near(p, obstacle_reach, |k| {
-                    let o = &scenario.obstacles[k];
-                    self.min_margin = self
-                        .min_margin
-                        .min((p - o.centre).norm() - o.safety_distance);
-                });
             }
         }
-        // Vehicle separation.
         if self.exact_pairs {
             for i in 0..n {
                 for j in i + 1..n {
@@ -157,14 +196,6 @@ impl Metrics {
                         .min_separation
                         .min((positions[i] - positions[j]).norm());
                 }
-            }
-        } else if neighbour_reach > 0.0 {
-            for (i, p) in positions.iter().enumerate() {
-                neighbour_grid.for_each_near(p, neighbour_reach, |j| {
-                    if j > i {
-                        self.min_separation = self.min_separation.min((positions[j] - p).norm());
-                    }
-                });
             }
         }
         // Formation phases (hysteresis: formed below the threshold, broken above twice it).
@@ -199,8 +230,9 @@ impl Metrics {
                     .iter()
                     .enumerate()
                     .filter(|&(i, _)| i != l)
-                    .map(|(_, p)| (p - positions[l]).norm())
-                    .fold(0.0, f64::max);
+                    .map(|(_, p)| (p - positions[l]).norm_squared())
+                    .fold(0.0, f64::max)
+                    .sqrt();
                 self.max_comm = Some(self.max_comm.unwrap_or(0.0).max(r));
             }
             if let Some(t) = scenario.mission.target
@@ -214,42 +246,47 @@ impl Metrics {
         // Path lengths and stalls. A phase switch changes the leader's goal: restart the clocks.
         if moving != self.was_moving {
             self.was_moving = moving;
-            self.progress_ref.fill((time, f64::INFINITY));
-        }
-        let tol = scenario
-            .mission
-            .formed_threshold
-            .max(scenario.mission.target_tolerance);
-        let (stall_time, stall_progress) = (
-            scenario.numerics.stall_time,
-            scenario.numerics.stall_progress,
-        );
-        for i in 0..n {
-            self.path[i] += (positions[i] - self.prev[i]).norm();
-            self.prev[i] = positions[i];
-            let e = goal_error(
-                i,
-                positions,
-                scenario,
-                moving,
-                leader_slot_error,
-                graph,
-                &link_error,
-            );
-            let (t_ref, e_ref) = self.progress_ref[i];
-            let moved = (positions[i] - self.progress_pos[i]).norm() > STALL_DISPLACEMENT;
-            if e <= tol || e < e_ref - stall_progress || moved {
-                self.progress_ref[i] = (time, e);
-                self.progress_pos[i] = positions[i];
-            } else if time - t_ref > stall_time
-                && self.stalled_at[i].is_none()
-                && self.time_to_target.is_none()
-            {
-                self.stalled_at[i] = Some(time);
+            for t in &mut self.tracks {
+                t.t_ref = time;
+                t.e_ref = f64::INFINITY;
             }
-            if e <= tol {
-                // Reaching the goal clears an earlier stall verdict only if it never recurs.
-                self.progress_ref[i] = (time, e);
+        }
+        let ctx = TrackContext {
+            time,
+            positions,
+            scenario,
+            moving,
+            leader_slot_error,
+            graph,
+            link_errors,
+            tol: scenario
+                .mission
+                .formed_threshold
+                .max(scenario.mission.target_tolerance),
+            arrived: self.time_to_target.is_some(),
+        };
+        match pool {
+            Some(pool) if positions.len() >= crate::engine::PARALLEL_MIN_VEHICLES => {
+                use rayon::prelude::*;
+                let chunk = positions
+                    .len()
+                    .div_ceil(pool.current_num_threads() * 8)
+                    .max(1);
+                pool.install(|| {
+                    self.tracks
+                        .par_chunks_mut(chunk)
+                        .enumerate()
+                        .for_each(|(c, tracks)| {
+                            for (k, t) in tracks.iter_mut().enumerate() {
+                                t.update(c * chunk + k, &ctx);
+                            }
+                        })
+                });
+            }
+            _ => {
+                for (i, t) in self.tracks.iter_mut().enumerate() {
+                    t.update(i, &ctx);
+                }
             }
         }
         first
@@ -293,11 +330,11 @@ impl Metrics {
             stalled: scenario
                 .vehicles
                 .iter()
-                .zip(&self.stalled_at)
-                .filter(|(_, s)| s.is_some())
+                .zip(&self.tracks)
+                .filter(|(_, t)| t.stalled_at.is_some())
                 .map(|(v, _)| v.name.clone())
                 .collect(),
-            path_length_m: self.path.clone(),
+            path_length_m: self.tracks.iter().map(|t| t.path).collect(),
             leader_position_when_formed_m: self.leader_when_formed,
             steps,
             simulated_time_s: time,

@@ -142,6 +142,10 @@ pub struct Numerics {
     pub stall_time: f64,
     /// See `stall_time` (m, default 0.05).
     pub stall_progress: f64,
+    /// Stepping threads (default 0: the machine's parallelism). Scenes below
+    /// [`crate::PARALLEL_MIN_VEHICLES`] vehicles always run on one thread. Results are
+    /// bit-identical whatever the count.
+    pub threads: usize,
 }
 
 impl Default for Numerics {
@@ -153,6 +157,7 @@ impl Default for Numerics {
             record_every: 1,
             stall_time: 10.0,
             stall_progress: 0.05,
+            threads: 0,
         }
     }
 }
@@ -177,6 +182,12 @@ pub struct Scenario {
     /// Ocean current (default none).
     pub current: Current,
 }
+
+/// Most steps a run may take (default 10⁹): duration / dt above this is rejected.
+pub const MAX_STEPS: u64 = 1_000_000_000;
+
+/// Most vehicle states a run may record (default 5·10⁷, 48 bytes each).
+pub const MAX_RECORDED_SAMPLES: u64 = 50_000_000;
 
 /// Two vehicles closer than this at the start count as the same point (m, default 1e-6).
 pub const SAME_POINT_DISTANCE: f64 = 1e-6;
@@ -231,6 +242,22 @@ impl Scenario {
         positive("simulation.duration", n.duration)?;
         positive("simulation.stall_time", n.stall_time)?;
         non_negative("simulation.stall_progress", n.stall_progress)?;
+        let steps = n.duration / n.dt;
+        if steps > MAX_STEPS as f64 {
+            return Err(SimError::InvalidValue {
+                field: "simulation.dt".into(),
+                value: n.dt,
+                reason: "too small for simulation.duration: duration / dt exceeds the 10⁹ steps a run may take",
+            });
+        }
+        let records = (steps / n.record_every.max(1) as f64 + 2.0) * self.vehicles.len() as f64;
+        if records > MAX_RECORDED_SAMPLES as f64 {
+            return Err(SimError::InvalidValue {
+                field: "simulation.record_every".into(),
+                value: n.record_every as f64,
+                reason: "the run would record more than 5·10⁷ vehicle states (2.4 GB); raise record_every",
+            });
+        }
         if n.record_every == 0 {
             return Err(SimError::InvalidValue {
                 field: "simulation.record_every".into(),
@@ -259,8 +286,9 @@ impl Scenario {
                 reason: "at least one vehicle is needed",
             });
         }
+        let mut seen = std::collections::HashSet::with_capacity(self.vehicles.len());
         for (i, v) in self.vehicles.iter().enumerate() {
-            if self.vehicles[..i].iter().any(|w| w.name == v.name) {
+            if !seen.insert(v.name.as_str()) {
                 return Err(SimError::DuplicateVehicle {
                     name: v.name.clone(),
                 });

@@ -169,7 +169,7 @@ fn invalid(text: &str, field: &str, line: usize, words: &[&str]) -> SimError {
     for w in words {
         assert!(shown.contains(w), "{w:?} not in {shown:?}");
     }
-    source
+    *source
 }
 
 /// The offending line of a mutation: the last line of `new` (the changed or inserted one).
@@ -300,7 +300,6 @@ fn wrong_type_string_for_number() {
 }
 
 #[test]
-#[ignore = "bug: wrong-type, wrong-length and duplicate-key parse errors do not name the key (only file:line:column)"]
 fn every_parse_error_names_the_key() {
     parse_at("dt = 0.01", "dt = \"fast\"", &["dt"]);
     parse_at(
@@ -489,7 +488,6 @@ fn nan_formation_position() {
 }
 
 #[test]
-#[ignore = "bug: a non-finite formation position is located at field `formation` (the [formation] header), not `formation.positions[1]`"]
 fn nan_formation_position_points_at_positions() {
     let text = with("[1.0, 3.0], [1.0, -3.0]]", "[1.0, nan], [1.0, -3.0]]");
     invalid(
@@ -559,6 +557,14 @@ fn zero_record_every() {
 }
 
 #[test]
+fn a_step_count_too_large_to_run_is_rejected() {
+    let text = with("dt = 0.01", "dt = 1e-300");
+    let e = load_err(&text);
+    assert!(matches!(e, ConfigError::Invalid { .. }), "{e:?}");
+    assert_eq!(e.line(), Some(line_of(&text, "dt = 1e-300")), "{e}");
+}
+
+#[test]
 fn negative_mission_speed() {
     invalid_at("speed = 1.0", "speed = -1.0", "mission.speed", &["> 0"]);
 }
@@ -615,7 +621,6 @@ fn negative_damping() {
 }
 
 #[test]
-#[ignore = "bug: a negative quadratic damping d_vv is reported as field `vehicles[0].params.quadratic[1]`, not `params.d_vv`"]
 fn negative_quadratic_damping_names_the_config_key() {
     invalid_at(
         "preset = \"towfish\"",
@@ -648,7 +653,6 @@ fn zero_surge_force_limit() {
 }
 
 #[test]
-#[ignore = "bug: a kinematic speed_max = 0 is reported as `vehicles[1].params.speed_max` at the [[vehicles]] header, not `vehicles[1].speed_max` at its line"]
 fn zero_kinematic_speed() {
     let text = with(
         "name = \"auv1\"\nmodel = \"kinematic\"\nspeed_max = 1.0",
@@ -673,7 +677,7 @@ fn zero_kinematic_speed_is_rejected() {
         panic!("expected Invalid, got {e:?}")
     };
     assert!(
-        matches!(source, SimError::Vehicle { vehicle, .. } if vehicle == "auv1"),
+        matches!(source.as_ref(), SimError::Vehicle { vehicle, .. } if vehicle == "auv1"),
         "{e:?}"
     );
     assert!(e.to_string().contains("speed_max"), "{e}");
@@ -687,6 +691,22 @@ fn speed_max_on_a_marine_vehicle() {
         "vehicles[0].speed_max",
         &["kinematic", "u_max"],
     );
+}
+
+#[test]
+fn marine_only_fields_on_a_kinematic_vehicle() {
+    let text = with(
+        "name = \"auv1\"\nmodel = \"kinematic\"",
+        "name = \"auv1\"\nmodel = \"kinematic\"\npreset = \"titanic\"",
+    );
+    let e = load_err(&text);
+    assert_eq!(e.line(), Some(line_of(&text, "titanic")), "{e}");
+    let text = with(
+        "name = \"auv1\"\nmodel = \"kinematic\"",
+        "name = \"auv1\"\nmodel = \"kinematic\"\nparams = { m11 = 0.0 }",
+    );
+    let e = load_err(&text);
+    assert_eq!(e.line(), Some(line_of(&text, "params")), "{e}");
 }
 
 #[test]
@@ -755,7 +775,6 @@ fn nan_constant_current() {
 }
 
 #[test]
-#[ignore = "bug: a non-finite gauss-markov mean is reported as field `current.mean.y`, a key that does not exist (it is `current.velocity[1]`)"]
 fn nan_gauss_markov_mean_names_the_config_key() {
     let text = format!("{BASE}\n[current]\nkind = \"gauss-markov\"\nvelocity = [0.1, nan]\n");
     invalid(
@@ -823,7 +842,7 @@ fn self_loop_link() {
     let ConfigError::Invalid { source, .. } = &e else {
         panic!("expected Invalid, got {e:?}")
     };
-    assert!(matches!(source, SimError::Graph(_)), "{e:?}");
+    assert!(matches!(source.as_ref(), SimError::Graph(_)), "{e:?}");
     assert!(e.to_string().contains("self-loop"), "{e}");
     let table = block(&text, line_of(&text, "[formation]"));
     assert!(table.contains(&e.line().expect("line")), "{e}");
@@ -845,7 +864,7 @@ fn disconnected_formation_graph() {
     };
     assert!(
         matches!(
-            source,
+            source.as_ref(),
             SimError::Graph(towfleet_graph::GraphError::Disconnected { components: 2 })
         ),
         "{e:?}"
@@ -882,7 +901,6 @@ fn incidence_matrix_with_an_entry_other_than_plus_minus_one() {
 }
 
 #[test]
-#[ignore = "bug: incidence/graph errors are located at field `formation` (the [formation] header), not `formation.incidence`"]
 fn incidence_errors_point_at_the_incidence_line() {
     let text = with(
         "links = [\n  [\"towfish\", \"auv1\"],\n  [\"towfish\", \"auv2\"],\n  [\"auv1\", \"auv2\"],\n]",
@@ -999,7 +1017,7 @@ fn two_leaders() {
         panic!("expected Invalid, got {e:?}")
     };
     assert!(
-        matches!(source, SimError::TooManyLeaders { count: 2, .. }),
+        matches!(source.as_ref(), SimError::TooManyLeaders { count: 2, .. }),
         "{e:?}"
     );
     assert!(e.to_string().contains("towfish, auv1"), "{e}");
@@ -1008,7 +1026,6 @@ fn two_leaders() {
 }
 
 #[test]
-#[ignore = "bug: two leaders are located at field `vehicles` (the first [[vehicles]] header), not at the second leader's `role` line"]
 fn two_leaders_point_at_the_second_leader() {
     let text = with("name = \"auv1\"\n", "name = \"auv1\"\nrole = \"leader\"\n");
     let lines: Vec<usize> = text
@@ -1043,7 +1060,6 @@ fn duplicate_vehicle_names() {
 }
 
 #[test]
-#[ignore = "bug: with three vehicles of the same name the error points at the last one, not the second (the first repeat)"]
 fn triplicate_vehicle_names_point_at_the_first_repeat() {
     let start = BASE.find("[formation]").expect("formation");
     let end = BASE.find("[avoidance]").expect("avoidance");
@@ -1062,7 +1078,6 @@ fn triplicate_vehicle_names_point_at_the_first_repeat() {
 }
 
 #[test]
-#[ignore = "bug: names are resolved in links before duplicates are checked, so a copy-pasted [[vehicles]] block is reported as a link to a missing vehicle"]
 fn duplicate_names_with_a_formation_still_report_the_duplicate() {
     // The usual mistake: a [[vehicles]] block copied and not renamed, the links unchanged.
     let text = with("name = \"auv2\"", "name = \"auv1\"");

@@ -341,15 +341,17 @@ impl Projector {
     /// a new direction.
     fn push(&mut self, jacobian: &Matrix2<f64>, a: f64, opts: &PinvOptions) {
         let (own, threshold, row) = own_rank(jacobian, opts);
-        if a == 1.0 && !self.partial && opts.damping == Damping::None {
-            if let Some(added) = self.push_closed_form(jacobian, row, threshold) {
-                if added < own {
-                    self.rank_loss = true;
-                }
-                self.rank += added;
-                self.p_full = self.p;
-                return;
+        if a == 1.0
+            && !self.partial
+            && opts.damping == Damping::None
+            && let Some(added) = self.push_closed_form(jacobian, row, threshold)
+        {
+            if added < own {
+                self.rank_loss = true;
             }
+            self.rank += added;
+            self.p_full = self.p;
+            return;
         }
         self.null = Null::General;
         if a != 1.0 {

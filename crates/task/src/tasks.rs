@@ -11,7 +11,7 @@
 
 use nalgebra::{Matrix2, Vector2};
 
-use crate::task::{Task, TaskContext, TaskJacobian, TaskKind, TaskVector};
+use crate::task::{Task, TaskContext, TaskEval, TaskJacobian, TaskKind, TaskVector};
 
 /// Below this distance to the centre (default 1e-9, m) the direction r̂ of eq. 39 is undefined
 /// (eq. 40) and [`barrier_normal`] falls back to the opposite of the vehicle's heading.
@@ -131,6 +131,21 @@ macro_rules! barrier_task {
             fn activation(&self, ctx: &TaskContext) -> f64 {
                 let (_, dist) = barrier_normal(&ctx.position, &self.$centre, ctx.heading);
                 barrier_activation(dist, &self.params)
+            }
+            /// Same as the default, with r̂ and σ computed once.
+            fn evaluate(&self, ctx: &TaskContext) -> TaskEval {
+                let (n, dist) = barrier_normal(&ctx.position, &self.$centre, ctx.heading);
+                TaskEval {
+                    jacobian: barrier_jacobian(&n),
+                    rate: Vector2::new(
+                        self.params.gain * (self.params.safety_distance - dist),
+                        0.0,
+                    ),
+                    activation: barrier_activation(dist, &self.params),
+                    kind: TaskKind::SetBased,
+                    speed_limit: f64::INFINITY,
+                    weight: 1.0,
+                }
             }
         }
     };
@@ -281,6 +296,47 @@ mod tests {
         // Inside d: push out at Λ(d − σ) = 0.5 − 0.2 = 0.3 (eq. 41).
         let e = t.evaluate(&TaskContext::at(Vector2::new(0.2, 0.0)));
         assert!((e.rate.x - 0.3).abs() < 1e-15);
+    }
+
+    #[test]
+    fn barrier_evaluate_matches_the_trait_default() {
+        // The overridden `evaluate` must equal the default built from value/jacobian/desired.
+        struct Default_(ObstacleTask);
+        impl Task for Default_ {
+            fn dim(&self) -> usize {
+                1
+            }
+            fn value(&self, c: &TaskContext) -> TaskVector {
+                self.0.value(c)
+            }
+            fn jacobian(&self, c: &TaskContext) -> TaskJacobian {
+                self.0.jacobian(c)
+            }
+            fn desired(&self, c: &TaskContext) -> TaskVector {
+                self.0.desired(c)
+            }
+            fn gain(&self) -> f64 {
+                self.0.gain()
+            }
+            fn kind(&self) -> TaskKind {
+                self.0.kind()
+            }
+            fn activation(&self, c: &TaskContext) -> f64 {
+                self.0.activation(c)
+            }
+        }
+        let t = ObstacleTask {
+            centre: Vector2::new(1.0, -2.0),
+            params: BarrierParams::default(),
+        };
+        for p in [
+            Vector2::new(1.3, -2.2),
+            Vector2::new(1.0, -2.0),
+            Vector2::new(4.0, 0.0),
+        ] {
+            let ctx = TaskContext::at(p);
+            assert_eq!(t.evaluate(&ctx), Default_(t).evaluate(&ctx));
+        }
     }
 
     #[test]

@@ -79,6 +79,12 @@ enum Command {
         /// Which workload.
         #[arg(long, value_enum)]
         workload: Workload,
+        /// Vehicle count for `medium` and `large` (default 100 and 10,000; obstacles scale).
+        #[arg(long)]
+        vehicles: Option<usize>,
+        /// Stepping threads (default: the machine's parallelism).
+        #[arg(long)]
+        threads: Option<usize>,
     },
 }
 
@@ -170,7 +176,11 @@ fn main() -> ExitCode {
             no_plots,
         } => run(config.as_deref(), out, !no_plots),
         Command::Check { config } => check(&config),
-        Command::Bench { workload } => bench(workload),
+        Command::Bench {
+            workload,
+            vehicles,
+            threads,
+        } => bench(workload, vehicles, threads),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -237,11 +247,40 @@ fn check(config: &Path) -> Result<(), Failure> {
     Ok(())
 }
 
-fn bench(workload: Workload) -> Result<(), Failure> {
-    let _ = workload;
-    Err(Failure::Internal(
-        "bench workloads are not built yet".into(),
-    ))
+/// Runs a built-in workload and prints one JSON line: the [`towfleet_sim::bench::BenchReport`]
+/// fields plus `peak_rss_mb`, the process's peak resident memory (VmHWM, Linux; null elsewhere).
+fn bench(
+    workload: Workload,
+    vehicles: Option<usize>,
+    threads: Option<usize>,
+) -> Result<(), Failure> {
+    let name = match workload {
+        Workload::Case3 => "case3",
+        Workload::Medium => "medium",
+        Workload::Large => "large",
+    };
+    let report =
+        towfleet_sim::bench::run_workload(name, vehicles, threads).map_err(|e| match e {
+            towfleet_sim::SimError::NonFiniteState { .. } => Failure::Internal(Box::new(e)),
+            other => Failure::BadInput(Box::new(other)),
+        })?;
+    let mut json = serde_json::to_value(&report).map_err(|e| Failure::Internal(Box::new(e)))?;
+    if let serde_json::Value::Object(map) = &mut json {
+        map.insert(
+            "peak_rss_mb".into(),
+            peak_rss_mb().map_or(serde_json::Value::Null, serde_json::Value::from),
+        );
+    }
+    println!("{json}");
+    Ok(())
+}
+
+/// Peak resident set size in MB (10⁶ bytes) from /proc/self/status, if available.
+fn peak_rss_mb() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0 / 1e6)
 }
 
 fn seconds(t: Option<f64>) -> Option<String> {

@@ -228,7 +228,7 @@ fn unknown_nested_field_exits_2_with_file_and_line() {
     rejects(
         "unknown-field",
         "speed = 1.0              # m/s",
-        "speeed = 1.0",
+        "speeed = 1.0              # m/s",
         "speeed",
         &["unknown field", "speeed"],
     );
@@ -328,6 +328,34 @@ fn a_bad_config_is_reported_before_an_unwritable_output_directory() {
     );
     check(
         &["run", &bad, "--out", "/proc/towfleet-forbidden/run"],
+        2,
+        "simulation.dt",
+    );
+}
+
+#[test]
+fn a_step_count_too_large_to_run_exits_2() {
+    let dir = scratch("too-many-steps");
+    let out = dir.join("out").display().to_string();
+    // 1e17 steps: the recording's capacity cannot be allocated.
+    let long = write(
+        &dir,
+        "long.toml",
+        &case3_with("duration = 60.0      # s", "duration = 1e15"),
+    );
+    check(
+        &["run", &long, "--out", &out, "--no-plots"],
+        2,
+        "simulation.duration",
+    );
+    // duration/dt saturates u64: the record count overflows.
+    let tiny = write(
+        &dir,
+        "tiny.toml",
+        &case3_with("dt = 0.01            # s", "dt = 1e-300"),
+    );
+    check(
+        &["run", &tiny, "--out", &out, "--no-plots"],
         2,
         "simulation.dt",
     );

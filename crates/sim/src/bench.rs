@@ -1,0 +1,273 @@
+//! The three performance workloads of `towfleet bench` and `cargo xtask bench`, built in code
+//! (seeded, so every run builds the same scene):
+//!
+//! - `case3`: the paper's Case 3 with full 3-DOF dynamics (configs/paper/case3-dynamics.toml),
+//!   0.01 s step, 30 s simulated, run to the end;
+//! - `medium`: 100 marine vehicles in a 10 × 10 formation crossing a field of 100 obstacles;
+//! - `large`: 10,000 kinematic vehicles on a sparse formation graph (nearest-4 links, about 5
+//!   links per vehicle) among 1,000 obstacles, with vehicle–vehicle separation enforced.
+//!
+//! Nothing is recorded but the first and last states, so the figures measure the stepping loop.
+
+use std::time::Instant;
+
+use nalgebra::{Vector2, Vector3};
+use towfleet_dynamics::{
+    GuidanceParams, Integrator, KinematicParams, MarineParams, Preset, VehicleModel, VehicleState,
+};
+use towfleet_graph::{Formation, Graph};
+
+use crate::record::Role;
+use crate::scenario::{
+    Anchoring, Avoidance, FormationKind, FormationSpec, Mission, Numerics, Obstacle, Scenario,
+    VehicleSpec,
+};
+use crate::{SimError, Simulation};
+
+/// The paper's Case 3 with dynamics, embedded.
+const CASE3_DYNAMICS: &str = include_str!("../../../configs/paper/case3-dynamics.toml");
+
+/// Workload names.
+pub const WORKLOADS: [&str; 3] = ["case3", "medium", "large"];
+
+/// What a workload run measured.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct BenchReport {
+    /// Workload name.
+    pub workload: String,
+    /// Vehicles.
+    pub vehicles: usize,
+    /// Steps taken.
+    pub steps: u64,
+    /// Stepping threads used.
+    pub threads: usize,
+    /// Vehicle-steps per second of the stepping loop.
+    pub vehicle_steps_per_s: f64,
+    /// Wall time per vehicle-step (ns).
+    pub ns_per_vehicle_step: f64,
+    /// Wall time of the stepping loop (s).
+    pub wall_time_s: f64,
+    /// Wall time of building the simulation (validation, graph, grids) (s).
+    pub setup_time_s: f64,
+    /// Wall time of setup and stepping together (s): "end to end, excluding file output".
+    pub end_to_end_s: f64,
+}
+
+/// A small seeded generator (xorshift64*), so workloads are reproducible without a dependency.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// The scenario of workload `name`; `large` and `medium` accept a vehicle count (the obstacle
+/// count scales with it, keeping the density).
+pub fn workload(name: &str, vehicles: Option<usize>) -> Result<Scenario, SimError> {
+    match name {
+        "case3" => {
+            let mut sc = crate::config::load_str(CASE3_DYNAMICS, "<embedded case3-dynamics.toml>")
+                .map_err(|e| SimError::InvalidValue {
+                    field: format!("embedded case3 ({e})"),
+                    value: f64::NAN,
+                    reason: "the embedded configuration must load",
+                })?;
+            sc.name = "bench-case3".into();
+            sc.numerics.duration = 30.0;
+            sc.numerics.dt = 0.01;
+            sc.mission.stop_at_target = false;
+            sc.numerics.record_every = usize::MAX;
+            Ok(sc)
+        }
+        "medium" => Ok(field(FieldSpec {
+            name: "bench-medium",
+            vehicles: vehicles.unwrap_or(100),
+            obstacles_per_vehicle: 1.0,
+            spacing: 3.0,
+            marine: true,
+            dt: 0.01,
+            steps: 2000,
+            separation: 0.0,
+            seed: 0x00c0_ffee,
+        })),
+        "large" => Ok(field(FieldSpec {
+            name: "bench-large",
+            vehicles: vehicles.unwrap_or(10_000),
+            obstacles_per_vehicle: 0.1,
+            spacing: 2.0,
+            marine: false,
+            dt: 0.05,
+            steps: 300,
+            separation: 0.5,
+            seed: 0x5eed_1234,
+        })),
+        other => Err(SimError::UnknownWorkload {
+            name: other.to_string(),
+        }),
+    }
+}
+
+struct FieldSpec {
+    name: &'static str,
+    vehicles: usize,
+    obstacles_per_vehicle: f64,
+    spacing: f64,
+    marine: bool,
+    dt: f64,
+    steps: usize,
+    separation: f64,
+    seed: u64,
+}
+
+/// A square formation moving +x through obstacles placed at random cell centres of its grid
+/// and of the strip ahead of it (never inside a vehicle's safety distance).
+fn field(f: FieldSpec) -> Scenario {
+    let cols = (f.vehicles as f64).sqrt().ceil().max(1.0) as usize;
+    let rows = f.vehicles.div_ceil(cols);
+    let shape = Formation::grid(rows, cols, f.spacing);
+    let positions: Vec<Vector2<f64>> = shape.positions.into_iter().take(f.vehicles).collect();
+    let leader = cols / 2;
+    let graph = Graph::nearest_k(&positions, 4);
+    let model = if f.marine {
+        VehicleModel::Marine {
+            params: MarineParams::preset(Preset::PaperDefault),
+            guidance: GuidanceParams::default(),
+        }
+    } else {
+        VehicleModel::Kinematic(KinematicParams { speed_max: 1.2 })
+    };
+    let vehicles = positions
+        .iter()
+        .enumerate()
+        .map(|(i, p)| VehicleSpec {
+            name: format!("v{i}"),
+            role: if i == leader {
+                Role::Leader
+            } else {
+                Role::Follower
+            },
+            model,
+            initial: VehicleState {
+                eta: Vector3::new(p.x, p.y, 0.0),
+                nu: Vector3::zeros(),
+            },
+        })
+        .collect();
+    // Obstacles at cell centres (offset half a spacing from the vehicles' grid points) over
+    // the formation and the strip ahead of it that the run crosses.
+    let travel = f.steps as f64 * f.dt * 1.0;
+    let ahead = (travel / f.spacing).ceil() as usize + 1;
+    let mut cells: Vec<(usize, usize)> = Vec::new();
+    for r in 0..rows + ahead {
+        for c in 0..cols.saturating_sub(1) {
+            cells.push((r, c));
+        }
+    }
+    let mut rng = Rng(f.seed);
+    let wanted = ((f.vehicles as f64 * f.obstacles_per_vehicle).round() as usize).min(cells.len());
+    // Partial Fisher–Yates: the first `wanted` cells of a seeded shuffle.
+    for k in 0..wanted {
+        let j = k + (rng.next() * (cells.len() - k) as f64) as usize;
+        let last = cells.len() - 1;
+        cells.swap(k, j.min(last));
+    }
+    let mid = cols.saturating_sub(1) as f64 / 2.0;
+    let obstacles = cells[..wanted]
+        .iter()
+        .map(|&(r, c)| {
+            // Row r counts back from the front row at x = 0; rows beyond `rows` lie ahead.
+            let x = if r < rows {
+                -(r as f64) * f.spacing
+            } else {
+                (r - rows + 1) as f64 * f.spacing
+            };
+            let y = (mid - c as f64) * f.spacing;
+            let jitter = 0.15 * f.spacing;
+            Obstacle {
+                centre: Vector2::new(
+                    x - 0.5 * f.spacing + jitter * (rng.next() - 0.5),
+                    y - 0.5 * f.spacing + jitter * (rng.next() - 0.5),
+                ),
+                radius: 0.15 * f.spacing,
+                safety_distance: 0.25 * f.spacing,
+            }
+        })
+        .collect();
+    Scenario {
+        name: f.name.to_string(),
+        vehicles,
+        formation: Some(FormationSpec {
+            graph,
+            positions: positions.clone(),
+            kind: FormationKind::Displacement,
+            anchoring: Anchoring::ShapeOnly,
+            gain: 0.5,
+        }),
+        obstacles,
+        mission: Mission {
+            target: Some(Vector2::new(1e4, positions[leader].y)),
+            speed: 1.0,
+            form_first: false,
+            stop_at_target: false,
+            ..Mission::default()
+        },
+        avoidance: Avoidance {
+            separation: f.separation,
+            // Λ = 2 1/s and no extra band: the barriers bind within 1.1·v_max/Λ ≈ 0.66 m of
+            // their boundary, so the neighbour and obstacle look-ups cover a small disc.
+            barrier: towfleet_task::BarrierParams {
+                gain: 2.0,
+                activation_band: 0.0,
+                ..towfleet_task::BarrierParams::default()
+            },
+            ..Avoidance::default()
+        },
+        numerics: Numerics {
+            dt: f.dt,
+            duration: f.steps as f64 * f.dt,
+            integrator: Integrator::Rk4,
+            record_every: usize::MAX,
+            ..Numerics::default()
+        },
+        current: towfleet_dynamics::Current::None,
+    }
+}
+
+/// Builds and runs workload `name` (optionally with `vehicles` and `threads`), timing setup and
+/// the stepping loop separately.
+pub fn run_workload(
+    name: &str,
+    vehicles: Option<usize>,
+    threads: Option<usize>,
+) -> Result<BenchReport, SimError> {
+    let mut sc = workload(name, vehicles)?;
+    if let Some(t) = threads {
+        sc.numerics.threads = t;
+    }
+    let t0 = Instant::now();
+    let mut sim = Simulation::new(&sc)?;
+    let setup = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    while !sim.finished() {
+        sim.step()?;
+    }
+    let wall = t1.elapsed().as_secs_f64();
+    let n = sc.vehicles.len();
+    let steps = sim.steps();
+    let vehicle_steps = (n as f64) * steps as f64;
+    Ok(BenchReport {
+        workload: name.to_string(),
+        vehicles: n,
+        steps,
+        threads: sim.threads(),
+        vehicle_steps_per_s: vehicle_steps / wall.max(1e-12),
+        ns_per_vehicle_step: wall * 1e9 / vehicle_steps.max(1.0),
+        wall_time_s: wall,
+        setup_time_s: setup,
+        end_to_end_s: setup + wall,
+    })
+}
