@@ -1,23 +1,256 @@
-//! `cargo xtask bench`: the criterion benches of every layer, then the three simulation
-//! workloads through `towfleet bench`, written to docs/benchmarks.md.
+//! `cargo xtask bench [--quick]`: runs the criterion benches of every layer, then the three
+//! simulation workloads through `towfleet bench` (each three times, the median kept), and
+//! writes docs/benchmarks.md: the figures, the scaling ratios, the targets, the machine and the
+//! commands. `--quick` shortens criterion's warm-up and measurement (for CI-sized checks).
 
-use anyhow::Result;
+use std::path::Path;
+use std::process::Command;
+
+use anyhow::{Context, Result, bail};
+use serde_json::Value;
+
+/// (package, bench target, criterion group/bench ids to report, what it measures).
+const CRITERION: &[(&str, &str)] = &[
+    ("towfleet-task", "compose"),
+    ("towfleet-graph", "feedback"),
+    ("towfleet-dynamics", "step"),
+    ("towfleet-sim", "step"),
+];
 
 pub(crate) fn run(quick: bool) -> Result<()> {
-    let criterion_args: &[&str] = if quick {
+    let timing: &[&str] = if quick {
         &["--warm-up-time", "1", "--measurement-time", "2"]
     } else {
-        &[]
+        &["--warm-up-time", "2", "--measurement-time", "5"]
     };
-    for package in [
-        "towfleet-task",
-        "towfleet-graph",
-        "towfleet-dynamics",
-        "towfleet-sim",
-    ] {
-        let mut args = vec!["bench", "-p", package, "--"];
-        args.extend_from_slice(criterion_args);
+    for (package, bench) in CRITERION {
+        let mut args = vec!["bench", "-p", package, "--bench", bench, "--"];
+        args.extend_from_slice(timing);
         crate::cargo(&args, &[])?;
     }
+    crate::cargo(&["build", "--release", "-p", "towfleet"], &[])?;
+    let case3 = workload("case3", None)?;
+    let medium = workload("medium", None)?;
+    let large = workload("large", None)?;
+    let large_1k = workload("large", Some(1_000))?;
+    let criterion = criterion_rows()?;
+    let md = render(&criterion, &case3, &medium, &large, &large_1k, quick)?;
+    write_atomic(Path::new("docs/benchmarks.md"), &md)?;
+    eprintln!("wrote docs/benchmarks.md");
+    Ok(())
+}
+
+/// Runs `towfleet bench` three times and keeps the run with the median wall time.
+fn workload(name: &str, vehicles: Option<usize>) -> Result<Value> {
+    let mut runs = Vec::new();
+    for _ in 0..3 {
+        let mut cmd = Command::new("target/release/towfleet");
+        cmd.args(["bench", "--workload", name]);
+        let n;
+        if let Some(v) = vehicles {
+            n = v.to_string();
+            cmd.args(["--vehicles", &n]);
+        }
+        let out = cmd
+            .output()
+            .context("running target/release/towfleet bench")?;
+        if !out.status.success() {
+            bail!(
+                "towfleet bench --workload {name} failed: {}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        let v: Value =
+            serde_json::from_slice(&out.stdout).context("parsing the bench JSON line")?;
+        runs.push(v);
+    }
+    runs.sort_by(|a, b| num(a, "wall_time_s").total_cmp(&num(b, "wall_time_s")));
+    Ok(runs.swap_remove(1))
+}
+
+fn num(v: &Value, key: &str) -> f64 {
+    v.get(key).and_then(Value::as_f64).unwrap_or(f64::NAN)
+}
+
+/// (bench id, mean ns, throughput elements) from target/criterion/*/*/new/estimates.json.
+fn criterion_rows() -> Result<Vec<(String, f64, Option<u64>)>> {
+    let mut rows = Vec::new();
+    let root = Path::new("target/criterion");
+    if !root.exists() {
+        return Ok(rows);
+    }
+    let mut groups: Vec<_> = std::fs::read_dir(root)?
+        .filter_map(|e| e.ok())
+        .map(|e| e.path())
+        .collect();
+    groups.sort();
+    for group in groups
+        .iter()
+        .filter(|p| p.is_dir() && !p.ends_with("report"))
+    {
+        let mut benches: Vec<_> = std::fs::read_dir(group)?
+            .filter_map(|e| e.ok())
+            .map(|e| e.path())
+            .collect();
+        benches.sort();
+        for bench in benches {
+            let est = bench.join("new/estimates.json");
+            let meta = bench.join("new/benchmark.json");
+            if !est.exists() {
+                continue;
+            }
+            let e: Value = serde_json::from_str(&std::fs::read_to_string(&est)?)?;
+            let mean = e
+                .pointer("/mean/point_estimate")
+                .and_then(Value::as_f64)
+                .unwrap_or(f64::NAN);
+            let (id, elements) = match std::fs::read_to_string(&meta)
+                .ok()
+                .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+            {
+                Some(m) => (
+                    m.get("full_id")
+                        .and_then(Value::as_str)
+                        .unwrap_or("?")
+                        .to_string(),
+                    m.pointer("/throughput/Elements").and_then(Value::as_u64),
+                ),
+                None => (bench.display().to_string(), None),
+            };
+            rows.push((id, mean, elements));
+        }
+    }
+    Ok(rows)
+}
+
+fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    let rustc = Command::new("rustc")
+        .arg("--version")
+        .output()
+        .ok()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_default();
+    format!("{cpu}, {cores} cores; {rustc}")
+}
+
+fn verdict(ok: bool) -> &'static str {
+    if ok { "met" } else { "**not met**" }
+}
+
+fn render(
+    criterion: &[(String, f64, Option<u64>)],
+    case3: &Value,
+    medium: &Value,
+    large: &Value,
+    large_1k: &Value,
+    quick: bool,
+) -> Result<String> {
+    use std::fmt::Write;
+    let mut s = String::new();
+    writeln!(s, "# towfleet benchmarks\n")?;
+    writeln!(
+        s,
+        "Generated by `cargo xtask bench{}` (do not edit by hand; re-run it when the code changes).\n",
+        if quick { " --quick" } else { "" }
+    )?;
+    writeln!(s, "Machine: {}.\n", machine())?;
+    writeln!(
+        s,
+        "## Workloads (`towfleet bench --workload NAME`, median of 3 runs)\n"
+    )?;
+    writeln!(
+        s,
+        "| workload | vehicles | steps | threads | vehicle-steps/s | ns per vehicle-step | stepping wall (s) | end to end (s) | peak RSS (MB) |"
+    )?;
+    writeln!(s, "|---|---|---|---|---|---|---|---|---|")?;
+    for (label, v) in [
+        ("case3", case3),
+        ("medium", medium),
+        ("large", large),
+        ("large (1,000 vehicles)", large_1k),
+    ] {
+        writeln!(
+            s,
+            "| {label} | {} | {} | {} | {:.3e} | {:.0} | {:.4} | {:.4} | {:.1} |",
+            v["vehicles"],
+            v["steps"],
+            v["threads"],
+            num(v, "vehicle_steps_per_s"),
+            num(v, "ns_per_vehicle_step"),
+            num(v, "wall_time_s"),
+            num(v, "end_to_end_s"),
+            num(v, "peak_rss_mb")
+        )?;
+    }
+    let ratio = num(large, "ns_per_vehicle_step") / num(large_1k, "ns_per_vehicle_step");
+    writeln!(s, "\n## Targets (issue 6)\n")?;
+    writeln!(s, "| target | measured | verdict |\n|---|---|---|")?;
+    writeln!(
+        s,
+        "| `case3` end to end, excluding file output, < 5 ms | {:.2} ms | {} |",
+        num(case3, "end_to_end_s") * 1e3,
+        verdict(num(case3, "end_to_end_s") < 5e-3)
+    )?;
+    writeln!(
+        s,
+        "| `large` ≥ 10⁷ vehicle-steps/s with the full task stack | {:.2e} /s | {} |",
+        num(large, "vehicle_steps_per_s"),
+        verdict(num(large, "vehicle_steps_per_s") >= 1e7)
+    )?;
+    writeln!(
+        s,
+        "| cost per vehicle-step 1,000 → 10,000 vehicles ≤ 1.3× | {ratio:.2}× | {} |",
+        verdict(ratio <= 1.3)
+    )?;
+    writeln!(
+        s,
+        "| `large` peak memory without trajectory recording < 100 MB | {:.1} MB | {} |",
+        num(large, "peak_rss_mb"),
+        verdict(num(large, "peak_rss_mb") < 100.0)
+    )?;
+    writeln!(
+        s,
+        "\n## Criterion benches (`cargo bench -p PACKAGE --bench NAME`)\n"
+    )?;
+    writeln!(s, "| bench | mean time | per element |\n|---|---|---|")?;
+    for (id, mean, elements) in criterion {
+        let per = elements.map_or(String::new(), |n| format!("{:.1} ns", mean / n as f64));
+        writeln!(s, "| `{id}` | {} | {per} |", human(*mean))?;
+    }
+    writeln!(
+        s,
+        "\nThe workload scenes are built by `towfleet_sim::bench::workload` (seeded): `case3` is \
+        configs/paper/case3-dynamics.toml for 30 s at 0.01 s; `medium` is 100 marine vehicles (10 × 10, 3 m spacing) \
+        among 100 obstacles at 0.01 s for 2,000 steps; `large` is 10,000 kinematic vehicles (100 × 100, 2 m spacing, \
+        nearest-4 formation graph) among 1,000 obstacles with 0.5 m separation, 0.05 s for 300 steps. Nothing is \
+        recorded but the first and last states."
+    )?;
+    Ok(s)
+}
+
+fn human(ns: f64) -> String {
+    if ns >= 1e6 {
+        format!("{:.3} ms", ns / 1e6)
+    } else if ns >= 1e3 {
+        format!("{:.3} µs", ns / 1e3)
+    } else {
+        format!("{ns:.1} ns")
+    }
+}
+
+/// Writes `text` to `path` through a temporary file and a rename.
+fn write_atomic(path: &Path, text: &str) -> Result<()> {
+    let tmp = path.with_extension("md.tmp");
+    std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("renaming onto {}", path.display()))?;
     Ok(())
 }

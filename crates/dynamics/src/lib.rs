@@ -72,7 +72,7 @@ mod vehicle;
 
 pub use current::{Current, GaussMarkovCurrent};
 pub use error::{DynamicsError, PRESET_NAMES};
-pub use guidance::{GuidanceController, GuidanceParams};
+pub use guidance::{GuidanceController, GuidanceParams, SIDESLIP_MIN_SURGE};
 pub use integrate::{DormandPrince45, Dp45Solution, Integrator, OdeState, euler_step, rk4_step};
 pub use maneuver::{
     ForceSchedule, MAX_OPEN_LOOP_STEPS, NewtonParams, SteadyTurn, Trajectory, ZigZag,

@@ -252,9 +252,7 @@ pub fn run_workload(
     let mut sim = Simulation::new(&sc)?;
     let setup = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
-    while !sim.finished() {
-        sim.step()?;
-    }
+    sim.step_n(u64::MAX)?;
     let wall = t1.elapsed().as_secs_f64();
     let n = sc.vehicles.len();
     let steps = sim.steps();

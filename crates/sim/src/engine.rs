@@ -69,6 +69,9 @@ pub enum Phase {
 /// cost of starting threads each step exceeds the work.
 pub const PARALLEL_MIN_VEHICLES: usize = 512;
 
+/// Steps between progress callbacks in [`Simulation::run`] (default 16).
+const PROGRESS_BATCH: u64 = 16;
+
 /// Chunks of vehicles per stepping thread (default 8), for load balance.
 const CHUNKS_PER_THREAD: usize = 8;
 
@@ -479,12 +482,32 @@ impl Simulation {
         Ok(())
     }
 
+    /// Advances up to `n` steps, stopping early when [`finished`](Self::finished). With a
+    /// worker pool the whole batch runs inside it, so the per-step parallel loops are forked
+    /// from a worker (no job is injected from outside, which would allocate in rayon's queue).
+    pub fn step_n(&mut self, n: u64) -> Result<(), SimError> {
+        let batch = |sim: &mut Self| {
+            for _ in 0..n {
+                if sim.finished() {
+                    break;
+                }
+                sim.step()?;
+            }
+            Ok(())
+        };
+        match self.pool.clone() {
+            Some(pool) => pool.install(|| batch(self)),
+            None => batch(self),
+        }
+    }
+
     /// Runs to the end, calling `progress(step, total_steps, time)` after every step.
     pub fn run(mut self, progress: &mut dyn FnMut(u64, u64, f64)) -> Result<RunOutput, SimError> {
         let total = (self.scenario.numerics.duration / self.scenario.numerics.dt).round() as u64;
         let start = Instant::now();
         while !self.finished() {
-            self.step()?;
+            // Batches keep the callback (not `Send`) outside the worker pool.
+            self.step_n(PROGRESS_BATCH)?;
             progress(self.steps, total, self.time);
         }
         let wall = start.elapsed().as_secs_f64();

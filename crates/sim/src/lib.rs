@@ -19,7 +19,7 @@ mod plan;
 pub mod record;
 pub mod scenario;
 
-pub use engine::{EXACT_METRIC_PAIRS, Phase, Simulation, run};
+pub use engine::{EXACT_METRIC_PAIRS, PARALLEL_MIN_VEHICLES, Phase, Simulation, run};
 pub use error::SimError;
 pub use record::{
     ObstacleInfo, Recording, Role, RunOutput, Sample, SceneInfo, Summary, VehicleInfo,

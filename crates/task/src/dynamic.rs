@@ -1,7 +1,7 @@
 //! A dynamic-size priority stack through faer, for tasks whose size is known only at run time
 //! (for example a task spanning several vehicles, whose Jacobian has 2·vehicles columns).
 //!
-//! Same mathematics as [`crate::compose`]'s exact and nested forms, on faer matrices. The
+//! Same mathematics as [`crate::compose()`]'s exact and nested forms, on faer matrices. The
 //! composer owns its projector and velocity buffers (allocated once in [`DynComposer::new`]);
 //! each pseudoinverse still allocates its result, so this path is for planners' own stacks, not
 //! for the simulation's per-vehicle hot loop (which uses the static path).

@@ -16,7 +16,7 @@
 //! - [`pinv`]: SVD-based Moore–Penrose and damped least-squares pseudoinverses that never divide
 //!   by zero and report rank and smallest singular value (the paper's J† = Jᵀ(JJᵀ)⁻¹, eq. 32, is
 //!   undefined where J loses rank);
-//! - [`compose`]: the exact (augmented-Jacobian) composition as default, the paper's nested form
+//! - [`compose`](mod@compose): the exact (augmented-Jacobian) composition as default, the paper's nested form
 //!   (eq. 35-36), and weighted-sum and layered arbitration for comparison (the paper's Fig. 11);
 //! - set-based obstacle and separation tasks with a smooth activation band and gating, and a
 //!   deterministic tie-break for a goal straight behind an obstacle centre;

@@ -52,7 +52,7 @@ pub enum TaskKind {
     Equality,
     /// A set-based (inequality) task with valid set σ ≥ σ_d (obstacle, separation; Moe et al.
     /// 2016). It constrains the lower tasks only when they would drive σ out of the set; see
-    /// [`crate::compose`] for the gating rule.
+    /// [`crate::compose()`] for the gating rule.
     SetBased,
 }
 
@@ -173,7 +173,7 @@ pub trait Task {
     /// [`dim`](Task::dim) zeroed. For a set-based task outside its set boundary the reference
     /// Λ(σ_d − σ) is negative: it is the fastest allowed approach to the boundary, and the
     /// composition applies it only when the lower tasks would approach faster (see
-    /// [`crate::compose`]), so the task never pulls a vehicle onto the boundary.
+    /// [`crate::compose()`]), so the task never pulls a vehicle onto the boundary.
     fn evaluate(&self, ctx: &TaskContext) -> TaskEval {
         let mut jacobian = self.jacobian(ctx);
         let error = self.error(ctx);

@@ -9,6 +9,8 @@
 //! - [`progress`]: a progress bar on stderr for long runs.
 #![deny(missing_docs)]
 
+/// The linear-algebra crate of every public type (re-exported so versions always match).
+pub use nalgebra;
 pub use towfleet_dynamics as dynamics;
 pub use towfleet_graph as graph;
 pub use towfleet_sim as sim;

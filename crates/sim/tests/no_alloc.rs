@@ -1,0 +1,80 @@
+//! A simulation step allocates nothing after warm-up, on all three bench workloads (`case3`,
+//! `medium`, `large`), proven with a counting global allocator. Warm-up lets the reusable
+//! buffers (task stacks, grid cells, rayon's queues) reach their working size.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use towfleet_sim::{Simulation, bench};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+static COUNTING: AtomicBool = AtomicBool::new(false);
+
+// SAFETY: forwards to the system allocator unchanged; only counts calls.
+#[allow(
+    unsafe_code,
+    reason = "a counting global allocator is the only way to observe allocations"
+)]
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.load(Ordering::Relaxed) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if COUNTING.load(Ordering::Relaxed) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Allocations during `steps` steps of workload `name` after `warm_up` steps.
+fn allocations(
+    name: &str,
+    vehicles: Option<usize>,
+    threads: Option<usize>,
+    warm_up: u64,
+    steps: u64,
+) -> usize {
+    let mut sc = bench::workload(name, vehicles).expect("workload builds");
+    if let Some(t) = threads {
+        sc.numerics.threads = t;
+    }
+    let mut sim = Simulation::new(&sc).expect("workload is valid");
+    sim.step_n(warm_up).expect("steps");
+    ALLOCATIONS.store(0, Ordering::SeqCst);
+    COUNTING.store(true, Ordering::SeqCst);
+    sim.step_n(steps).expect("steps");
+    COUNTING.store(false, Ordering::SeqCst);
+    ALLOCATIONS.load(Ordering::SeqCst)
+}
+
+// One test function: the counter is global, so the workloads must not run concurrently.
+#[test]
+fn steps_allocate_nothing_after_warm_up() {
+    assert_eq!(allocations("case3", None, None, 20, 200), 0, "case3");
+    assert_eq!(allocations("medium", None, None, 20, 100), 0, "medium");
+    assert_eq!(
+        allocations("large", None, Some(1), 10, 20),
+        0,
+        "large, one thread"
+    );
+    assert_eq!(
+        allocations("large", None, Some(2), 10, 20),
+        0,
+        "large, two threads"
+    );
+}
