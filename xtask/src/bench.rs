@@ -72,55 +72,50 @@ fn num(v: &Value, key: &str) -> f64 {
     v.get(key).and_then(Value::as_f64).unwrap_or(f64::NAN)
 }
 
-/// (bench id, mean ns, throughput elements) from target/criterion/*/*/new/estimates.json.
+/// (bench id, mean ns, throughput elements) from every `new/estimates.json` under
+/// target/criterion (benches nest one level per id part: group/function/parameter).
 fn criterion_rows() -> Result<Vec<(String, f64, Option<u64>)>> {
     let mut rows = Vec::new();
-    let root = Path::new("target/criterion");
-    if !root.exists() {
-        return Ok(rows);
+    collect(Path::new("target/criterion"), &mut rows)?;
+    rows.sort_by(|a, b| a.0.cmp(&b.0));
+    Ok(rows)
+}
+
+fn collect(dir: &Path, rows: &mut Vec<(String, f64, Option<u64>)>) -> Result<()> {
+    if !dir.is_dir() || dir.ends_with("report") {
+        return Ok(());
     }
-    let mut groups: Vec<_> = std::fs::read_dir(root)?
-        .filter_map(|e| e.ok())
-        .map(|e| e.path())
-        .collect();
-    groups.sort();
-    for group in groups
-        .iter()
-        .filter(|p| p.is_dir() && !p.ends_with("report"))
-    {
-        let mut benches: Vec<_> = std::fs::read_dir(group)?
-            .filter_map(|e| e.ok())
-            .map(|e| e.path())
-            .collect();
-        benches.sort();
-        for bench in benches {
-            let est = bench.join("new/estimates.json");
-            let meta = bench.join("new/benchmark.json");
-            if !est.exists() {
-                continue;
-            }
-            let e: Value = serde_json::from_str(&std::fs::read_to_string(&est)?)?;
-            let mean = e
-                .pointer("/mean/point_estimate")
-                .and_then(Value::as_f64)
-                .unwrap_or(f64::NAN);
-            let (id, elements) = match std::fs::read_to_string(&meta)
-                .ok()
-                .and_then(|t| serde_json::from_str::<Value>(&t).ok())
-            {
-                Some(m) => (
-                    m.get("full_id")
-                        .and_then(Value::as_str)
-                        .unwrap_or("?")
-                        .to_string(),
-                    m.pointer("/throughput/Elements").and_then(Value::as_u64),
-                ),
-                None => (bench.display().to_string(), None),
-            };
-            rows.push((id, mean, elements));
+    let est = dir.join("new/estimates.json");
+    let meta = dir.join("new/benchmark.json");
+    if est.exists() {
+        let e: Value = serde_json::from_str(&std::fs::read_to_string(&est)?)?;
+        let mean = e
+            .pointer("/mean/point_estimate")
+            .and_then(Value::as_f64)
+            .unwrap_or(f64::NAN);
+        let m: Option<Value> = std::fs::read_to_string(&meta)
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok());
+        let id = m
+            .as_ref()
+            .and_then(|m| m.get("full_id").and_then(Value::as_str))
+            .map_or_else(|| dir.display().to_string(), str::to_string);
+        let elements = m
+            .as_ref()
+            .and_then(|m| m.pointer("/throughput/Elements").and_then(Value::as_u64));
+        rows.push((id, mean, elements));
+        return Ok(());
+    }
+    for entry in std::fs::read_dir(dir)?.filter_map(|e| e.ok()) {
+        let path = entry.path();
+        if path
+            .file_name()
+            .is_some_and(|n| n != "base" && n != "new" && n != "change")
+        {
+            collect(&path, rows)?;
         }
     }
-    Ok(rows)
+    Ok(())
 }
 
 fn machine() -> String {

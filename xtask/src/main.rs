@@ -1,8 +1,8 @@
 //! `cargo xtask`: developer tasks that orchestrate cargo (plain `cargo test` and `cargo bench`
 //! keep working without it).
 //!
-//! - `cargo xtask ci`: everything `.ci/run` runs: fmt check, clippy with warnings denied, the
-//!   tests, doc build with warnings denied, and `tidy`.
+//! - `cargo xtask ci`: the checks of `.ci/run`: fmt check, clippy with warnings denied, the
+//!   tests, doc build with warnings denied, and `tidy` (`.ci/run` also runs the main job).
 //! - `cargo xtask tidy`: machine-checked architecture invariants (see ARCHITECTURE.md).
 //! - `cargo xtask proptest [CASES]`: the property tests in release mode with many more cases
 //!   (default 20000 per property).
@@ -77,6 +77,7 @@ fn proptest(cases: Option<&str>) -> Result<()> {
         ("towfleet-graph", "properties"),
         ("towfleet-graph", "potentials"),
         ("towfleet-dynamics", "model"),
+        ("towfleet-dynamics", "guidance"),
     ] {
         cargo(
             &["test", "--release", "-p", package, "--test", test],

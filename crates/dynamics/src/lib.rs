@@ -45,8 +45,11 @@
 //!
 //! ## Guidance
 //!
-//! [`GuidanceController`]: ψ_d = atan2(v_dy, v_dx), u_d = |v_d|·max(0, cos e_ψ) capped at ū,
-//! then surge PI and heading cascade controllers with model feed-forward, saturated.
+//! [`GuidanceController`]: ψ_d = atan2(v_dy, v_dx) − β (course control with the sideslip β
+//! removed above [`SIDESLIP_MIN_SURGE`]), u_d = |v_d|·max(0, cos e_ψ)ⁿ capped at ū (n = 3 by
+//! default); slow desired velocities behind the vehicle are followed in reverse, and below a
+//! hover speed the heading is held (see [`GuidanceParams`]). Then surge PI and heading cascade
+//! controllers with model feed-forward, saturated.
 //! Heading errors use [`wrap_angle`], so turns across ±π go the short way.
 //!
 //! ## Integration

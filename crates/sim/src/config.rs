@@ -99,7 +99,7 @@ fn d_formed() -> f64 {
     0.05
 }
 fn d_band() -> f64 {
-    0.3
+    1.0
 }
 fn d_tie() -> f64 {
     0.1

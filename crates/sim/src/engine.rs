@@ -2,17 +2,18 @@
 //!
 //! One step (time step dt):
 //! 1. positions xᵢ are read from the vehicles; the graph layer computes uᵢ = −Σₖ dᵢₖψₖ(zₖ)
-//!    (eq. 28) in one O(N + ℓ) pass;
+//!    (eq. 25-27) in one O(N + ℓ) pass;
 //! 2. each vehicle builds its stack, highest priority first: the obstacle tasks of obstacles near
 //!    it (scenario order), the separation tasks of vehicles near it (index order), then its
 //!    mission task: the leader's go-to-target (eq. 43-47; to its X^f slot while forming in the
-//!    anchored reading), a follower's formation task tᵢ = uᵢ + v(t) (eq. 14, Fig. 7) where v(t)
+//!    anchored reading), a follower's formation task tᵢ = uᵢ + v(t) (eq. 21, Fig. 7) where v(t)
 //!    is the leader's velocity over ground once formed and 0 before (Fig. 6);
 //! 3. the stack is composed ([`towfleet_task::compose`]) into a desired planar velocity, which
 //!    the vehicle layer tracks for one step;
 //! 4. the metrics are updated (O(N + ℓ + nearby)).
 //!
-//! [`Simulation`] owns every buffer; after construction a step allocates nothing (the test
+//! [`Simulation`] owns every buffer; after a warm-up of a few steps (buffers reaching their
+//! working size) a step allocates nothing (the test
 //! `tests/no_alloc.rs` proves it with a counting allocator). Obstacle and neighbour look-ups go
 //! through uniform grids ([`crate::grid`]). The result is a pure function of the scenario:
 //! same scenario, bit-identical trajectory and metrics.
@@ -66,7 +67,7 @@ pub enum Phase {
 }
 
 /// Scenes with fewer vehicles than this are stepped on one thread (default 512): below, the
-/// cost of starting threads each step exceeds the work.
+/// cost of forking each step's work to the pool exceeds the work.
 pub const PARALLEL_MIN_VEHICLES: usize = 512;
 
 /// Steps between progress callbacks in [`Simulation::run`] (default 16).
@@ -367,7 +368,7 @@ impl Simulation {
     /// Advances one time step.
     pub fn step(&mut self) -> Result<(), SimError> {
         let dt = self.scenario.numerics.dt;
-        // 1. Graph feedback uᵢ (eq. 28).
+        // 1. Graph feedback uᵢ (eq. 25-27).
         if let (Some(g), Some(p)) = (&self.graph, &self.potential) {
             match p {
                 FormationPotential::Displacement(p) => {

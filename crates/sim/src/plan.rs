@@ -171,6 +171,8 @@ fn plan_one(sh: &Shared<'_>, i: usize, pl: &mut Planner, clear: &mut Clearance) 
     }
     pl.evals.push(mission_task(sh, i, &ctx));
     pl.scratch.resize(pl.evals.len(), 0.0);
+    // `compose` fails only for a scratch buffer shorter than the stack, which the resize above
+    // rules out; the zero velocity (stop) is the safe answer should that ever change.
     match compose(&pl.evals, &mut pl.scratch, &sc.avoidance.compose) {
         Ok(c) => c.velocity,
         Err(_) => Vector2::zeros(),

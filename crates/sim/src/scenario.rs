@@ -22,7 +22,7 @@ pub struct VehicleSpec {
     pub initial: VehicleState,
 }
 
-/// The target set of the formation (NOTES.md §1.2).
+/// The target set of the formation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FormationKind {
     /// z_k → (D_kᵀ ⊗ I) X^f, ψ_k = K (z_k − z_k^d).
@@ -105,8 +105,9 @@ impl Default for Mission {
 /// Obstacle and vehicle–vehicle avoidance settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Avoidance {
-    /// Activation band δ outside each safety distance (m, default 0.3) and gain Λ₁ (1/s,
-    /// default 1.0); the safety distance itself comes from each obstacle.
+    /// Influence band δ outside each safety distance (m, default 1.0; the simulation raises it
+    /// to at least 1.1·v_max/Λ₁) and gain Λ₁ (1/s, default 1.0); the safety distance itself
+    /// comes from each obstacle.
     pub barrier: BarrierParams,
     /// Minimum vehicle–vehicle distance (m, default 0: no separation task).
     pub separation: f64,

@@ -18,7 +18,8 @@
 //!   undefined where J loses rank);
 //! - [`compose`](mod@compose): the exact (augmented-Jacobian) composition as default, the paper's nested form
 //!   (eq. 35-36), and weighted-sum and layered arbitration for comparison (the paper's Fig. 11);
-//! - set-based obstacle and separation tasks with a smooth activation band and gating, and a
+//! - set-based obstacle and separation tasks read as first-order barriers (σ̇ ≥ −Λ(σ − d)) with
+//!   a gating that keeps the composed velocity continuous (no chattering), and a
 //!   deterministic tie-break for a goal straight behind an obstacle centre;
 //! - [`Task`]: the extension point for downstream planners;
 //! - [`dynamic`]: the same composition on faer matrices for stacks sized at run time.

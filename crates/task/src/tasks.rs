@@ -199,7 +199,7 @@ impl Task for TargetTask {
 }
 
 /// Formation as a task (Fig. 7): J = I, σ̇_d = tᵢ, the graph layer's internal feedback
-/// tᵢ = uᵢ + v(t) (eq. 14), Λσ̃ = 0.
+/// tᵢ = uᵢ + v(t) (eq. 21), Λσ̃ = 0.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FormationTask {
     /// The formation velocity tᵢ supplied by the graph layer (m/s).

@@ -196,7 +196,13 @@ fn load(config: Option<&Path>) -> Result<sim::Scenario, Failure> {
         Some(path) => sim::config::load_file(path),
         None => sim::config::load_str(DEFAULT_SCENARIO, DEFAULT_ORIGIN),
     };
-    loaded.map_err(|e| Failure::BadInput(Box::new(e)))
+    let scenario = loaded.map_err(|e| Failure::BadInput(Box::new(e)))?;
+    // Findings that do not stop a run but deserve reading (a doubled link gain, a non-rigid
+    // distance graph, a target nobody leads to), on stderr.
+    for w in scenario.warnings() {
+        eprintln!("warning: {w}");
+    }
+    Ok(scenario)
 }
 
 /// `runs/<name>/`, with every character of the name other than ASCII letters, digits, `-`, `_`

@@ -46,7 +46,11 @@ fn check(args: &[&str], code: i32, needle: &str) -> Output {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(code), "{args:?}: stderr {stderr}");
     if code != 0 {
-        assert!(stderr.starts_with("error: "), "{args:?}: stderr {stderr}");
+        // Warnings (`warning: ...`) may come first; the failure is one `error: ` line.
+        assert!(
+            stderr.lines().any(|l| l.starts_with("error: ")),
+            "{args:?}: stderr {stderr}"
+        );
         assert!(
             stderr.contains(needle),
             "{args:?}: {needle:?} not in {stderr}"
