@@ -303,6 +303,7 @@ fn human_summary(out: &RunOutput, dir: &Path, files: usize) -> String {
     };
     let mut formation = match seconds(s.formation_time_s) {
         Some(t) => format!("formed at t = {t}"),
+        None if out.scene.links.is_empty() => "none (no formation graph)".to_string(),
         None => "never formed".to_string(),
     };
     if !s.reformed_times_s.is_empty() {
