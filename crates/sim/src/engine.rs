@@ -70,6 +70,14 @@ pub enum Phase {
 /// cost of forking each step's work to the pool exceeds the work.
 pub const PARALLEL_MIN_VEHICLES: usize = 512;
 
+/// The neighbour grid is rebuilt every this many steps (default 4); in between, searches are
+/// widened by how far a vehicle can have moved, so the neighbours found are the same.
+const NEIGHBOUR_REBUILD_EVERY: u64 = 4;
+
+/// Margin on a vehicle's speed cap when bounding how far it can move (default 2): a marine
+/// vehicle's speed over ground can exceed its surge limit by its sway and in transients.
+const SPEED_BOUND_FACTOR: f64 = 2.0;
+
 /// Steps between progress callbacks in [`Simulation::run`] (default 16).
 const PROGRESS_BATCH: u64 = 16;
 
@@ -106,12 +114,16 @@ pub struct Simulation {
     feedback: Vec<Vector2<f64>>,
     desired: Vec<Vector2<f64>>,
     link_errors: Vec<f64>,
+    /// (tail, head) of every formation link, for per-link loops over chunks.
+    link_ends: Vec<(usize, usize)>,
     obstacle_centres: Vec<Vector2<f64>>,
     obstacle_grid: Grid,
     obstacle_reach: f64,
     barrier: BarrierParams,
     neighbour_grid: Grid,
     neighbour_reach: f64,
+    /// How far a vehicle can move between two neighbour-grid rebuilds (m).
+    neighbour_slack: f64,
     planners: Vec<Planner>,
     /// The worker pool for scenes of [`PARALLEL_MIN_VEHICLES`] or more vehicles, built once.
     pool: Option<Arc<rayon::ThreadPool>>,
@@ -185,8 +197,18 @@ impl Simulation {
         };
         let positions: Vec<Vector2<f64>> = vehicles.iter().map(|v| v.position()).collect();
         let mut neighbour_grid = Grid::new();
+        // Bound on any vehicle's speed over ground: its speed cap (with a margin for the sway
+        // and transients of a marine vehicle) plus the current's bound.
+        let current_bound = match &scenario.current {
+            Current::None => 0.0,
+            Current::Constant(c) => c.norm(),
+            Current::GaussMarkov(g) => g.speed_max(),
+        };
+        let neighbour_slack = NEIGHBOUR_REBUILD_EVERY as f64
+            * scenario.numerics.dt
+            * (SPEED_BOUND_FACTOR * v_max + current_bound);
         if neighbour_reach > 0.0 {
-            neighbour_grid.rebuild(&positions, neighbour_reach);
+            neighbour_grid.rebuild(&positions, neighbour_reach + neighbour_slack);
         }
         let threads = threads_for(scenario);
         let pool = if threads > 1 {
@@ -224,6 +246,10 @@ impl Simulation {
             velocities: vec![Vector2::zeros(); n],
             feedback: vec![Vector2::zeros(); n],
             desired: vec![Vector2::zeros(); n],
+            link_ends: scenario
+                .formation
+                .as_ref()
+                .map_or(Vec::new(), |f| f.graph.links().collect()),
             link_errors: vec![
                 0.0;
                 scenario
@@ -238,6 +264,7 @@ impl Simulation {
             barrier,
             neighbour_grid,
             neighbour_reach,
+            neighbour_slack,
             planners: (0..if threads > 1 {
                 threads * CHUNKS_PER_THREAD
             } else {
@@ -315,13 +342,6 @@ impl Simulation {
         }
     }
 
-    fn refresh_positions(&mut self) {
-        for (i, v) in self.vehicles.iter().enumerate() {
-            self.positions[i] = v.position();
-            self.velocities[i] = v.state.ground_velocity();
-        }
-    }
-
     /// Metrics of the current state, and the phase switch.
     fn observe(&mut self) {
         let formation_error = self.update_link_errors();
@@ -342,15 +362,35 @@ impl Simulation {
 
     /// Recomputes every link's error (m) and returns the largest; 0 without a formation.
     fn update_link_errors(&mut self) -> f64 {
-        let mut worst = 0.0f64;
-        if let (Some(g), Some(p)) = (&self.graph, &self.potential) {
-            for (k, (t, h)) in g.links().enumerate() {
-                let e = p.link_error(k, &(self.positions[t] - self.positions[h]));
-                self.link_errors[k] = e;
-                worst = worst.max(e);
+        let (Some(g), Some(p)) = (&self.graph, &self.potential) else {
+            return 0.0;
+        };
+        let _ = g;
+        let positions = &self.positions;
+        let ends = &self.link_ends;
+        let fill = |first: usize, out: &mut [f64]| {
+            let mut worst = 0.0f64;
+            for (k, e) in (first..).zip(out.iter_mut()) {
+                let (t, h) = ends[k];
+                *e = p.link_error(k, &(positions[t] - positions[h]));
+                worst = worst.max(*e);
             }
+            worst
+        };
+        match &self.pool {
+            Some(pool) => {
+                use rayon::prelude::*;
+                let chunk = self.link_errors.len().div_ceil(self.planners.len()).max(1);
+                pool.install(|| {
+                    self.link_errors
+                        .par_chunks_mut(chunk)
+                        .enumerate()
+                        .map(|(c, out)| fill(c * chunk, out))
+                        .reduce(|| 0.0, f64::max)
+                })
+            }
+            None => fill(0, &mut self.link_errors),
         }
-        worst
     }
 
     /// While forming in the anchored reading, the leader's distance to its X^f slot (m); else 0.
@@ -379,9 +419,9 @@ impl Simulation {
                 }
             }
         }
-        if self.neighbour_reach > 0.0 {
+        if self.neighbour_reach > 0.0 && self.steps.is_multiple_of(NEIGHBOUR_REBUILD_EVERY) {
             self.neighbour_grid
-                .rebuild(&self.positions, self.neighbour_reach);
+                .rebuild(&self.positions, self.neighbour_reach + self.neighbour_slack);
         }
         // v(t): the leader's velocity over ground once moving (Fig. 6); zero again once the
         // target is reached (the mission is over and the leader holds station).
@@ -406,6 +446,7 @@ impl Simulation {
             obstacle_centres: &self.obstacle_centres,
             neighbour_grid: &self.neighbour_grid,
             neighbour_reach: self.neighbour_reach,
+            neighbour_slack: self.neighbour_slack,
             barrier: self.barrier,
             phase: self.phase,
             time: self.time,
@@ -419,10 +460,24 @@ impl Simulation {
         let chunk = self.vehicles.len().div_ceil(chunks).max(1);
         let current = self.current.sample(dt);
         let integrator = self.scenario.numerics.integrator;
-        let step_chunk = |vehicles: &mut [Vehicle], desired: &[Vector2<f64>]| -> Option<usize> {
+        // Steps a chunk of vehicles and refreshes their positions and velocities (nothing
+        // reads those during this phase).
+        let step_chunk = |vehicles: &mut [Vehicle],
+                          desired: &[Vector2<f64>],
+                          positions: &mut [Vector2<f64>],
+                          velocities: &mut [Vector2<f64>]|
+         -> Option<usize> {
             let mut bad = None;
-            for (k, (v, d)) in vehicles.iter_mut().zip(desired).enumerate() {
+            for (k, (((v, d), p), w)) in vehicles
+                .iter_mut()
+                .zip(desired)
+                .zip(positions.iter_mut())
+                .zip(velocities.iter_mut())
+                .enumerate()
+            {
                 v.step(*d, current, dt, integrator);
+                *p = v.position();
+                *w = v.state.ground_velocity();
                 if bad.is_none() && !v.is_finite() {
                     bad = Some(k);
                 }
@@ -432,7 +487,13 @@ impl Simulation {
         let (clearance, bad) = match &self.pool {
             None => {
                 let c = plan_range(&shared, 0, &mut self.desired, &mut self.planners[0]);
-                (c, step_chunk(&mut self.vehicles, &self.desired))
+                let bad = step_chunk(
+                    &mut self.vehicles,
+                    &self.desired,
+                    &mut self.positions,
+                    &mut self.velocities,
+                );
+                (c, bad)
             }
             Some(pool) => {
                 use rayon::prelude::*;
@@ -448,12 +509,18 @@ impl Simulation {
                 });
                 let vehicles = &mut self.vehicles;
                 let desired = &self.desired;
+                let positions = &mut self.positions;
+                let velocities = &mut self.velocities;
                 let bad = pool.install(|| {
                     vehicles
                         .par_chunks_mut(chunk)
                         .zip(desired.par_chunks(chunk))
+                        .zip(positions.par_chunks_mut(chunk))
+                        .zip(velocities.par_chunks_mut(chunk))
                         .enumerate()
-                        .filter_map(|(t, (vs, ds))| step_chunk(vs, ds).map(|k| t * chunk + k))
+                        .filter_map(|(t, (((vs, ds), ps), ws))| {
+                            step_chunk(vs, ds, ps, ws).map(|k| t * chunk + k)
+                        })
                         .min()
                 });
                 (c, bad)
@@ -468,7 +535,6 @@ impl Simulation {
         }
         self.steps += 1;
         self.time = self.steps as f64 * dt;
-        self.refresh_positions();
         // 4. Metrics and recording.
         self.observe();
         if self

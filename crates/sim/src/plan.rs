@@ -80,6 +80,7 @@ pub(crate) struct Shared<'a> {
     pub(crate) obstacle_centres: &'a [Vector2<f64>],
     pub(crate) neighbour_grid: &'a Grid,
     pub(crate) neighbour_reach: f64,
+    pub(crate) neighbour_slack: f64,
     pub(crate) barrier: BarrierParams,
     pub(crate) phase: Phase,
     pub(crate) time: f64,
@@ -147,11 +148,14 @@ fn plan_one(sh: &Shared<'_>, i: usize, pl: &mut Planner, clear: &mut Clearance) 
         let reach = sh.neighbour_reach;
         let positions = sh.positions;
         let reach2 = reach * reach;
-        sh.neighbour_grid.for_each_near(&p, reach, |j| {
-            if j != i && (positions[j] - p).norm_squared() <= reach2 {
-                pl.near.push(j as u32);
-            }
-        });
+        // The grid holds positions up to NEIGHBOUR_REBUILD_EVERY steps old: widen the cell search
+        // by how far a vehicle can have moved since, then filter on the current positions.
+        sh.neighbour_grid
+            .for_each_near(&p, reach + sh.neighbour_slack, |j| {
+                if j != i && (positions[j] - p).norm_squared() <= reach2 {
+                    pl.near.push(j as u32);
+                }
+            });
         pl.near.sort_unstable();
         let params = BarrierParams {
             safety_distance: sc.avoidance.separation,

@@ -525,6 +525,36 @@ pub fn compose(
             got: scratch.len(),
         });
     }
+    // Fast path: one equality task (the common case of a vehicle with nothing nearby) composes
+    // to its own velocity under every method (times its weight in the weighted sum).
+    if let [e] = evals
+        && e.kind == TaskKind::Equality
+    {
+        scratch[0] = e.activation;
+        let mut proj = Projector::new();
+        let mut velocity = Vector2::zeros();
+        if e.activation > 0.0 {
+            let w = if opts.method == Method::WeightedSum {
+                e.weight
+            } else {
+                1.0
+            };
+            velocity = task_velocity(e, &opts.pinv) * (e.activation * w);
+            proj.push(&e.jacobian, e.activation, &opts.pinv);
+        }
+        if !velocity.iter().all(|x| x.is_finite()) {
+            velocity = Vector2::zeros();
+        }
+        return Ok(Composition {
+            velocity,
+            active: usize::from(e.activation > 0.0),
+            constraints_active: 0,
+            rank: proj.rank,
+            rank_loss: proj.rank_loss,
+            sigma_min: proj.sigma_min,
+            tie_break: false,
+        });
+    }
     let effective = &mut scratch[..evals.len()];
     let (delta, last_set, constraints_active, tie_break) = gate(evals, effective, opts);
     let effective = &*effective;

@@ -282,3 +282,26 @@ proptest! {
         prop_assert_eq!(fast.constraints_active, slow.constraints_active);
     }
 }
+
+proptest! {
+    /// The one-task fast path gives what the general composition gives for that task plus a
+    /// second, inactive one (which takes the general path).
+    #[test]
+    fn single_task_fast_path_matches_the_general_path(
+        t in equality_task(),
+        a in 0.0f64..1.0,
+        method in prop_oneof![Just(Method::Exact), Just(Method::Nested), Just(Method::WeightedSum), Just(Method::Layered)],
+    ) {
+        let mut t = t;
+        t.activation = a;
+        let mut off = t;
+        off.activation = 0.0;
+        let mut s = [0.0; 2];
+        let opts = ComposeOptions::with_method(method);
+        let one = compose(&[t], &mut s, &opts).expect("scratch fits");
+        let two = compose(&[t, off], &mut s, &opts).expect("scratch fits");
+        prop_assert!((one.velocity - two.velocity).norm() <= 1e-12 * (1.0 + one.velocity.norm()));
+        prop_assert_eq!(one.rank, two.rank);
+        prop_assert_eq!(one.active, two.active);
+    }
+}
