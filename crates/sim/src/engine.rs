@@ -114,6 +114,10 @@ pub struct Simulation {
     feedback: Vec<Vector2<f64>>,
     desired: Vec<Vector2<f64>>,
     link_errors: Vec<f64>,
+    /// Heading ψ of every vehicle (rad), refreshed with the positions.
+    headings: Vec<f64>,
+    /// Speed bound of every vehicle (m/s).
+    max_speeds: Vec<f64>,
     /// (tail, head) of every formation link, for per-link loops over chunks.
     link_ends: Vec<(usize, usize)>,
     obstacle_centres: Vec<Vector2<f64>>,
@@ -236,6 +240,8 @@ impl Simulation {
             samples: Vec::with_capacity(records * n),
         };
         let metrics = Metrics::new(scenario, graph.as_ref());
+        let headings = vehicles.iter().map(|v| v.state.eta.z).collect();
+        let max_speeds = vehicles.iter().map(|v| v.max_speed()).collect();
         let mut sim = Self {
             scenario: scenario.clone(),
             vehicles,
@@ -246,6 +252,8 @@ impl Simulation {
             velocities: vec![Vector2::zeros(); n],
             feedback: vec![Vector2::zeros(); n],
             desired: vec![Vector2::zeros(); n],
+            headings,
+            max_speeds,
             link_ends: scenario
                 .formation
                 .as_ref()
@@ -436,7 +444,9 @@ impl Simulation {
         // depend on the number of threads.
         let shared = Shared {
             scenario: &self.scenario,
-            vehicles: &self.vehicles,
+            headings: &self.headings,
+            max_speeds: &self.max_speeds,
+            leader: self.leader,
             positions: &self.positions,
             velocities: &self.velocities,
             feedback: &self.feedback,
@@ -465,19 +475,22 @@ impl Simulation {
         let step_chunk = |vehicles: &mut [Vehicle],
                           desired: &[Vector2<f64>],
                           positions: &mut [Vector2<f64>],
-                          velocities: &mut [Vector2<f64>]|
+                          velocities: &mut [Vector2<f64>],
+                          headings: &mut [f64]|
          -> Option<usize> {
             let mut bad = None;
-            for (k, (((v, d), p), w)) in vehicles
+            for (k, ((((v, d), p), w), h)) in vehicles
                 .iter_mut()
                 .zip(desired)
                 .zip(positions.iter_mut())
                 .zip(velocities.iter_mut())
+                .zip(headings.iter_mut())
                 .enumerate()
             {
                 v.step(*d, current, dt, integrator);
                 *p = v.position();
                 *w = v.state.ground_velocity();
+                *h = v.state.eta.z;
                 if bad.is_none() && !v.is_finite() {
                     bad = Some(k);
                 }
@@ -492,6 +505,7 @@ impl Simulation {
                     &self.desired,
                     &mut self.positions,
                     &mut self.velocities,
+                    &mut self.headings,
                 );
                 (c, bad)
             }
@@ -511,15 +525,17 @@ impl Simulation {
                 let desired = &self.desired;
                 let positions = &mut self.positions;
                 let velocities = &mut self.velocities;
+                let headings = &mut self.headings;
                 let bad = pool.install(|| {
                     vehicles
                         .par_chunks_mut(chunk)
                         .zip(desired.par_chunks(chunk))
                         .zip(positions.par_chunks_mut(chunk))
                         .zip(velocities.par_chunks_mut(chunk))
+                        .zip(headings.par_chunks_mut(chunk))
                         .enumerate()
-                        .filter_map(|(t, (((vs, ds), ps), ws))| {
-                            step_chunk(vs, ds, ps, ws).map(|k| t * chunk + k)
+                        .filter_map(|(t, ((((vs, ds), ps), ws), hs))| {
+                            step_chunk(vs, ds, ps, ws, hs).map(|k| t * chunk + k)
                         })
                         .min()
                 });

@@ -126,12 +126,15 @@ impl Grid {
         if p.x < bx0 || p.y < by0 || p.x > bx1 || p.y > by1 {
             return;
         }
+        // The cells lo.0..=hi.0 of one row are consecutive in `items`: one slice per row.
         for iy in lo.1..=hi.1 {
-            for ix in lo.0..=hi.0 {
-                let c = iy * self.nx + ix;
-                for &i in &self.items[self.start[c] as usize..self.start[c + 1] as usize] {
-                    f(i as usize);
-                }
+            let row = iy * self.nx;
+            let (a, b) = (
+                self.start[row + lo.0] as usize,
+                self.start[row + hi.0 + 1] as usize,
+            );
+            for &i in &self.items[a..b] {
+                f(i as usize);
             }
         }
     }

@@ -5,7 +5,7 @@ use nalgebra::Vector2;
 use towfleet_graph::{Graph, NodeId};
 
 use crate::engine::EXACT_METRIC_PAIRS;
-use crate::record::{Role, Summary};
+use crate::record::Summary;
 use crate::scenario::Scenario;
 
 /// A vehicle that moved farther than this (m, default 0.5) since its last progress is not
@@ -36,6 +36,7 @@ struct TrackContext<'a> {
     link_errors: &'a [f64],
     tol: f64,
     arrived: bool,
+    leader: Option<usize>,
 }
 
 impl Track {
@@ -45,6 +46,7 @@ impl Track {
         self.prev = p;
         let e = goal_error(
             i,
+            c.leader,
             c.positions,
             c.scenario,
             c.moving,
@@ -81,11 +83,14 @@ pub(crate) struct Metrics {
     /// Per-vehicle tracks, updated in parallel for large scenes.
     tracks: Vec<Track>,
     was_moving: bool,
+    /// Index of the leader (cached: `Scenario::leader` scans the vehicles).
+    leader: Option<usize>,
 }
 
 /// What a vehicle's goal error is measured against.
 fn goal_error(
     i: usize,
+    scenario_leader: Option<usize>,
     positions: &[Vector2<f64>],
     scenario: &Scenario,
     moving: bool,
@@ -93,8 +98,7 @@ fn goal_error(
     graph: Option<&Graph>,
     link_errors: &[f64],
 ) -> f64 {
-    let v = &scenario.vehicles[i];
-    if v.role == Role::Leader {
+    if scenario_leader == Some(i) {
         match scenario.mission.target {
             Some(t) if moving => (positions[i] - t).norm(),
             _ => leader_slot_error,
@@ -137,6 +141,7 @@ impl Metrics {
                 })
                 .collect(),
             was_moving: false,
+            leader: scenario.leader(),
         }
     }
 
@@ -207,7 +212,7 @@ impl Metrics {
                 if self.formation_time.is_none() {
                     self.formation_time = Some(time);
                     first = true;
-                    if let Some(l) = scenario.leader() {
+                    if let Some(l) = self.leader {
                         self.leader_when_formed = Some([positions[l].x, positions[l].y]);
                     }
                 } else {
@@ -224,7 +229,7 @@ impl Metrics {
         let moving =
             self.formation_time.is_some() || !scenario.mission.form_first || graph.is_none();
         // Communication range and target.
-        if let Some(l) = scenario.leader() {
+        if let Some(l) = self.leader {
             if self.formation_time.is_some() {
                 let r = positions
                     .iter()
@@ -264,6 +269,7 @@ impl Metrics {
                 .formed_threshold
                 .max(scenario.mission.target_tolerance),
             arrived: self.time_to_target.is_some(),
+            leader: self.leader,
         };
         match pool {
             Some(pool) if positions.len() >= crate::engine::PARALLEL_MIN_VEHICLES => {

@@ -5,7 +5,6 @@
 use std::ops::Range;
 
 use nalgebra::Vector2;
-use towfleet_dynamics::Vehicle;
 use towfleet_task::{
     BarrierParams, FormationTask, ObstacleTask, SeparationTask, TargetTask, Task, TaskContext,
     TaskEval, compose,
@@ -13,7 +12,6 @@ use towfleet_task::{
 
 use crate::engine::Phase;
 use crate::grid::Grid;
-use crate::record::Role;
 use crate::scenario::{Anchoring, Scenario};
 
 /// Initial capacity of the per-vehicle task stack (tasks); it grows, once, if a vehicle ever
@@ -70,7 +68,9 @@ impl Clearance {
 /// Everything a plan reads.
 pub(crate) struct Shared<'a> {
     pub(crate) scenario: &'a Scenario,
-    pub(crate) vehicles: &'a [Vehicle],
+    pub(crate) headings: &'a [f64],
+    pub(crate) max_speeds: &'a [f64],
+    pub(crate) leader: Option<usize>,
     pub(crate) positions: &'a [Vector2<f64>],
     pub(crate) velocities: &'a [Vector2<f64>],
     pub(crate) feedback: &'a [Vector2<f64>],
@@ -111,7 +111,7 @@ fn plan_one(sh: &Shared<'_>, i: usize, pl: &mut Planner, clear: &mut Clearance) 
         time: sh.time,
         position: p,
         velocity: sh.velocities[i],
-        heading: sh.vehicles[i].state.eta.z,
+        heading: sh.headings[i],
     };
     pl.evals.clear();
     // Obstacles near i, in scenario order (their priority order).
@@ -187,7 +187,7 @@ fn plan_one(sh: &Shared<'_>, i: usize, pl: &mut Planner, clear: &mut Clearance) 
 /// forming, anchored), or a follower's formation velocity tᵢ = uᵢ + v(t).
 fn mission_task(sh: &Shared<'_>, i: usize, ctx: &TaskContext) -> TaskEval {
     let sc = sh.scenario;
-    let max_speed = sh.vehicles[i].max_speed();
+    let max_speed = sh.max_speeds[i];
     let anchored = sc
         .formation
         .as_ref()
@@ -200,7 +200,7 @@ fn mission_task(sh: &Shared<'_>, i: usize, ctx: &TaskContext) -> TaskEval {
         }
         .evaluate(ctx)
     };
-    if sc.vehicles[i].role == Role::Leader {
+    if sh.leader == Some(i) {
         if sh.arrived {
             // Mission over: the leader stops (a zero velocity reference) rather than trying to
             // hold a point, which an underactuated vehicle can only orbit (Brockett 1983).
