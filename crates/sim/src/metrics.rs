@@ -44,16 +44,7 @@ impl Track {
         let p = c.positions[i];
         self.path += (p - self.prev).norm();
         self.prev = p;
-        let e = goal_error(
-            i,
-            c.leader,
-            c.positions,
-            c.scenario,
-            c.moving,
-            c.leader_slot_error,
-            c.graph,
-            c.link_errors,
-        );
+        let e = goal_error(i, c);
         let n = &c.scenario.numerics;
         let moved = (p - self.pos_ref).norm_squared() > STALL_DISPLACEMENT * STALL_DISPLACEMENT;
         if e <= c.tol || e < self.e_ref - n.stall_progress || moved {
@@ -87,25 +78,17 @@ pub(crate) struct Metrics {
     leader: Option<usize>,
 }
 
-/// What a vehicle's goal error is measured against.
-fn goal_error(
-    i: usize,
-    scenario_leader: Option<usize>,
-    positions: &[Vector2<f64>],
-    scenario: &Scenario,
-    moving: bool,
-    leader_slot_error: f64,
-    graph: Option<&Graph>,
-    link_errors: &[f64],
-) -> f64 {
-    if scenario_leader == Some(i) {
-        match scenario.mission.target {
-            Some(t) if moving => (positions[i] - t).norm(),
-            _ => leader_slot_error,
+/// Vehicle i's goal error (m): the leader's distance to the target once moving (to its slot
+/// while forming, anchored), a follower's largest incident link error.
+fn goal_error(i: usize, c: &TrackContext<'_>) -> f64 {
+    if c.leader == Some(i) {
+        match c.scenario.mission.target {
+            Some(t) if c.moving => (c.positions[i] - t).norm(),
+            _ => c.leader_slot_error,
         }
-    } else if let Some(g) = graph {
+    } else if let Some(g) = c.graph {
         g.neighbors(NodeId(i))
-            .map(|(k, _, _)| link_errors.get(k.0).copied().unwrap_or(0.0))
+            .map(|(k, _, _)| c.link_errors.get(k.0).copied().unwrap_or(0.0))
             .fold(0.0, f64::max)
     } else {
         0.0
