@@ -487,7 +487,15 @@ impl Simulation {
                 .zip(headings.iter_mut())
                 .enumerate()
             {
-                v.step(*d, current, dt, integrator);
+                // A kinematic agent's command is its velocity through the water: ask for v_d − V_c
+                // so that its velocity over ground is v_d (within its speed cap), as an AUV that
+                // measures its ground velocity (DVL) does. The marine guidance already regulates
+                // the measured velocity over ground.
+                let command = match v.model {
+                    towfleet_dynamics::VehicleModel::Kinematic(_) => *d - current,
+                    towfleet_dynamics::VehicleModel::Marine { .. } => *d,
+                };
+                v.step(command, current, dt, integrator);
                 *p = v.position();
                 *w = v.state.ground_velocity();
                 *h = v.state.eta.z;
