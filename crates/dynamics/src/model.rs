@@ -40,7 +40,14 @@ impl VehicleState {
 
     /// Whether all six components are finite.
     pub fn is_finite(&self) -> bool {
-        self.eta.iter().chain(self.nu.iter()).all(|c| c.is_finite())
+        // Non-short-circuit `&`: six independent checks, no iterator (called every step).
+        let (e, n) = (&self.eta, &self.nu);
+        e.x.is_finite()
+            & e.y.is_finite()
+            & e.z.is_finite()
+            & n.x.is_finite()
+            & n.y.is_finite()
+            & n.z.is_finite()
     }
 }
 

@@ -16,6 +16,8 @@ pub const MAX_CELLS_PER_POINT: usize = 4;
 #[derive(Clone, Debug, Default)]
 pub struct Grid {
     cell: f64,
+    /// 1 / cell: cell look-ups multiply instead of dividing (four look-ups per query).
+    inv_cell: f64,
     origin: Vector2<f64>,
     nx: usize,
     ny: usize,
@@ -65,6 +67,7 @@ impl Grid {
             side *= 2.0;
         }
         self.cell = side;
+        self.inv_cell = 1.0 / side;
         self.origin = lo;
         let cells = self.nx * self.ny;
         self.start.clear();
@@ -99,8 +102,8 @@ impl Grid {
     fn cell_coords(&self, p: &Vector2<f64>) -> (usize, usize) {
         // Truncation is floor for the non-negative values kept; negatives clamp to cell 0
         // (`as usize` saturates, NaN gives 0). This avoids a libm `floor` call per query.
-        let fx = (p.x - self.origin.x) / self.cell;
-        let fy = (p.y - self.origin.y) / self.cell;
+        let fx = (p.x - self.origin.x) * self.inv_cell;
+        let fy = (p.y - self.origin.y) * self.inv_cell;
         (
             (fx as usize).min(self.nx - 1),
             (fy as usize).min(self.ny - 1),
