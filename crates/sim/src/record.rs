@@ -116,9 +116,13 @@ pub struct Summary {
     pub reformed_times_s: Vec<f64>,
     /// Smallest (distance to an obstacle centre − that obstacle's safety distance) over the
     /// run and all vehicles (m); negative means the safety distance was violated. Null without
-    /// obstacles.
+    /// obstacles. Exact over all pairs in scenes of at most `EXACT_METRIC_PAIRS` vehicle–
+    /// obstacle pairs; larger scenes check the pairs within the barriers' reach (where the
+    /// margin can be small), and report the band width if no vehicle ever came that close.
     pub min_safety_margin_m: Option<f64>,
-    /// Smallest distance between two vehicles over the run (m); null with one vehicle.
+    /// Smallest distance between two vehicles over the run (m); null with one vehicle. Exact in
+    /// scenes of at most `EXACT_METRIC_PAIRS` vehicle pairs; larger scenes check the pairs
+    /// within the separation task's reach (null if separation is off or no pair came that close).
     pub min_vehicle_separation_m: Option<f64>,
     /// Formation error at the end of the run (m): the largest link error.
     pub final_formation_error_m: f64,
