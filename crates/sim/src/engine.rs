@@ -239,7 +239,7 @@ impl Simulation {
             times: Vec::with_capacity(records),
             samples: Vec::with_capacity(records * n),
         };
-        let metrics = Metrics::new(scenario, graph.as_ref());
+        let metrics = Metrics::new(scenario);
         let headings = vehicles.iter().map(|v| v.state.eta.z).collect();
         let max_speeds = vehicles.iter().map(|v| v.max_speed()).collect();
         let mut sim = Self {
@@ -370,10 +370,9 @@ impl Simulation {
 
     /// Recomputes every link's error (m) and returns the largest; 0 without a formation.
     fn update_link_errors(&mut self) -> f64 {
-        let (Some(g), Some(p)) = (&self.graph, &self.potential) else {
+        let Some(p) = &self.potential else {
             return 0.0;
         };
-        let _ = g;
         let positions = &self.positions;
         let ends = &self.link_ends;
         let fill = |first: usize, out: &mut [f64]| {

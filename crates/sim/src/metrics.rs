@@ -96,7 +96,7 @@ fn goal_error(i: usize, c: &TrackContext<'_>) -> f64 {
 }
 
 impl Metrics {
-    pub(crate) fn new(scenario: &Scenario, _graph: Option<&Graph>) -> Self {
+    pub(crate) fn new(scenario: &Scenario) -> Self {
         let n = scenario.vehicles.len();
         let m = scenario.obstacles.len();
         Self {

@@ -63,8 +63,8 @@ impl DynComposer {
     }
 
     /// Composes `tasks` (highest priority first) with [`Method::Exact`] or [`Method::Nested`]
-    /// (other methods are computed as the exact form's weighted or layered analogues are not
-    /// defined here and fall back to [`Method::Exact`]).
+    /// (weighted-sum and layered arbitration are not defined for dynamic stacks; they are
+    /// computed as [`Method::Exact`]).
     pub fn compose(
         &mut self,
         tasks: &[DynTask<'_>],
@@ -98,9 +98,10 @@ impl DynComposer {
                 rank_loss = true;
             }
             rank += pj.rank;
-            if method == Method::Exact || method == Method::WeightedSum || method == Method::Layered
+            if method != Method::Nested
+                && let Some(v) = own.last()
             {
-                self.velocity += &self.projector * own.last().unwrap_or(&Col::zeros(n));
+                self.velocity += &self.projector * v;
             }
             let removed = &pj.matrix * &jp * a;
             self.projector = &self.projector - removed;
