@@ -150,30 +150,47 @@ impl GuidanceController {
     /// controller does not know it); [`GuidanceController::force`] caps it. A non-finite
     /// `v_desired` is treated as zero.
     pub fn reference(&self, v_desired: Vector2<f64>, s: &VehicleState) -> (f64, f64) {
+        self.reference_trig(v_desired, s, s.eta.z.sin_cos())
+    }
+
+    /// [`GuidanceController::reference`] with `(sn, cs)` = (sin ψ, cos ψ) of `s` given.
+    pub(crate) fn reference_trig(
+        &self,
+        v_desired: Vector2<f64>,
+        s: &VehicleState,
+        (sn, cs): (f64, f64),
+    ) -> (f64, f64) {
         let speed = v_desired.norm();
         let held = wrap_angle(self.held_heading.unwrap_or(s.eta.z));
         if !speed.is_finite() || speed < self.params.speed_threshold {
             return (0.0, held);
         }
-        let heading = Vector2::new(s.eta.z.cos(), s.eta.z.sin());
+        let psi = s.eta.z;
+        // v_d in the body frame: along the bow and to starboard.
+        let along = cs * v_desired.x + sn * v_desired.y;
+        let across = -sn * v_desired.x + cs * v_desired.y;
         if speed < self.params.hover_speed {
             // Station keeping: hold the heading, creep along it (forward or back).
-            return (v_desired.dot(&heading), held);
+            return (along, held);
         }
         // Course control: steer the velocity over ground, not the bow, onto v_d by removing
-        // the sideslip β = atan2(v, u) (Fossen 2011, §10.3) while moving ahead.
+        // the sideslip β = atan2(v, u) (Fossen 2011, §10.3) while moving ahead. The error
+        // e = ψ_d − ψ = atan2(v_d) − β − ψ is the angle of the body-frame v_d rotated by −β,
+        // i.e. of (along, across)·(u, −v)-conjugate: one atan2, and cos e without a cosine.
         let (u, v) = (s.nu.x, s.nu.y);
-        let beta = if self.params.sideslip_compensation && u > SIDESLIP_MIN_SURGE {
-            v.atan2(u)
+        let (ex, ey) = if self.params.sideslip_compensation && u > SIDESLIP_MIN_SURGE {
+            (along * u + across * v, across * u - along * v)
         } else {
-            0.0
+            (along, across)
         };
-        let psi_d = wrap_angle(v_desired.y.atan2(v_desired.x) - beta);
-        let e = wrap_angle(psi_d - s.eta.z);
+        let e = ey.atan2(ex);
+        let norm = (ex * ex + ey * ey).sqrt();
+        let psi_d = wrap_angle(psi + e);
         let n = self.params.heading_slowdown;
         // cⁿ, with the default n = 3 multiplied out (powf is the costliest call of a step).
         let pow = |c: f64| if n == 3.0 { c * c * c } else { c.powf(n) };
-        let c = e.cos();
+        // |(ex, ey)| = |v_d|·|(u, v)| > 0 here; the guard only keeps a denormal case finite.
+        let c = if norm > 0.0 { ex / norm } else { 1.0 };
         if c < 0.0 && speed < self.params.reverse_below {
             return (-speed * pow(-c), wrap_angle(psi_d + std::f64::consts::PI));
         }
@@ -189,9 +206,21 @@ impl GuidanceController {
         v_desired: Vector2<f64>,
         dt: f64,
     ) -> Vector3<f64> {
+        self.force_trig(params, s, s.eta.z.sin_cos(), v_desired, dt)
+    }
+
+    /// [`GuidanceController::force`] with `trig` = (sin ψ, cos ψ) of `s` given.
+    pub(crate) fn force_trig(
+        &mut self,
+        params: &MarineParams,
+        s: &VehicleState,
+        trig: (f64, f64),
+        v_desired: Vector2<f64>,
+        dt: f64,
+    ) -> Vector3<f64> {
         let g = self.params;
         let lim = params.limits;
-        let (u_ref, psi_d) = self.reference(v_desired, s);
+        let (u_ref, psi_d) = self.reference_trig(v_desired, s, trig);
         if psi_d.is_finite() {
             self.held_heading = Some(psi_d);
         }

@@ -81,7 +81,10 @@ pub use maneuver::{
     ForceSchedule, MAX_OPEN_LOOP_STEPS, NewtonParams, SteadyTurn, Trajectory, ZigZag,
     simulate_open_loop, steady_turn, steady_turn_with, turning_circle, zigzag,
 };
-pub use model::{Axis, Limits, MarineParams, Preset, VehicleState, rotate, rotate_to_body};
+pub use model::{
+    Axis, Limits, MarineParams, Preset, SMALL_ANGLE, VehicleState, rotate, rotate_small,
+    rotate_to_body,
+};
 pub use vehicle::{KinematicParams, Vehicle, VehicleModel};
 
 /// Scalar type of the crate.

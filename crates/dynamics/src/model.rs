@@ -8,6 +8,7 @@ use core::str::FromStr;
 use nalgebra::{Matrix3, Vector2, Vector3};
 
 use crate::error::{self, DynamicsError, PRESET_NAMES};
+use crate::integrate::OdeState;
 
 /// State of one vehicle: pose η = [x, y, ψ] (m, m, rad, earth frame, ψ from the x axis towards
 /// y) and body-frame velocity over ground ν = [u, v, r] (m/s, m/s, rad/s).
@@ -63,6 +64,26 @@ impl Default for VehicleState {
 pub fn rotate(psi: f64, a: Vector2<f64>) -> Vector2<f64> {
     let (s, c) = psi.sin_cos();
     Vector2::new(c * a.x - s * a.y, s * a.x + c * a.y)
+}
+
+/// Largest angle increment (rad) that [`rotate_small`] handles by its series (default 0.05):
+/// there the truncation errors of the series, below |δ|¹¹/11! ≈ 1.2·10⁻²² for sin and
+/// |δ|¹⁰/10! ≈ 2.7·10⁻²⁰ for cos, are far below one ulp; larger increments call `sin_cos`.
+pub const SMALL_ANGLE: f64 = 0.05;
+
+/// (sin(ψ + δ), cos(ψ + δ)) from `trig` = (sin ψ, cos ψ) by the angle-sum formulas, with sin δ
+/// and cos δ from their Taylor series when |δ| ≤ [`SMALL_ANGLE`]; otherwise (or for a
+/// non-finite δ) `(psi + delta).sin_cos()`. Accurate to a few ulp.
+#[inline]
+pub fn rotate_small((s, c): (f64, f64), psi: f64, delta: f64) -> (f64, f64) {
+    if delta.is_nan() || delta.abs() > SMALL_ANGLE {
+        return (psi + delta).sin_cos();
+    }
+    let d2 = delta * delta;
+    // Horner forms of δ − δ³/3! + … + δ⁹/9! and 1 − δ²/2! + … + δ⁸/8!.
+    let sd = delta * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0 * (1.0 - d2 / 72.0))));
+    let cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)));
+    (s * cd + c * sd, c * cd - s * sd)
 }
 
 /// Rotate a planar earth-frame vector into the body frame: R(ψ)ᵀ·a.
@@ -410,6 +431,63 @@ impl MarineParams {
             eta: eta_dot,
             nu: nu_r_dot + nu_c_dot,
         }
+    }
+
+    /// One classical RK4 step of size `h` (s) of eq. 1-2 with τ and V_c held constant: the
+    /// same scheme as [`crate::integrate::rk4_step`] on [`MarineParams::derivative`], computed
+    /// with one `sin_cos` per step instead of four. The stage headings ψ + δ differ from ψ by
+    /// δ = (h/2)·r or h·r, and their sine and cosine come from rotating (sin ψ, cos ψ) by δ
+    /// ([`rotate_small`]); M⁻¹ is formed once. The result agrees with the generic path to
+    /// rounding (a property test checks 1e-12 relative), and is as deterministic.
+    #[inline]
+    pub fn rk4_step(
+        &self,
+        s: &VehicleState,
+        tau: Vector3<f64>,
+        current: Vector2<f64>,
+        h: f64,
+    ) -> VehicleState {
+        self.rk4_step_trig(s, s.eta.z.sin_cos(), tau, current, h)
+    }
+
+    /// [`MarineParams::rk4_step`] with `trig` = (sin ψ, cos ψ) of `s` given.
+    #[inline]
+    pub(crate) fn rk4_step_trig(
+        &self,
+        s: &VehicleState,
+        trig: (f64, f64),
+        tau: Vector3<f64>,
+        current: Vector2<f64>,
+        h: f64,
+    ) -> VehicleState {
+        let inv_m = Vector3::new(1.0 / self.m11, 1.0 / self.m22, 1.0 / self.m33);
+        let f = |x: &VehicleState, (sn, cs): (f64, f64)| {
+            let nu = x.nu;
+            let eta_dot = Vector3::new(cs * nu.x - sn * nu.y, sn * nu.x + cs * nu.y, nu.z);
+            let uc = cs * current.x + sn * current.y;
+            let vc = -sn * current.x + cs * current.y;
+            let nu_r = Vector3::new(nu.x - uc, nu.y - vc, nu.z);
+            let force = self.coriolis_force(&nu_r) - self.damping_force(&nu_r) + tau;
+            VehicleState {
+                eta: eta_dot,
+                nu: force.component_mul(&inv_m) + Vector3::new(nu.z * vc, -nu.z * uc, 0.0),
+            }
+        };
+        let psi = s.eta.z;
+        let k1 = f(s, trig);
+        let k2 = f(
+            &s.add_scaled(0.5 * h, &k1),
+            rotate_small(trig, psi, 0.5 * h * k1.eta.z),
+        );
+        let k3 = f(
+            &s.add_scaled(0.5 * h, &k2),
+            rotate_small(trig, psi, 0.5 * h * k2.eta.z),
+        );
+        let k4 = f(&s.add_scaled(h, &k3), rotate_small(trig, psi, h * k3.eta.z));
+        s.add_scaled(h / 6.0, &k1)
+            .add_scaled(h / 3.0, &k2)
+            .add_scaled(h / 3.0, &k3)
+            .add_scaled(h / 6.0, &k4)
     }
 
     /// Kinetic energy ½νᵀMν (J). With τ = 0 and no current it never increases:

@@ -6,7 +6,7 @@ use nalgebra::{Vector2, Vector3};
 use crate::error::{self, DynamicsError};
 use crate::guidance::{GuidanceController, GuidanceParams};
 use crate::integrate::Integrator;
-use crate::model::{MarineParams, VehicleState, rotate_to_body};
+use crate::model::{MarineParams, VehicleState};
 use crate::wrap_angle;
 
 /// A single integrator ẋ = sat(v_d, speed_max) (+ current), heading along the velocity.
@@ -63,6 +63,12 @@ pub struct Vehicle {
     pub state: VehicleState,
     controller: GuidanceController,
     last_force: Vector3<f64>,
+    /// (sin ψ, cos ψ) of the heading `trig_psi` it was computed for: [`Vehicle::step`] computes
+    /// it once per step for the next step's guidance, integration and ground velocity. It is
+    /// used only while `state.eta.z == trig_psi` (bitwise), so a user's edit of `state` can
+    /// never read a stale value.
+    trig: (f64, f64),
+    trig_psi: f64,
 }
 
 impl Vehicle {
@@ -103,7 +109,29 @@ impl Vehicle {
             state,
             controller: GuidanceController::new(guidance),
             last_force: Vector3::zeros(),
+            trig: state.eta.z.sin_cos(),
+            trig_psi: state.eta.z,
         })
+    }
+
+    /// (sin ψ, cos ψ) of the current heading: the value cached by the last step, or computed
+    /// if the state was changed since.
+    #[inline]
+    pub fn heading_sin_cos(&self) -> (f64, f64) {
+        if self.trig_psi.to_bits() == self.state.eta.z.to_bits() {
+            self.trig
+        } else {
+            self.state.eta.z.sin_cos()
+        }
+    }
+
+    /// Earth-frame velocity over ground [ẋ, ẏ] = R(ψ)[u, v] (m/s), as
+    /// [`VehicleState::ground_velocity`] but with the cached (sin ψ, cos ψ).
+    #[inline]
+    pub fn ground_velocity(&self) -> Vector2<f64> {
+        let (s, c) = self.heading_sin_cos();
+        let nu = &self.state.nu;
+        Vector2::new(c * nu.x - s * nu.y, s * nu.x + c * nu.y)
     }
 
     /// Advance by `dt` (s) following the desired earth-frame planar velocity `v_desired` (m/s),
@@ -130,7 +158,7 @@ impl Vehicle {
         }
         let v_desired = finite_or_zero(v_desired);
         let current = finite_or_zero(current);
-        match self.model {
+        match &self.model {
             VehicleModel::Kinematic(k) => {
                 let speed = v_desired.norm();
                 let v = if speed > k.speed_max {
@@ -141,30 +169,38 @@ impl Vehicle {
                 let ground = v + current;
                 let psi_old = self.state.eta.z;
                 let vn = v.norm();
-                let (psi, body) = if vn > KinematicParams::HEADING_SPEED_THRESHOLD {
+                let (psi, (s, c)) = if vn > KinematicParams::HEADING_SPEED_THRESHOLD {
                     // Heading along v: cos ψ = vₓ/|v|, sin ψ = v_y/|v|, no trigonometry needed.
-                    let (c, s) = (v.x / vn, v.y / vn);
-                    (
-                        v.y.atan2(v.x),
-                        Vector2::new(c * ground.x + s * ground.y, -s * ground.x + c * ground.y),
-                    )
+                    (v.y.atan2(v.x), (v.y / vn, v.x / vn))
                 } else {
-                    (psi_old, rotate_to_body(psi_old, ground))
+                    (psi_old, self.heading_sin_cos())
                 };
+                let body = Vector2::new(c * ground.x + s * ground.y, -s * ground.x + c * ground.y);
                 self.state.eta.x += dt * ground.x;
                 self.state.eta.y += dt * ground.y;
                 self.state.eta.z = wrap_angle(psi);
+                self.trig = (s, c);
+                self.trig_psi = self.state.eta.z;
                 self.state.nu = Vector3::new(body.x, body.y, wrap_angle(psi - psi_old) / dt);
                 self.last_force = Vector3::zeros();
             }
             VehicleModel::Marine { params, guidance } => {
-                self.controller.set_params(guidance);
-                let tau = self.controller.force(&params, &self.state, v_desired, dt);
-                let mut next =
-                    integrator.step(&self.state, dt, |x| params.derivative(x, tau, current));
+                self.controller.set_params(*guidance);
+                let trig = self.heading_sin_cos();
+                let tau = self
+                    .controller
+                    .force_trig(params, &self.state, trig, v_desired, dt);
+                let mut next = match integrator {
+                    Integrator::Rk4 => params.rk4_step_trig(&self.state, trig, tau, current, dt),
+                    Integrator::Euler => {
+                        integrator.step(&self.state, dt, |x| params.derivative(x, tau, current))
+                    }
+                };
                 next.eta.z = wrap_angle(next.eta.z);
                 self.state = next;
                 self.last_force = tau;
+                self.trig = next.eta.z.sin_cos();
+                self.trig_psi = next.eta.z;
             }
         }
     }

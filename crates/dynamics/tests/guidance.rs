@@ -154,6 +154,32 @@ proptest! {
         ..ProptestConfig::default()
     })]
 
+    /// The references equal the module docs' formulas written out with atan2 and cos:
+    /// ψ_d = wrap(atan2(v_d) − β), β = atan2(v, u) above SIDESLIP_MIN_SURGE, e = wrap(ψ_d − ψ),
+    /// u_d = |v_d|·max(0, cos e)³, or, below `reverse_below` with the goal behind,
+    /// u_d = −|v_d|·(−cos e)³ with ψ_d turned by π.
+    #[test]
+    fn reference_matches_the_documented_formulas(
+        speed in 0.03..2.0f64, dir in -PI..PI, psi in -PI..PI,
+        u in -0.5..1.5f64, v in -0.5..0.5f64,
+    ) {
+        let c = GuidanceController::new(GuidanceParams::default());
+        let s = VehicleState { eta: Vector3::new(0.0, 0.0, psi), nu: Vector3::new(u, v, 0.0) };
+        let vd = Vector2::new(speed * dir.cos(), speed * dir.sin());
+        let (u_d, psi_d) = c.reference(vd, &s);
+        let beta = if u > SIDESLIP_MIN_SURGE { v.atan2(u) } else { 0.0 };
+        let mut want_psi = wrap_angle(vd.y.atan2(vd.x) - beta);
+        let ce = wrap_angle(want_psi - psi).cos();
+        let want_u = if ce < 0.0 && speed < GuidanceParams::default().reverse_below {
+            want_psi = wrap_angle(want_psi + PI);
+            -speed * (-ce).powi(3)
+        } else {
+            speed * ce.max(0.0).powi(3)
+        };
+        prop_assert!((u_d - want_u).abs() < 1e-12, "u_d {u_d} vs {want_u}");
+        prop_assert!(wrap_angle(psi_d - want_psi).abs() < 1e-12, "psi_d {psi_d} vs {want_psi}");
+    }
+
     /// Whatever the state and command, τ respects Assumption 1's bounds and has no sway part.
     #[test]
     fn force_never_exceeds_limits(

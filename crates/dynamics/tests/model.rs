@@ -49,6 +49,36 @@ proptest! {
         }
     }
 
+    /// The specialised marine RK4 (one `sin_cos`, stage headings by rotation) is the generic
+    /// RK4 of `derivative` to rounding, with and without a current, at step sizes up to the
+    /// rotation series' limit and beyond it (where it falls back to `sin_cos`).
+    #[test]
+    fn marine_rk4_matches_generic_rk4(
+        p in any_preset(),
+        u in -2.0..2.0f64, v in -1.0..1.0f64, r in -3.0..3.0f64, psi in -PI..PI,
+        tu in -100.0..100.0f64, tr in -50.0..50.0f64,
+        cx in -0.5..0.5f64, cy in -0.5..0.5f64,
+        h in 0.001..0.2f64,
+    ) {
+        let s = VehicleState { eta: Vector3::new(3.0, -1.0, psi), nu: Vector3::new(u, v, r) };
+        let tau = Vector3::new(tu, 0.0, tr);
+        let c = Vector2::new(cx, cy);
+        let fast = p.rk4_step(&s, tau, c, h);
+        let slow = rk4_step(&s, h, |x| p.derivative(x, tau, c));
+        for i in 0..6 {
+            let (a, b) = (fast.component(i), slow.component(i));
+            prop_assert!((a - b).abs() <= 1e-12 * (1.0 + b.abs()), "component {i}: {a} vs {b}");
+        }
+    }
+
+    /// `rotate_small` is (sin, cos) of ψ + δ to a few ulp, inside the series range and out.
+    #[test]
+    fn rotate_small_is_sin_cos_of_the_sum(psi in -4.0..4.0f64, delta in -0.2..0.2f64) {
+        let (s, c) = rotate_small(psi.sin_cos(), psi, delta);
+        let (s0, c0) = (psi + delta).sin_cos();
+        prop_assert!((s - s0).abs() <= 4e-16 && (c - c0).abs() <= 4e-16, "{s} {c} vs {s0} {c0}");
+    }
+
     /// The yaw row of derivative() is the paper's C matrix: m33 ṙ = (m11 − m22)uv − d33 r + τ_r,
     /// and the whole of M ν̇ equals −C(ν)ν − Dν + τ with C built entry by entry from eq. 2.
     #[test]
@@ -86,6 +116,37 @@ proptest! {
         prop_assert!(w > -PI && w <= PI);
         let k = (a - w) / std::f64::consts::TAU;
         prop_assert!((k - k.round()).abs() < 1e-9);
+    }
+}
+
+/// The cached (sin ψ, cos ψ) of a vehicle is that of its current heading, also after the
+/// state is edited by hand between steps (the cache is keyed by the heading's bits).
+#[test]
+fn heading_trig_cache_follows_state_edits() {
+    for model in [
+        VehicleModel::Marine {
+            params: MarineParams::preset(Preset::PaperDefault),
+            guidance: GuidanceParams::default(),
+        },
+        VehicleModel::Kinematic(KinematicParams { speed_max: 1.0 }),
+    ] {
+        let mut v = Vehicle::new(model, VehicleState::at_rest(0.0, 0.0, 0.3)).unwrap();
+        for k in 0..50 {
+            v.step(
+                Vector2::new(0.5, 0.4),
+                Vector2::new(0.05, 0.0),
+                0.05,
+                Integrator::Rk4,
+            );
+            if k == 20 {
+                v.state.eta.z = -2.0;
+            }
+            let (s, c) = v.heading_sin_cos();
+            let (s0, c0) = v.state.eta.z.sin_cos();
+            assert!((s - s0).abs() < 1e-15 && (c - c0).abs() < 1e-15, "step {k}");
+            let g = v.ground_velocity() - v.state.ground_velocity();
+            assert!(g.norm() < 1e-15, "step {k}: ground velocity off by {g}");
+        }
     }
 }
 

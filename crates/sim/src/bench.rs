@@ -51,6 +51,13 @@ pub struct BenchReport {
     pub setup_time_s: f64,
     /// Wall time of setup and stepping together (s): "end to end, excluding file output".
     pub end_to_end_s: f64,
+    /// Runs timed in this process ([`run_workload_repeated`]); the figures above are those of
+    /// the run with the median stepping wall time.
+    pub runs: usize,
+    /// Shortest end-to-end time over the runs (s).
+    pub end_to_end_min_s: f64,
+    /// Longest end-to-end time over the runs (s).
+    pub end_to_end_max_s: f64,
 }
 
 /// A small seeded generator (xorshift64*), so workloads are reproducible without a dependency.
@@ -267,5 +274,36 @@ pub fn run_workload(
         wall_time_s: wall,
         setup_time_s: setup,
         end_to_end_s: setup + wall,
+        runs: 1,
+        end_to_end_min_s: setup + wall,
+        end_to_end_max_s: setup + wall,
     })
+}
+
+/// Runs workload `name` `repeat` times (at least once) in this process, each from a fresh
+/// [`Simulation`], and reports the run with the median stepping wall time, with the fastest
+/// and slowest end-to-end times beside it. Every run computes the same trajectory (runs are
+/// deterministic); repeating only filters the machine's timing noise.
+pub fn run_workload_repeated(
+    name: &str,
+    vehicles: Option<usize>,
+    threads: Option<usize>,
+    repeat: usize,
+) -> Result<BenchReport, SimError> {
+    let mut reports = Vec::with_capacity(repeat.max(1));
+    for _ in 0..repeat.max(1) {
+        reports.push(run_workload(name, vehicles, threads)?);
+    }
+    let min = reports
+        .iter()
+        .map(|r| r.end_to_end_s)
+        .fold(f64::INFINITY, f64::min);
+    let max = reports.iter().map(|r| r.end_to_end_s).fold(0.0, f64::max);
+    let runs = reports.len();
+    reports.sort_by(|a, b| a.wall_time_s.total_cmp(&b.wall_time_s));
+    let mut median = reports.swap_remove(runs / 2);
+    median.runs = runs;
+    median.end_to_end_min_s = min;
+    median.end_to_end_max_s = max;
+    Ok(median)
 }

@@ -70,12 +70,14 @@ pub enum Phase {
 /// cost of forking each step's work to the pool exceeds the work.
 pub const PARALLEL_MIN_VEHICLES: usize = 512;
 
-/// The neighbour grid is rebuilt every this many steps (default 4); in between, searches are
-/// widened by how far a vehicle can have moved, so the neighbours found are the same.
-const NEIGHBOUR_REBUILD_EVERY: u64 = 4;
+/// The Verlet skin of the obstacle and neighbour candidate lists is the distance a vehicle
+/// covers in this many steps (default 4) at [`SPEED_BOUND_FACTOR`] times its speed cap plus
+/// the current's bound. The lists are rebuilt as soon as any vehicle has moved skin/2 since
+/// the last build (whatever its speed), so the skin sets only how often that happens.
+const SKIN_STEPS: f64 = 4.0;
 
-/// Margin on a vehicle's speed cap when bounding how far it can move (default 2): a marine
-/// vehicle's speed over ground can exceed its surge limit by its sway and in transients.
+/// Margin on a vehicle's speed cap in the skin (default 2): a marine vehicle's speed over
+/// ground can exceed its surge limit by its sway and in transients.
 const SPEED_BOUND_FACTOR: f64 = 2.0;
 
 /// Steps between progress callbacks in [`Simulation::run`] (default 16).
@@ -126,8 +128,14 @@ pub struct Simulation {
     barrier: BarrierParams,
     neighbour_grid: Grid,
     neighbour_reach: f64,
-    /// How far a vehicle can move between two neighbour-grid rebuilds (m).
-    neighbour_slack: f64,
+    /// Verlet skin of the candidate lists (m), see [`SKIN_STEPS`].
+    skin: f64,
+    /// Positions at the last candidate-list build.
+    list_origin: Vec<Vector2<f64>>,
+    /// Some vehicle has moved skin/2 or more since the last build: rebuild before planning.
+    lists_stale: bool,
+    /// Candidate-list builds so far.
+    list_builds: u64,
     planners: Vec<Planner>,
     /// The worker pool for scenes of [`PARALLEL_MIN_VEHICLES`] or more vehicles, built once.
     pool: Option<Arc<rayon::ThreadPool>>,
@@ -200,7 +208,6 @@ impl Simulation {
             0.0
         };
         let positions: Vec<Vector2<f64>> = vehicles.iter().map(|v| v.position()).collect();
-        let mut neighbour_grid = Grid::new();
         // Bound on any vehicle's speed over ground: its speed cap (with a margin for the sway
         // and transients of a marine vehicle) plus the current's bound.
         let current_bound = match &scenario.current {
@@ -208,12 +215,7 @@ impl Simulation {
             Current::Constant(c) => c.norm(),
             Current::GaussMarkov(g) => g.speed_max(),
         };
-        let neighbour_slack = NEIGHBOUR_REBUILD_EVERY as f64
-            * scenario.numerics.dt
-            * (SPEED_BOUND_FACTOR * v_max + current_bound);
-        if neighbour_reach > 0.0 {
-            neighbour_grid.rebuild(&positions, neighbour_reach + neighbour_slack);
-        }
+        let skin = SKIN_STEPS * scenario.numerics.dt * (SPEED_BOUND_FACTOR * v_max + current_bound);
         let threads = threads_for(scenario);
         let pool = if threads > 1 {
             rayon::ThreadPoolBuilder::new()
@@ -270,9 +272,12 @@ impl Simulation {
             obstacle_grid,
             obstacle_reach,
             barrier,
-            neighbour_grid,
+            neighbour_grid: Grid::new(),
             neighbour_reach,
-            neighbour_slack,
+            skin,
+            list_origin: vec![Vector2::zeros(); n],
+            lists_stale: true,
+            list_builds: 0,
             planners: (0..if threads > 1 {
                 threads * CHUNKS_PER_THREAD
             } else {
@@ -292,6 +297,27 @@ impl Simulation {
         sim.recording = recording;
         sim.observe();
         Ok(sim)
+    }
+
+    /// The Verlet skin of the obstacle and neighbour candidate lists (m).
+    pub fn skin(&self) -> f64 {
+        self.skin
+    }
+
+    /// Sets the Verlet skin (m; a negative or non-finite value is taken as 0) and rebuilds the
+    /// candidate lists before the next step. The skin trades list rebuilds (every time a
+    /// vehicle has moved skin/2) against candidates checked per step; it never changes the
+    /// result, which is bit-identical whatever the skin (`tests/verlet.rs`). With 0 the lists
+    /// are rebuilt at every step. The default covers [`SKIN_STEPS`] steps of motion.
+    pub fn set_skin(&mut self, skin: f64) {
+        self.skin = if skin.is_finite() { skin.max(0.0) } else { 0.0 };
+        self.lists_stale = true;
+    }
+
+    /// How many times the candidate lists have been built (once per [`Simulation::step`] at
+    /// most).
+    pub fn list_builds(&self) -> u64 {
+        self.list_builds
     }
 
     /// Simulation time (s).
@@ -426,9 +452,16 @@ impl Simulation {
                 }
             }
         }
-        if self.neighbour_reach > 0.0 && self.steps.is_multiple_of(NEIGHBOUR_REBUILD_EVERY) {
-            self.neighbour_grid
-                .rebuild(&self.positions, self.neighbour_reach + self.neighbour_slack);
+        // Verlet lists: rebuilt (in the planning pass) once a vehicle has moved skin/2.
+        let rebuild_lists = self.lists_stale;
+        if rebuild_lists {
+            if self.neighbour_reach > 0.0 {
+                self.neighbour_grid
+                    .rebuild(&self.positions, self.neighbour_reach + self.skin);
+            }
+            self.list_origin.copy_from_slice(&self.positions);
+            self.lists_stale = false;
+            self.list_builds += 1;
         }
         // v(t): the leader's velocity over ground once moving (Fig. 6); zero again once the
         // target is reached (the mission is over and the leader holds station).
@@ -455,7 +488,8 @@ impl Simulation {
             obstacle_centres: &self.obstacle_centres,
             neighbour_grid: &self.neighbour_grid,
             neighbour_reach: self.neighbour_reach,
-            neighbour_slack: self.neighbour_slack,
+            skin: self.skin,
+            rebuild_lists,
             barrier: self.barrier,
             phase: self.phase,
             time: self.time,
@@ -470,20 +504,25 @@ impl Simulation {
         let current = self.current.sample(dt);
         let integrator = self.scenario.numerics.integrator;
         // Steps a chunk of vehicles and refreshes their positions and velocities (nothing
-        // reads those during this phase).
+        // reads those during this phase). Returns the first vehicle whose state became
+        // non-finite, and whether one has moved skin/2 or more since the last list build.
+        let half_skin2 = 0.25 * self.skin * self.skin;
         let step_chunk = |vehicles: &mut [Vehicle],
                           desired: &[Vector2<f64>],
                           positions: &mut [Vector2<f64>],
                           velocities: &mut [Vector2<f64>],
-                          headings: &mut [f64]|
-         -> Option<usize> {
+                          headings: &mut [f64],
+                          origin: &[Vector2<f64>]|
+         -> (Option<usize>, bool) {
             let mut bad = None;
-            for (k, ((((v, d), p), w), h)) in vehicles
+            let mut moved = false;
+            for (k, (((((v, d), p), w), h), o)) in vehicles
                 .iter_mut()
                 .zip(desired)
                 .zip(positions.iter_mut())
                 .zip(velocities.iter_mut())
                 .zip(headings.iter_mut())
+                .zip(origin)
                 .enumerate()
             {
                 // A kinematic agent's command is its velocity through the water: ask for v_d − V_c
@@ -496,25 +535,29 @@ impl Simulation {
                 };
                 v.step(command, current, dt, integrator);
                 *p = v.position();
-                *w = v.state.ground_velocity();
+                *w = v.ground_velocity();
                 *h = v.state.eta.z;
+                // A NaN position counts as moved (the step then fails on it anyway).
+                let d2 = (*p - o).norm_squared();
+                moved |= d2.is_nan() || d2 >= half_skin2;
                 if bad.is_none() && !v.is_finite() {
                     bad = Some(k);
                 }
             }
-            bad
+            (bad, moved)
         };
-        let (clearance, bad) = match &self.pool {
+        let (clearance, (bad, moved)) = match &self.pool {
             None => {
                 let c = plan_range(&shared, 0, &mut self.desired, &mut self.planners[0]);
-                let bad = step_chunk(
+                let stepped = step_chunk(
                     &mut self.vehicles,
                     &self.desired,
                     &mut self.positions,
                     &mut self.velocities,
                     &mut self.headings,
+                    &self.list_origin,
                 );
-                (c, bad)
+                (c, stepped)
             }
             Some(pool) => {
                 use rayon::prelude::*;
@@ -533,22 +576,35 @@ impl Simulation {
                 let positions = &mut self.positions;
                 let velocities = &mut self.velocities;
                 let headings = &mut self.headings;
-                let bad = pool.install(|| {
+                let origin = &self.list_origin;
+                let stepped = pool.install(|| {
                     vehicles
                         .par_chunks_mut(chunk)
                         .zip(desired.par_chunks(chunk))
                         .zip(positions.par_chunks_mut(chunk))
                         .zip(velocities.par_chunks_mut(chunk))
                         .zip(headings.par_chunks_mut(chunk))
+                        .zip(origin.par_chunks(chunk))
                         .enumerate()
-                        .filter_map(|(t, ((((vs, ds), ps), ws), hs))| {
-                            step_chunk(vs, ds, ps, ws, hs).map(|k| t * chunk + k)
+                        .map(|(t, (((((vs, ds), ps), ws), hs), os))| {
+                            let (bad, moved) = step_chunk(vs, ds, ps, ws, hs, os);
+                            (bad.map(|k| t * chunk + k), moved)
                         })
-                        .min()
+                        .reduce(
+                            || (None, false),
+                            |(a, m), (b, n)| {
+                                let first = match (a, b) {
+                                    (Some(a), Some(b)) => Some(a.min(b)),
+                                    (a, b) => a.or(b),
+                                };
+                                (first, m | n)
+                            },
+                        )
                 });
-                (c, bad)
+                (c, stepped)
             }
         };
+        self.lists_stale = moved;
         self.metrics.clearance(clearance);
         if let Some(i) = bad {
             return Err(SimError::NonFiniteState {

@@ -1,6 +1,13 @@
 //! One vehicle's plan for one step: its task stack (nearby obstacles, nearby vehicles, its
 //! mission task), composed into a desired velocity. Reads only shared, immutable state, so
 //! vehicles can be planned on any number of threads with identical results.
+//!
+//! Obstacles and neighbours come from Verlet lists (as in molecular dynamics): when the
+//! engine asks for it, each planner queries the grids once per vehicle of its range for
+//! everything within reach + skin and keeps those candidates, sorted by index; every step
+//! then only filters a vehicle's few candidates by the exact reach. The engine rebuilds the
+//! lists before any vehicle has moved skin/2 since the last build, so a pair within reach is
+//! always among the candidates and the stack is the same as a fresh grid query would give.
 
 use std::ops::Range;
 
@@ -27,6 +34,10 @@ pub(crate) struct Planner {
     evals: Vec<TaskEval>,
     scratch: Vec<f64>,
     near: Vec<u32>,
+    /// Candidate obstacles of each vehicle of this planner's range.
+    obstacles: NearLists,
+    /// Candidate neighbours of each vehicle of this planner's range.
+    neighbours: NearLists,
 }
 
 impl Planner {
@@ -35,9 +46,94 @@ impl Planner {
             evals: Vec::with_capacity(STACK_CAPACITY),
             scratch: Vec::with_capacity(STACK_CAPACITY),
             near: Vec::with_capacity(STACK_CAPACITY),
+            obstacles: NearLists::default(),
+            neighbours: NearLists::default(),
+        }
+    }
+
+    /// Rebuilds the candidate lists of vehicles `first..first + count`: the obstacles within
+    /// obstacle reach + skin and the other vehicles within neighbour reach + skin, each list in
+    /// increasing index order.
+    fn build_lists(&mut self, sh: &Shared<'_>, first: usize, count: usize) {
+        let skin = sh.skin;
+        let reach = sh.obstacle_reach + skin;
+        let centres = sh.obstacle_centres;
+        self.obstacles.clear();
+        for i in first..first + count {
+            let p = sh.positions[i];
+            self.obstacles.push_list(&mut self.near, |near| {
+                sh.obstacle_grid.for_each_near(&p, reach, |k| {
+                    if (centres[k] - p).norm_squared() <= reach * reach {
+                        near.push(k as u32);
+                    }
+                });
+            });
+        }
+        self.neighbours.clear();
+        if sh.neighbour_reach > 0.0 {
+            let reach = sh.neighbour_reach + skin;
+            let positions = sh.positions;
+            for i in first..first + count {
+                let p = positions[i];
+                self.neighbours.push_list(&mut self.near, |near| {
+                    sh.neighbour_grid.for_each_near(&p, reach, |j| {
+                        if j != i && (positions[j] - p).norm_squared() <= reach * reach {
+                            near.push(j as u32);
+                        }
+                    });
+                });
+            }
+        }
+        self.obstacles.keep_headroom();
+        self.neighbours.keep_headroom();
+    }
+}
+
+/// Index lists of many vehicles in one buffer (compressed rows): list r is
+/// `items[start[r]..start[r + 1]]`.
+#[derive(Clone, Debug, Default)]
+struct NearLists {
+    start: Vec<u32>,
+    items: Vec<u32>,
+}
+
+impl NearLists {
+    fn clear(&mut self) {
+        self.start.clear();
+        self.items.clear();
+        self.start.push(0);
+    }
+
+    /// Appends the next list: `fill` pushes its indices into `near` (cleared first), which
+    /// are then sorted.
+    fn push_list(&mut self, near: &mut Vec<u32>, fill: impl FnOnce(&mut Vec<u32>)) {
+        near.clear();
+        fill(near);
+        near.sort_unstable();
+        self.items.extend_from_slice(near);
+        self.start.push(self.items.len() as u32);
+    }
+
+    /// Keeps room for twice the current entries (at least [`LIST_HEADROOM_ITEMS`]), so that
+    /// later rebuilds of a changing scene do not allocate inside a step.
+    fn keep_headroom(&mut self) {
+        let want = (2 * self.items.len()).max(LIST_HEADROOM_ITEMS);
+        if self.items.capacity() < want {
+            self.items.reserve(want - self.items.len());
+        }
+    }
+
+    /// List r (empty when there is none).
+    fn get(&self, r: usize) -> &[u32] {
+        match (self.start.get(r), self.start.get(r + 1)) {
+            (Some(&a), Some(&b)) => &self.items[a as usize..b as usize],
+            _ => &[],
         }
     }
 }
+
+/// Initial capacity of a candidate-list buffer (entries, default 256).
+const LIST_HEADROOM_ITEMS: usize = 256;
 
 /// Smallest clearances seen while planning: to obstacles (distance − safety distance) and
 /// between vehicles, over the pairs within reach.
@@ -78,9 +174,13 @@ pub(crate) struct Shared<'a> {
     pub(crate) obstacle_grid: &'a Grid,
     pub(crate) obstacle_reach: f64,
     pub(crate) obstacle_centres: &'a [Vector2<f64>],
+    /// Grid of the vehicles' positions at this step; read only when `rebuild_lists`.
     pub(crate) neighbour_grid: &'a Grid,
     pub(crate) neighbour_reach: f64,
-    pub(crate) neighbour_slack: f64,
+    /// Verlet skin (m): candidate lists reach this far beyond the barriers' reach.
+    pub(crate) skin: f64,
+    /// Rebuild the candidate lists at this step.
+    pub(crate) rebuild_lists: bool,
     pub(crate) barrier: BarrierParams,
     pub(crate) phase: Phase,
     pub(crate) time: f64,
@@ -96,15 +196,25 @@ pub(crate) fn plan_range(
     out: &mut [Vector2<f64>],
     pl: &mut Planner,
 ) -> Clearance {
+    if sh.rebuild_lists {
+        pl.build_lists(sh, first, out.len());
+    }
     let mut c = Clearance::default();
     let range: Range<usize> = first..first + out.len();
-    for (i, o) in range.zip(out.iter_mut()) {
-        *o = plan_one(sh, i, pl, &mut c);
+    for (r, (i, o)) in range.zip(out.iter_mut()).enumerate() {
+        *o = plan_one(sh, i, r, pl, &mut c);
     }
     c
 }
 
-fn plan_one(sh: &Shared<'_>, i: usize, pl: &mut Planner, clear: &mut Clearance) -> Vector2<f64> {
+/// Plans vehicle i, row r of the planner's lists.
+fn plan_one(
+    sh: &Shared<'_>,
+    i: usize,
+    r: usize,
+    pl: &mut Planner,
+    clear: &mut Clearance,
+) -> Vector2<f64> {
     let sc = sh.scenario;
     let p = sh.positions[i];
     let ctx = TaskContext {
@@ -114,19 +224,14 @@ fn plan_one(sh: &Shared<'_>, i: usize, pl: &mut Planner, clear: &mut Clearance) 
         heading: sh.headings[i],
     };
     pl.evals.clear();
-    // Obstacles near i, in scenario order (their priority order).
-    pl.near.clear();
-    let reach = sh.obstacle_reach;
-    let centres = sh.obstacle_centres;
-    let reach2 = reach * reach;
-    sh.obstacle_grid.for_each_near(&p, reach, |k| {
-        if (centres[k] - p).norm_squared() <= reach2 {
-            pl.near.push(k as u32);
-        }
-    });
-    pl.near.sort_unstable();
-    for &k in &pl.near {
+    // Obstacles within reach of i, in scenario order (their priority order): the candidates
+    // are sorted, so filtering keeps the order.
+    let reach2 = sh.obstacle_reach * sh.obstacle_reach;
+    for &k in pl.obstacles.get(r) {
         let o = &sc.obstacles[k as usize];
+        if (o.centre - p).norm_squared() > reach2 {
+            continue;
+        }
         clear.obstacle_margin = clear
             .obstacle_margin
             .min((p - o.centre).norm() - o.safety_distance);
@@ -144,25 +249,16 @@ fn plan_one(sh: &Shared<'_>, i: usize, pl: &mut Planner, clear: &mut Clearance) 
     }
     // Neighbours near i, in index order.
     if sh.neighbour_reach > 0.0 {
-        pl.near.clear();
-        let reach = sh.neighbour_reach;
-        let positions = sh.positions;
-        let reach2 = reach * reach;
-        // The grid holds positions up to NEIGHBOUR_REBUILD_EVERY steps old: widen the cell search
-        // by how far a vehicle can have moved since, then filter on the current positions.
-        sh.neighbour_grid
-            .for_each_near(&p, reach + sh.neighbour_slack, |j| {
-                if j != i && (positions[j] - p).norm_squared() <= reach2 {
-                    pl.near.push(j as u32);
-                }
-            });
-        pl.near.sort_unstable();
+        let reach2 = sh.neighbour_reach * sh.neighbour_reach;
         let params = BarrierParams {
             safety_distance: sc.avoidance.separation,
             ..sh.barrier
         };
-        for &j in &pl.near {
+        for &j in pl.neighbours.get(r) {
             let q = sh.positions[j as usize];
+            if (q - p).norm_squared() > reach2 {
+                continue;
+            }
             clear.separation = clear.separation.min((q - p).norm());
             pl.evals.push(
                 SeparationTask {

@@ -85,6 +85,10 @@ enum Command {
         /// Stepping threads (default: the machine's parallelism).
         #[arg(long)]
         threads: Option<usize>,
+        /// Runs timed in this process; the run with the median wall time is reported, with
+        /// the fastest and slowest end-to-end times (default 1).
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=10_000))]
+        repeat: u32,
     },
 }
 
@@ -180,7 +184,8 @@ fn main() -> ExitCode {
             workload,
             vehicles,
             threads,
-        } => bench(workload, vehicles, threads),
+            repeat,
+        } => bench(workload, vehicles, threads, repeat),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -259,6 +264,7 @@ fn bench(
     workload: Workload,
     vehicles: Option<usize>,
     threads: Option<usize>,
+    repeat: u32,
 ) -> Result<(), Failure> {
     let name = match workload {
         Workload::Case3 => "case3",
@@ -266,10 +272,11 @@ fn bench(
         Workload::Large => "large",
     };
     let report =
-        towfleet_sim::bench::run_workload(name, vehicles, threads).map_err(|e| match e {
-            towfleet_sim::SimError::NonFiniteState { .. } => Failure::Internal(Box::new(e)),
-            other => Failure::BadInput(Box::new(other)),
-        })?;
+        towfleet_sim::bench::run_workload_repeated(name, vehicles, threads, repeat as usize)
+            .map_err(|e| match e {
+                towfleet_sim::SimError::NonFiniteState { .. } => Failure::Internal(Box::new(e)),
+                other => Failure::BadInput(Box::new(other)),
+            })?;
     let mut json = serde_json::to_value(&report).map_err(|e| Failure::Internal(Box::new(e)))?;
     if let serde_json::Value::Object(map) = &mut json {
         map.insert(

@@ -1,0 +1,94 @@
+//! The Verlet candidate lists change no bit of the result: whatever the skin (0, which
+//! rebuilds at every step; a skin so thin that the displacement trigger fires at every step;
+//! the default; a wide one), every workload gives the same trajectory and summary. And the
+//! default skin does save rebuilds.
+
+use towfleet_sim::{Scenario, Simulation, bench};
+
+/// Every state component's bits and the summary (wall time zeroed), after `steps` steps of
+/// `sc` with skin `skin` (`None`: the default), and the list builds.
+fn run(sc: &Scenario, skin: Option<f64>) -> (Vec<u64>, String, u64, u64) {
+    let mut sim = Simulation::new(sc).expect("valid workload");
+    if let Some(s) = skin {
+        sim.set_skin(s);
+    }
+    sim.step_n(u64::MAX).expect("steps");
+    let bits = sim
+        .vehicles()
+        .iter()
+        .flat_map(|v| {
+            v.state
+                .eta
+                .iter()
+                .chain(v.state.nu.iter())
+                .map(|x| x.to_bits())
+        })
+        .collect();
+    let (builds, steps) = (sim.list_builds(), sim.steps());
+    let mut summary = sim.finish(0.0).summary;
+    summary.wall_time_s = 0.0;
+    (bits, format!("{summary:?}"), builds, steps)
+}
+
+fn check(name: &str, vehicles: Option<usize>, steps: f64, separation: Option<f64>) {
+    let mut sc = bench::workload(name, vehicles).expect("workload builds");
+    sc.numerics.duration = steps * sc.numerics.dt;
+    if let Some(s) = separation {
+        sc.avoidance.separation = s;
+        // Start off the formation shape (a fixed ±0.4 m pattern), so that pairs close in and
+        // separate, crossing the barriers' reach between list builds.
+        for (i, v) in sc.vehicles.iter_mut().enumerate() {
+            let k = i as f64;
+            v.initial.eta.x += 0.4 * (1.7 * k).sin();
+            v.initial.eta.y += 0.4 * (2.3 * k).cos();
+        }
+    }
+    let default = run(&sc, None);
+    let skin = Simulation::new(&sc).expect("valid").skin();
+    assert!(skin > 0.0);
+    for s in [0.0, 1e-4, 5.0 * skin] {
+        let other = run(&sc, Some(s));
+        assert!(
+            other.0 == default.0 && other.1 == default.1,
+            "{name}: skin {s} m changes the result (default {skin} m)"
+        );
+        if s == 0.0 {
+            assert_eq!(other.2, other.3, "{name}: skin 0 rebuilds at every step");
+        } else if s < skin {
+            // Vehicles starting at rest move less than 50 µm in their first steps.
+            assert!(
+                10 * other.2 >= 9 * other.3,
+                "{name}: a thin skin rebuilds (almost) every step"
+            );
+        }
+    }
+    // The default skin rebuilds at most every second step (measured: about every 5th).
+    assert!(
+        2 * default.2 <= default.3,
+        "{name}: {} builds in {} steps",
+        default.2,
+        default.3
+    );
+}
+
+#[test]
+fn large_result_is_independent_of_the_skin() {
+    check("large", Some(1_000), 60.0, None);
+}
+
+/// A separation of 1.8 m puts every vehicle's lattice neighbours (2 m away) within reach, so
+/// every stack carries separation barriers, some of them binding.
+#[test]
+fn dense_large_result_is_independent_of_the_skin() {
+    check("large", Some(400), 200.0, Some(1.8));
+}
+
+#[test]
+fn medium_result_is_independent_of_the_skin() {
+    check("medium", Some(36), 300.0, None);
+}
+
+#[test]
+fn case3_result_is_independent_of_the_skin() {
+    check("case3", None, 1500.0, None);
+}
