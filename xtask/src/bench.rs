@@ -1,5 +1,6 @@
 //! `cargo xtask bench [--quick]`: runs the criterion benches of every layer, then the three
-//! simulation workloads through `towfleet bench` (each three times, the median kept), and
+//! simulation workloads through `towfleet bench --repeat R` (R runs in one process, the median
+//! kept, with the fastest and slowest beside it), and
 //! writes docs/benchmarks.md: the figures, the scaling ratios, the targets, the machine and the
 //! commands. `--quick` shortens criterion's warm-up and measurement (for CI-sized checks).
 
@@ -29,10 +30,10 @@ pub(crate) fn run(quick: bool) -> Result<()> {
         crate::cargo(&args, &[])?;
     }
     crate::cargo(&["build", "--release", "-p", "towfleet"], &[])?;
-    let case3 = workload("case3", None)?;
-    let medium = workload("medium", None)?;
-    let large = workload("large", None)?;
-    let large_1k = workload("large", Some(1_000))?;
+    let case3 = workload("case3", None, REPEAT_CASE3)?;
+    let medium = workload("medium", None, REPEAT_SWARM)?;
+    let large = workload("large", None, REPEAT_SWARM)?;
+    let large_1k = workload("large", Some(1_000), REPEAT_SWARM)?;
     let criterion = criterion_rows()?;
     let md = render(&criterion, &case3, &medium, &large, &large_1k, quick)?;
     write_atomic(Path::new("docs/benchmarks.md"), &md)?;
@@ -40,32 +41,33 @@ pub(crate) fn run(quick: bool) -> Result<()> {
     Ok(())
 }
 
-/// Runs `towfleet bench` three times and keeps the run with the median wall time.
-fn workload(name: &str, vehicles: Option<usize>) -> Result<Value> {
-    let mut runs = Vec::new();
-    for _ in 0..3 {
-        let mut cmd = Command::new("target/release/towfleet");
-        cmd.args(["bench", "--workload", name]);
-        let n;
-        if let Some(v) = vehicles {
-            n = v.to_string();
-            cmd.args(["--vehicles", &n]);
-        }
-        let out = cmd
-            .output()
-            .context("running target/release/towfleet bench")?;
-        if !out.status.success() {
-            bail!(
-                "towfleet bench --workload {name} failed: {}",
-                String::from_utf8_lossy(&out.stderr)
-            );
-        }
-        let v: Value =
-            serde_json::from_slice(&out.stdout).context("parsing the bench JSON line")?;
-        runs.push(v);
+/// Runs of `case3` per measurement (default 41): one run lasts a few milliseconds, so single
+/// runs are at the mercy of the machine's scheduling noise (2× swings seen on the 2-core VM).
+const REPEAT_CASE3: usize = 41;
+
+/// Runs of each swarm workload per measurement (default 7).
+const REPEAT_SWARM: usize = 7;
+
+/// Runs `towfleet bench --repeat R` and returns its JSON line (the median run).
+fn workload(name: &str, vehicles: Option<usize>, repeat: usize) -> Result<Value> {
+    let mut cmd = Command::new("target/release/towfleet");
+    let r = repeat.to_string();
+    cmd.args(["bench", "--workload", name, "--repeat", &r]);
+    let n;
+    if let Some(v) = vehicles {
+        n = v.to_string();
+        cmd.args(["--vehicles", &n]);
     }
-    runs.sort_by(|a, b| num(a, "wall_time_s").total_cmp(&num(b, "wall_time_s")));
-    Ok(runs.swap_remove(1))
+    let out = cmd
+        .output()
+        .context("running target/release/towfleet bench")?;
+    if !out.status.success() {
+        bail!(
+            "towfleet bench --workload {name} failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    serde_json::from_slice(&out.stdout).context("parsing the bench JSON line")
 }
 
 fn num(v: &Value, key: &str) -> f64 {
@@ -160,13 +162,17 @@ fn render(
     writeln!(s, "Machine: {}.\n", machine())?;
     writeln!(
         s,
-        "## Workloads (`towfleet bench --workload NAME`, median of 3 runs)\n"
+        "## Workloads (`towfleet bench --workload NAME --repeat R`)\n\n\
+        Each row is the median of R runs in one process (R = {REPEAT_CASE3} for `case3`, \
+        {REPEAT_SWARM} for the others), each run from a freshly built simulation; runs are \
+        deterministic, so repeating only filters the machine's timing noise. The end-to-end \
+        range is the fastest and slowest run.\n"
     )?;
     writeln!(
         s,
-        "| workload | vehicles | steps | threads | vehicle-steps/s | ns per vehicle-step | stepping wall (s) | end to end (s) | peak RSS (MB) |"
+        "| workload | vehicles | steps | threads | vehicle-steps/s | ns per vehicle-step | stepping wall (s) | end to end (s) | end to end, range (s) | peak RSS (MB) |"
     )?;
-    writeln!(s, "|---|---|---|---|---|---|---|---|---|")?;
+    writeln!(s, "|---|---|---|---|---|---|---|---|---|---|")?;
     for (label, v) in [
         ("case3", case3),
         ("medium", medium),
@@ -175,7 +181,7 @@ fn render(
     ] {
         writeln!(
             s,
-            "| {label} | {} | {} | {} | {:.3e} | {:.0} | {:.4} | {:.4} | {:.1} |",
+            "| {label} | {} | {} | {} | {:.3e} | {:.0} | {:.4} | {:.4} | {:.4}–{:.4} | {:.1} |",
             v["vehicles"],
             v["steps"],
             v["threads"],
@@ -183,6 +189,8 @@ fn render(
             num(v, "ns_per_vehicle_step"),
             num(v, "wall_time_s"),
             num(v, "end_to_end_s"),
+            num(v, "end_to_end_min_s"),
+            num(v, "end_to_end_max_s"),
             num(v, "peak_rss_mb")
         )?;
     }

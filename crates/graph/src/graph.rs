@@ -322,6 +322,48 @@ impl Graph {
         Ok(())
     }
 
+    /// [`Graph::formation_feedback`] for the nodes `first..first + u.len()` only, into `u`:
+    /// each node gathers `−d_ik ψ_k(z_k)` over its incident links in link order, so the result
+    /// is bit-identical to the whole-graph pass (which scatters in link order) however the
+    /// nodes are split. Disjoint ranges can run on different threads; a link's ψ is then
+    /// evaluated once from each end, `O(Σ deg)` for the range.
+    ///
+    /// # Errors
+    /// [`GraphError::LengthMismatch`] if `x` is not one value per node or the range runs past
+    /// the last node, and whatever [`Potential::check`] reports.
+    pub fn formation_feedback_nodes<const P: usize, Q: Potential<P> + ?Sized>(
+        &self,
+        potential: &Q,
+        x: &[SVector<f64, P>],
+        first: usize,
+        u: &mut [SVector<f64, P>],
+    ) -> Result<(), GraphError> {
+        self.check_len("x (node values)", x.len(), self.nodes)?;
+        if first.saturating_add(u.len()) > self.nodes {
+            return Err(GraphError::LengthMismatch {
+                what: "u (node range)",
+                expected: self.nodes.saturating_sub(first),
+                found: u.len(),
+            });
+        }
+        potential.check(self.links.len())?;
+        for (i, ui) in (first..).zip(u.iter_mut()) {
+            let mut acc = SVector::zeros();
+            let xi = x[i];
+            for e in &self.incident[self.offsets[i]..self.offsets[i + 1]] {
+                // z_k = x_tail − x_head, with i at the tail (d_ik = +1) or the head.
+                let xo = x[e.other];
+                if e.sign > 0.0 {
+                    acc -= potential.psi(LinkId(e.link), &(xi - xo));
+                } else {
+                    acc += potential.psi(LinkId(e.link), &(xo - xi));
+                }
+            }
+            *ui = acc;
+        }
+        Ok(())
+    }
+
     /// Total formation potential `Σ_k P_k(z_k)` at node values `x`, `O(ℓ)`, no allocation.
     ///
     /// # Errors

@@ -145,6 +145,34 @@ fn is_bridge(g: &Graph, k: usize) -> bool {
 proptest! {
     #![proptest_config(config())]
 
+    /// The node-range feedback, over any split of the nodes into two ranges, is the
+    /// whole-graph feedback bit for bit (a random displacement potential, random positions).
+    #[test]
+    fn node_range_feedback_is_the_whole_pass_bit_for_bit(
+        g in multigraph(),
+        seed in prop::collection::vec(-5.0f64..5.0, 124),
+        split in any::<prop::sample::Index>(),
+    ) {
+        let n = g.node_count();
+        let x: Vec<Vector2<f64>> = (0..n).map(|i| Vector2::new(seed[2 * i], seed[2 * i + 1])).collect();
+        let desired: Vec<Vector2<f64>> = (0..g.link_count())
+            .map(|k| Vector2::new(seed[60 + k % 30], seed[90 + k % 30]))
+            .collect();
+        let pot = DisplacementPotential::new(desired, 0.7).expect("valid");
+        let mut whole = vec![Vector2::zeros(); n];
+        g.formation_feedback(&pot, &x, &mut whole).expect("sizes");
+        let cut = split.index(n + 1);
+        let mut parts = vec![Vector2::new(f64::NAN, f64::NAN); n];
+        let (a, b) = parts.split_at_mut(cut);
+        g.formation_feedback_nodes(&pot, &x, 0, a).expect("sizes");
+        g.formation_feedback_nodes(&pot, &x, cut, b).expect("sizes");
+        let bits = |v: &[Vector2<f64>]| v.iter().flat_map(|p| [p.x.to_bits(), p.y.to_bits()]).collect::<Vec<_>>();
+        prop_assert_eq!(bits(&parts), bits(&whole));
+        // A range past the last node is an error, not a panic.
+        let mut extra = vec![Vector2::zeros(); 2];
+        prop_assert!(g.formation_feedback_nodes(&pot, &x, n, &mut extra).is_err());
+    }
+
     #[test]
     fn column_sums_of_d_vanish(g in multigraph()) {
         let d = g.incidence_dense();

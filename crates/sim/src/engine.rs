@@ -441,14 +441,36 @@ impl Simulation {
     /// Advances one time step.
     pub fn step(&mut self) -> Result<(), SimError> {
         let dt = self.scenario.numerics.dt;
-        // 1. Graph feedback uᵢ (eq. 25-27).
+        // 1. Graph feedback uᵢ (eq. 25-27): one pass over the links on one thread; on several,
+        // each chunk of vehicles gathers over its incident links (bit-identical, see
+        // `Graph::formation_feedback_nodes`).
         if let (Some(g), Some(p)) = (&self.graph, &self.potential) {
-            match p {
-                FormationPotential::Displacement(p) => {
-                    g.formation_feedback(p, &self.positions, &mut self.feedback)?
-                }
-                FormationPotential::Distance(p) => {
-                    g.formation_feedback(p, &self.positions, &mut self.feedback)?
+            let x = &self.positions;
+            match &self.pool {
+                None => match p {
+                    FormationPotential::Displacement(p) => {
+                        g.formation_feedback(p, x, &mut self.feedback)?
+                    }
+                    FormationPotential::Distance(p) => {
+                        g.formation_feedback(p, x, &mut self.feedback)?
+                    }
+                },
+                Some(pool) => {
+                    use rayon::prelude::*;
+                    let chunk = self.feedback.len().div_ceil(self.planners.len()).max(1);
+                    pool.install(|| {
+                        self.feedback
+                            .par_chunks_mut(chunk)
+                            .enumerate()
+                            .try_for_each(|(c, u)| match p {
+                                FormationPotential::Displacement(p) => {
+                                    g.formation_feedback_nodes(p, x, c * chunk, u)
+                                }
+                                FormationPotential::Distance(p) => {
+                                    g.formation_feedback_nodes(p, x, c * chunk, u)
+                                }
+                            })
+                    })?
                 }
             }
         }

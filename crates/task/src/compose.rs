@@ -531,6 +531,28 @@ pub fn compose(
         && e.kind == TaskKind::Equality
     {
         scratch[0] = e.activation;
+        // The commonest stack of all, a fully active J = I task without damping, in closed
+        // form: v = cap(ρ), rank 2, σ_min = 1 (what the general lines below give).
+        if e.activation == 1.0
+            && opts.pinv.damping == Damping::None
+            && opts.method != Method::WeightedSum
+            && e.jacobian == Matrix2::identity()
+        {
+            let v = cap(e.rate, e.speed_limit);
+            return Ok(Composition {
+                velocity: if v.x.is_finite() && v.y.is_finite() {
+                    v
+                } else {
+                    Vector2::zeros()
+                },
+                active: 1,
+                constraints_active: 0,
+                rank: 2,
+                rank_loss: false,
+                sigma_min: 1.0,
+                tie_break: false,
+            });
+        }
         let mut proj = Projector::new();
         let mut velocity = Vector2::zeros();
         if e.activation > 0.0 {

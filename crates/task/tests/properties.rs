@@ -6,7 +6,9 @@
 use nalgebra::{Matrix2, SMatrix, Vector2};
 use proptest::prelude::*;
 use towfleet_task::pinv::{Damping, PinvOptions, SmallSvd, null_space_projector, pseudo_inverse};
-use towfleet_task::{ComposeOptions, Method, TaskEval, TaskKind, compose, task_velocity};
+use towfleet_task::{
+    ComposeOptions, Composition, Method, TaskEval, TaskKind, compose, task_velocity,
+};
 
 /// A random R × C matrix B·diag(s)·C of rank ≤ k, with singular-value scales spanning
 /// `decades` orders of magnitude: well-conditioned, ill-conditioned and rank-deficient cases.
@@ -283,6 +285,26 @@ proptest! {
     }
 }
 
+/// `t` composed alone (a fast path) and with an inactive copy after it (the general path).
+fn alone_and_general(t: TaskEval, method: Method) -> (Composition, Composition) {
+    let mut off = t;
+    off.activation = 0.0;
+    let mut s = [0.0; 2];
+    let opts = ComposeOptions::with_method(method);
+    let one = compose(&[t], &mut s, &opts).expect("scratch fits");
+    let two = compose(&[t, off], &mut s, &opts).expect("scratch fits");
+    (one, two)
+}
+
+fn any_method() -> impl Strategy<Value = Method> {
+    prop_oneof![
+        Just(Method::Exact),
+        Just(Method::Nested),
+        Just(Method::WeightedSum),
+        Just(Method::Layered)
+    ]
+}
+
 proptest! {
     /// The one-task fast path gives what the general composition gives for that task plus a
     /// second, inactive one (which takes the general path).
@@ -290,18 +312,30 @@ proptest! {
     fn single_task_fast_path_matches_the_general_path(
         t in equality_task(),
         a in 0.0f64..1.0,
-        method in prop_oneof![Just(Method::Exact), Just(Method::Nested), Just(Method::WeightedSum), Just(Method::Layered)],
+        method in any_method(),
     ) {
         let mut t = t;
         t.activation = a;
-        let mut off = t;
-        off.activation = 0.0;
-        let mut s = [0.0; 2];
-        let opts = ComposeOptions::with_method(method);
-        let one = compose(&[t], &mut s, &opts).expect("scratch fits");
-        let two = compose(&[t, off], &mut s, &opts).expect("scratch fits");
+        let (one, two) = alone_and_general(t, method);
         prop_assert!((one.velocity - two.velocity).norm() <= 1e-12 * (1.0 + one.velocity.norm()));
         prop_assert_eq!(one.rank, two.rank);
         prop_assert_eq!(one.active, two.active);
+    }
+
+    /// The closed form for one fully active J = I task (the go-to-target or formation task of
+    /// a vehicle with nothing near) gives the general path's velocity and rank report exactly.
+    #[test]
+    fn identity_task_closed_form_matches_the_general_path(
+        r0 in -3.0f64..3.0, r1 in -3.0f64..3.0, limit in 0.0f64..4.0, capped in any::<bool>(),
+        method in any_method(),
+    ) {
+        let mut t = TaskEval::equality(Matrix2::identity(), Vector2::new(r0, r1));
+        if capped {
+            t.speed_limit = limit;
+        }
+        let (one, two) = alone_and_general(t, method);
+        prop_assert_eq!(one.velocity, two.velocity);
+        prop_assert_eq!((one.rank, one.rank_loss, one.active), (two.rank, two.rank_loss, two.active));
+        prop_assert_eq!(one.sigma_min, two.sigma_min);
     }
 }
