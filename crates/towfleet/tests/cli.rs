@@ -100,7 +100,46 @@ fn bad_input_exits_with_2() {
     check(&["check", &missing], 2, "missing.toml");
     check(&["run", &missing], 2, "missing.toml");
     check(&["bench", "--workload", "huge"], 2, "huge");
+    check(
+        &["bench", "--workload", "case3", "--repeat", "0"],
+        2,
+        "repeat",
+    );
     check(&["frobnicate"], 2, "frobnicate");
+}
+
+/// `bench --repeat R` reports the median of R runs with the fastest and slowest beside it.
+#[test]
+fn bench_repeat_reports_the_median_and_the_range() {
+    let out = check(
+        &[
+            "bench",
+            "--workload",
+            "medium",
+            "--vehicles",
+            "4",
+            "--repeat",
+            "3",
+        ],
+        0,
+        "",
+    );
+    let line: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON line");
+    let num = |k: &str| line[k].as_f64().unwrap_or(f64::NAN);
+    assert_eq!(line["runs"], 3);
+    assert_eq!(line["vehicles"], 4);
+    assert!(num("end_to_end_min_s") <= num("end_to_end_s"));
+    assert!(num("end_to_end_s") <= num("end_to_end_max_s"));
+    for key in [
+        "workload",
+        "steps",
+        "vehicle_steps_per_s",
+        "ns_per_vehicle_step",
+        "wall_time_s",
+        "peak_rss_mb",
+    ] {
+        assert!(!line[key].is_null(), "{key} missing");
+    }
 }
 
 #[test]
