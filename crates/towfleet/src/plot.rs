@@ -251,6 +251,49 @@ fn segments(
     runs
 }
 
+/// Split a drawable run where, in pixels, the line turns by more than 90°, each piece starting
+/// at the last point of the one before (so the line stays connected), and drop points that fall
+/// on the pixel of the previous one. plotters 0.3.7 joins the segments of a line wider than one
+/// pixel with unbounded mitres: at a reversal (a chattering heading) the mitre spikes far out of
+/// the frame in the PNG. Pieces end at the turns, so no join is sharper than 90° (mitre ≤ √2 ×
+/// the width).
+fn split_sharp_turns(
+    run: Vec<(f64, f64)>,
+    to_pixel: impl Fn(&(f64, f64)) -> (i32, i32),
+) -> Vec<Vec<(f64, f64)>> {
+    let mut pieces = Vec::new();
+    let mut piece: Vec<(f64, f64)> = Vec::new();
+    // Pixel of the last point kept, and direction of the last segment kept.
+    let mut last: Option<(i32, i32)> = None;
+    let mut heading: Option<(i64, i64)> = None;
+    for p in run {
+        let q = to_pixel(&p);
+        let Some(l) = last else {
+            last = Some(q);
+            piece.push(p);
+            continue;
+        };
+        if q == l {
+            continue;
+        }
+        let d = (i64::from(q.0 - l.0), i64::from(q.1 - l.1));
+        if let Some(h) = heading
+            && h.0 * d.0 + h.1 * d.1 < 0
+        {
+            let end = piece.last().copied();
+            pieces.push(std::mem::take(&mut piece));
+            piece.extend(end);
+        }
+        piece.push(p);
+        heading = Some(d);
+        last = Some(q);
+    }
+    if !piece.is_empty() {
+        pieces.push(piece);
+    }
+    pieces
+}
+
 fn sample(out: &RunOutput, k: usize, i: usize) -> Option<&Sample> {
     out.recording.at(k).get(i)
 }
@@ -444,7 +487,11 @@ fn draw_paths<DB: DrawingBackend>(
         let pts =
             decimated(rec.len(), per_line).filter_map(|k| sample(out, k, i).map(|s| (s.x, s.y)));
         let colour = colour(i, n);
-        for (j, run) in segments(pts, |_, _| false).into_iter().enumerate() {
+        let runs = segments(pts, |_, _| false)
+            .into_iter()
+            .flat_map(|run| split_sharp_turns(run, |p| chart.backend_coord(p)))
+            .collect::<Vec<_>>();
+        for (j, run) in runs.into_iter().enumerate() {
             let series = chart.draw_series(LineSeries::new(run, colour.stroke_width(width)))?;
             if legend && j == 0 {
                 series.label(vehicle_name(out, i)).legend(move |(x, y)| {
@@ -547,7 +594,11 @@ fn draw_time_series<DB: DrawingBackend>(
         let pts = decimated(rec.len(), per_line)
             .filter_map(|k| value(k, item).map(|v| (rec.times[k], v)));
         let colour = colour(item, items);
-        for (j, run) in segments(pts, breaks).into_iter().enumerate() {
+        let runs = segments(pts, breaks)
+            .into_iter()
+            .flat_map(|run| split_sharp_turns(run, |p| chart.backend_coord(p)))
+            .collect::<Vec<_>>();
+        for (j, run) in runs.into_iter().enumerate() {
             let series = chart.draw_series(LineSeries::new(run, colour.stroke_width(width)))?;
             if legend && j == 0 {
                 series.label(names(item)).legend(move |(x, y)| {
@@ -720,6 +771,33 @@ mod tests {
         let (sx, sy) = ((b.x1 - b.x0) / 900.0, (b.y1 - b.y0) / 400.0);
         assert!((sx - sy).abs() < 1e-12 * sx);
         assert!(b.x0 <= 0.0 && b.x1 >= 15.0 && b.y0 <= -2.0 && b.y1 >= 4.0);
+    }
+
+    #[test]
+    fn sharp_turns_split_the_line_and_keep_it_connected() {
+        // Pixels = data: right, right, back left (a reversal), up (a right angle), up again.
+        let run = vec![
+            (0.0, 0.0),
+            (10.0, 0.0),
+            (10.4, 0.0),
+            (20.0, 0.0),
+            (5.0, 0.0),
+            (5.0, 10.0),
+            (5.0, 20.0),
+        ];
+        let pieces = split_sharp_turns(run, |&(x, y)| (x.round() as i32, y.round() as i32));
+        assert_eq!(
+            pieces,
+            vec![
+                vec![(0.0, 0.0), (10.0, 0.0), (20.0, 0.0)],
+                vec![(20.0, 0.0), (5.0, 0.0), (5.0, 10.0), (5.0, 20.0)],
+            ]
+        );
+        // A single point stays a (one-point) piece; nothing is lost.
+        assert_eq!(
+            split_sharp_turns(vec![(1.0, 1.0)], |_| (0, 0)),
+            vec![vec![(1.0, 1.0)]]
+        );
     }
 
     #[test]
