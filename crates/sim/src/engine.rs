@@ -308,7 +308,8 @@ impl Simulation {
     /// candidate lists before the next step. The skin trades list rebuilds (every time a
     /// vehicle has moved skin/2) against candidates checked per step; it never changes the
     /// result, which is bit-identical whatever the skin (`tests/verlet.rs`). With 0 the lists
-    /// are rebuilt at every step. The default covers [`SKIN_STEPS`] steps of motion.
+    /// are rebuilt at every step. The default is the distance a vehicle covers in 4 steps at
+    /// twice its speed cap plus the current's bound.
     pub fn set_skin(&mut self, skin: f64) {
         self.skin = if skin.is_finite() { skin.max(0.0) } else { 0.0 };
         self.lists_stale = true;
