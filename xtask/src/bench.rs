@@ -166,7 +166,10 @@ fn render(
         Each row is the median of R runs in one process (R = {REPEAT_CASE3} for `case3`, \
         {REPEAT_SWARM} for the others), each run from a freshly built simulation; runs are \
         deterministic, so repeating only filters the machine's timing noise. The end-to-end \
-        range is the fastest and slowest run.\n"
+        range is the fastest and slowest run. End to end is building the scenario (for `case3`, \
+        parsing its TOML) and the simulation, then stepping; nothing is written. On a shared \
+        VM a whole batch can run up to about 1.8× slower than the next; one `cargo xtask bench` \
+        is one sample of that, and the README gives the range over repeated batches.\n"
     )?;
     writeln!(
         s,

@@ -47,7 +47,9 @@ pub struct BenchReport {
     pub ns_per_vehicle_step: f64,
     /// Wall time of the stepping loop (s).
     pub wall_time_s: f64,
-    /// Wall time of building the simulation (validation, graph, grids) (s).
+    /// Wall time of building the scenario (for `case3`, parsing its TOML; for the swarms,
+    /// generating the seeded scene and its nearest-4 graph) and the simulation (validation,
+    /// potentials, grids) (s).
     pub setup_time_s: f64,
     /// Wall time of setup and stepping together (s): "end to end, excluding file output".
     pub end_to_end_s: f64,
@@ -251,11 +253,13 @@ pub fn run_workload(
     vehicles: Option<usize>,
     threads: Option<usize>,
 ) -> Result<BenchReport, SimError> {
+    // Setup counts building the scene (for `case3`, parsing the embedded TOML) and the
+    // simulation: "end to end" is everything but file output.
+    let t0 = Instant::now();
     let mut sc = workload(name, vehicles)?;
     if let Some(t) = threads {
         sc.numerics.threads = t;
     }
-    let t0 = Instant::now();
     let mut sim = Simulation::new(&sc)?;
     let setup = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
