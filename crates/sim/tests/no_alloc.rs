@@ -55,10 +55,17 @@ fn allocations(
     }
     let mut sim = Simulation::new(&sc).expect("workload is valid");
     sim.step_n(warm_up).expect("steps");
+    let builds = sim.list_builds();
     ALLOCATIONS.store(0, Ordering::SeqCst);
     COUNTING.store(true, Ordering::SeqCst);
     sim.step_n(steps).expect("steps");
     COUNTING.store(false, Ordering::SeqCst);
+    // The window covers rebuilds of the obstacle and neighbour candidate lists too.
+    assert!(
+        sim.list_builds() >= builds + 2,
+        "{name}: only {} list builds in the window",
+        sim.list_builds() - builds
+    );
     ALLOCATIONS.load(Ordering::SeqCst)
 }
 
