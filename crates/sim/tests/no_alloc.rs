@@ -2,44 +2,11 @@
 //! `medium`, `large`), proven with a counting global allocator. Warm-up lets the reusable
 //! buffers (task stacks, grid cells, rayon's queues) reach their working size.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-
 use towfleet_sim::{Simulation, bench};
-
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-static COUNTING: AtomicBool = AtomicBool::new(false);
-
-// SAFETY: forwards to the system allocator unchanged; only counts calls.
-#[allow(
-    unsafe_code,
-    reason = "a counting global allocator is the only way to observe allocations"
-)]
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
+use towfleet_testkit::{CountingAllocator, count_allocations};
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 /// Allocations during `steps` steps of workload `name` after `warm_up` steps.
 fn allocations(
@@ -56,17 +23,15 @@ fn allocations(
     let mut sim = Simulation::new(&sc).expect("workload is valid");
     sim.step_n(warm_up).expect("steps");
     let builds = sim.list_builds();
-    ALLOCATIONS.store(0, Ordering::SeqCst);
-    COUNTING.store(true, Ordering::SeqCst);
-    sim.step_n(steps).expect("steps");
-    COUNTING.store(false, Ordering::SeqCst);
+    let (stepped, allocations) = count_allocations(|| sim.step_n(steps));
+    stepped.expect("steps");
     // The window covers rebuilds of the obstacle and neighbour candidate lists too.
     assert!(
         sim.list_builds() >= builds + 2,
         "{name}: only {} list builds in the window",
         sim.list_builds() - builds
     );
-    ALLOCATIONS.load(Ordering::SeqCst)
+    allocations
 }
 
 // One test function: the counter is global, so the workloads must not run concurrently.

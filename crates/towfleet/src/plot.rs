@@ -420,15 +420,7 @@ fn draw_paths<DB: DrawingBackend>(
         .x_label_area_size(X_LABEL_AREA)
         .y_label_area_size(Y_LABEL_AREA)
         .build_cartesian_2d(b.x0..b.x1, b.y0..b.y1)?;
-    chart
-        .configure_mesh()
-        .x_desc("x (m)")
-        .y_desc("y (m)")
-        .label_style(text(16))
-        .axis_desc_style(text(18))
-        .light_line_style(RGBColor(235, 235, 235))
-        .bold_line_style(RGBColor(210, 210, 210))
-        .draw()?;
+    draw_mesh(&mut chart, "x (m)", "y (m)")?;
 
     let legend = n <= MANY_VEHICLES;
     let vertices = if scene.obstacles.len() > 100 { 24 } else { 72 };
@@ -486,19 +478,14 @@ fn draw_paths<DB: DrawingBackend>(
     for i in 0..n {
         let pts =
             decimated(rec.len(), per_line).filter_map(|k| sample(out, k, i).map(|s| (s.x, s.y)));
-        let colour = colour(i, n);
-        let runs = segments(pts, |_, _| false)
-            .into_iter()
-            .flat_map(|run| split_sharp_turns(run, |p| chart.backend_coord(p)))
-            .collect::<Vec<_>>();
-        for (j, run) in runs.into_iter().enumerate() {
-            let series = chart.draw_series(LineSeries::new(run, colour.stroke_width(width)))?;
-            if legend && j == 0 {
-                series.label(vehicle_name(out, i)).legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
-                });
-            }
-        }
+        let label = legend.then(|| vehicle_name(out, i).into_owned());
+        draw_line(
+            &mut chart,
+            segments(pts, |_, _| false),
+            colour(i, n),
+            width,
+            label,
+        )?;
     }
 
     if let Some(t) = scene.target {
@@ -521,6 +508,48 @@ fn draw_paths<DB: DrawingBackend>(
 }
 
 type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// Draws one item's line from its runs (split at sharp turns, [`split_sharp_turns`]); the
+/// first piece carries the legend `label`, if any.
+fn draw_line<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    runs: Vec<Vec<(f64, f64)>>,
+    colour: RGBColor,
+    width: u32,
+    label: Option<String>,
+) -> DrawResult<DB> {
+    let pieces: Vec<_> = runs
+        .into_iter()
+        .flat_map(|run| split_sharp_turns(run, |p| chart.backend_coord(p)))
+        .collect();
+    let mut label = label;
+    for piece in pieces {
+        let series = chart.draw_series(LineSeries::new(piece, colour.stroke_width(width)))?;
+        if let Some(name) = label.take() {
+            series.label(name).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The grid, axis descriptions and tick labels every figure shares.
+fn draw_mesh<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    x_desc: &str,
+    y_desc: &str,
+) -> DrawResult<DB> {
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style(text(16))
+        .axis_desc_style(text(18))
+        .light_line_style(RGBColor(235, 235, 235))
+        .bold_line_style(RGBColor(210, 210, 210))
+        .draw()
+}
 
 fn draw_legend<'a, DB: DrawingBackend + 'a>(chart: &mut Chart<'a, DB>) -> DrawResult<DB> {
     chart
@@ -578,34 +607,21 @@ fn draw_time_series<DB: DrawingBackend>(
         .x_label_area_size(X_LABEL_AREA)
         .y_label_area_size(Y_LABEL_AREA)
         .build_cartesian_2d(t0..t1, y0..y1)?;
-    chart
-        .configure_mesh()
-        .x_desc("t (s)")
-        .y_desc(y_desc)
-        .label_style(text(16))
-        .axis_desc_style(text(18))
-        .light_line_style(RGBColor(235, 235, 235))
-        .bold_line_style(RGBColor(210, 210, 210))
-        .draw()?;
+    draw_mesh(&mut chart, "t (s)", y_desc)?;
     let legend = items <= MANY_VEHICLES;
     let width = line_width(items);
     let per_line = points_per_line(items);
     for item in 0..items {
         let pts = decimated(rec.len(), per_line)
             .filter_map(|k| value(k, item).map(|v| (rec.times[k], v)));
-        let colour = colour(item, items);
-        let runs = segments(pts, breaks)
-            .into_iter()
-            .flat_map(|run| split_sharp_turns(run, |p| chart.backend_coord(p)))
-            .collect::<Vec<_>>();
-        for (j, run) in runs.into_iter().enumerate() {
-            let series = chart.draw_series(LineSeries::new(run, colour.stroke_width(width)))?;
-            if legend && j == 0 {
-                series.label(names(item)).legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
-                });
-            }
-        }
+        let label = legend.then(|| names(item));
+        draw_line(
+            &mut chart,
+            segments(pts, breaks),
+            colour(item, items),
+            width,
+            label,
+        )?;
     }
     if legend && items > 0 {
         draw_legend(&mut chart)?;

@@ -1,0 +1,77 @@
+//! Test support shared by the towfleet crates' test suites (a dev-dependency only, never
+//! published): a counting global allocator, so that a test can prove that a hot path
+//! allocates nothing.
+//!
+//! ```no_run
+//! use towfleet_testkit::{CountingAllocator, count_allocations};
+//!
+//! #[global_allocator]
+//! static GLOBAL: CountingAllocator = CountingAllocator;
+//!
+//! let mut v = Vec::with_capacity(16);
+//! let ((), allocations) = count_allocations(|| v.extend_from_slice(&[1, 2, 3]));
+//! assert_eq!(allocations, 0);
+//! ```
+//!
+//! The count is global: it includes allocations by every thread while the closure runs, so a
+//! test binary should hold one counting test (or run its counting tests one at a time).
+
+#![allow(
+    unsafe_code,
+    reason = "a GlobalAlloc implementation is unsafe by definition; it only forwards to System"
+)]
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+/// The system allocator, counting allocations and reallocations while
+/// [`count_allocations`] runs. Install it with `#[global_allocator]` in the test binary.
+pub struct CountingAllocator;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+static COUNTING: AtomicBool = AtomicBool::new(false);
+
+// SAFETY: every call is forwarded unchanged to `System`; the only addition is a relaxed
+// atomic increment, which neither allocates nor touches the memory handed out.
+unsafe impl GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.load(Ordering::Relaxed) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if COUNTING.load(Ordering::Relaxed) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+/// Runs `f` and returns its result with the number of allocations and reallocations made
+/// (by any thread) while it ran.
+///
+/// # Panics
+/// If [`CountingAllocator`] is not the global allocator (a forgotten `#[global_allocator]`
+/// would otherwise make every count 0 and every no-allocation test pass).
+pub fn count_allocations<R>(f: impl FnOnce() -> R) -> (R, usize) {
+    ALLOCATIONS.store(0, Ordering::SeqCst);
+    COUNTING.store(true, Ordering::SeqCst);
+    drop(std::hint::black_box(Box::new(0u64)));
+    let probe = ALLOCATIONS.swap(0, Ordering::SeqCst);
+    let result = f();
+    COUNTING.store(false, Ordering::SeqCst);
+    assert!(
+        probe >= 1,
+        "CountingAllocator is not the global allocator of this test binary"
+    );
+    (result, ALLOCATIONS.load(Ordering::SeqCst))
+}
