@@ -163,8 +163,9 @@ fn render(
     writeln!(
         s,
         "## Workloads (`towfleet bench --workload NAME --repeat R`)\n\n\
-        Each row is the median of R runs in one process (R = {REPEAT_CASE3} for `case3`, \
-        {REPEAT_SWARM} for the others), each run from a freshly built simulation; runs are \
+        Each row is the run with the median stepping wall time of R runs in one process \
+        (R = {REPEAT_CASE3} for `case3`, {REPEAT_SWARM} for the others), each run from a \
+        freshly built scenario and simulation; runs are \
         deterministic, so repeating only filters the machine's timing noise. The end-to-end \
         range is the fastest and slowest run. End to end is building the scenario (for `case3`, \
         parsing its TOML) and the simulation, then stepping; nothing is written. On a shared \

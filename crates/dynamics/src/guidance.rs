@@ -189,8 +189,14 @@ impl GuidanceController {
         let n = self.params.heading_slowdown;
         // cⁿ, with the default n = 3 multiplied out (powf is the costliest call of a step).
         let pow = |c: f64| if n == 3.0 { c * c * c } else { c.powf(n) };
-        // |(ex, ey)| = |v_d|·|(u, v)| > 0 here; the guard only keeps a denormal case finite.
-        let c = if norm > 0.0 { ex / norm } else { 1.0 };
+        // cos e = ex/|(ex, ey)|; where that norm is not a positive finite number (a non-finite
+        // state, or an overflow of ex² for absurd speeds) the cosine itself, which gives the
+        // old behaviour: NaN in, u_d = 0 out.
+        let c = if norm > 0.0 && norm.is_finite() {
+            ex / norm
+        } else {
+            e.cos()
+        };
         if c < 0.0 && speed < self.params.reverse_below {
             return (-speed * pow(-c), wrap_angle(psi_d + std::f64::consts::PI));
         }

@@ -73,7 +73,8 @@ pub const SMALL_ANGLE: f64 = 0.05;
 
 /// (sin(ψ + δ), cos(ψ + δ)) from `trig` = (sin ψ, cos ψ) by the angle-sum formulas, with sin δ
 /// and cos δ from their Taylor series when |δ| ≤ [`SMALL_ANGLE`]; otherwise (or for a
-/// non-finite δ) `(psi + delta).sin_cos()`. Accurate to a few ulp.
+/// non-finite δ) `(psi + delta).sin_cos()`. The absolute error is a few ulp of 1 (within
+/// 4·10⁻¹⁶ of `sin_cos(ψ + δ)`, property-tested), not a relative error near a zero crossing.
 #[inline]
 pub fn rotate_small((s, c): (f64, f64), psi: f64, delta: f64) -> (f64, f64) {
     if delta.is_nan() || delta.abs() > SMALL_ANGLE {

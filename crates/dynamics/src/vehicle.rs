@@ -54,7 +54,11 @@ impl VehicleModel {
 }
 
 /// One vehicle: model, state, and (private) controller memory.
-#[derive(Clone, Copy, Debug, PartialEq)]
+///
+/// Two vehicles are equal when their model, state, controller memory and last force are: the
+/// cached heading trigonometry is not compared (it is the heading's sine and cosine to
+/// rounding, computed differently by the two models).
+#[derive(Clone, Copy, Debug)]
 pub struct Vehicle {
     /// Model and parameters. Changing them is allowed; the guidance gains are re-read every
     /// step (invalid values do not panic but can make the state non-finite).
@@ -63,12 +67,22 @@ pub struct Vehicle {
     pub state: VehicleState,
     controller: GuidanceController,
     last_force: Vector3<f64>,
-    /// (sin ψ, cos ψ) of the heading `trig_psi` it was computed for: [`Vehicle::step`] computes
-    /// it once per step for the next step's guidance, integration and ground velocity. It is
-    /// used only while `state.eta.z == trig_psi` (bitwise), so a user's edit of `state` can
-    /// never read a stale value.
+    /// (sin ψ, cos ψ) of the heading `trig_psi` it was computed for, to rounding: [`Vehicle::step`]
+    /// computes it once per step for the next step's guidance, integration and ground velocity
+    /// (`sin_cos(ψ)` for a marine vehicle; v/|v| of the commanded velocity for a kinematic one,
+    /// whose heading is atan2 of it). It is used only while `state.eta.z == trig_psi`
+    /// (bitwise), so a user's edit of `state` can never read a stale value.
     trig: (f64, f64),
     trig_psi: f64,
+}
+
+impl PartialEq for Vehicle {
+    fn eq(&self, other: &Self) -> bool {
+        self.model == other.model
+            && self.state == other.state
+            && self.controller == other.controller
+            && self.last_force == other.last_force
+    }
 }
 
 impl Vehicle {
@@ -114,8 +128,8 @@ impl Vehicle {
         })
     }
 
-    /// (sin ψ, cos ψ) of the current heading: the value cached by the last step, or computed
-    /// if the state was changed since.
+    /// (sin ψ, cos ψ) of the current heading, to rounding: the value cached by the last step,
+    /// or `sin_cos` if the state was changed since.
     #[inline]
     pub fn heading_sin_cos(&self) -> (f64, f64) {
         if self.trig_psi.to_bits() == self.state.eta.z.to_bits() {

@@ -33,12 +33,19 @@ impl Grid {
         Self::default()
     }
 
-    /// Rebuilds the grid over `points` with cells of side at least `cell` (m, > 0).
+    /// Rebuilds the grid over `points` with cells of side at least `cell` (m). A side that is
+    /// not finite and positive (an unbounded reach) gives one cell holding every point, so that
+    /// every query returns all points: slow, but never misses one.
     pub fn rebuild(&mut self, points: &[Vector2<f64>], cell: f64) {
         let n = points.len();
         self.items.clear();
         self.cell_of.clear();
-        if n == 0 || !(cell.is_finite() && cell > 0.0) {
+        let cell = if cell.is_finite() && cell > 0.0 {
+            cell
+        } else {
+            f64::INFINITY
+        };
+        if n == 0 {
             self.nx = 0;
             self.ny = 0;
             self.start.clear();
@@ -178,6 +185,28 @@ mod tests {
         let mut any = false;
         g.for_each_near(&Vector2::new(1e6, 1e6), 1.0, |_| any = true);
         assert!(!any);
+    }
+
+    #[test]
+    fn an_unbounded_cell_holds_every_point() {
+        let pts = vec![
+            Vector2::new(0.0, 0.0),
+            Vector2::new(1e6, -3.0),
+            Vector2::new(-5.0, 2.0),
+        ];
+        for cell in [f64::INFINITY, f64::NAN, 0.0, -1.0] {
+            let mut g = Grid::new();
+            g.rebuild(&pts, cell);
+            for (q, r) in [
+                (Vector2::new(7.0, 7.0), 1.0),
+                (Vector2::new(0.0, 0.0), f64::INFINITY),
+            ] {
+                let mut found = Vec::new();
+                g.for_each_near(&q, r, |i| found.push(i));
+                found.sort_unstable();
+                assert_eq!(found, vec![0, 1, 2], "cell {cell}, radius {r}");
+            }
+        }
     }
 
     #[test]

@@ -6,8 +6,9 @@
 //! engine asks for it, each planner queries the grids once per vehicle of its range for
 //! everything within reach + skin and keeps those candidates, sorted by index; every step
 //! then only filters a vehicle's few candidates by the exact reach. The engine rebuilds the
-//! lists before any vehicle has moved skin/2 since the last build, so a pair within reach is
-//! always among the candidates and the stack is the same as a fresh grid query would give.
+//! lists at the first step after any vehicle has moved skin/2 or more since the last build, so
+//! at every planning pass each vehicle has moved less than skin/2, a pair within reach is
+//! always among the candidates, and the stack is the same as a fresh grid query would give.
 
 use std::ops::Range;
 
@@ -56,7 +57,7 @@ impl Planner {
     /// increasing index order.
     fn build_lists(&mut self, sh: &Shared<'_>, first: usize, count: usize) {
         let skin = sh.skin;
-        let reach = sh.obstacle_reach + skin;
+        let reach = (sh.obstacle_reach + skin) * (1.0 + LIST_RADIUS_SLACK);
         let centres = sh.obstacle_centres;
         self.obstacles.clear();
         for i in first..first + count {
@@ -71,7 +72,7 @@ impl Planner {
         }
         self.neighbours.clear();
         if sh.neighbour_reach > 0.0 {
-            let reach = sh.neighbour_reach + skin;
+            let reach = (sh.neighbour_reach + skin) * (1.0 + LIST_RADIUS_SLACK);
             let positions = sh.positions;
             for i in first..first + count {
                 let p = positions[i];
@@ -114,8 +115,10 @@ impl NearLists {
         self.start.push(self.items.len() as u32);
     }
 
-    /// Keeps room for twice the current entries (at least [`LIST_HEADROOM_ITEMS`]), so that
-    /// later rebuilds of a changing scene do not allocate inside a step.
+    /// Keeps room for twice the current entries (at least [`LIST_HEADROOM_ITEMS`]): a rebuild
+    /// allocates only when a scene's candidates exceed their previous high-water mark (a
+    /// formation closing in on itself or reaching a denser obstacle field), as the task stacks
+    /// and grid cells grow only past theirs.
     fn keep_headroom(&mut self) {
         let want = (2 * self.items.len()).max(LIST_HEADROOM_ITEMS);
         if self.items.capacity() < want {
@@ -131,6 +134,12 @@ impl NearLists {
         }
     }
 }
+
+/// Relative widening of the candidate-list radius (default 1e-9, dimensionless): the coverage
+/// argument (a pair within reach now was within reach + skin at the build, each vehicle having
+/// moved less than skin/2) holds in exact arithmetic; the widening absorbs the rounding of the
+/// distances compared. Extra candidates cost nothing: each step filters by the exact reach.
+const LIST_RADIUS_SLACK: f64 = 1e-9;
 
 /// Initial capacity of a candidate-list buffer (entries, default 256).
 const LIST_HEADROOM_ITEMS: usize = 256;

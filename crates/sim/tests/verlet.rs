@@ -83,6 +83,35 @@ fn dense_large_result_is_independent_of_the_skin() {
     check("large", Some(400), 200.0, Some(1.8));
 }
 
+/// A speed cap near f64::MAX makes the barriers' band and the default skin unbounded (+∞):
+/// every obstacle and every vehicle is then a candidate of every vehicle, and the run still
+/// equals the one that rebuilds exact lists at every step (an unbounded grid cell once meant an
+/// empty grid, which silently dropped every separation barrier).
+#[test]
+fn an_unbounded_skin_keeps_every_pair() {
+    let mut sc = bench::workload("large", Some(64)).expect("workload builds");
+    sc.numerics.duration = 60.0 * sc.numerics.dt;
+    sc.avoidance.separation = 1.8;
+    for (i, v) in sc.vehicles.iter_mut().enumerate() {
+        let k = i as f64;
+        v.initial.eta.x += 0.4 * (1.7 * k).sin();
+        v.initial.eta.y += 0.4 * (2.3 * k).cos();
+        v.model = towfleet_dynamics::VehicleModel::Kinematic(towfleet_dynamics::KinematicParams {
+            speed_max: 1e308,
+        });
+    }
+    let sim = Simulation::new(&sc).expect("valid");
+    assert!(sim.skin().is_infinite(), "skin {}", sim.skin());
+    let default = run(&sc, None);
+    let exact = run(&sc, Some(0.0));
+    assert!(default.0 == exact.0 && default.1 == exact.1);
+    assert_eq!(exact.2, exact.3);
+    // And separation did bind: without it the run differs.
+    let mut free = sc.clone();
+    free.avoidance.separation = 0.0;
+    assert!(run(&free, None).0 != exact.0, "separation never bound");
+}
+
 #[test]
 fn medium_result_is_independent_of_the_skin() {
     check("medium", Some(36), 300.0, None);

@@ -63,12 +63,20 @@ unsafe impl GlobalAlloc for CountingAllocator {
 /// If [`CountingAllocator`] is not the global allocator (a forgotten `#[global_allocator]`
 /// would otherwise make every count 0 and every no-allocation test pass).
 pub fn count_allocations<R>(f: impl FnOnce() -> R) -> (R, usize) {
+    /// Turns counting off however the closure ends (a panicking `f` must not leave it on).
+    struct Off;
+    impl Drop for Off {
+        fn drop(&mut self) {
+            COUNTING.store(false, Ordering::SeqCst);
+        }
+    }
     ALLOCATIONS.store(0, Ordering::SeqCst);
     COUNTING.store(true, Ordering::SeqCst);
+    let off = Off;
     drop(std::hint::black_box(Box::new(0u64)));
     let probe = ALLOCATIONS.swap(0, Ordering::SeqCst);
     let result = f();
-    COUNTING.store(false, Ordering::SeqCst);
+    drop(off);
     assert!(
         probe >= 1,
         "CountingAllocator is not the global allocator of this test binary"

@@ -276,7 +276,10 @@ fn split_sharp_turns(
         if q == l {
             continue;
         }
-        let d = (i64::from(q.0 - l.0), i64::from(q.1 - l.1));
+        let d = (
+            i64::from(q.0) - i64::from(l.0),
+            i64::from(q.1) - i64::from(l.1),
+        );
         if let Some(h) = heading
             && h.0 * d.0 + h.1 * d.1 < 0
         {
