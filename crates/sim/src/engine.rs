@@ -57,6 +57,22 @@ impl FormationPotential {
     }
 }
 
+/// Which candidate lists some vehicle's motion has made stale.
+#[derive(Clone, Copy, Debug, Default)]
+struct Moved {
+    obstacles: bool,
+    neighbours: bool,
+}
+
+impl Moved {
+    fn or(self, other: Moved) -> Moved {
+        Moved {
+            obstacles: self.obstacles | other.obstacles,
+            neighbours: self.neighbours | other.neighbours,
+        }
+    }
+}
+
 /// The formation phase of Fig. 6.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Phase {
@@ -70,11 +86,17 @@ pub enum Phase {
 /// cost of forking each step's work to the pool exceeds the work.
 pub const PARALLEL_MIN_VEHICLES: usize = 512;
 
-/// The Verlet skin of the obstacle and neighbour candidate lists is the distance a vehicle
-/// covers in this many steps (default 4) at [`SPEED_BOUND_FACTOR`] times its speed cap plus
-/// the current's bound. The lists are rebuilt as soon as any vehicle has moved skin/2 since
-/// the last build (whatever its speed), so the skin sets only how often that happens.
+/// The Verlet skin s of the neighbour candidate lists is the distance a vehicle covers in this
+/// many steps (default 4) at [`SPEED_BOUND_FACTOR`] times its speed cap plus the current's
+/// bound. The neighbour lists are rebuilt as soon as any vehicle has moved s/2 since their last
+/// build (whatever its speed), so the skin sets only how often that happens.
 const SKIN_STEPS: f64 = 4.0;
+
+/// The obstacle lists' skin is this factor times s (default 2). Obstacles do not move, so those
+/// lists stay valid until a vehicle has moved the whole of their skin: with 2 s they are rebuilt
+/// about four times less often than the neighbour lists, and obstacles are sparse enough that
+/// the wider radius adds few candidates.
+const OBSTACLE_SKIN_FACTOR: f64 = 2.0;
 
 /// Margin on a vehicle's speed cap in the skin (default 2): a marine vehicle's speed over
 /// ground can exceed its surge limit by its sway and in transients.
@@ -128,12 +150,17 @@ pub struct Simulation {
     barrier: BarrierParams,
     neighbour_grid: Grid,
     neighbour_reach: f64,
-    /// Verlet skin of the candidate lists (m), see [`SKIN_STEPS`].
+    /// Verlet skin s of the neighbour lists (m), see [`SKIN_STEPS`]; the obstacle lists' is
+    /// [`OBSTACLE_SKIN_FACTOR`]·s.
     skin: f64,
-    /// Positions at the last candidate-list build.
-    list_origin: Vec<Vector2<f64>>,
-    /// Some vehicle has moved skin/2 or more since the last build: rebuild before planning.
-    lists_stale: bool,
+    /// Positions at the last obstacle-list build.
+    obstacle_origin: Vec<Vector2<f64>>,
+    /// Positions at the last neighbour-list build.
+    neighbour_origin: Vec<Vector2<f64>>,
+    /// Some vehicle has moved the obstacle skin since the last obstacle-list build.
+    obstacles_stale: bool,
+    /// Some vehicle has moved s/2 since the last neighbour-list build.
+    neighbours_stale: bool,
     /// Candidate-list builds so far.
     list_builds: u64,
     planners: Vec<Planner>,
@@ -275,8 +302,10 @@ impl Simulation {
             neighbour_grid: Grid::new(),
             neighbour_reach,
             skin,
-            list_origin: vec![Vector2::zeros(); n],
-            lists_stale: true,
+            obstacle_origin: vec![Vector2::zeros(); n],
+            neighbour_origin: vec![Vector2::zeros(); n],
+            obstacles_stale: true,
+            neighbours_stale: true,
             list_builds: 0,
             planners: (0..if threads > 1 {
                 threads * CHUNKS_PER_THREAD
@@ -299,24 +328,24 @@ impl Simulation {
         Ok(sim)
     }
 
-    /// The Verlet skin of the obstacle and neighbour candidate lists (m).
+    /// The Verlet skin s of the neighbour candidate lists (m); the obstacle lists' skin is 2 s.
     pub fn skin(&self) -> f64 {
         self.skin
     }
 
-    /// Sets the Verlet skin (m; a negative or non-finite value is taken as 0) and rebuilds the
-    /// candidate lists before the next step. The skin trades list rebuilds (every time a
-    /// vehicle has moved skin/2) against candidates checked per step; it never changes the
-    /// result, which is bit-identical whatever the skin (`tests/verlet.rs`). With 0 the lists
-    /// are rebuilt at every step. The default is the distance a vehicle covers in 4 steps at
-    /// twice its speed cap plus the current's bound.
+    /// Sets the Verlet skin s (m; a negative or non-finite value is taken as 0) and rebuilds
+    /// the candidate lists before the next step. The skin trades list rebuilds (neighbour lists
+    /// every time a vehicle has moved s/2, obstacle lists every 2 s) against candidates checked
+    /// per step; it never changes the result, which is bit-identical whatever the skin
+    /// (`tests/verlet.rs`). With 0 the lists are rebuilt at every step. The default is the
+    /// distance a vehicle covers in 4 steps at twice its speed cap plus the current's bound.
     pub fn set_skin(&mut self, skin: f64) {
         self.skin = if skin.is_finite() { skin.max(0.0) } else { 0.0 };
-        self.lists_stale = true;
+        self.obstacles_stale = true;
+        self.neighbours_stale = true;
     }
 
-    /// How many times the candidate lists have been built (once per [`Simulation::step`] at
-    /// most).
+    /// At how many steps candidate lists (obstacle, neighbour or both) were rebuilt.
     pub fn list_builds(&self) -> u64 {
         self.list_builds
     }
@@ -475,15 +504,24 @@ impl Simulation {
                 }
             }
         }
-        // Verlet lists: rebuilt (in the planning pass) once a vehicle has moved skin/2.
-        let rebuild_lists = self.lists_stale;
-        if rebuild_lists {
+        // Verlet lists, rebuilt in the planning pass: the obstacle lists once a vehicle has moved
+        // their skin, the neighbour lists once one has moved s/2.
+        let obstacle_skin = OBSTACLE_SKIN_FACTOR * self.skin;
+        let rebuild_obstacles = self.obstacles_stale;
+        let rebuild_neighbours = self.neighbours_stale;
+        if rebuild_obstacles {
+            self.obstacle_origin.copy_from_slice(&self.positions);
+            self.obstacles_stale = false;
+        }
+        if rebuild_neighbours {
             if self.neighbour_reach > 0.0 {
                 self.neighbour_grid
                     .rebuild(&self.positions, self.neighbour_reach + self.skin);
             }
-            self.list_origin.copy_from_slice(&self.positions);
-            self.lists_stale = false;
+            self.neighbour_origin.copy_from_slice(&self.positions);
+            self.neighbours_stale = false;
+        }
+        if rebuild_obstacles || rebuild_neighbours {
             self.list_builds += 1;
         }
         // v(t): the leader's velocity over ground once moving (Fig. 6); zero again once the
@@ -511,8 +549,10 @@ impl Simulation {
             obstacle_centres: &self.obstacle_centres,
             neighbour_grid: &self.neighbour_grid,
             neighbour_reach: self.neighbour_reach,
-            skin: self.skin,
-            rebuild_lists,
+            obstacle_skin,
+            neighbour_skin: self.skin,
+            rebuild_obstacles,
+            rebuild_neighbours,
             barrier: self.barrier,
             phase: self.phase,
             time: self.time,
@@ -528,24 +568,27 @@ impl Simulation {
         let integrator = self.scenario.numerics.integrator;
         // Steps a chunk of vehicles and refreshes their positions and velocities (nothing
         // reads those during this phase). Returns the first vehicle whose state became
-        // non-finite, and whether one has moved skin/2 or more since the last list build.
+        // non-finite, and whether one has moved far enough to stale the obstacle lists (their
+        // skin) or the neighbour lists (s/2).
+        let obstacle_skin2 = obstacle_skin * obstacle_skin;
         let half_skin2 = 0.25 * self.skin * self.skin;
         let step_chunk = |vehicles: &mut [Vehicle],
                           desired: &[Vector2<f64>],
                           positions: &mut [Vector2<f64>],
                           velocities: &mut [Vector2<f64>],
                           headings: &mut [f64],
-                          origin: &[Vector2<f64>]|
-         -> (Option<usize>, bool) {
+                          origins: (&[Vector2<f64>], &[Vector2<f64>])|
+         -> (Option<usize>, Moved) {
             let mut bad = None;
-            let mut moved = false;
-            for (k, (((((v, d), p), w), h), o)) in vehicles
+            let mut moved = Moved::default();
+            for (k, ((((((v, d), p), w), h), oo), on)) in vehicles
                 .iter_mut()
                 .zip(desired)
                 .zip(positions.iter_mut())
                 .zip(velocities.iter_mut())
                 .zip(headings.iter_mut())
-                .zip(origin)
+                .zip(origins.0)
+                .zip(origins.1)
                 .enumerate()
             {
                 // A kinematic agent's command is its velocity through the water: ask for v_d − V_c
@@ -561,8 +604,10 @@ impl Simulation {
                 *w = v.ground_velocity();
                 *h = v.state.eta.z;
                 // A NaN position counts as moved (the step then fails on it anyway).
-                let d2 = (*p - o).norm_squared();
-                moved |= d2.is_nan() || d2 >= half_skin2;
+                let d2 = (*p - oo).norm_squared();
+                moved.obstacles |= d2.is_nan() || d2 >= obstacle_skin2;
+                let d2 = (*p - on).norm_squared();
+                moved.neighbours |= d2.is_nan() || d2 >= half_skin2;
                 if bad.is_none() && !v.is_finite() {
                     bad = Some(k);
                 }
@@ -578,7 +623,7 @@ impl Simulation {
                     &mut self.positions,
                     &mut self.velocities,
                     &mut self.headings,
-                    &self.list_origin,
+                    (&self.obstacle_origin, &self.neighbour_origin),
                 );
                 (c, stepped)
             }
@@ -599,7 +644,7 @@ impl Simulation {
                 let positions = &mut self.positions;
                 let velocities = &mut self.velocities;
                 let headings = &mut self.headings;
-                let origin = &self.list_origin;
+                let (oo, on) = (&self.obstacle_origin, &self.neighbour_origin);
                 let stepped = pool.install(|| {
                     vehicles
                         .par_chunks_mut(chunk)
@@ -607,27 +652,29 @@ impl Simulation {
                         .zip(positions.par_chunks_mut(chunk))
                         .zip(velocities.par_chunks_mut(chunk))
                         .zip(headings.par_chunks_mut(chunk))
-                        .zip(origin.par_chunks(chunk))
+                        .zip(oo.par_chunks(chunk))
+                        .zip(on.par_chunks(chunk))
                         .enumerate()
-                        .map(|(t, (((((vs, ds), ps), ws), hs), os))| {
-                            let (bad, moved) = step_chunk(vs, ds, ps, ws, hs, os);
+                        .map(|(t, ((((((vs, ds), ps), ws), hs), oos), ons))| {
+                            let (bad, moved) = step_chunk(vs, ds, ps, ws, hs, (oos, ons));
                             (bad.map(|k| t * chunk + k), moved)
                         })
                         .reduce(
-                            || (None, false),
+                            || (None, Moved::default()),
                             |(a, m), (b, n)| {
                                 let first = match (a, b) {
                                     (Some(a), Some(b)) => Some(a.min(b)),
                                     (a, b) => a.or(b),
                                 };
-                                (first, m | n)
+                                (first, m.or(n))
                             },
                         )
                 });
                 (c, stepped)
             }
         };
-        self.lists_stale = moved;
+        self.obstacles_stale = moved.obstacles;
+        self.neighbours_stale = moved.neighbours;
         self.metrics.clearance(clearance);
         if let Some(i) = bad {
             return Err(SimError::NonFiniteState {

@@ -3,12 +3,14 @@
 //! vehicles can be planned on any number of threads with identical results.
 //!
 //! Obstacles and neighbours come from Verlet lists (as in molecular dynamics): when the
-//! engine asks for it, each planner queries the grids once per vehicle of its range for
+//! engine asks for it, each planner queries a grid once per vehicle of its range for
 //! everything within reach + skin and keeps those candidates, sorted by index; every step
 //! then only filters a vehicle's few candidates by the exact reach. The engine rebuilds the
-//! lists at the first step after any vehicle has moved skin/2 or more since the last build, so
-//! at every planning pass each vehicle has moved less than skin/2, a pair within reach is
-//! always among the candidates, and the stack is the same as a fresh grid query would give.
+//! neighbour lists (skin s) at the first step after any vehicle has moved s/2 or more since
+//! their last build, and the obstacle lists (skin 2 s; obstacles do not move) after one has
+//! moved 2 s. So at every planning pass a pair within reach is among the candidates (each of
+//! two vehicles has moved less than s/2; a vehicle has moved less than 2 s from a fixed
+//! obstacle), and the stack is the same as a fresh grid query would give.
 
 use std::ops::Range;
 
@@ -52,12 +54,10 @@ impl Planner {
         }
     }
 
-    /// Rebuilds the candidate lists of vehicles `first..first + count`: the obstacles within
-    /// obstacle reach + skin and the other vehicles within neighbour reach + skin, each list in
-    /// increasing index order.
-    fn build_lists(&mut self, sh: &Shared<'_>, first: usize, count: usize) {
-        let skin = sh.skin;
-        let reach = (sh.obstacle_reach + skin) * (1.0 + LIST_RADIUS_SLACK);
+    /// Rebuilds the obstacle candidate lists of vehicles `first..first + count`: the obstacles
+    /// within obstacle reach + obstacle skin, in increasing index order.
+    fn build_obstacle_lists(&mut self, sh: &Shared<'_>, first: usize, count: usize) {
+        let reach = (sh.obstacle_reach + sh.obstacle_skin) * (1.0 + LIST_RADIUS_SLACK);
         let centres = sh.obstacle_centres;
         self.obstacles.clear();
         for i in first..first + count {
@@ -70,9 +70,15 @@ impl Planner {
                 });
             });
         }
+        self.obstacles.keep_headroom();
+    }
+
+    /// Rebuilds the neighbour candidate lists of vehicles `first..first + count`: the other
+    /// vehicles within neighbour reach + s, in increasing index order.
+    fn build_neighbour_lists(&mut self, sh: &Shared<'_>, first: usize, count: usize) {
         self.neighbours.clear();
         if sh.neighbour_reach > 0.0 {
-            let reach = (sh.neighbour_reach + skin) * (1.0 + LIST_RADIUS_SLACK);
+            let reach = (sh.neighbour_reach + sh.neighbour_skin) * (1.0 + LIST_RADIUS_SLACK);
             let positions = sh.positions;
             for i in first..first + count {
                 let p = positions[i];
@@ -85,7 +91,6 @@ impl Planner {
                 });
             }
         }
-        self.obstacles.keep_headroom();
         self.neighbours.keep_headroom();
     }
 }
@@ -183,13 +188,17 @@ pub(crate) struct Shared<'a> {
     pub(crate) obstacle_grid: &'a Grid,
     pub(crate) obstacle_reach: f64,
     pub(crate) obstacle_centres: &'a [Vector2<f64>],
-    /// Grid of the vehicles' positions at this step; read only when `rebuild_lists`.
+    /// Grid of the vehicles' positions at this step; read only when `rebuild_neighbours`.
     pub(crate) neighbour_grid: &'a Grid,
     pub(crate) neighbour_reach: f64,
-    /// Verlet skin (m): candidate lists reach this far beyond the barriers' reach.
-    pub(crate) skin: f64,
-    /// Rebuild the candidate lists at this step.
-    pub(crate) rebuild_lists: bool,
+    /// Verlet skin of the obstacle lists (m): they reach this far beyond the obstacle reach.
+    pub(crate) obstacle_skin: f64,
+    /// Verlet skin of the neighbour lists (m): they reach this far beyond the neighbour reach.
+    pub(crate) neighbour_skin: f64,
+    /// Rebuild the obstacle candidate lists at this step.
+    pub(crate) rebuild_obstacles: bool,
+    /// Rebuild the neighbour candidate lists at this step.
+    pub(crate) rebuild_neighbours: bool,
     pub(crate) barrier: BarrierParams,
     pub(crate) phase: Phase,
     pub(crate) time: f64,
@@ -205,8 +214,11 @@ pub(crate) fn plan_range(
     out: &mut [Vector2<f64>],
     pl: &mut Planner,
 ) -> Clearance {
-    if sh.rebuild_lists {
-        pl.build_lists(sh, first, out.len());
+    if sh.rebuild_obstacles {
+        pl.build_obstacle_lists(sh, first, out.len());
+    }
+    if sh.rebuild_neighbours {
+        pl.build_neighbour_lists(sh, first, out.len());
     }
     let mut c = Clearance::default();
     let range: Range<usize> = first..first + out.len();

@@ -43,6 +43,12 @@ fn check(name: &str, vehicles: Option<usize>, steps: f64, separation: Option<f64
             v.initial.eta.y += 0.4 * (2.3 * k).cos();
         }
     }
+    check_scenario(name, &sc);
+}
+
+/// Every skin gives the default skin's result, bit for bit.
+fn check_scenario(name: &str, sc: &Scenario) {
+    let sc = sc.clone();
     let default = run(&sc, None);
     let skin = Simulation::new(&sc).expect("valid").skin();
     assert!(skin > 0.0);
@@ -69,6 +75,59 @@ fn check(name: &str, vehicles: Option<usize>, steps: f64, separation: Option<f64
         default.2,
         default.3
     );
+}
+
+/// Head-on approaches: the paper's Case 2 (one vehicle straight at an obstacle, every
+/// composition method) and Case 3 (kinematic, the leader straight at obstacle 1), from their
+/// configs. A vehicle closing in on an obstacle is where an obstacle list that is too short
+/// would first show.
+#[test]
+fn paper_runs_are_independent_of_the_skin() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/paper/");
+    for c in [
+        "case2-nsb",
+        "case2-weighted-sum",
+        "case2-layered",
+        "case3",
+        "case3-dynamics",
+    ] {
+        let sc = towfleet_sim::config::load_file(std::path::Path::new(&format!("{dir}{c}.toml")))
+            .expect("paper config loads");
+        check_scenario(c, &sc);
+    }
+}
+
+/// Two vehicles told to swap sides close in head-on at both their speed caps: each moves up to
+/// the trigger distance before the neighbour lists are rebuilt, so the pair closes twice that,
+/// the case the s/2 trigger exists for. Start gaps 8.00–8.45 m put the list builds at every
+/// phase of the approach. The separation barrier binds (the run differs without it).
+#[test]
+fn head_on_pairs_are_independent_of_the_skin() {
+    for k in 0..10 {
+        let gap = 8.0 + 0.05 * f64::from(k);
+        let mut sc = bench::workload("large", Some(2)).expect("workload builds");
+        sc.obstacles.clear();
+        sc.mission.target = None;
+        sc.avoidance.separation = 1.0;
+        sc.numerics.duration = 120.0 * sc.numerics.dt;
+        sc.vehicles[0].initial.eta = nalgebra::Vector3::new(0.0, 0.0, 0.0);
+        sc.vehicles[1].initial.eta = nalgebra::Vector3::new(gap, 0.05, 0.0);
+        let f = sc.formation.as_mut().expect("the workload has a formation");
+        f.graph = towfleet_graph::Graph::from_links(2, &[(0, 1)]).expect("one link");
+        // Shape only: x₀ − x₁ = (8, 0) wanted, (−gap, −0.05) now: they must pass each other.
+        f.positions = vec![
+            nalgebra::Vector2::new(8.0, 0.0),
+            nalgebra::Vector2::new(0.0, 0.0),
+        ];
+        f.gain = 1.0;
+        check_scenario(&format!("head-on pair, gap {gap} m"), &sc);
+        let mut free = sc.clone();
+        free.avoidance.separation = 0.0;
+        assert!(
+            run(&free, None).0 != run(&sc, None).0,
+            "separation never bound"
+        );
+    }
 }
 
 #[test]
