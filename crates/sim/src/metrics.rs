@@ -211,25 +211,14 @@ impl Metrics {
         }
         let moving =
             self.formation_time.is_some() || !scenario.mission.form_first || graph.is_none();
-        // Communication range and target.
-        if let Some(l) = self.leader {
-            if self.formation_time.is_some() {
-                let r = positions
-                    .iter()
-                    .enumerate()
-                    .filter(|&(i, _)| i != l)
-                    .map(|(_, p)| (p - positions[l]).norm_squared())
-                    .fold(0.0, f64::max)
-                    .sqrt();
-                self.max_comm = Some(self.max_comm.unwrap_or(0.0).max(r));
-            }
-            if let Some(t) = scenario.mission.target
-                && moving
-                && self.time_to_target.is_none()
-                && (positions[l] - t).norm() <= scenario.mission.target_tolerance
-            {
-                self.time_to_target = Some(time);
-            }
+        // Target (the communication range is measured in the track pass below).
+        if let Some(l) = self.leader
+            && let Some(t) = scenario.mission.target
+            && moving
+            && self.time_to_target.is_none()
+            && (positions[l] - t).norm() <= scenario.mission.target_tolerance
+        {
+            self.time_to_target = Some(time);
         }
         // Path lengths and stalls. A phase switch changes the leader's goal: restart the clocks.
         if moving != self.was_moving {
@@ -254,7 +243,25 @@ impl Metrics {
             arrived: self.time_to_target.is_some(),
             leader: self.leader,
         };
-        match pool {
+        // With the tracks, the largest squared leader–follower distance (the communication
+        // range once formed, Assumption 2); a maximum, so the same whatever the chunks.
+        let leader_at = self
+            .leader
+            .filter(|_| self.formation_time.is_some())
+            .map(|l| (l, positions[l]));
+        let update = |first: usize, tracks: &mut [Track]| {
+            let mut r2 = 0.0f64;
+            for (i, t) in (first..).zip(tracks.iter_mut()) {
+                t.update(i, &ctx);
+                if let Some((l, pl)) = leader_at
+                    && i != l
+                {
+                    r2 = r2.max((positions[i] - pl).norm_squared());
+                }
+            }
+            r2
+        };
+        let r2 = match pool {
             Some(pool) if positions.len() >= crate::engine::PARALLEL_MIN_VEHICLES => {
                 use rayon::prelude::*;
                 let chunk = positions
@@ -265,18 +272,14 @@ impl Metrics {
                     self.tracks
                         .par_chunks_mut(chunk)
                         .enumerate()
-                        .for_each(|(c, tracks)| {
-                            for (k, t) in tracks.iter_mut().enumerate() {
-                                t.update(c * chunk + k, &ctx);
-                            }
-                        })
-                });
+                        .map(|(c, tracks)| update(c * chunk, tracks))
+                        .reduce(|| 0.0, f64::max)
+                })
             }
-            _ => {
-                for (i, t) in self.tracks.iter_mut().enumerate() {
-                    t.update(i, &ctx);
-                }
-            }
+            _ => update(0, &mut self.tracks),
+        };
+        if leader_at.is_some() {
+            self.max_comm = Some(self.max_comm.unwrap_or(0.0).max(r2.sqrt()));
         }
         first
     }
