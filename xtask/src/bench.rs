@@ -30,10 +30,21 @@ pub(crate) fn run(quick: bool) -> Result<()> {
         crate::cargo(&args, &[])?;
     }
     crate::cargo(&["build", "--release", "-p", "towfleet"], &[])?;
-    let case3 = workload("case3", None, REPEAT_CASE3)?;
-    let medium = workload("medium", None, REPEAT_SWARM)?;
-    let large = workload("large", None, REPEAT_SWARM)?;
-    let large_1k = workload("large", Some(1_000), REPEAT_SWARM)?;
+    // BATCHES batches, the workloads interleaved within each, so that every workload is
+    // sampled at several moments of the machine's (shared, drifting) speed.
+    let specs: [(&str, Option<usize>, usize); 4] = [
+        ("case3", None, REPEAT_CASE3),
+        ("medium", None, REPEAT_SWARM),
+        ("large", None, REPEAT_SWARM),
+        ("large", Some(1_000), REPEAT_SWARM),
+    ];
+    let mut batches: [Vec<Value>; 4] = Default::default();
+    for _ in 0..BATCHES {
+        for (runs, &(name, vehicles, repeat)) in batches.iter_mut().zip(&specs) {
+            runs.push(workload(name, vehicles, repeat)?);
+        }
+    }
+    let [case3, medium, large, large_1k] = batches.map(median_batch);
     let criterion = criterion_rows()?;
     let md = render(&criterion, &case3, &medium, &large, &large_1k, quick)?;
     write_atomic(Path::new("docs/benchmarks.md"), &md)?;
@@ -47,6 +58,30 @@ const REPEAT_CASE3: usize = 41;
 
 /// Runs of each swarm workload per measurement (default 7).
 const REPEAT_SWARM: usize = 7;
+
+/// Batches of measurements per workload (default 5); the batch with the median stepping
+/// time is reported, with the range over the batches.
+const BATCHES: usize = 5;
+
+/// The batch with the median stepping wall time, with the range of the batches' end-to-end
+/// times and throughputs added (`batch_*` fields).
+fn median_batch(mut runs: Vec<Value>) -> Value {
+    let e2e: Vec<f64> = runs.iter().map(|v| num(v, "end_to_end_s")).collect();
+    let rate: Vec<f64> = runs.iter().map(|v| num(v, "vehicle_steps_per_s")).collect();
+    let lo = |x: &[f64]| x.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = |x: &[f64]| x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let batches = runs.len();
+    runs.sort_by(|a, b| num(a, "wall_time_s").total_cmp(&num(b, "wall_time_s")));
+    let mut m = runs.swap_remove(batches / 2);
+    if let Value::Object(map) = &mut m {
+        map.insert("batches".into(), batches.into());
+        map.insert("batch_end_to_end_min_s".into(), lo(&e2e).into());
+        map.insert("batch_end_to_end_max_s".into(), hi(&e2e).into());
+        map.insert("batch_rate_min".into(), lo(&rate).into());
+        map.insert("batch_rate_max".into(), hi(&rate).into());
+    }
+    m
+}
 
 /// Runs `towfleet bench --repeat R` and returns its JSON line (the median run).
 fn workload(name: &str, vehicles: Option<usize>, repeat: usize) -> Result<Value> {
@@ -143,6 +178,15 @@ fn verdict(ok: bool) -> &'static str {
     if ok { "met" } else { "**not met**" }
 }
 
+/// The verdict on the median batch, qualified when the slowest batch disagrees.
+fn verdict2(median_ok: bool, worst_ok: bool) -> &'static str {
+    match (median_ok, worst_ok) {
+        (true, true) => "met (in every batch)",
+        (true, false) => "met (not in the slowest batch)",
+        (false, _) => "**not met**",
+    }
+}
+
 fn render(
     criterion: &[(String, f64, Option<u64>)],
     case3: &Value,
@@ -163,20 +207,21 @@ fn render(
     writeln!(
         s,
         "## Workloads (`towfleet bench --workload NAME --repeat R`)\n\n\
-        Each row is the run with the median stepping wall time of R runs in one process \
-        (R = {REPEAT_CASE3} for `case3`, {REPEAT_SWARM} for the others), each run from a \
-        freshly built scenario and simulation; runs are \
-        deterministic, so repeating only filters the machine's timing noise. The end-to-end \
-        range is the fastest and slowest run. End to end is building the scenario (for `case3`, \
-        parsing its TOML) and the simulation, then stepping; nothing is written. On a shared \
-        VM a whole batch can run up to about 1.8× slower than the next; one `cargo xtask bench` \
-        is one sample of that, and the README gives the range over repeated batches.\n"
+        A batch is one `towfleet bench --repeat R` (R = {REPEAT_CASE3} for `case3`, \
+        {REPEAT_SWARM} for the others): R runs in one process, each from a freshly built \
+        scenario and simulation, reported as the run with the median stepping time. Runs are \
+        deterministic, so repeating only filters the machine's timing noise. {BATCHES} batches \
+        were taken, the four workloads interleaved; each row is the batch with the median \
+        stepping time, and the ranges are over the {BATCHES} batches. End to end is building the \
+        scenario (for `case3`, parsing its TOML) and the simulation, then stepping; nothing is \
+        written. On this shared VM the speed drifts by up to about 1.9× from minute to minute \
+        (another tenant on the same cores), which the ranges show.\n"
     )?;
     writeln!(
         s,
-        "| workload | vehicles | steps | threads | vehicle-steps/s | ns per vehicle-step | stepping wall (s) | end to end (s) | end to end, range (s) | peak RSS (MB) |"
+        "| workload | vehicles | steps | threads | vehicle-steps/s | batches' range | ns per vehicle-step | stepping wall (s) | end to end (s) | batches' range (s) | peak RSS (MB) |"
     )?;
-    writeln!(s, "|---|---|---|---|---|---|---|---|---|---|")?;
+    writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|")?;
     for (label, v) in [
         ("case3", case3),
         ("medium", medium),
@@ -185,42 +230,59 @@ fn render(
     ] {
         writeln!(
             s,
-            "| {label} | {} | {} | {} | {:.3e} | {:.0} | {:.4} | {:.4} | {:.4}–{:.4} | {:.1} |",
+            "| {label} | {} | {} | {} | {:.3e} | {:.2e}–{:.2e} | {:.0} | {:.4} | {:.4} | {:.4}–{:.4} | {:.1} |",
             v["vehicles"],
             v["steps"],
             v["threads"],
             num(v, "vehicle_steps_per_s"),
+            num(v, "batch_rate_min"),
+            num(v, "batch_rate_max"),
             num(v, "ns_per_vehicle_step"),
             num(v, "wall_time_s"),
             num(v, "end_to_end_s"),
-            num(v, "end_to_end_min_s"),
-            num(v, "end_to_end_max_s"),
+            num(v, "batch_end_to_end_min_s"),
+            num(v, "batch_end_to_end_max_s"),
             num(v, "peak_rss_mb")
         )?;
     }
     let ratio = num(large, "ns_per_vehicle_step") / num(large_1k, "ns_per_vehicle_step");
     writeln!(s, "\n## Targets (issue 6)\n")?;
-    writeln!(s, "| target | measured | verdict |\n|---|---|---|")?;
     writeln!(
         s,
-        "| `case3` end to end, excluding file output, < 5 ms | {:.2} ms | {} |",
-        num(case3, "end_to_end_s") * 1e3,
-        verdict(num(case3, "end_to_end_s") < 5e-3)
+        "The verdict is on the median batch; the slowest batch is shown beside it.\n"
     )?;
     writeln!(
         s,
-        "| `large` ≥ 10⁷ vehicle-steps/s with the full task stack | {:.2e} /s | {} |",
+        "| target | median batch | slowest batch | verdict |\n|---|---|---|---|"
+    )?;
+    let (e2e, e2e_worst) = (
+        num(case3, "end_to_end_s"),
+        num(case3, "batch_end_to_end_max_s"),
+    );
+    writeln!(
+        s,
+        "| `case3` end to end, excluding file output, < 5 ms | {:.2} ms | {:.2} ms | {} |",
+        e2e * 1e3,
+        e2e_worst * 1e3,
+        verdict2(e2e < 5e-3, e2e_worst < 5e-3)
+    )?;
+    let (rate, rate_worst) = (
         num(large, "vehicle_steps_per_s"),
-        verdict(num(large, "vehicle_steps_per_s") >= 1e7)
+        num(large, "batch_rate_min"),
+    );
+    writeln!(
+        s,
+        "| `large` ≥ 10⁷ vehicle-steps/s with the full task stack | {rate:.2e} /s | {rate_worst:.2e} /s | {} |",
+        verdict2(rate >= 1e7, rate_worst >= 1e7)
     )?;
     writeln!(
         s,
-        "| cost per vehicle-step 1,000 → 10,000 vehicles ≤ 1.3× | {ratio:.2}× | {} |",
+        "| cost per vehicle-step 1,000 → 10,000 vehicles ≤ 1.3× | {ratio:.2}× | — | {} |",
         verdict(ratio <= 1.3)
     )?;
     writeln!(
         s,
-        "| `large` peak memory without trajectory recording < 100 MB | {:.1} MB | {} |",
+        "| `large` peak memory without trajectory recording < 100 MB | {:.1} MB | — | {} |",
         num(large, "peak_rss_mb"),
         verdict(num(large, "peak_rss_mb") < 100.0)
     )?;
