@@ -57,19 +57,53 @@ impl FormationPotential {
     }
 }
 
-/// Which candidate lists some vehicle's motion has made stale.
-#[derive(Clone, Copy, Debug, Default)]
+/// What the vehicles' motion since the last list builds says about the lists: whether one
+/// has moved the obstacle skin, and the bounding box of the displacements since the last
+/// neighbour-list build (any two vehicles' relative displacement is at most its diagonal).
+#[derive(Clone, Copy, Debug)]
 struct Moved {
     obstacles: bool,
-    neighbours: bool,
+    /// Some displacement is not finite.
+    invalid: bool,
+    lo: Vector2<f64>,
+    hi: Vector2<f64>,
+}
+
+impl Default for Moved {
+    fn default() -> Self {
+        Moved {
+            obstacles: false,
+            invalid: false,
+            lo: Vector2::repeat(f64::INFINITY),
+            hi: Vector2::repeat(f64::NEG_INFINITY),
+        }
+    }
 }
 
 impl Moved {
+    /// Folds in one vehicle's displacement `d` since the last neighbour-list build.
+    fn add(&mut self, d: Vector2<f64>) {
+        if d.x.is_finite() && d.y.is_finite() {
+            self.lo = self.lo.inf(&d);
+            self.hi = self.hi.sup(&d);
+        } else {
+            self.invalid = true;
+        }
+    }
+
+    /// Both chunks' findings (exact: minima, maxima and ors do not depend on the order).
     fn or(self, other: Moved) -> Moved {
         Moved {
             obstacles: self.obstacles | other.obstacles,
-            neighbours: self.neighbours | other.neighbours,
+            invalid: self.invalid | other.invalid,
+            lo: self.lo.inf(&other.lo),
+            hi: self.hi.sup(&other.hi),
         }
+    }
+
+    /// Whether two vehicles may have moved `skin` or more relative to each other.
+    fn neighbours_stale(&self, skin: f64) -> bool {
+        self.invalid || (self.lo.x <= self.hi.x && (self.hi - self.lo).norm() >= skin)
     }
 }
 
@@ -88,14 +122,15 @@ pub const PARALLEL_MIN_VEHICLES: usize = 512;
 
 /// The Verlet skin s of the neighbour candidate lists is the distance a vehicle covers in this
 /// many steps (default 4) at [`SPEED_BOUND_FACTOR`] times its speed cap plus the current's
-/// bound. The neighbour lists are rebuilt as soon as any vehicle has moved s/2 since their last
-/// build (whatever its speed), so the skin sets only how often that happens.
+/// bound. The neighbour lists are rebuilt as soon as two vehicles may have moved s relative to
+/// each other since their last build (the diagonal of the bounding box of all displacements
+/// reaches s), whatever the speeds, so the skin sets only how often that happens. A formation
+/// moving as a whole hardly rebuilds them.
 const SKIN_STEPS: f64 = 4.0;
 
 /// The obstacle lists' skin is this factor times s (default 2). Obstacles do not move, so those
-/// lists stay valid until a vehicle has moved the whole of their skin: with 2 s they are rebuilt
-/// about four times less often than the neighbour lists, and obstacles are sparse enough that
-/// the wider radius adds few candidates.
+/// lists stay valid until a vehicle has moved the whole of their skin (every 2 s of travel),
+/// and obstacles are sparse enough that the wider radius adds few candidates.
 const OBSTACLE_SKIN_FACTOR: f64 = 2.0;
 
 /// Margin on a vehicle's speed cap in the skin (default 2): a marine vehicle's speed over
@@ -159,7 +194,7 @@ pub struct Simulation {
     neighbour_origin: Vec<Vector2<f64>>,
     /// Some vehicle has moved the obstacle skin since the last obstacle-list build.
     obstacles_stale: bool,
-    /// Some vehicle has moved s/2 since the last neighbour-list build.
+    /// Two vehicles may have moved s relative to each other since the last neighbour-list build.
     neighbours_stale: bool,
     /// Candidate-list builds so far.
     list_builds: u64,
@@ -335,8 +370,8 @@ impl Simulation {
 
     /// Sets the Verlet skin s (m; a negative or non-finite value is taken as 0) and rebuilds
     /// the candidate lists before the next step. The skin trades list rebuilds (neighbour lists
-    /// every time a vehicle has moved s/2, obstacle lists every 2 s) against candidates checked
-    /// per step; it never changes the result, which is bit-identical whatever the skin
+    /// every time two vehicles may have moved s relative to each other, obstacle lists every
+    /// 2 s of a vehicle's travel) against candidates checked per step; it never changes the result, which is bit-identical whatever the skin
     /// (`tests/verlet.rs`). With 0 the lists are rebuilt at every step. The default is the
     /// distance a vehicle covers in 4 steps at twice its speed cap plus the current's bound.
     pub fn set_skin(&mut self, skin: f64) {
@@ -505,7 +540,7 @@ impl Simulation {
             }
         }
         // Verlet lists, rebuilt in the planning pass: the obstacle lists once a vehicle has moved
-        // their skin, the neighbour lists once one has moved s/2.
+        // their skin, the neighbour lists once two may have moved s relative to each other.
         let obstacle_skin = OBSTACLE_SKIN_FACTOR * self.skin;
         let rebuild_obstacles = self.obstacles_stale;
         let rebuild_neighbours = self.neighbours_stale;
@@ -568,10 +603,10 @@ impl Simulation {
         let integrator = self.scenario.numerics.integrator;
         // Steps a chunk of vehicles and refreshes their positions and velocities (nothing
         // reads those during this phase). Returns the first vehicle whose state became
-        // non-finite, and whether one has moved far enough to stale the obstacle lists (their
-        // skin) or the neighbour lists (s/2).
+        // non-finite, whether one has moved far enough to stale the obstacle lists (their
+        // skin), and the displacements' bounding box, which stales the neighbour lists once
+        // two vehicles may have moved s relative to each other.
         let obstacle_skin2 = obstacle_skin * obstacle_skin;
-        let half_skin2 = 0.25 * self.skin * self.skin;
         let step_chunk = |vehicles: &mut [Vehicle],
                           desired: &[Vector2<f64>],
                           positions: &mut [Vector2<f64>],
@@ -606,8 +641,7 @@ impl Simulation {
                 // A NaN position counts as moved (the step then fails on it anyway).
                 let d2 = (*p - oo).norm_squared();
                 moved.obstacles |= d2.is_nan() || d2 >= obstacle_skin2;
-                let d2 = (*p - on).norm_squared();
-                moved.neighbours |= d2.is_nan() || d2 >= half_skin2;
+                moved.add(*p - on);
                 if bad.is_none() && !v.is_finite() {
                     bad = Some(k);
                 }
@@ -674,7 +708,7 @@ impl Simulation {
             }
         };
         self.obstacles_stale = moved.obstacles;
-        self.neighbours_stale = moved.neighbours;
+        self.neighbours_stale = moved.neighbours_stale(self.skin);
         self.metrics.clearance(clearance);
         if let Some(i) = bad {
             return Err(SimError::NonFiniteState {

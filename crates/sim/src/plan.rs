@@ -6,11 +6,11 @@
 //! engine asks for it, each planner queries a grid once per vehicle of its range for
 //! everything within reach + skin and keeps those candidates, sorted by index; every step
 //! then only filters a vehicle's few candidates by the exact reach. The engine rebuilds the
-//! neighbour lists (skin s) at the first step after any vehicle has moved s/2 or more since
-//! their last build, and the obstacle lists (skin 2 s; obstacles do not move) after one has
-//! moved 2 s. So at every planning pass a pair within reach is among the candidates (each of
-//! two vehicles has moved less than s/2; a vehicle has moved less than 2 s from a fixed
-//! obstacle), and the stack is the same as a fresh grid query would give.
+//! neighbour lists (skin s) at the first step after the displacements since their last build
+//! span a bounding box of diagonal s or more (so that no two vehicles can have moved s
+//! relative to each other before then), and the obstacle lists (skin 2 s; obstacles do not
+//! move) after a vehicle has moved 2 s. So at every planning pass a pair within reach is among
+//! the candidates, and the stack is the same as a fresh grid query would give.
 
 use std::ops::Range;
 
@@ -70,7 +70,7 @@ impl Planner {
                 });
             });
         }
-        self.obstacles.keep_headroom();
+        self.obstacles.keep_headroom(count);
     }
 
     /// Rebuilds the neighbour candidate lists of vehicles `first..first + count`: the other
@@ -91,7 +91,7 @@ impl Planner {
                 });
             }
         }
-        self.neighbours.keep_headroom();
+        self.neighbours.keep_headroom(count);
     }
 }
 
@@ -120,12 +120,15 @@ impl NearLists {
         self.start.push(self.items.len() as u32);
     }
 
-    /// Keeps room for twice the current entries (at least [`LIST_HEADROOM_ITEMS`]): a rebuild
-    /// allocates only when a scene's candidates exceed their previous high-water mark (a
-    /// formation closing in on itself or reaching a denser obstacle field), as the task stacks
-    /// and grid cells grow only past theirs.
-    fn keep_headroom(&mut self) {
-        let want = (2 * self.items.len()).max(LIST_HEADROOM_ITEMS);
+    /// Keeps room for twice the current entries, and at least [`LIST_HEADROOM_PER_VEHICLE`]
+    /// per vehicle of the range (and [`LIST_HEADROOM_ITEMS`]): a rebuild allocates only when a
+    /// scene's candidates exceed both (a formation closing in on itself or reaching a much
+    /// denser obstacle field), as the task stacks and grid cells grow only past their
+    /// high-water marks.
+    fn keep_headroom(&mut self, vehicles: usize) {
+        let want = (2 * self.items.len())
+            .max(LIST_HEADROOM_PER_VEHICLE * vehicles)
+            .max(LIST_HEADROOM_ITEMS);
         if self.items.capacity() < want {
             self.items.reserve(want - self.items.len());
         }
@@ -141,10 +144,15 @@ impl NearLists {
 }
 
 /// Relative widening of the candidate-list radius (default 1e-9, dimensionless): the coverage
-/// argument (a pair within reach now was within reach + skin at the build, each vehicle having
-/// moved less than skin/2) holds in exact arithmetic; the widening absorbs the rounding of the
+/// argument (a pair within reach now was within reach + skin at the build, the pair having
+/// moved less than the skin relative to each other) holds in exact arithmetic; the widening absorbs the rounding of the
 /// distances compared. Extra candidates cost nothing: each step filters by the exact reach.
 const LIST_RADIUS_SLACK: f64 = 1e-9;
+
+/// Candidate-list room kept per vehicle (entries, default 8): a chunk's candidates vary from
+/// build to build as vehicles pass obstacles and each other, by more than a factor of two
+/// where a chunk starts with few.
+const LIST_HEADROOM_PER_VEHICLE: usize = 8;
 
 /// Initial capacity of a candidate-list buffer (entries, default 256).
 const LIST_HEADROOM_ITEMS: usize = 256;

@@ -1,6 +1,8 @@
 //! A simulation step allocates nothing after warm-up, on all three bench workloads (`case3`,
 //! `medium`, `large`), proven with a counting global allocator. Warm-up lets the reusable
-//! buffers (task stacks, grid cells, rayon's queues) reach their working size.
+//! buffers (task stacks, grid cells, candidate lists, rayon's queues) reach their working
+//! size; the counted window then covers nearly all of each run (a short window once hid a
+//! candidate list outgrowing its headroom in a later, denser part of `large`).
 
 use towfleet_sim::{Simulation, bench};
 use towfleet_testkit::{CountingAllocator, count_allocations};
@@ -37,15 +39,15 @@ fn allocations(
 // One test function: the counter is global, so the workloads must not run concurrently.
 #[test]
 fn steps_allocate_nothing_after_warm_up() {
-    assert_eq!(allocations("case3", None, None, 20, 200), 0, "case3");
-    assert_eq!(allocations("medium", None, None, 20, 100), 0, "medium");
+    assert_eq!(allocations("case3", None, None, 20, 2900), 0, "case3");
+    assert_eq!(allocations("medium", None, None, 20, 1500), 0, "medium");
     assert_eq!(
-        allocations("large", None, Some(1), 10, 20),
+        allocations("large", None, Some(1), 10, 280),
         0,
         "large, one thread"
     );
     assert_eq!(
-        allocations("large", None, Some(2), 10, 20),
+        allocations("large", None, Some(2), 10, 280),
         0,
         "large, two threads"
     );
