@@ -55,7 +55,29 @@ pub struct GaussMarkovCurrent {
     rng: Xoshiro256,
 }
 
+/// The defaults of a Gauss–Markov current's settings (what a configuration that leaves them
+/// out gets): see [`GaussMarkovCurrent::DEFAULTS`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GaussMarkovDefaults {
+    /// Correlation time T (s).
+    pub time_constant: f64,
+    /// Stationary per-axis standard deviation of the fluctuation (m/s).
+    pub sigma: f64,
+    /// Bound on |V_c| (m/s).
+    pub speed_max: f64,
+    /// PRNG seed.
+    pub seed: u64,
+}
+
 impl GaussMarkovCurrent {
+    /// The defaults: T = 60 s, σ = 0 m/s (no fluctuation), |V_c| ≤ 1 m/s, seed 0.
+    pub const DEFAULTS: GaussMarkovDefaults = GaussMarkovDefaults {
+        time_constant: 60.0,
+        sigma: 0.0,
+        speed_max: 1.0,
+        seed: 0,
+    };
+
     /// A current with the given `mean` (m/s, earth frame), correlation `time_constant` T
     /// (s, positive), stationary per-axis standard deviation `sigma` of the fluctuation (m/s,
     /// non-negative), bound `speed_max` on |V_c| (m/s, positive, at least |mean|) and PRNG

@@ -14,7 +14,8 @@ pub enum DynamicsError {
     /// A parameter is out of its valid range or not finite.
     #[error("invalid parameter `{field}` = {value}: {reason}")]
     InvalidParameter {
-        /// The parameter's path, e.g. `"m11"`, `"limits.u_max"`, `"quadratic[1]"`.
+        /// The parameter's path, e.g. `"m11"`, `"limits.u_max"`, `"d_vv"` (the quadratic sway
+        /// damping, `quadratic[1]`).
         field: &'static str,
         /// The rejected value.
         value: f64,

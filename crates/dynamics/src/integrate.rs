@@ -65,6 +65,25 @@ pub enum Integrator {
 }
 
 impl Integrator {
+    /// Every scheme, in documentation order.
+    pub const ALL: [Integrator; 2] = [Integrator::Rk4, Integrator::Euler];
+
+    /// The configuration names, in the order of [`Integrator::ALL`].
+    pub const NAMES: &'static [&'static str] = &["rk4", "euler"];
+
+    /// The configuration name: `"rk4"` or `"euler"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Integrator::Rk4 => Self::NAMES[0],
+            Integrator::Euler => Self::NAMES[1],
+        }
+    }
+
+    /// Parses a configuration name (see [`Integrator::name`]).
+    pub fn from_name(name: &str) -> Option<Integrator> {
+        Self::ALL.into_iter().find(|i| i.name() == name)
+    }
+
     /// One step of size `h` of ẏ = f(y) (autonomous; the caller holds inputs constant).
     #[inline]
     pub fn step<X: OdeState, F: FnMut(&X) -> X>(self, y: &X, h: f64, f: F) -> X {

@@ -73,7 +73,7 @@ mod maneuver;
 mod model;
 mod vehicle;
 
-pub use current::{Current, GaussMarkovCurrent};
+pub use current::{Current, GaussMarkovCurrent, GaussMarkovDefaults};
 pub use error::{DynamicsError, PRESET_NAMES};
 pub use guidance::{GuidanceController, GuidanceParams, SIDESLIP_MIN_SURGE};
 pub use integrate::{DormandPrince45, Dp45Solution, Integrator, OdeState, euler_step, rk4_step};
@@ -86,6 +86,9 @@ pub use model::{
     rotate_to_body,
 };
 pub use vehicle::{KinematicParams, Vehicle, VehicleModel};
+
+/// The linear-algebra crate of the public API (re-exported so versions always match).
+pub use nalgebra;
 
 /// Scalar type of the crate.
 pub type Real = f64;

@@ -40,15 +40,19 @@ impl VehicleState {
     }
 
     /// Whether all six components are finite.
+    #[inline]
     pub fn is_finite(&self) -> bool {
-        // Non-short-circuit `&`: six independent checks, no iterator (called every step).
         let (e, n) = (&self.eta, &self.nu);
-        e.x.is_finite()
-            & e.y.is_finite()
-            & e.z.is_finite()
-            & n.x.is_finite()
-            & n.y.is_finite()
-            & n.z.is_finite()
+        // One test for the common case (called every step): a sum of finite numbers is finite
+        // unless it overflows, and any NaN or infinity makes it non-finite; only then look at
+        // the six components.
+        (e.x + e.y + e.z + n.x + n.y + n.z).is_finite()
+            || (e.x.is_finite()
+                & e.y.is_finite()
+                & e.z.is_finite()
+                & n.x.is_finite()
+                & n.y.is_finite()
+                & n.z.is_finite())
     }
 }
 
@@ -346,9 +350,9 @@ impl MarineParams {
         error::non_negative("d11", self.d11)?;
         error::non_negative("d22", self.d22)?;
         error::non_negative("d33", self.d33)?;
-        error::non_negative("quadratic[0]", self.quadratic[0])?;
-        error::non_negative("quadratic[1]", self.quadratic[1])?;
-        error::non_negative("quadratic[2]", self.quadratic[2])?;
+        error::non_negative("d_uu", self.quadratic[0])?;
+        error::non_negative("d_vv", self.quadratic[1])?;
+        error::non_negative("d_rr", self.quadratic[2])?;
         self.limits.validate()
     }
 

@@ -41,6 +41,14 @@ pub enum VehicleModel {
 }
 
 impl VehicleModel {
+    /// The speed bound (m/s): `speed_max`, or `limits.u_max` for a marine vehicle.
+    pub fn max_speed(&self) -> f64 {
+        match self {
+            VehicleModel::Kinematic(k) => k.speed_max,
+            VehicleModel::Marine { params, .. } => params.limits.u_max,
+        }
+    }
+
     /// Validate the parameters of either kind.
     pub fn validate(&self) -> Result<(), DynamicsError> {
         match self {
@@ -226,10 +234,7 @@ impl Vehicle {
 
     /// The vehicle's speed bound (m/s): `speed_max` or `limits.u_max`.
     pub fn max_speed(&self) -> f64 {
-        match &self.model {
-            VehicleModel::Kinematic(k) => k.speed_max,
-            VehicleModel::Marine { params, .. } => params.limits.u_max,
-        }
+        self.model.max_speed()
     }
 
     /// τ applied during the last step (N, N, N·m); zero for kinematic vehicles.
@@ -250,6 +255,7 @@ impl Vehicle {
     }
 
     /// Whether the state is finite (a diverged vehicle is reported, not a panic).
+    #[inline]
     pub fn is_finite(&self) -> bool {
         self.state.is_finite()
     }

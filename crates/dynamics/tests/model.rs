@@ -200,9 +200,9 @@ fn validation_names_each_field() {
     check(&|p| p.d11 = -0.1, "d11");
     check(&|p| p.d22 = f64::INFINITY, "d22");
     check(&|p| p.d33 = -1.0, "d33");
-    check(&|p| p.quadratic[0] = -1.0, "quadratic[0]");
-    check(&|p| p.quadratic[1] = f64::NAN, "quadratic[1]");
-    check(&|p| p.quadratic[2] = -2.0, "quadratic[2]");
+    check(&|p| p.quadratic[0] = -1.0, "d_uu");
+    check(&|p| p.quadratic[1] = f64::NAN, "d_vv");
+    check(&|p| p.quadratic[2] = -2.0, "d_rr");
     check(&|p| p.limits.u_max = 0.0, "limits.u_max");
     check(&|p| p.limits.v_max = -1.0, "limits.v_max");
     check(&|p| p.limits.r_max = f64::NAN, "limits.r_max");

@@ -188,6 +188,27 @@ pub enum TargetKind {
     Distance,
 }
 
+impl TargetKind {
+    /// Both kinds, in documentation order.
+    pub const ALL: [TargetKind; 2] = [TargetKind::Displacement, TargetKind::Distance];
+
+    /// The configuration names, in the order of [`TargetKind::ALL`].
+    pub const NAMES: &'static [&'static str] = &["displacement", "distance"];
+
+    /// The configuration name: `"displacement"` or `"distance"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            TargetKind::Displacement => Self::NAMES[0],
+            TargetKind::Distance => Self::NAMES[1],
+        }
+    }
+
+    /// Parses a configuration name (see [`TargetKind::name`]).
+    pub fn from_name(name: &str) -> Option<TargetKind> {
+        Self::ALL.into_iter().find(|k| k.name() == name)
+    }
+}
+
 /// What a validator found: errors make the formation unusable, warnings deserve reading.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct FormationReport {

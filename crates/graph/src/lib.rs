@@ -115,7 +115,12 @@ pub use formation::{COLLINEAR_SINE_TOL, Formation};
 pub use graph::{Graph, LinkId, NodeId};
 pub use potential::{
     BoundedPotential, DisplacementPotential, DistancePotential, Potential, SATURATION_FAR,
+    TargetPotential,
 };
+
+/// The linear-algebra crates of the public API (re-exported so versions always match).
+pub use faer;
+pub use nalgebra;
 pub use rigidity::{
     RIGIDITY_RELATIVE_TOL, Rigidity, is_infinitesimally_rigid_2d, rigidity_2d, rigidity_rank_2d,
 };

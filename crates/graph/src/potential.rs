@@ -217,6 +217,120 @@ impl<const P: usize> Potential<P> for DistancePotential {
     }
 }
 
+/// The potential of a [`TargetKind`](crate::TargetKind): displacement or distance based, built
+/// from a formation `X^f` on a graph.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TargetPotential<const P: usize> {
+    /// [`DisplacementPotential`].
+    Displacement(DisplacementPotential<P>),
+    /// [`DistancePotential`].
+    Distance(DistancePotential),
+}
+
+impl<const P: usize> TargetPotential<P> {
+    /// The potential of `kind` for `formation` on `g` with gain `gain`.
+    ///
+    /// # Errors
+    /// As [`DisplacementPotential::from_formation`] or [`DistancePotential::from_formation`].
+    pub fn from_formation(
+        kind: crate::TargetKind,
+        formation: &Formation<P>,
+        g: &Graph,
+        gain: f64,
+    ) -> Result<Self, GraphError> {
+        Ok(match kind {
+            crate::TargetKind::Displacement => {
+                Self::Displacement(DisplacementPotential::from_formation(formation, g, gain)?)
+            }
+            crate::TargetKind::Distance => {
+                Self::Distance(DistancePotential::from_formation(formation, g, gain)?)
+            }
+        })
+    }
+
+    /// The squared error of link `link` at relative position `z`: |z − z^d|² (displacement) or
+    /// (|z| − d)² (distance), in the units of z². Its square root is
+    /// [`link_error`](Self::link_error) (bit for bit for displacement targets, within an ulp
+    /// for distance ones); comparing squares saves a square root per link.
+    #[inline]
+    pub fn link_error_squared(&self, link: LinkId, z: &SVector<f64, P>) -> f64 {
+        match self {
+            Self::Displacement(p) => p
+                .desired
+                .get(link.0)
+                .map_or(0.0, |d| (z - d).norm_squared()),
+            Self::Distance(p) => p.desired.get(link.0).map_or(0.0, |d| {
+                let e = z.norm() - d;
+                e * e
+            }),
+        }
+    }
+
+    /// The squared errors of links `first..first + out.len()` into `out` (m²), for links with
+    /// ends `ends[k] = (tail, head)` at `positions`; returns the largest. One pass without
+    /// per-link look-ups of the target kind.
+    pub fn link_errors_squared(
+        &self,
+        ends: &[(usize, usize)],
+        positions: &[SVector<f64, P>],
+        first: usize,
+        out: &mut [f64],
+    ) -> f64 {
+        let ends = ends.get(first..first + out.len()).unwrap_or(&[]);
+        let mut worst = 0.0f64;
+        match self {
+            Self::Displacement(p) => {
+                let desired = p.desired.get(first..first + out.len()).unwrap_or(&[]);
+                for ((e, &(t, h)), d) in out.iter_mut().zip(ends).zip(desired) {
+                    *e = (positions[t] - positions[h] - d).norm_squared();
+                    worst = worst.max(*e);
+                }
+            }
+            Self::Distance(p) => {
+                let desired = p.desired.get(first..first + out.len()).unwrap_or(&[]);
+                for ((e, &(t, h)), d) in out.iter_mut().zip(ends).zip(desired) {
+                    let r = (positions[t] - positions[h]).norm() - d;
+                    *e = r * r;
+                    worst = worst.max(*e);
+                }
+            }
+        }
+        worst
+    }
+
+    /// The error of link `link` at relative position `z`: |z − z^d| (displacement) or
+    /// ||z| − d| (distance), in the units of z.
+    #[inline]
+    pub fn link_error(&self, link: LinkId, z: &SVector<f64, P>) -> f64 {
+        match self {
+            Self::Displacement(p) => p.desired.get(link.0).map_or(0.0, |d| (z - d).norm()),
+            Self::Distance(p) => p.desired.get(link.0).map_or(0.0, |d| (z.norm() - d).abs()),
+        }
+    }
+}
+
+impl<const P: usize> Potential<P> for TargetPotential<P> {
+    #[inline]
+    fn psi(&self, link: LinkId, z: &SVector<f64, P>) -> SVector<f64, P> {
+        match self {
+            Self::Displacement(p) => p.psi(link, z),
+            Self::Distance(p) => Potential::<P>::psi(p, link, z),
+        }
+    }
+    fn value(&self, link: LinkId, z: &SVector<f64, P>) -> f64 {
+        match self {
+            Self::Displacement(p) => p.value(link, z),
+            Self::Distance(p) => Potential::<P>::value(p, link, z),
+        }
+    }
+    fn check(&self, links: usize) -> Result<(), GraphError> {
+        match self {
+            Self::Displacement(p) => p.check(links),
+            Self::Distance(p) => Potential::<P>::check(p, links),
+        }
+    }
+}
+
 /// Above this value of `s² = |ψ|² / max²` [`BoundedPotential`] returns `max · ψ/|ψ|` directly
 /// (default `1e16`, dimensionless): `s / √(1 + s²)` is then 1 to within `5e-17`, and the
 /// direct form cannot overflow for huge `|ψ|`.

@@ -19,13 +19,10 @@ use towfleet_graph::{Formation, Graph};
 
 use crate::record::Role;
 use crate::scenario::{
-    Anchoring, Avoidance, FormationKind, FormationSpec, Mission, Numerics, Obstacle, Scenario,
+    Anchoring, Avoidance, FormationSpec, Mission, Numerics, Obstacle, Scenario, TargetKind,
     VehicleSpec,
 };
 use crate::{SimError, Simulation};
-
-/// The paper's Case 3 with dynamics, embedded.
-const CASE3_DYNAMICS: &str = include_str!("../../../configs/paper/case3-dynamics.toml");
 
 /// Workload names.
 pub const WORKLOADS: [&str; 3] = ["case3", "medium", "large"];
@@ -79,12 +76,15 @@ impl Rng {
 pub fn workload(name: &str, vehicles: Option<usize>) -> Result<Scenario, SimError> {
     match name {
         "case3" => {
-            let mut sc = crate::config::load_str(CASE3_DYNAMICS, "<embedded case3-dynamics.toml>")
-                .map_err(|e| SimError::InvalidValue {
-                    field: format!("embedded case3 ({e})"),
-                    value: f64::NAN,
-                    reason: "the embedded configuration must load",
-                })?;
+            let mut sc = crate::config::load_str(
+                crate::scenarios::PAPER_CASE3_DYNAMICS,
+                crate::scenarios::PAPER_CASE3_DYNAMICS_ORIGIN,
+            )
+            .map_err(|e| SimError::InvalidValue {
+                field: format!("embedded case3 ({e})"),
+                value: f64::NAN,
+                reason: "the embedded configuration must load",
+            })?;
             sc.name = "bench-case3".into();
             sc.numerics.duration = 30.0;
             sc.numerics.dt = 0.01;
@@ -116,6 +116,7 @@ pub fn workload(name: &str, vehicles: Option<usize>) -> Result<Scenario, SimErro
         })),
         other => Err(SimError::UnknownWorkload {
             name: other.to_string(),
+            known: WORKLOADS.join(", "),
         }),
     }
 }
@@ -152,18 +153,20 @@ fn field(f: FieldSpec) -> Scenario {
     let vehicles = positions
         .iter()
         .enumerate()
-        .map(|(i, p)| VehicleSpec {
-            name: format!("v{i}"),
-            role: if i == leader {
-                Role::Leader
-            } else {
-                Role::Follower
-            },
-            model,
-            initial: VehicleState {
-                eta: Vector3::new(p.x, p.y, 0.0),
-                nu: Vector3::zeros(),
-            },
+        .map(|(i, p)| {
+            VehicleSpec::new(
+                &format!("v{i}"),
+                if i == leader {
+                    Role::Leader
+                } else {
+                    Role::Follower
+                },
+                model,
+                VehicleState {
+                    eta: Vector3::new(p.x, p.y, 0.0),
+                    nu: Vector3::zeros(),
+                },
+            )
         })
         .collect();
     // Obstacles at cell centres (offset half a spacing from the vehicles' grid points) over
@@ -212,7 +215,7 @@ fn field(f: FieldSpec) -> Scenario {
         formation: Some(FormationSpec {
             graph,
             positions: positions.clone(),
-            kind: FormationKind::Displacement,
+            kind: TargetKind::Displacement,
             anchoring: Anchoring::ShapeOnly,
             gain: 0.5,
         }),
@@ -243,6 +246,7 @@ fn field(f: FieldSpec) -> Scenario {
             ..Numerics::default()
         },
         current: towfleet_dynamics::Current::None,
+        stack: crate::StackSpec::default(),
     }
 }
 

@@ -1,27 +1,35 @@
 //! TOML configuration: the file format of `docs/config.md`, parsed with serde into raw structs
 //! (`deny_unknown_fields`) and converted into a validated [`Scenario`].
 //!
+//! One source of truth: every default is the domain type's (`Mission::default()`, …; a field
+//! left out of the file is `None` in the raw struct and takes it), and every enumerated name
+//! parses through the domain type's own table (`Method::NAMES`, `Integrator::NAMES`, …), so an
+//! unknown name lists the valid ones.
+//!
 //! Every error names the file, the line and the field: syntax and type errors come with the
-//! parser's span; semantic errors (a negative radius, a vehicle inside an obstacle, an
-//! infeasible formation) are located by walking the document's spans along the field path.
+//! parser's span; semantic errors carry their field path ([`SimError::field`]) from where they
+//! are found, during the conversion or in [`Scenario::validate`], and the line is that of the
+//! field (found by walking the document's spans along the path).
 
 use std::path::Path;
 
 use nalgebra::{Vector2, Vector3};
-use serde::Deserialize;
+use serde::{Deserialize, Deserializer};
 use towfleet_dynamics::{
     Current, GaussMarkovCurrent, GuidanceParams, Integrator, KinematicParams, MarineParams, Preset,
     VehicleModel, VehicleState,
 };
-use towfleet_graph::Graph;
+use towfleet_graph::{Graph, TargetKind};
 use towfleet_task::{Method, PassingSide};
 
 use crate::SimError;
 use crate::record::Role;
+use crate::registry::{Registry, TaskParams};
 use crate::scenario::{
-    Anchoring, Avoidance, FormationKind, FormationSpec, Mission, Numerics, Obstacle, Scenario,
-    VehicleSpec,
+    Anchoring, Avoidance, DEFAULT_FORMATION_GAIN, DEFAULT_OBSTACLE_MARGIN, FormationSpec, Mission,
+    Numerics, Obstacle, Scenario, VehicleSpec,
 };
+use crate::stack::{LevelSpec, StackSpec};
 
 /// Why a configuration could not be loaded.
 #[derive(Debug, thiserror::Error)]
@@ -71,246 +79,201 @@ impl ConfigError {
     }
 }
 
-fn d_dt() -> f64 {
-    0.01
-}
-fn d_duration() -> f64 {
-    60.0
-}
-fn d_one() -> f64 {
-    1.0
-}
-fn d_one_usize() -> usize {
-    1
-}
-fn d_true() -> bool {
-    true
-}
-fn d_stall_time() -> f64 {
-    10.0
-}
-fn d_stall_progress() -> f64 {
-    0.05
-}
-fn d_target_tolerance() -> f64 {
-    0.1
-}
-fn d_formed() -> f64 {
-    0.05
-}
-fn d_band() -> f64 {
-    1.0
-}
-fn d_tie() -> f64 {
-    0.1
-}
-fn d_margin() -> f64 {
-    0.1
+// ---------------------------------------------------------------------------------------------
+// Names and exact-length arrays
+
+/// An enumerated value named in the file through its domain type's table.
+trait Named: Sized + 'static {
+    const NAMES: &'static [&'static str];
+    fn from_name(name: &str) -> Option<Self>;
 }
 
-/// `[simulation]`.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawSimulation {
-    #[serde(default = "d_dt")]
-    dt: f64,
-    #[serde(default = "d_duration")]
-    duration: f64,
-    #[serde(default)]
-    integrator: RawIntegrator,
-    #[serde(default = "d_one_usize")]
-    record_every: usize,
-    #[serde(default = "d_stall_time")]
-    stall_time: f64,
-    #[serde(default = "d_stall_progress")]
-    stall_progress: f64,
-    #[serde(default)]
-    threads: usize,
+macro_rules! named {
+    ($($t:ty),*) => {$(
+        impl Named for $t {
+            const NAMES: &'static [&'static str] = <$t>::NAMES;
+            fn from_name(name: &str) -> Option<Self> {
+                <$t>::from_name(name)
+            }
+        }
+    )*};
+}
+named!(Method, PassingSide, Integrator, TargetKind, Anchoring, Role);
+
+/// The vehicle models by name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum ModelKind {
+    Marine,
+    Kinematic,
 }
 
-impl Default for RawSimulation {
-    fn default() -> Self {
-        Self {
-            dt: d_dt(),
-            duration: d_duration(),
-            integrator: RawIntegrator::Rk4,
-            record_every: 1,
-            stall_time: d_stall_time(),
-            stall_progress: d_stall_progress(),
-            threads: 0,
+impl Named for ModelKind {
+    const NAMES: &'static [&'static str] = &["marine", "kinematic"];
+    fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "marine" => Some(ModelKind::Marine),
+            "kinematic" => Some(ModelKind::Kinematic),
+            _ => None,
         }
     }
 }
 
-#[derive(Debug, Default, Deserialize, Clone, Copy)]
-#[serde(rename_all = "kebab-case")]
-enum RawIntegrator {
-    #[default]
-    Rk4,
-    Euler,
-}
-
-/// `[mission]`.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawMission {
-    target: Option<[f64; 2]>,
-    #[serde(default = "d_one")]
-    speed: f64,
-    #[serde(default = "d_one")]
-    target_gain: f64,
-    #[serde(default = "d_target_tolerance")]
-    target_tolerance: f64,
-    #[serde(default = "d_true")]
-    stop_at_target: bool,
-    #[serde(default = "d_true")]
-    form_first: bool,
-    #[serde(default = "d_formed")]
-    formed_threshold: f64,
-}
-
-impl Default for RawMission {
-    fn default() -> Self {
-        Self {
-            target: None,
-            speed: 1.0,
-            target_gain: 1.0,
-            target_tolerance: d_target_tolerance(),
-            stop_at_target: true,
-            form_first: true,
-            formed_threshold: d_formed(),
-        }
-    }
-}
-
-#[derive(Debug, Default, Deserialize, Clone, Copy)]
-#[serde(rename_all = "kebab-case")]
-enum RawFormationKind {
-    #[default]
-    Displacement,
-    Distance,
-}
-
-#[derive(Debug, Default, Deserialize, Clone, Copy)]
-#[serde(rename_all = "kebab-case")]
-enum RawAnchoring {
-    #[default]
-    Anchored,
-    Shape,
-}
-
-#[derive(Debug, Deserialize, Clone, Copy)]
-#[serde(rename_all = "kebab-case")]
-enum RawGraph {
+/// The generated graphs by name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum GraphKind {
     Complete,
     Ring,
     MinimallyRigid,
+}
+
+impl Named for GraphKind {
+    const NAMES: &'static [&'static str] = &["complete", "ring", "minimally-rigid"];
+    fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "complete" => Some(GraphKind::Complete),
+            "ring" => Some(GraphKind::Ring),
+            "minimally-rigid" => Some(GraphKind::MinimallyRigid),
+            _ => None,
+        }
+    }
+}
+
+/// The current kinds by name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum CurrentKind {
+    None,
+    Constant,
+    GaussMarkov,
+}
+
+impl Named for CurrentKind {
+    const NAMES: &'static [&'static str] = &["none", "constant", "gauss-markov"];
+    fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "none" => Some(CurrentKind::None),
+            "constant" => Some(CurrentKind::Constant),
+            "gauss-markov" => Some(CurrentKind::GaussMarkov),
+            _ => None,
+        }
+    }
+}
+
+/// A name of `T`; an unknown one is the parser's "unknown variant" error, listing the names.
+#[derive(Clone, Copy, Debug)]
+struct Name<T>(T);
+
+impl<'de, T: Named> Deserialize<'de> for Name<T> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let s = String::deserialize(d)?;
+        T::from_name(&s)
+            .map(Name)
+            .ok_or_else(|| serde::de::Error::unknown_variant(&s, T::NAMES))
+    }
+}
+
+/// Exactly N numbers: a shorter or longer array is an error (serde's fixed-size arrays ignore
+/// extra items).
+#[derive(Clone, Copy, Debug)]
+struct Nums<const N: usize>([f64; N]);
+
+impl<'de, const N: usize> Deserialize<'de> for Nums<N> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = Vec::<f64>::deserialize(d)?;
+        <[f64; N]>::try_from(v.as_slice())
+            .map(Nums)
+            .map_err(|_| serde::de::Error::invalid_length(v.len(), &ExactLength(N, "numbers")))
+    }
+}
+
+/// A link `[tail, head]`: exactly two names.
+#[derive(Clone, Debug)]
+struct LinkNames([String; 2]);
+
+impl<'de> Deserialize<'de> for LinkNames {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = Vec::<String>::deserialize(d)?;
+        match <[String; 2]>::try_from(v) {
+            Ok(a) => Ok(LinkNames(a)),
+            Err(v) => Err(serde::de::Error::invalid_length(
+                v.len(),
+                &ExactLength(2, "vehicle names [tail, head]"),
+            )),
+        }
+    }
+}
+
+struct ExactLength(usize, &'static str);
+
+impl serde::de::Expected for ExactLength {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "exactly {} {}", self.0, self.1)
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The raw file
+
+/// `[simulation]`.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSimulation {
+    dt: Option<f64>,
+    duration: Option<f64>,
+    integrator: Option<Name<Integrator>>,
+    record_every: Option<usize>,
+    stall_time: Option<f64>,
+    stall_progress: Option<f64>,
+    threads: Option<usize>,
+}
+
+/// `[mission]`.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawMission {
+    target: Option<Nums<2>>,
+    speed: Option<f64>,
+    target_gain: Option<f64>,
+    target_tolerance: Option<f64>,
+    stop_at_target: Option<bool>,
+    form_first: Option<bool>,
+    formed_threshold: Option<f64>,
 }
 
 /// `[formation]`.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawFormation {
-    #[serde(default)]
-    kind: RawFormationKind,
-    #[serde(default)]
-    anchoring: RawAnchoring,
-    #[serde(default = "d_one")]
-    gain: f64,
-    positions: Vec<[f64; 2]>,
-    links: Option<Vec<[String; 2]>>,
+    kind: Option<Name<TargetKind>>,
+    anchoring: Option<Name<Anchoring>>,
+    gain: Option<f64>,
+    positions: Vec<Nums<2>>,
+    links: Option<Vec<LinkNames>>,
     incidence: Option<Vec<Vec<i32>>>,
-    graph: Option<RawGraph>,
-}
-
-#[derive(Debug, Default, Deserialize, Clone, Copy)]
-#[serde(rename_all = "kebab-case")]
-enum RawMethod {
-    #[default]
-    Nsb,
-    NsbNested,
-    WeightedSum,
-    Layered,
-}
-
-#[derive(Debug, Default, Deserialize, Clone, Copy)]
-#[serde(rename_all = "kebab-case")]
-enum RawSide {
-    #[default]
-    CounterClockwise,
-    Clockwise,
+    graph: Option<Name<GraphKind>>,
 }
 
 /// `[avoidance]`.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawAvoidance {
-    #[serde(default)]
-    method: RawMethod,
-    #[serde(default = "d_band")]
-    activation_band: f64,
-    #[serde(default = "d_one")]
-    gain: f64,
-    #[serde(default)]
-    separation: f64,
-    #[serde(default = "d_tie")]
-    tie_break_ratio: f64,
-    #[serde(default)]
-    passing_side: RawSide,
-}
-
-impl Default for RawAvoidance {
-    fn default() -> Self {
-        Self {
-            method: RawMethod::Nsb,
-            activation_band: d_band(),
-            gain: 1.0,
-            separation: 0.0,
-            tie_break_ratio: d_tie(),
-            passing_side: RawSide::CounterClockwise,
-        }
-    }
-}
-
-#[derive(Debug, Deserialize, Clone, Copy)]
-#[serde(rename_all = "kebab-case")]
-enum RawCurrentKind {
-    None,
-    Constant,
-    GaussMarkov,
+    method: Option<Name<Method>>,
+    activation_band: Option<f64>,
+    gain: Option<f64>,
+    separation: Option<f64>,
+    tie_break_ratio: Option<f64>,
+    passing_side: Option<Name<PassingSide>>,
 }
 
 /// `[current]`.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawCurrent {
-    kind: RawCurrentKind,
-    #[serde(default)]
-    velocity: [f64; 2],
-    #[serde(default = "d_duration")]
-    time_constant: f64,
-    #[serde(default)]
-    sigma: f64,
-    #[serde(default = "d_one")]
-    speed_max: f64,
-    #[serde(default)]
-    seed: u64,
-}
-
-#[derive(Debug, Default, Deserialize, Clone, Copy, PartialEq)]
-#[serde(rename_all = "kebab-case")]
-enum RawRole {
-    Leader,
-    #[default]
-    Follower,
-}
-
-#[derive(Debug, Default, Deserialize, Clone, Copy, PartialEq)]
-#[serde(rename_all = "kebab-case")]
-enum RawModel {
-    #[default]
-    Marine,
-    Kinematic,
+    kind: Name<CurrentKind>,
+    velocity: Option<Nums<2>>,
+    time_constant: Option<f64>,
+    sigma: Option<f64>,
+    speed_max: Option<f64>,
+    seed: Option<u64>,
 }
 
 /// Overrides of a preset's parameters (`params = { m11 = 30.0 }`).
@@ -334,9 +297,35 @@ struct RawParams {
 }
 
 /// The preset of a marine vehicle that names none.
-const DEFAULT_PRESET: &str = "paper_default";
+const DEFAULT_PRESET: Preset = Preset::PaperDefault;
+
+/// The speed cap of a kinematic vehicle that gives none (m/s): the paper's Section 4 maximum.
+pub const DEFAULT_KINEMATIC_SPEED: f64 = 1.0;
 
 impl RawParams {
+    /// Applies the overrides to `p`.
+    fn apply(&self, p: &mut MarineParams) {
+        let set = |x: &mut f64, o: Option<f64>| {
+            if let Some(o) = o {
+                *x = o;
+            }
+        };
+        set(&mut p.m11, self.m11);
+        set(&mut p.m22, self.m22);
+        set(&mut p.m33, self.m33);
+        set(&mut p.d11, self.d11);
+        set(&mut p.d22, self.d22);
+        set(&mut p.d33, self.d33);
+        set(&mut p.quadratic[0], self.d_uu);
+        set(&mut p.quadratic[1], self.d_vv);
+        set(&mut p.quadratic[2], self.d_rr);
+        set(&mut p.limits.u_max, self.u_max);
+        set(&mut p.limits.v_max, self.v_max);
+        set(&mut p.limits.r_max, self.r_max);
+        set(&mut p.limits.tau_u_max, self.tau_u_max);
+        set(&mut p.limits.tau_r_max, self.tau_r_max);
+    }
+
     /// True when any override is given.
     fn any(&self) -> bool {
         [
@@ -365,27 +354,35 @@ impl RawParams {
 #[serde(deny_unknown_fields)]
 struct RawVehicle {
     name: String,
-    #[serde(default)]
-    role: RawRole,
-    #[serde(default)]
-    model: RawModel,
+    role: Option<Name<Role>>,
+    model: Option<Name<ModelKind>>,
     preset: Option<String>,
     #[serde(default)]
     params: RawParams,
     speed_max: Option<f64>,
-    initial: [f64; 3],
-    #[serde(default)]
-    velocity: [f64; 3],
+    initial: Nums<3>,
+    velocity: Option<Nums<3>>,
+    radius: Option<f64>,
+    target: Option<Nums<2>>,
+    speed: Option<f64>,
 }
 
 /// `[[obstacles]]`.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawObstacle {
-    centre: [f64; 2],
+    centre: Nums<2>,
     radius: f64,
     safety_distance: Option<f64>,
     margin: Option<f64>,
+}
+
+/// `[[stack]]`: one level.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLevel {
+    name: Option<String>,
+    tasks: Vec<toml::Value>,
 }
 
 /// The whole file.
@@ -410,43 +407,41 @@ struct RawScenario {
     vehicles: Vec<RawVehicle>,
     #[serde(default)]
     obstacles: Vec<RawObstacle>,
+    stack: Option<Vec<RawLevel>>,
 }
 
-/// Loads and validates a scenario file.
+// ---------------------------------------------------------------------------------------------
+// Loading
+
+/// Loads and validates a scenario file with the built-in task sources.
 pub fn load_file(path: &Path) -> Result<Scenario, ConfigError> {
+    load_file_with(&Registry::builtin(), path)
+}
+
+/// Loads and validates a scenario file whose `[[stack]]` may name the sources of `registry`.
+pub fn load_file_with(registry: &Registry, path: &Path) -> Result<Scenario, ConfigError> {
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
         file: file.clone(),
         source,
     })?;
-    load_str(&text, &file)
+    load_str_with(registry, &text, &file)
 }
 
-/// Parses and validates scenario `text`; `origin` names it in errors (a path or `<embedded>`).
+/// Parses and validates scenario `text` with the built-in task sources; `origin` names it in
+/// errors (a path or `<embedded>`).
 pub fn load_str(text: &str, origin: &str) -> Result<Scenario, ConfigError> {
-    let raw: RawScenario = toml::from_str(text).map_err(|e| {
-        let (line, column) = e.span().map_or((1, 1), |s| line_col(text, s.start));
-        let mut message = e.message().trim().to_string();
-        // serde's type and length messages do not name the key: add it from the line.
-        if let Some(key) = text
-            .lines()
-            .nth(line - 1)
-            .and_then(|l| l.split_once('='))
-            .map(|(k, _)| k.trim())
-            && !key.is_empty()
-            && !key.starts_with('[')
-            && !message.contains(&format!("`{key}`"))
-        {
-            message.push_str(&format!(" (key `{key}`)"));
-        }
-        ConfigError::Parse {
-            file: origin.to_string(),
-            line,
-            column,
-            message,
-        }
-    })?;
-    let names: Vec<String> = raw.vehicles.iter().map(|v| v.name.clone()).collect();
+    load_str_with(&Registry::builtin(), text, origin)
+}
+
+/// Parses and validates scenario `text`, whose `[[stack]]` may name the sources of
+/// `registry` (see [`crate::registry`] for an example); `origin` names it in errors.
+pub fn load_str_with(
+    registry: &Registry,
+    text: &str,
+    origin: &str,
+) -> Result<Scenario, ConfigError> {
+    let raw: RawScenario = toml::from_str(text).map_err(|e| parse_error(&e, text, origin))?;
     let graph_key = match &raw.formation {
         Some(f) if f.links.is_some() => "formation.links",
         Some(f) if f.incidence.is_some() => "formation.incidence",
@@ -454,18 +449,45 @@ pub fn load_str(text: &str, origin: &str) -> Result<Scenario, ConfigError> {
         _ => "formation",
     };
     let invalid = |source: SimError| {
-        let field = field_of(&source, &names, graph_key);
-        let line = locate(text, &field);
+        // The formation graph's errors concern the key that gave the graph.
+        let field = match (&source, source.field()) {
+            (SimError::Graph(_), _) => graph_key.to_string(),
+            (_, Some(f)) => f.to_string(),
+            (_, None) => String::new(),
+        };
         ConfigError::Invalid {
             file: origin.to_string(),
-            line,
+            line: locate(text, &field),
             field,
             source: Box::new(source),
         }
     };
-    let scenario = build(raw).map_err(invalid)?;
+    let scenario = build(raw, registry).map_err(invalid)?;
     scenario.validate().map_err(invalid)?;
     Ok(scenario)
+}
+
+fn parse_error(e: &toml::de::Error, text: &str, origin: &str) -> ConfigError {
+    let (line, column) = e.span().map_or((1, 1), |s| line_col(text, s.start));
+    let mut message = e.message().trim().to_string();
+    // serde's type and length messages do not name the key: add it from the line.
+    if let Some(key) = text
+        .lines()
+        .nth(line - 1)
+        .and_then(|l| l.split_once('='))
+        .map(|(k, _)| k.trim())
+        && !key.is_empty()
+        && !key.starts_with('[')
+        && !message.contains(&format!("`{key}`"))
+    {
+        message.push_str(&format!(" (key `{key}`)"));
+    }
+    ConfigError::Parse {
+        file: origin.to_string(),
+        line,
+        column,
+        message,
+    }
 }
 
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
@@ -473,61 +495,6 @@ fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let line = before.matches('\n').count() + 1;
     let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
     (line, column)
-}
-
-/// The field path a semantic error concerns.
-fn field_of(err: &SimError, names: &[String], graph_key: &str) -> String {
-    let idx = |name: &str| names.iter().position(|n| n == name);
-    match err {
-        SimError::InvalidValue { field, .. } | SimError::UnknownVehicle { field, .. } => {
-            field.clone()
-        }
-        SimError::Vehicle { vehicle, source } => {
-            let base = idx(vehicle).map_or("vehicles".to_string(), |i| format!("vehicles[{i}]"));
-            match source {
-                towfleet_dynamics::DynamicsError::InvalidParameter { field, .. } => {
-                    let leaf = field.rsplit('.').next().unwrap_or(field);
-                    match leaf {
-                        // The kinematic speed bound is a vehicle key, not a `params` key.
-                        "speed_max" => format!("{base}.speed_max"),
-                        "quadratic[0]" => format!("{base}.params.d_uu"),
-                        "quadratic[1]" => format!("{base}.params.d_vv"),
-                        "quadratic[2]" => format!("{base}.params.d_rr"),
-                        _ => format!("{base}.params.{leaf}"),
-                    }
-                }
-                towfleet_dynamics::DynamicsError::UnknownPreset { .. } => format!("{base}.preset"),
-                _ => base,
-            }
-        }
-        // The first repeat: the second vehicle with that name.
-        SimError::DuplicateVehicle { name } => names
-            .iter()
-            .enumerate()
-            .filter(|(_, n)| *n == name)
-            .nth(1)
-            .map_or("vehicles".into(), |(i, _)| format!("vehicles[{i}].name")),
-        SimError::TooManyLeaders { names, .. } => names
-            .split(", ")
-            .nth(1)
-            .and_then(idx)
-            .map_or("vehicles".into(), |i| format!("vehicles[{i}].role")),
-        SimError::StartsInsideObstacle { vehicle, .. } => {
-            idx(vehicle).map_or("vehicles".into(), |i| format!("vehicles[{i}].initial"))
-        }
-        SimError::SamePosition { second, .. } => {
-            idx(second).map_or("vehicles".into(), |i| format!("vehicles[{i}].initial"))
-        }
-        SimError::FormationSize { .. } => "formation.positions".into(),
-        SimError::Graph(g) => match g {
-            towfleet_graph::GraphError::NonFinite { what, index } if what.contains("position") => {
-                format!("formation.positions[{index}]")
-            }
-            towfleet_graph::GraphError::LengthMismatch { .. } => "formation.positions".into(),
-            _ => graph_key.to_string(),
-        },
-        _ => String::new(),
-    }
 }
 
 /// The 1-based line of `field` (e.g. `vehicles[2].initial[0]`) in `text`, or of the deepest
@@ -571,217 +538,290 @@ fn locate(text: &str, field: &str) -> usize {
     line_col(text, span.start).0
 }
 
-fn build(raw: RawScenario) -> Result<Scenario, SimError> {
+// ---------------------------------------------------------------------------------------------
+// Conversion
+
+fn invalid_value(field: String, value: f64, reason: &'static str) -> SimError {
+    SimError::InvalidValue {
+        field,
+        value,
+        reason,
+    }
+}
+
+fn xy(v: Nums<2>) -> Vector2<f64> {
+    Vector2::new(v.0[0], v.0[1])
+}
+
+fn build(raw: RawScenario, registry: &Registry) -> Result<Scenario, SimError> {
     let names: Vec<&str> = raw.vehicles.iter().map(|v| v.name.as_str()).collect();
     // Duplicates first: a copy-pasted [[vehicles]] block would otherwise surface as a link to a
     // "missing" vehicle.
     let mut seen = std::collections::HashSet::with_capacity(names.len());
-    for n in &names {
+    for (i, n) in names.iter().enumerate() {
         if !seen.insert(*n) {
             return Err(SimError::DuplicateVehicle {
                 name: (*n).to_string(),
+                field: format!("vehicles[{i}].name"),
             });
         }
     }
     let mut vehicles = Vec::with_capacity(raw.vehicles.len());
     for (i, v) in raw.vehicles.iter().enumerate() {
-        let model = match v.model {
-            RawModel::Kinematic => {
-                if v.preset.is_some() {
-                    return Err(SimError::InvalidValue {
-                        field: format!("vehicles[{i}].preset"),
-                        value: f64::NAN,
-                        reason: "applies to marine vehicles; a kinematic one takes only speed_max",
-                    });
-                }
-                if v.params.any() {
-                    return Err(SimError::InvalidValue {
-                        field: format!("vehicles[{i}].params"),
-                        value: f64::NAN,
-                        reason: "applies to marine vehicles; a kinematic one takes only speed_max",
-                    });
-                }
-                let speed_max = v.speed_max.unwrap_or(1.0);
-                VehicleModel::Kinematic(KinematicParams { speed_max })
-            }
-            RawModel::Marine => {
-                if v.speed_max.is_some() {
-                    return Err(SimError::InvalidValue {
-                        field: format!("vehicles[{i}].speed_max"),
-                        value: v.speed_max.unwrap_or(f64::NAN),
-                        reason: "applies to kinematic vehicles; set params.u_max for a marine one",
-                    });
-                }
-                let preset: Preset = v
-                    .preset
-                    .as_deref()
-                    .unwrap_or(DEFAULT_PRESET)
-                    .parse()
-                    .map_err(|source| SimError::Vehicle {
-                        vehicle: v.name.clone(),
-                        source,
-                    })?;
-                let mut p = MarineParams::preset(preset);
-                let o = &v.params;
-                let set = |x: &mut f64, o: Option<f64>| {
-                    if let Some(o) = o {
-                        *x = o;
-                    }
-                };
-                set(&mut p.m11, o.m11);
-                set(&mut p.m22, o.m22);
-                set(&mut p.m33, o.m33);
-                set(&mut p.d11, o.d11);
-                set(&mut p.d22, o.d22);
-                set(&mut p.d33, o.d33);
-                set(&mut p.quadratic[0], o.d_uu);
-                set(&mut p.quadratic[1], o.d_vv);
-                set(&mut p.quadratic[2], o.d_rr);
-                set(&mut p.limits.u_max, o.u_max);
-                set(&mut p.limits.v_max, o.v_max);
-                set(&mut p.limits.r_max, o.r_max);
-                set(&mut p.limits.tau_u_max, o.tau_u_max);
-                set(&mut p.limits.tau_r_max, o.tau_r_max);
-                VehicleModel::Marine {
-                    params: p,
-                    guidance: GuidanceParams::default(),
-                }
-            }
-        };
-        vehicles.push(VehicleSpec {
-            name: v.name.clone(),
-            role: if v.role == RawRole::Leader {
-                Role::Leader
-            } else {
-                Role::Follower
-            },
-            model,
-            initial: VehicleState {
-                eta: Vector3::new(v.initial[0], v.initial[1], v.initial[2]),
-                nu: Vector3::new(v.velocity[0], v.velocity[1], v.velocity[2]),
-            },
-        });
+        vehicles.push(vehicle(i, v)?);
     }
     let formation = match raw.formation {
         None => None,
-        Some(f) => {
-            let n = vehicles.len();
-            let positions: Vec<Vector2<f64>> = f
-                .positions
-                .iter()
-                .map(|p| Vector2::new(p[0], p[1]))
-                .collect();
-            let given = [f.links.is_some(), f.incidence.is_some(), f.graph.is_some()]
-                .iter()
-                .filter(|&&b| b)
-                .count();
-            if given != 1 {
-                return Err(SimError::InvalidValue {
-                    field: "formation".into(),
-                    value: given as f64,
-                    reason: "give exactly one of `links`, `incidence` or `graph`",
-                });
-            }
-            let graph = if let Some(links) = &f.links {
-                let mut idx = Vec::with_capacity(links.len());
-                for (k, [a, b]) in links.iter().enumerate() {
-                    let find = |name: &str, end: usize| {
-                        names.iter().position(|n| *n == name).ok_or_else(|| {
-                            SimError::UnknownVehicle {
-                                field: format!("formation.links[{k}][{end}]"),
-                                name: name.to_string(),
-                            }
-                        })
-                    };
-                    idx.push((find(a, 0)?, find(b, 1)?));
-                }
-                Graph::from_links(n, &idx)?
-            } else if let Some(rows) = &f.incidence {
-                if rows.len() != n {
-                    return Err(SimError::InvalidValue {
-                        field: "formation.incidence".into(),
-                        value: rows.len() as f64,
-                        reason: "needs one row per vehicle",
-                    });
-                }
-                Graph::from_incidence_rows(rows)?
-            } else {
-                match f.graph {
-                    Some(RawGraph::Complete) => Graph::complete(n),
-                    Some(RawGraph::Ring) => Graph::ring(n),
-                    Some(RawGraph::MinimallyRigid) | None => Graph::minimally_rigid(&positions),
-                }
-            };
-            Some(FormationSpec {
-                graph,
-                positions,
-                kind: match f.kind {
-                    RawFormationKind::Displacement => FormationKind::Displacement,
-                    RawFormationKind::Distance => FormationKind::Distance,
-                },
-                anchoring: match f.anchoring {
-                    RawAnchoring::Anchored => Anchoring::Anchored,
-                    RawAnchoring::Shape => Anchoring::ShapeOnly,
-                },
-                gain: f.gain,
-            })
-        }
+        Some(f) => Some(formation(f, &names)?),
     };
     let mut obstacles = Vec::with_capacity(raw.obstacles.len());
     for (k, o) in raw.obstacles.iter().enumerate() {
-        let safety = match (o.safety_distance, o.margin) {
-            (Some(_), Some(m)) => {
-                return Err(SimError::InvalidValue {
-                    field: format!("obstacles[{k}].margin"),
-                    value: m,
-                    reason: "give either safety_distance or margin, not both",
-                });
-            }
-            (Some(s), None) => s,
-            (None, m) => {
-                let m = m.unwrap_or_else(d_margin);
-                if !(m.is_finite() && m >= 0.0) {
-                    return Err(SimError::InvalidValue {
-                        field: format!("obstacles[{k}].margin"),
-                        value: m,
-                        reason: "must be a finite number ≥ 0",
-                    });
-                }
-                o.radius + m
-            }
-        };
-        obstacles.push(Obstacle {
-            centre: Vector2::new(o.centre[0], o.centre[1]),
-            radius: o.radius,
-            safety_distance: safety,
-        });
+        obstacles.push(obstacle(k, o)?);
     }
-    let m = raw.mission;
-    let a = raw.avoidance;
-    let s = raw.simulation;
     let current = match raw.current {
         None => Current::None,
-        Some(c) => match c.kind {
-            RawCurrentKind::None => Current::None,
-            RawCurrentKind::Constant => {
-                for (i, x) in c.velocity.iter().enumerate() {
-                    if !x.is_finite() {
-                        return Err(SimError::InvalidValue {
-                            field: format!("current.velocity[{i}]"),
-                            value: *x,
-                            reason: "must be finite",
-                        });
-                    }
-                }
-                Current::Constant(Vector2::new(c.velocity[0], c.velocity[1]))
+        Some(c) => current(c)?,
+    };
+    let stack = match raw.stack {
+        None => StackSpec::default(),
+        Some(levels) => stack(levels, registry)?,
+    };
+    let (m, a, s) = (raw.mission, raw.avoidance, raw.simulation);
+    let md = Mission::default();
+    let ad = Avoidance::default();
+    let nd = Numerics::default();
+    Ok(Scenario {
+        name: raw.name,
+        vehicles,
+        formation,
+        obstacles,
+        mission: Mission {
+            target: m.target.map(xy),
+            speed: m.speed.unwrap_or(md.speed),
+            target_gain: m.target_gain.unwrap_or(md.target_gain),
+            target_tolerance: m.target_tolerance.unwrap_or(md.target_tolerance),
+            stop_at_target: m.stop_at_target.unwrap_or(md.stop_at_target),
+            form_first: m.form_first.unwrap_or(md.form_first),
+            formed_threshold: m.formed_threshold.unwrap_or(md.formed_threshold),
+        },
+        avoidance: Avoidance {
+            barrier: towfleet_task::BarrierParams {
+                safety_distance: 0.0,
+                activation_band: a.activation_band.unwrap_or(ad.barrier.activation_band),
+                gain: a.gain.unwrap_or(ad.barrier.gain),
+            },
+            separation: a.separation.unwrap_or(ad.separation),
+            compose: towfleet_task::ComposeOptions {
+                method: a.method.map_or(ad.compose.method, |n| n.0),
+                tie_break_ratio: a.tie_break_ratio.unwrap_or(ad.compose.tie_break_ratio),
+                passing_side: a.passing_side.map_or(ad.compose.passing_side, |n| n.0),
+                ..ad.compose
+            },
+        },
+        numerics: Numerics {
+            dt: s.dt.unwrap_or(nd.dt),
+            duration: s.duration.unwrap_or(nd.duration),
+            integrator: s.integrator.map_or(nd.integrator, |n| n.0),
+            record_every: s.record_every.unwrap_or(nd.record_every),
+            stall_time: s.stall_time.unwrap_or(nd.stall_time),
+            stall_progress: s.stall_progress.unwrap_or(nd.stall_progress),
+            threads: s.threads.unwrap_or(nd.threads),
+        },
+        current,
+        stack,
+    })
+}
+
+fn vehicle(i: usize, v: &RawVehicle) -> Result<VehicleSpec, SimError> {
+    let field = |leaf: &str| format!("vehicles[{i}].{leaf}");
+    let model = match v.model.as_ref().map_or(ModelKind::Marine, |m| m.0) {
+        ModelKind::Kinematic => {
+            if v.preset.is_some() {
+                return Err(invalid_value(
+                    field("preset"),
+                    f64::NAN,
+                    "applies to marine vehicles; a kinematic one takes only speed_max",
+                ));
             }
-            RawCurrentKind::GaussMarkov => Current::GaussMarkov(
+            if v.params.any() {
+                return Err(invalid_value(
+                    field("params"),
+                    f64::NAN,
+                    "applies to marine vehicles; a kinematic one takes only speed_max",
+                ));
+            }
+            VehicleModel::Kinematic(KinematicParams {
+                speed_max: v.speed_max.unwrap_or(DEFAULT_KINEMATIC_SPEED),
+            })
+        }
+        ModelKind::Marine => {
+            if let Some(s) = v.speed_max {
+                return Err(invalid_value(
+                    field("speed_max"),
+                    s,
+                    "applies to kinematic vehicles; set params.u_max for a marine one",
+                ));
+            }
+            let preset = match &v.preset {
+                None => DEFAULT_PRESET,
+                Some(name) => name.parse().map_err(|source| SimError::Vehicle {
+                    vehicle: v.name.clone(),
+                    field: field("preset"),
+                    source,
+                })?,
+            };
+            let mut p = MarineParams::preset(preset);
+            v.params.apply(&mut p);
+            VehicleModel::Marine {
+                params: p,
+                guidance: GuidanceParams::default(),
+            }
+        }
+    };
+    let (pose, vel) = (v.initial.0, v.velocity.map_or([0.0; 3], |n| n.0));
+    Ok(VehicleSpec {
+        name: v.name.clone(),
+        role: v.role.as_ref().map_or(Role::Follower, |r| r.0),
+        model,
+        initial: VehicleState {
+            eta: Vector3::new(pose[0], pose[1], pose[2]),
+            nu: Vector3::new(vel[0], vel[1], vel[2]),
+        },
+        radius: v.radius.unwrap_or(0.0),
+        target: v.target.map(xy),
+        speed: v.speed,
+    })
+}
+
+fn formation(f: RawFormation, names: &[&str]) -> Result<FormationSpec, SimError> {
+    let n = names.len();
+    let positions: Vec<Vector2<f64>> = f.positions.iter().map(|p| xy(*p)).collect();
+    let given = [f.links.is_some(), f.incidence.is_some(), f.graph.is_some()]
+        .iter()
+        .filter(|&&b| b)
+        .count();
+    if given != 1 {
+        return Err(invalid_value(
+            "formation".into(),
+            given as f64,
+            "give exactly one of `links`, `incidence` or `graph`",
+        ));
+    }
+    let graph = if let Some(links) = &f.links {
+        let mut idx = Vec::with_capacity(links.len());
+        for (k, LinkNames([a, b])) in links.iter().enumerate() {
+            let find = |name: &str, end: usize| {
+                names
+                    .iter()
+                    .position(|n| *n == name)
+                    .ok_or_else(|| SimError::UnknownVehicle {
+                        field: format!("formation.links[{k}][{end}]"),
+                        name: name.to_string(),
+                    })
+            };
+            idx.push((find(a, 0)?, find(b, 1)?));
+        }
+        Graph::from_links(n, &idx)?
+    } else if let Some(rows) = &f.incidence {
+        if rows.len() != n {
+            return Err(invalid_value(
+                "formation.incidence".into(),
+                rows.len() as f64,
+                "needs one row per vehicle",
+            ));
+        }
+        Graph::from_incidence_rows(rows)?
+    } else {
+        match f.graph.map(|g| g.0) {
+            Some(GraphKind::Complete) => Graph::complete(n),
+            Some(GraphKind::Ring) => Graph::ring(n),
+            Some(GraphKind::MinimallyRigid) | None => Graph::minimally_rigid(&positions),
+        }
+    };
+    Ok(FormationSpec {
+        graph,
+        positions,
+        kind: f.kind.map_or(TargetKind::Displacement, |k| k.0),
+        anchoring: f.anchoring.map_or(Anchoring::default(), |a| a.0),
+        gain: f.gain.unwrap_or(DEFAULT_FORMATION_GAIN),
+    })
+}
+
+fn obstacle(k: usize, o: &RawObstacle) -> Result<Obstacle, SimError> {
+    let safety = match (o.safety_distance, o.margin) {
+        (Some(_), Some(m)) => {
+            return Err(invalid_value(
+                format!("obstacles[{k}].margin"),
+                m,
+                "give either safety_distance or margin, not both",
+            ));
+        }
+        (Some(s), None) => s,
+        (None, m) => {
+            let m = m.unwrap_or(DEFAULT_OBSTACLE_MARGIN);
+            if !(m.is_finite() && m >= 0.0) {
+                return Err(invalid_value(
+                    format!("obstacles[{k}].margin"),
+                    m,
+                    "must be a finite number ≥ 0",
+                ));
+            }
+            o.radius + m
+        }
+    };
+    Ok(Obstacle {
+        centre: xy(o.centre),
+        radius: o.radius,
+        safety_distance: safety,
+    })
+}
+
+fn current(c: RawCurrent) -> Result<Current, SimError> {
+    let velocity = c.velocity.map_or([0.0; 2], |v| v.0);
+    if c.kind.0 != CurrentKind::GaussMarkov {
+        let only = [
+            ("time_constant", c.time_constant),
+            ("sigma", c.sigma),
+            ("speed_max", c.speed_max),
+        ];
+        if let Some((key, v)) = only.iter().find(|(_, v)| v.is_some()) {
+            return Err(invalid_value(
+                format!("current.{key}"),
+                v.unwrap_or(f64::NAN),
+                "applies to a gauss-markov current only",
+            ));
+        }
+        if c.seed.is_some() {
+            return Err(invalid_value(
+                "current.seed".into(),
+                f64::NAN,
+                "applies to a gauss-markov current only",
+            ));
+        }
+    }
+    Ok(match c.kind.0 {
+        CurrentKind::None => Current::None,
+        CurrentKind::Constant => {
+            for (i, x) in velocity.iter().enumerate() {
+                if !x.is_finite() {
+                    return Err(invalid_value(
+                        format!("current.velocity[{i}]"),
+                        *x,
+                        "must be finite",
+                    ));
+                }
+            }
+            Current::Constant(Vector2::new(velocity[0], velocity[1]))
+        }
+        CurrentKind::GaussMarkov => {
+            let d = GaussMarkovCurrent::DEFAULTS;
+            Current::GaussMarkov(
                 GaussMarkovCurrent::new(
-                    Vector2::new(c.velocity[0], c.velocity[1]),
-                    c.time_constant,
-                    c.sigma,
-                    c.speed_max,
-                    c.seed,
+                    Vector2::new(velocity[0], velocity[1]),
+                    c.time_constant.unwrap_or(d.time_constant),
+                    c.sigma.unwrap_or(d.sigma),
+                    c.speed_max.unwrap_or(d.speed_max),
+                    c.seed.unwrap_or(d.seed),
                 )
                 .map_err(|source| match source {
                     towfleet_dynamics::DynamicsError::InvalidParameter {
@@ -798,63 +838,90 @@ fn build(raw: RawScenario) -> Result<Scenario, SimError> {
                         value,
                         reason,
                     },
-                    other => SimError::InvalidValue {
-                        field: format!("current ({other})"),
+                    _ => SimError::InvalidValue {
+                        field: "current".into(),
                         value: f64::NAN,
                         reason: "invalid",
                     },
                 })?,
-            ),
-        },
-    };
-    Ok(Scenario {
-        name: raw.name,
-        vehicles,
-        formation,
-        obstacles,
-        mission: Mission {
-            target: m.target.map(|t| Vector2::new(t[0], t[1])),
-            speed: m.speed,
-            target_gain: m.target_gain,
-            target_tolerance: m.target_tolerance,
-            stop_at_target: m.stop_at_target,
-            form_first: m.form_first,
-            formed_threshold: m.formed_threshold,
-        },
-        avoidance: Avoidance {
-            barrier: towfleet_task::BarrierParams {
-                safety_distance: 0.0,
-                activation_band: a.activation_band,
-                gain: a.gain,
-            },
-            separation: a.separation,
-            compose: towfleet_task::ComposeOptions {
-                method: match a.method {
-                    RawMethod::Nsb => Method::Exact,
-                    RawMethod::NsbNested => Method::Nested,
-                    RawMethod::WeightedSum => Method::WeightedSum,
-                    RawMethod::Layered => Method::Layered,
-                },
-                tie_break_ratio: a.tie_break_ratio,
-                passing_side: match a.passing_side {
-                    RawSide::CounterClockwise => PassingSide::CounterClockwise,
-                    RawSide::Clockwise => PassingSide::Clockwise,
-                },
-                ..towfleet_task::ComposeOptions::default()
-            },
-        },
-        numerics: Numerics {
-            dt: s.dt,
-            duration: s.duration,
-            integrator: match s.integrator {
-                RawIntegrator::Rk4 => Integrator::Rk4,
-                RawIntegrator::Euler => Integrator::Euler,
-            },
-            record_every: s.record_every,
-            stall_time: s.stall_time,
-            stall_progress: s.stall_progress,
-            threads: s.threads,
-        },
-        current,
+            )
+        }
     })
+}
+
+fn stack(levels: Vec<RawLevel>, registry: &Registry) -> Result<StackSpec, SimError> {
+    let known = || registry.names().collect::<Vec<_>>().join(", ");
+    let mut spec = StackSpec::new();
+    for (l, level) in levels.iter().enumerate() {
+        if level.tasks.is_empty() {
+            return Err(SimError::EmptyLevel {
+                field: format!("stack[{l}].tasks"),
+                level: l,
+            });
+        }
+        let mut sources = Vec::with_capacity(level.tasks.len());
+        for (t, task) in level.tasks.iter().enumerate() {
+            let at = format!("stack[{l}].tasks[{t}]");
+            let (name, table) = match task {
+                toml::Value::String(s) => (s.as_str(), None),
+                toml::Value::Table(tab) => match tab.get("type") {
+                    Some(toml::Value::String(s)) => (s.as_str(), Some(tab)),
+                    Some(_) => {
+                        return Err(SimError::TaskParameter {
+                            field: format!("{at}.type"),
+                            message: "the task's `type` must be a string".into(),
+                        });
+                    }
+                    None => {
+                        return Err(SimError::TaskParameter {
+                            field: at,
+                            message: "a task table needs a `type` naming the task".into(),
+                        });
+                    }
+                },
+                other => {
+                    return Err(SimError::TaskParameter {
+                        field: at,
+                        message: format!(
+                            "invalid type: {}, expected a task name or a table with `type`",
+                            other.type_str()
+                        ),
+                    });
+                }
+            };
+            let Some(factory) = registry.factory(name) else {
+                return Err(SimError::UnknownTask {
+                    field: if table.is_some() {
+                        format!("{at}.type")
+                    } else {
+                        at
+                    },
+                    name: name.to_string(),
+                    known: known(),
+                });
+            };
+            let params = TaskParams::new(table);
+            let source = factory(&params).map_err(|e| SimError::TaskParameter {
+                field: format!("{at}.{}", e.key),
+                message: format!("task `{name}`: {}", e.message),
+            })?;
+            if let Some((key, read)) = params.unread() {
+                let expected = if read.is_empty() {
+                    "it takes none".to_string()
+                } else {
+                    format!("expected one of {}", read.join(", "))
+                };
+                return Err(SimError::TaskParameter {
+                    field: format!("{at}.{key}"),
+                    message: format!("task `{name}` has no parameter `{key}` ({expected})"),
+                });
+            }
+            sources.push(source);
+        }
+        spec.levels.push(LevelSpec {
+            name: level.name.clone().unwrap_or_else(|| format!("level {l}")),
+            sources,
+        });
+    }
+    Ok(spec)
 }

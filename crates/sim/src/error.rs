@@ -23,17 +23,29 @@ pub enum SimError {
     Vehicle {
         /// Vehicle name.
         vehicle: String,
+        /// Field path of the parameter, e.g. `vehicles[0].params.m11`.
+        field: String,
         /// The vehicle layer's reason.
         source: DynamicsError,
     },
     /// The formation graph or shape was rejected by the graph layer.
     #[error("{0}")]
     Graph(#[from] GraphError),
+    /// The formation's shape was rejected by the graph layer's checks, at `field`.
+    #[error("{source}")]
+    Formation {
+        /// Where, e.g. `formation.positions[1]`.
+        field: String,
+        /// The graph layer's finding.
+        source: GraphError,
+    },
     /// Two vehicles share a name.
     #[error("two vehicles are named '{name}'")]
     DuplicateVehicle {
         /// The repeated name.
         name: String,
+        /// Where the second one is named, e.g. `vehicles[3].name`.
+        field: String,
     },
     /// A link or setting names a vehicle that does not exist.
     #[error("{field} names vehicle '{name}', which does not exist")]
@@ -43,19 +55,24 @@ pub enum SimError {
         /// The unknown name.
         name: String,
     },
-    /// A scenario needs at most one leader.
-    #[error("{count} vehicles have role 'leader' ({names}); at most one may lead")]
+    /// A team (a connected part of the formation, or the whole scenario without one) has
+    /// more than one leader.
+    #[error("{count} vehicles of one team have role 'leader' ({names}); at most one may lead")]
     TooManyLeaders {
         /// How many.
         count: usize,
         /// Their names, comma separated.
         names: String,
+        /// The role of the second, e.g. `vehicles[2].role`.
+        field: String,
     },
     /// A vehicle starts inside an obstacle's safety distance.
     #[error(
         "vehicle '{vehicle}' starts {distance:.3} m from obstacle {obstacle}'s centre, inside its safety distance {safety:.3} m"
     )]
     StartsInsideObstacle {
+        /// The vehicle's `initial`, e.g. `vehicles[1].initial`.
+        field: String,
         /// Vehicle name.
         vehicle: String,
         /// Obstacle index (0-based, scenario order).
@@ -69,6 +86,8 @@ pub enum SimError {
     /// direction are undefined).
     #[error("vehicles '{first}' and '{second}' start {distance:.3e} m apart (the same point)")]
     SamePosition {
+        /// The second vehicle's `initial`.
+        field: String,
         /// First vehicle.
         first: String,
         /// Second vehicle.
@@ -93,9 +112,77 @@ pub enum SimError {
         time: f64,
     },
     /// A bench workload name is not known.
-    #[error("unknown workload '{name}' (known: case3, medium, large)")]
+    #[error("unknown workload '{name}' (known: {known})")]
     UnknownWorkload {
         /// The name given.
         name: String,
+        /// The known names, comma separated.
+        known: String,
     },
+    /// A stack names a task source that is not registered.
+    #[error("unknown task `{name}` (known: {known})")]
+    UnknownTask {
+        /// Where, e.g. `stack[1].tasks[0]`.
+        field: String,
+        /// The name given.
+        name: String,
+        /// The registered names, comma separated.
+        known: String,
+    },
+    /// A task source's parameter is missing, of the wrong type or out of range.
+    #[error("{message}")]
+    TaskParameter {
+        /// Where, e.g. `stack[1].tasks[0].range`.
+        field: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A level of the stack has no task.
+    #[error("level {level} of the stack has no task")]
+    EmptyLevel {
+        /// Where, e.g. `stack[2].tasks`.
+        field: String,
+        /// The level (0-based).
+        level: usize,
+    },
+    /// A vehicle has a target but keeps a place in a formation it does not lead.
+    #[error(
+        "vehicle '{vehicle}' has its own target but follows a leader in the formation; only a team's leader, or a vehicle without formation links, may have one"
+    )]
+    FollowerWithTarget {
+        /// Vehicle name.
+        vehicle: String,
+        /// Its `target`, e.g. `vehicles[2].target`.
+        field: String,
+    },
+}
+
+impl SimError {
+    /// The field path the error concerns, e.g. `obstacles[1].radius` or `vehicles[0].initial`
+    /// (`formation` for the formation graph), if it concerns one.
+    pub fn field(&self) -> Option<&str> {
+        match self {
+            SimError::InvalidValue { field, .. }
+            | SimError::Vehicle { field, .. }
+            | SimError::DuplicateVehicle { field, .. }
+            | SimError::UnknownVehicle { field, .. }
+            | SimError::TooManyLeaders { field, .. }
+            | SimError::StartsInsideObstacle { field, .. }
+            | SimError::SamePosition { field, .. }
+            | SimError::UnknownTask { field, .. }
+            | SimError::TaskParameter { field, .. }
+            | SimError::EmptyLevel { field, .. }
+            | SimError::FollowerWithTarget { field, .. }
+            | SimError::Formation { field, .. } => Some(field),
+            SimError::Graph(_) => Some("formation"),
+            SimError::FormationSize { .. } => Some("formation.positions"),
+            SimError::NonFiniteState { .. } | SimError::UnknownWorkload { .. } => None,
+        }
+    }
+
+    /// True when the error is about the input (a configuration, a scenario built in code, a
+    /// workload name), false when it arose during a run (a non-finite state).
+    pub fn is_input_error(&self) -> bool {
+        !matches!(self, SimError::NonFiniteState { .. })
+    }
 }

@@ -2,11 +2,29 @@
 //!
 //! Wires the layers together: the graph layer's formation feedback (eq. 25-27) becomes each
 //! follower's formation task, the task layer composes it with obstacle and separation tasks
-//! (eq. 48 and its exact generalisation), and the vehicle layer turns the desired velocity into
-//! bounded forces and integrates the dynamics (eq. 1-2).
+//! in priority levels (eq. 48 and its exact generalisation), and the vehicle layer turns the
+//! desired velocity into bounded forces and integrates the dynamics (eq. 1-2).
 //!
-//! - [`Scenario`]: the validated experiment (built in code or from TOML by [`config`]);
-//! - [`Simulation`] / [`run`]: the loop; [`RunOutput`]: trajectory, scene and [`Summary`].
+//! - [`Scenario`]: the validated experiment (built in code or from TOML by [`config`]), with
+//!   its task stack [`StackSpec`]: levels of [`TaskSource`]s (the built-ins of [`sources`], or
+//!   a planner's own, named in TOML through a [`registry::Registry`]);
+//! - [`Simulation`] / [`run`]: the loop, in named stages; [`mission`]: who goes where and the
+//!   phases; [`RunOutput`]: trajectory, scene and [`Summary`].
+//!
+//! # Example: a scenario built in code
+//! ```
+//! use towfleet_sim::{Role, Scenario, VehicleSpec, run};
+//! use towfleet_dynamics::{KinematicParams, VehicleModel, VehicleState};
+//! use towfleet_dynamics::nalgebra::Vector2;
+//!
+//! let model = VehicleModel::Kinematic(KinematicParams { speed_max: 1.0 });
+//! let mut a = VehicleSpec::new("a", Role::Leader, model, VehicleState::at_rest(0.0, 0.0, 0.0));
+//! a.target = Some(Vector2::new(3.0, 0.0));
+//! let mut sc = Scenario::new("one", vec![a]);
+//! sc.numerics.duration = 10.0;
+//! let out = run(&sc, &mut |_, _, _| {}).unwrap();
+//! assert!(out.summary.reached_target);
+//! ```
 #![deny(missing_docs)]
 
 pub mod bench;
@@ -15,17 +33,31 @@ mod engine;
 mod error;
 pub mod grid;
 mod metrics;
-mod plan;
+pub mod mission;
 pub mod record;
+pub mod registry;
 pub mod scenario;
+pub mod scenarios;
+pub mod source;
+pub mod sources;
+pub mod stack;
 
 pub use config::ConfigError;
-pub use engine::{EXACT_METRIC_PAIRS, PARALLEL_MIN_VEHICLES, Phase, Simulation, run};
+pub use engine::{PARALLEL_MIN_VEHICLES, Simulation, run};
 pub use error::SimError;
+pub use metrics::{CompositionStats, EXACT_METRIC_PAIRS, STALL_DISPLACEMENT};
+pub use mission::{Goal, MissionState, Phase};
 pub use record::{
-    ObstacleInfo, Recording, Role, RunOutput, Sample, SceneInfo, Summary, VehicleInfo,
+    ObstacleInfo, Recording, Role, RunOutput, Sample, SceneInfo, StallReport, Summary, TeamSummary,
+    VehicleInfo, VehicleSummary,
 };
+pub use registry::Registry;
 pub use scenario::{
-    Anchoring, Avoidance, FormationKind, FormationSpec, Mission, Numerics, Obstacle, Scenario,
+    Anchoring, Avoidance, FormationSpec, Mission, Numerics, Obstacle, Scenario, TargetKind,
     VehicleSpec,
 };
+pub use source::{SourceBox, TaskOut, TaskSource, WorldView};
+pub use stack::{LevelSpec, StackSpec};
+
+/// The linear-algebra crate of the public API (re-exported so versions always match).
+pub use nalgebra;

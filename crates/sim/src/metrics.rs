@@ -1,16 +1,94 @@
 //! Run metrics, computed during the run in O(N + ℓ + nearby) per step: clearances, formation
-//! error and its phases, communication range, path lengths, target time and stalls.
+//! error after forming, communication range, path lengths, arrivals and stalls, and the
+//! composition diagnostics of every vehicle. Metrics only observe: the phases and goals they
+//! report are decided by the mission ([`crate::mission`]).
 
 use nalgebra::Vector2;
-use towfleet_graph::{Graph, NodeId};
+use serde::Serialize;
+use towfleet_task::Composition;
 
-use crate::engine::EXACT_METRIC_PAIRS;
-use crate::record::Summary;
+use crate::mission::MissionState;
+use crate::record::{StallReport, Summary, TeamSummary, VehicleSummary};
 use crate::scenario::Scenario;
+use crate::source::{Clearance, Exec};
+
+/// Scenes with at most this many vehicle–obstacle pairs (or vehicle pairs) compute clearance
+/// metrics exactly over all pairs; larger scenes take them from what the barrier sources
+/// measured (default 4096).
+pub const EXACT_METRIC_PAIRS: usize = 4096;
 
 /// A vehicle that moved farther than this (m, default 0.5) since its last progress is not
 /// stalled, even if its goal error did not fall (a follower keeping pace with a moving slot).
 pub const STALL_DISPLACEMENT: f64 = 0.5;
+
+/// One vehicle's composition diagnostics over a run: how often its stack was degenerate.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct CompositionStats {
+    /// Steps at which some active task lost rank against the tasks above it.
+    pub rank_loss_steps: u64,
+    /// Smallest singular value kept in a projected Jacobian over the run (∞, `null` in JSON,
+    /// when none).
+    pub min_sigma: f64,
+    /// Steps at which the tie-break added a tangential part.
+    pub tie_break_steps: u64,
+    /// Steps at which a level's constraints could not all hold (relaxed).
+    pub infeasible_steps: u64,
+    /// Largest relaxation of a level's constraints (m/s).
+    pub max_relaxation: f64,
+    /// Tasks skipped for non-finite input (composition errors), summed over steps.
+    pub non_finite_tasks: u64,
+    /// Steps with at least one active set-based task.
+    pub constrained_steps: u64,
+}
+
+impl Default for CompositionStats {
+    fn default() -> Self {
+        Self {
+            rank_loss_steps: 0,
+            min_sigma: f64::INFINITY,
+            tie_break_steps: 0,
+            infeasible_steps: 0,
+            max_relaxation: 0.0,
+            non_finite_tasks: 0,
+            constrained_steps: 0,
+        }
+    }
+}
+
+impl CompositionStats {
+    /// Folds in one step's composition.
+    #[inline]
+    pub fn record(&mut self, c: &Composition) {
+        self.min_sigma = self.min_sigma.min(c.sigma_min);
+        // The common step (nothing degenerate, no constraint kept) stops here.
+        if c.rank_loss
+            | c.tie_break
+            | c.infeasible
+            | (c.non_finite > 0)
+            | (c.constraints_active > 0)
+        {
+            self.rank_loss_steps += u64::from(c.rank_loss);
+            self.tie_break_steps += u64::from(c.tie_break);
+            self.infeasible_steps += u64::from(c.infeasible);
+            self.max_relaxation = self.max_relaxation.max(c.relaxation);
+            self.non_finite_tasks += c.non_finite as u64;
+            self.constrained_steps += u64::from(c.constraints_active > 0);
+        }
+    }
+
+    /// Both vehicles' (or both runs') diagnostics together.
+    pub fn merge(self, o: CompositionStats) -> CompositionStats {
+        CompositionStats {
+            rank_loss_steps: self.rank_loss_steps + o.rank_loss_steps,
+            min_sigma: self.min_sigma.min(o.min_sigma),
+            tie_break_steps: self.tie_break_steps + o.tie_break_steps,
+            infeasible_steps: self.infeasible_steps + o.infeasible_steps,
+            max_relaxation: self.max_relaxation.max(o.max_relaxation),
+            non_finite_tasks: self.non_finite_tasks + o.non_finite_tasks,
+            constrained_steps: self.constrained_steps + o.constrained_steps,
+        }
+    }
+}
 
 /// One vehicle's running path length and stall clock.
 #[derive(Clone, Copy, Debug)]
@@ -22,21 +100,19 @@ struct Track {
     e_ref: f64,
     /// Position at the last progress.
     pos_ref: Vector2<f64>,
-    stalled_at: Option<f64>,
+    stalled: Option<(f64, Vector2<f64>)>,
 }
 
 /// What a track update reads.
 struct TrackContext<'a> {
     time: f64,
     positions: &'a [Vector2<f64>],
-    scenario: &'a Scenario,
-    moving: bool,
-    leader_slot_error: f64,
-    graph: Option<&'a Graph>,
-    link_errors: &'a [f64],
+    mission: &'a MissionState,
+    /// Each vehicle's largest incident link error (m).
+    link_error: &'a [f64],
     tol: f64,
-    arrived: bool,
-    leader: Option<usize>,
+    stall_time: f64,
+    stall_progress: f64,
 }
 
 impl Track {
@@ -44,15 +120,16 @@ impl Track {
         let p = c.positions[i];
         self.path += (p - self.prev).norm();
         self.prev = p;
-        let e = goal_error(i, c);
-        let n = &c.scenario.numerics;
+        let e = c.mission.goal_error(i, c.positions, c.link_error);
         let moved = (p - self.pos_ref).norm_squared() > STALL_DISPLACEMENT * STALL_DISPLACEMENT;
-        if e <= c.tol || e < self.e_ref - n.stall_progress || moved {
+        // Done: the vehicle, or its team's leader, has reached its target.
+        let done = c.mission.done(i);
+        if e <= c.tol || e < self.e_ref - c.stall_progress || moved {
             self.t_ref = c.time;
             self.e_ref = e;
             self.pos_ref = p;
-        } else if c.time - self.t_ref > n.stall_time && self.stalled_at.is_none() && !c.arrived {
-            self.stalled_at = Some(c.time);
+        } else if c.time - self.t_ref > c.stall_time && self.stalled.is_none() && !done {
+            self.stalled = Some((c.time, p));
         }
     }
 }
@@ -64,52 +141,35 @@ pub(crate) struct Metrics {
     exact_pairs: bool,
     min_margin: f64,
     min_separation: f64,
-    formation_time: Option<f64>,
-    formed: bool,
-    reformed: Vec<f64>,
+    min_gap: f64,
+    /// The team whose formation the top-level summary fields describe.
+    main_team: usize,
+    formation_time: Vec<Option<f64>>,
+    reformed: Vec<Vec<f64>>,
     max_error_after: Option<f64>,
     max_comm: Option<f64>,
-    time_to_target: Option<f64>,
     leader_when_formed: Option<[f64; 2]>,
     /// Per-vehicle tracks, updated in parallel for large scenes.
     tracks: Vec<Track>,
-    was_moving: bool,
-    /// Index of the leader (cached: `Scenario::leader` scans the vehicles).
-    leader: Option<usize>,
-}
-
-/// Vehicle i's goal error (m): the leader's distance to the target once moving (to its slot
-/// while forming, anchored), a follower's largest incident link error.
-fn goal_error(i: usize, c: &TrackContext<'_>) -> f64 {
-    if c.leader == Some(i) {
-        match c.scenario.mission.target {
-            Some(t) if c.moving => (c.positions[i] - t).norm(),
-            _ => c.leader_slot_error,
-        }
-    } else if let Some(g) = c.graph {
-        g.neighbors(NodeId(i))
-            .map(|(k, _, _)| c.link_errors.get(k.0).copied().unwrap_or(0.0))
-            .fold(0.0, f64::max)
-    } else {
-        0.0
-    }
 }
 
 impl Metrics {
-    pub(crate) fn new(scenario: &Scenario) -> Self {
+    pub(crate) fn new(scenario: &Scenario, mission: &MissionState) -> Self {
         let n = scenario.vehicles.len();
         let m = scenario.obstacles.len();
+        let main_team = scenario.leader().map_or(0, |l| mission.team_of(l));
+        let teams = mission.teams().len();
         Self {
             exact_obstacles: n.saturating_mul(m) <= EXACT_METRIC_PAIRS,
             exact_pairs: n.saturating_mul(n.saturating_sub(1)) / 2 <= EXACT_METRIC_PAIRS,
             min_margin: f64::INFINITY,
             min_separation: f64::INFINITY,
-            formation_time: None,
-            formed: false,
-            reformed: Vec::new(),
+            min_gap: f64::INFINITY,
+            main_team,
+            formation_time: vec![None; teams],
+            reformed: vec![Vec::new(); teams],
             max_error_after: None,
             max_comm: None,
-            time_to_target: None,
             leader_when_formed: None,
             tracks: scenario
                 .vehicles
@@ -120,36 +180,25 @@ impl Metrics {
                     t_ref: 0.0,
                     e_ref: f64::INFINITY,
                     pos_ref: v.initial.eta.xy(),
-                    stalled_at: None,
+                    stalled: None,
                 })
                 .collect(),
-            was_moving: false,
-            leader: scenario.leader(),
         }
     }
 
-    pub(crate) fn time_to_target(&self) -> Option<f64> {
-        self.time_to_target
-    }
-
-    /// Folds in the clearances measured while planning (used where exact all-pairs checks
-    /// would be too costly).
-    pub(crate) fn clearance(&mut self, c: crate::plan::Clearance) {
+    /// Folds in the clearances the barrier sources measured (used where exact all-pairs
+    /// checks would be too costly).
+    pub(crate) fn clearance(&mut self, c: Clearance) {
         if !self.exact_obstacles {
             self.min_margin = self.min_margin.min(c.obstacle_margin);
         }
         if !self.exact_pairs {
             self.min_separation = self.min_separation.min(c.separation);
+            self.min_gap = self.min_gap.min(c.gap);
         }
     }
 
-    /// True while the formation counts as formed (hysteresis of [`Metrics::observe`]).
-    pub(crate) fn formed(&self) -> bool {
-        self.formed
-    }
-
-    /// Updates every metric with the state at `time`; returns true when the formation counts
-    /// as formed for the first time (the phase switch of Fig. 6).
+    /// Records the state at `time` (after the mission's update of the same step).
     #[allow(
         clippy::too_many_arguments,
         reason = "one call site, the engine's state split by field"
@@ -158,140 +207,119 @@ impl Metrics {
         &mut self,
         time: f64,
         positions: &[Vector2<f64>],
+        radii: &[f64],
         scenario: &Scenario,
+        mission: &MissionState,
         formation_error: f64,
-        leader_slot_error: f64,
-        graph: Option<&Graph>,
-        link_errors: &[f64],
-        pool: Option<&rayon::ThreadPool>,
-    ) -> bool {
+        has_graph: bool,
+        link_error: &[f64],
+        exec: &Exec<'_>,
+    ) {
         let n = positions.len();
         // Clearances: exactly over all pairs in small scenes; large scenes take them from the
-        // planning pass (pairs within the barriers' reach), see `clearance`.
+        // barrier sources (pairs within the barriers' reach), see `clearance`.
         if self.exact_obstacles {
-            for p in positions {
+            for (p, r) in positions.iter().zip(radii) {
                 for o in &scenario.obstacles {
                     self.min_margin = self
                         .min_margin
-                        .min((p - o.centre).norm() - o.safety_distance);
+                        .min((p - o.centre).norm() - o.safety_distance - r);
                 }
             }
         }
         if self.exact_pairs {
             for i in 0..n {
                 for j in i + 1..n {
-                    self.min_separation = self
-                        .min_separation
-                        .min((positions[i] - positions[j]).norm());
+                    let d = (positions[i] - positions[j]).norm();
+                    self.min_separation = self.min_separation.min(d);
+                    self.min_gap = self.min_gap.min(d - radii[i] - radii[j]);
                 }
             }
         }
-        // Formation phases (hysteresis: formed below the threshold, broken above twice it).
-        let thr = scenario.mission.formed_threshold;
-        let mut first = false;
-        if graph.is_some() {
-            if !self.formed && formation_error < thr && leader_slot_error < thr {
-                self.formed = true;
-                if self.formation_time.is_none() {
-                    self.formation_time = Some(time);
-                    first = true;
-                    if let Some(l) = self.leader {
-                        self.leader_when_formed = Some([positions[l].x, positions[l].y]);
-                    }
-                } else {
-                    self.reformed.push(time);
+        // Formation history, from the mission's events.
+        for (t, e) in mission.events().iter().enumerate() {
+            if e.first_formed {
+                self.formation_time[t] = Some(time);
+                if t == self.main_team
+                    && let Some(l) = mission.teams()[t].leader
+                {
+                    self.leader_when_formed = Some([positions[l].x, positions[l].y]);
                 }
-            } else if self.formed && formation_error > 2.0 * thr {
-                self.formed = false;
             }
-            if self.formation_time.is_some() {
-                self.max_error_after =
-                    Some(self.max_error_after.unwrap_or(0.0).max(formation_error));
+            if e.reformed {
+                self.reformed[t].push(time);
             }
         }
-        let moving =
-            self.formation_time.is_some() || !scenario.mission.form_first || graph.is_none();
-        // Target (the communication range is measured in the track pass below).
-        if let Some(l) = self.leader
-            && let Some(t) = scenario.mission.target
-            && moving
-            && self.time_to_target.is_none()
-            && (positions[l] - t).norm() <= scenario.mission.target_tolerance
-        {
-            self.time_to_target = Some(time);
+        let main_formed = self.formation_time.get(self.main_team).copied().flatten();
+        if has_graph && main_formed.is_some() {
+            self.max_error_after = Some(self.max_error_after.unwrap_or(0.0).max(formation_error));
         }
-        // Path lengths and stalls. A phase switch changes the leader's goal: restart the clocks.
-        if moving != self.was_moving {
-            self.was_moving = moving;
-            for t in &mut self.tracks {
-                t.t_ref = time;
-                t.e_ref = f64::INFINITY;
+        // A team that starts moving changes its leader's goal: restart its members' clocks.
+        for (t, e) in mission.events().iter().enumerate() {
+            if e.first_formed {
+                for &i in &mission.teams()[t].members {
+                    self.tracks[i].t_ref = time;
+                    self.tracks[i].e_ref = f64::INFINITY;
+                }
             }
         }
         let ctx = TrackContext {
             time,
             positions,
-            scenario,
-            moving,
-            leader_slot_error,
-            graph,
-            link_errors,
+            mission,
+            link_error,
             tol: scenario
                 .mission
                 .formed_threshold
                 .max(scenario.mission.target_tolerance),
-            arrived: self.time_to_target.is_some(),
-            leader: self.leader,
+            stall_time: scenario.numerics.stall_time,
+            stall_progress: scenario.numerics.stall_progress,
         };
-        // With the tracks, the largest squared leader–follower distance (the communication
-        // range once formed, Assumption 2); a maximum, so the same whatever the chunks.
-        let leader_at = self
-            .leader
-            .filter(|_| self.formation_time.is_some())
-            .map(|l| (l, positions[l]));
-        let update = |first: usize, tracks: &mut [Track]| {
-            let mut r2 = 0.0f64;
-            for (i, t) in (first..).zip(tracks.iter_mut()) {
-                t.update(i, &ctx);
-                if let Some((l, pl)) = leader_at
-                    && i != l
-                {
-                    r2 = r2.max((positions[i] - pl).norm_squared());
+        // With the tracks, the largest squared distance of a follower to its team's leader
+        // once the team formed (the communication range, Assumption 2); a maximum, so the same
+        // whatever the chunks.
+        let teams = mission.teams();
+        let leader_range = |i: usize| -> f64 {
+            match mission.leader_of(i) {
+                Some(l) if l != i && teams[mission.team_of(i)].ever_formed => {
+                    (positions[i] - positions[l]).norm_squared()
                 }
+                _ => f64::NEG_INFINITY,
             }
-            r2
         };
-        let r2 = match pool {
-            Some(pool) if positions.len() >= crate::engine::PARALLEL_MIN_VEHICLES => {
-                use rayon::prelude::*;
-                let chunk = positions
-                    .len()
-                    .div_ceil(pool.current_num_threads() * 8)
-                    .max(1);
-                pool.install(|| {
-                    self.tracks
-                        .par_chunks_mut(chunk)
-                        .enumerate()
-                        .map(|(c, tracks)| update(c * chunk, tracks))
-                        .reduce(|| 0.0, f64::max)
-                })
-            }
-            _ => update(0, &mut self.tracks),
-        };
-        if leader_at.is_some() {
+        let r2 = exec.map_chunks_mut(
+            &mut self.tracks,
+            || f64::NEG_INFINITY,
+            |first, ts| {
+                let mut r2 = f64::NEG_INFINITY;
+                for (i, t) in (first..).zip(ts.iter_mut()) {
+                    t.update(i, &ctx);
+                    r2 = r2.max(leader_range(i));
+                }
+                r2
+            },
+            f64::max,
+        );
+        if r2 > f64::NEG_INFINITY {
             self.max_comm = Some(self.max_comm.unwrap_or(0.0).max(r2.sqrt()));
         }
-        first
     }
 
     /// The summary at the end of the run.
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "one call site, the engine's state split by field"
+    )]
     pub(crate) fn summary(
         &self,
         scenario: &Scenario,
+        mission: &MissionState,
+        stats: &[CompositionStats],
         steps: u64,
         time: f64,
         wall: f64,
         final_error: f64,
+        stack: String,
     ) -> Summary {
         let band = scenario.avoidance.barrier.activation_band.max(0.0);
         let min_margin = if scenario.obstacles.is_empty() {
@@ -302,32 +330,73 @@ impl Metrics {
             // Large scene, no vehicle ever within reach of an obstacle: the margin exceeds the band.
             Some(band)
         };
-        let min_sep = if scenario.vehicles.len() < 2 || !self.min_separation.is_finite() {
-            None
-        } else {
-            Some(self.min_separation)
-        };
+        let finite = |x: f64| (scenario.vehicles.len() >= 2 && x.is_finite()).then_some(x);
+        let leader = scenario.leader();
+        let time_to_target = leader.and_then(|l| mission.arrival(l));
+        let main = self.main_team;
+        let total = stats
+            .iter()
+            .copied()
+            .fold(CompositionStats::default(), CompositionStats::merge);
         Summary {
             scenario: scenario.name.clone(),
             method: scenario.avoidance.compose.method.name(),
-            reached_target: self.time_to_target.is_some(),
-            time_to_target_s: self.time_to_target,
-            formation_time_s: self.formation_time,
-            reformed_times_s: self.reformed.clone(),
+            stack,
+            reached_target: time_to_target.is_some(),
+            time_to_target_s: time_to_target,
+            formation_time_s: self.formation_time.get(main).copied().flatten(),
+            reformed_times_s: self.reformed.get(main).cloned().unwrap_or_default(),
             min_safety_margin_m: min_margin,
-            min_vehicle_separation_m: min_sep,
+            min_vehicle_separation_m: finite(self.min_separation),
+            min_vehicle_gap_m: finite(self.min_gap),
             final_formation_error_m: final_error,
             max_formation_error_after_formed_m: self.max_error_after,
             max_comm_range_m: self.max_comm,
+            arrived: mission.arrivals().iter().filter(|a| a.is_some()).count(),
+            with_target: (0..scenario.vehicles.len())
+                .filter(|&i| mission.target(i).is_some())
+                .count(),
             stalled: scenario
                 .vehicles
                 .iter()
                 .zip(&self.tracks)
-                .filter(|(_, t)| t.stalled_at.is_some())
-                .map(|(v, _)| v.name.clone())
+                .filter_map(|(v, t)| {
+                    t.stalled.map(|(time, p)| StallReport {
+                        vehicle: v.name.clone(),
+                        time_s: time,
+                        position_m: [p.x, p.y],
+                        kind: "stopped",
+                    })
+                })
                 .collect(),
             path_length_m: self.tracks.iter().map(|t| t.path).collect(),
             leader_position_when_formed_m: self.leader_when_formed,
+            composition: total,
+            teams: mission
+                .teams()
+                .iter()
+                .enumerate()
+                .filter(|(_, t)| !t.links.is_empty())
+                .map(|(k, t)| TeamSummary {
+                    leader: t.leader.map(|l| scenario.vehicles[l].name.clone()),
+                    members: t.members.len(),
+                    formation_time_s: self.formation_time[k],
+                    reformed_times_s: self.reformed[k].clone(),
+                    time_to_target_s: t.leader.and_then(|l| mission.arrival(l)),
+                })
+                .collect(),
+            vehicles: scenario
+                .vehicles
+                .iter()
+                .enumerate()
+                .map(|(i, v)| VehicleSummary {
+                    name: v.name.clone(),
+                    target_m: mission.target(i).map(|t| [t.x, t.y]),
+                    arrival_time_s: mission.arrival(i),
+                    path_length_m: self.tracks[i].path,
+                    composition: stats[i],
+                })
+                .collect(),
             steps,
             simulated_time_s: time,
             wall_time_s: wall,

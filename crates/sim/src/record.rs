@@ -5,17 +5,39 @@ use nalgebra::Vector2;
 use serde::Serialize;
 
 /// A vehicle's role in the formation.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Role {
     /// The towfish (or any vehicle) that leads: it goes to the target and distributes v(t).
     Leader,
-    /// An AUV that keeps its place in the formation.
+    /// An AUV that keeps its place in the formation (default).
+    #[default]
     Follower,
 }
 
+impl Role {
+    /// Both roles.
+    pub const ALL: [Role; 2] = [Role::Leader, Role::Follower];
+
+    /// The configuration names, in the order of [`Role::ALL`].
+    pub const NAMES: &'static [&'static str] = &["leader", "follower"];
+
+    /// The configuration name: `"leader"` or `"follower"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Role::Leader => Self::NAMES[0],
+            Role::Follower => Self::NAMES[1],
+        }
+    }
+
+    /// Parses a configuration name (see [`Role::name`]).
+    pub fn from_name(name: &str) -> Option<Role> {
+        Self::ALL.into_iter().find(|r| r.name() == name)
+    }
+}
+
 /// One vehicle as a report describes it.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct VehicleInfo {
     /// Name from the scenario (unique).
     pub name: String,
@@ -23,6 +45,10 @@ pub struct VehicleInfo {
     pub role: Role,
     /// `"marine"` (3-DOF dynamics) or `"kinematic"`.
     pub kind: &'static str,
+    /// Body radius (m).
+    pub radius: f64,
+    /// The vehicle's target (m), if it has one (its own, or the mission's for a leader).
+    pub target: Option<[f64; 2]>,
 }
 
 /// An obstacle as a report describes it.
@@ -49,6 +75,50 @@ pub struct SceneInfo {
     pub obstacles: Vec<ObstacleInfo>,
     /// Target of the leader (m), if any.
     pub target: Option<Vector2<f64>>,
+}
+
+/// A vehicle reported stalled: no progress toward its goal within `stall_time`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct StallReport {
+    /// Vehicle name.
+    pub vehicle: String,
+    /// When the stall was detected (s).
+    pub time_s: f64,
+    /// Where the vehicle was then (m).
+    pub position_m: [f64; 2],
+    /// What it was doing: `"stopped"` (it moved less than 0.5 m in the window).
+    pub kind: &'static str,
+}
+
+/// One team (a connected part of the formation) in the summary.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TeamSummary {
+    /// The leader's name, or null.
+    pub leader: Option<String>,
+    /// Number of vehicles.
+    pub members: usize,
+    /// First time the team formed (s), or null.
+    pub formation_time_s: Option<f64>,
+    /// Times it formed again after being broken (s).
+    pub reformed_times_s: Vec<f64>,
+    /// When its leader reached its target (s), or null.
+    pub time_to_target_s: Option<f64>,
+}
+
+/// One vehicle in the summary.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct VehicleSummary {
+    /// Name.
+    pub name: String,
+    /// Its target (m), or null.
+    pub target_m: Option<[f64; 2]>,
+    /// When it came within `target_tolerance` of its target (s), or null (not reached, or no
+    /// target).
+    pub arrival_time_s: Option<f64>,
+    /// Path length (m).
+    pub path_length_m: f64,
+    /// How often its stack was degenerate.
+    pub composition: crate::CompositionStats,
 }
 
 /// One recorded vehicle state: η = (x, y, ψ) and ν = (u, v, r).
@@ -99,44 +169,62 @@ impl Recording {
     }
 }
 
-/// The verdict of a run: every metric is computed during the run.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+/// The verdict of a run: every metric is computed during the run. (`Default` is an empty
+/// summary, for tests and hand-built outputs.)
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct Summary {
     /// Scenario name.
     pub scenario: String,
     /// Composition method (`"nsb"`, `"nsb-nested"`, `"weighted-sum"`, `"layered"`).
     pub method: &'static str,
-    /// True when the leader came within the target tolerance of the target.
+    /// The task stack, e.g. `(obstacles + separation) / (target + formation)`.
+    pub stack: String,
+    /// True when the leader came within the target tolerance of its target.
     pub reached_target: bool,
-    /// Time at which the target was reached (s), or null.
+    /// Time at which the leader reached its target (s), or null.
     pub time_to_target_s: Option<f64>,
-    /// First time the formation error fell below the formed threshold (s), or null.
+    /// First time the leader's team formed (s), or null.
     pub formation_time_s: Option<f64>,
-    /// Times at which the formation was formed again after being broken (s).
+    /// Times at which the leader's team formed again after being broken (s).
     pub reformed_times_s: Vec<f64>,
-    /// Smallest (distance to an obstacle centre − that obstacle's safety distance) over the
-    /// run and all vehicles (m); negative means the safety distance was violated. Null without
-    /// obstacles. Exact over all pairs in scenes of at most `EXACT_METRIC_PAIRS` vehicle–
-    /// obstacle pairs; larger scenes check the pairs within the barriers' reach (where the
-    /// margin can be small), and report the band width if no vehicle ever came that close.
+    /// Smallest (distance to an obstacle centre − that obstacle's safety distance − the
+    /// vehicle's body radius) over the run and all vehicles (m); negative means the safety
+    /// distance was violated. Null without obstacles. Exact over all pairs in scenes of at most
+    /// `EXACT_METRIC_PAIRS` vehicle–obstacle pairs; larger scenes check the pairs within the
+    /// obstacle barriers' reach (where the margin can be small), and report the band width if
+    /// no vehicle ever came that close.
     pub min_safety_margin_m: Option<f64>,
-    /// Smallest distance between two vehicles over the run (m); null with one vehicle. Exact in
-    /// scenes of at most `EXACT_METRIC_PAIRS` vehicle pairs; larger scenes check the pairs
-    /// within the separation task's reach (null if separation is off or no pair came that close).
+    /// Smallest centre-to-centre distance between two vehicles over the run (m); null with one
+    /// vehicle. Exact in scenes of at most `EXACT_METRIC_PAIRS` vehicle pairs; larger scenes
+    /// check the pairs within the separation barriers' reach (null if separation is off or no
+    /// pair came that close).
     pub min_vehicle_separation_m: Option<f64>,
+    /// Smallest distance between two vehicles' bodies (centre distance − both radii) over the
+    /// run (m); equal to the separation for point vehicles. Same pairs as the separation.
+    pub min_vehicle_gap_m: Option<f64>,
     /// Formation error at the end of the run (m): the largest link error.
     pub final_formation_error_m: f64,
-    /// Largest formation error after the formation first formed (m), or null.
+    /// Largest formation error after the leader's team first formed (m), or null.
     pub max_formation_error_after_formed_m: Option<f64>,
-    /// Largest leader–follower distance once formed (m), or null (the paper's Assumption 2
-    /// bounds it by 6 m).
+    /// Largest follower–leader distance once their team formed (m), or null (the paper's
+    /// Assumption 2 bounds it by 6 m).
     pub max_comm_range_m: Option<f64>,
-    /// Names of vehicles that made no progress toward their goal for longer than the stall time.
-    pub stalled: Vec<String>,
+    /// Vehicles that reached their target.
+    pub arrived: usize,
+    /// Vehicles with a target.
+    pub with_target: usize,
+    /// Vehicles that made no progress toward their goal for longer than the stall time.
+    pub stalled: Vec<StallReport>,
     /// Path length travelled by each vehicle (m), in scenario order.
     pub path_length_m: Vec<f64>,
-    /// Leader position where the formation first formed (m), or null.
+    /// Leader position where its team first formed (m), or null.
     pub leader_position_when_formed_m: Option<[f64; 2]>,
+    /// The composition diagnostics of all vehicles together.
+    pub composition: crate::CompositionStats,
+    /// The teams with formation links.
+    pub teams: Vec<TeamSummary>,
+    /// Every vehicle: target, arrival, path and composition diagnostics.
+    pub vehicles: Vec<VehicleSummary>,
     /// Simulation steps taken.
     pub steps: u64,
     /// Simulated time (s).

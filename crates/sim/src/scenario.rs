@@ -1,13 +1,16 @@
-//! The validated description of an experiment: vehicles, formation, obstacles, mission, phases
-//! and numerics. Built from TOML by [`crate::config`] or directly by a planner in code.
+//! The validated description of an experiment: vehicles, formation, obstacles, mission, phases,
+//! the task stack and numerics. Built from TOML by [`crate::config`] or directly by a planner
+//! in code. Defaults live here (`Default` impls); the configuration's defaults are these.
 
 use nalgebra::Vector2;
-use towfleet_dynamics::{Current, Integrator, VehicleModel, VehicleState};
+use towfleet_dynamics::{Current, DynamicsError, Integrator, VehicleModel, VehicleState};
 use towfleet_graph::Graph;
+pub use towfleet_graph::TargetKind;
 use towfleet_task::{BarrierParams, ComposeOptions};
 
 use crate::SimError;
 use crate::record::Role;
+use crate::stack::StackSpec;
 
 /// One vehicle of a scenario.
 #[derive(Clone, Debug, PartialEq)]
@@ -20,27 +23,70 @@ pub struct VehicleSpec {
     pub model: VehicleModel,
     /// Initial state: η = (x m, y m, ψ rad), ν = (u m/s, v m/s, r rad/s).
     pub initial: VehicleState,
+    /// Body radius (m, default 0: a point): separations and obstacle clearances are measured
+    /// from the body, not the centre.
+    pub radius: f64,
+    /// The vehicle's own target (m; default none): a leader goes there instead of
+    /// `mission.target`, a vehicle without formation links leads itself there.
+    pub target: Option<Vector2<f64>>,
+    /// Its own mission speed toward the target (m/s; default `mission.speed`).
+    pub speed: Option<f64>,
 }
 
-/// The target set of the formation.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum FormationKind {
-    /// z_k → (D_kᵀ ⊗ I) X^f, ψ_k = K (z_k − z_k^d).
-    Displacement,
-    /// |z_k| → |(D_kᵀ ⊗ I) X^f|, ψ_k = K (|z_k|² − d_k²) z_k (needs a rigid graph).
-    Distance,
+impl VehicleSpec {
+    /// A vehicle of role `role` with the default radius (0), no own target or speed.
+    pub fn new(name: &str, role: Role, model: VehicleModel, initial: VehicleState) -> Self {
+        Self {
+            name: name.to_string(),
+            role,
+            model,
+            initial,
+            radius: 0.0,
+            target: None,
+            speed: None,
+        }
+    }
 }
 
 /// Whether the forming phase pins the formation to X^f in the earth frame.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Anchoring {
     /// The leader moves to its X^f position while the followers form on it (the reading that
-    /// reproduces "formed when the leader towfish reaches 4 m", Fig. 13c).
+    /// reproduces "formed when the leader towfish reaches 4 m", Fig. 13c; default).
+    #[default]
     Anchored,
     /// Pure Arcak feedback: every vehicle, leader included, follows uᵢ; only the shape is
     /// controlled and the centroid is preserved.
     ShapeOnly,
 }
+
+impl Anchoring {
+    /// Both readings, in documentation order.
+    pub const ALL: [Anchoring; 2] = [Anchoring::Anchored, Anchoring::ShapeOnly];
+
+    /// The configuration names, in the order of [`Anchoring::ALL`].
+    pub const NAMES: &'static [&'static str] = &["anchored", "shape"];
+
+    /// The configuration name: `"anchored"` or `"shape"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Anchoring::Anchored => Self::NAMES[0],
+            Anchoring::ShapeOnly => Self::NAMES[1],
+        }
+    }
+
+    /// Parses a configuration name (see [`Anchoring::name`]).
+    pub fn from_name(name: &str) -> Option<Anchoring> {
+        Self::ALL.into_iter().find(|a| a.name() == name)
+    }
+}
+
+/// Default formation gain K (1.0; 1/s displacement, 1/(m²·s) distance).
+pub const DEFAULT_FORMATION_GAIN: f64 = 1.0;
+
+/// Default physical radius margin of an obstacle given without a safety distance (0.1, m):
+/// d = radius + margin.
+pub const DEFAULT_OBSTACLE_MARGIN: f64 = 0.1;
 
 /// The formation: graph, shape and feedback gain.
 #[derive(Clone, Debug, PartialEq)]
@@ -49,8 +95,8 @@ pub struct FormationSpec {
     pub graph: Graph,
     /// X^f: desired position of each vehicle (m), scenario order.
     pub positions: Vec<Vector2<f64>>,
-    /// Displacement- or distance-based.
-    pub kind: FormationKind,
+    /// Displacement- or distance-based (the graph layer's [`TargetKind`]).
+    pub kind: TargetKind,
     /// Anchored or shape-only.
     pub anchoring: Anchoring,
     /// Feedback gain K (1/s for displacement; 1/(m²·s) for distance-based).
@@ -182,6 +228,9 @@ pub struct Scenario {
     pub numerics: Numerics,
     /// Ocean current (default none).
     pub current: Current,
+    /// The task stack, levels of task sources (default: [`StackSpec::default`],
+    /// `(obstacles + separation) / (target + formation)`).
+    pub stack: StackSpec,
 }
 
 /// Most steps a run may take (default 10⁹): duration / dt above this is rejected.
@@ -230,13 +279,29 @@ fn finite(field: &str, value: f64) -> Result<(), SimError> {
 }
 
 impl Scenario {
-    /// Index of the leader, if any.
+    /// A scenario of `vehicles` with every other part at its default: no formation, no
+    /// obstacles, still water, the default mission, avoidance, numerics and stack.
+    pub fn new(name: &str, vehicles: Vec<VehicleSpec>) -> Self {
+        Self {
+            name: name.to_string(),
+            vehicles,
+            formation: None,
+            obstacles: Vec::new(),
+            mission: Mission::default(),
+            avoidance: Avoidance::default(),
+            numerics: Numerics::default(),
+            current: Current::None,
+            stack: StackSpec::default(),
+        }
+    }
+
+    /// Index of the first leader, if any.
     pub fn leader(&self) -> Option<usize> {
         self.vehicles.iter().position(|v| v.role == Role::Leader)
     }
 
-    /// Checks everything that can be checked before running. Errors name the field, vehicle,
-    /// link or obstacle.
+    /// Checks everything that can be checked before running. Every error carries the field
+    /// path it concerns ([`SimError::field`]): the vehicle, link, obstacle or setting.
     pub fn validate(&self) -> Result<(), SimError> {
         let n = &self.numerics;
         positive("simulation.dt", n.dt)?;
@@ -251,19 +316,19 @@ impl Scenario {
                 reason: "too small for simulation.duration: duration / dt exceeds the 10⁹ steps a run may take",
             });
         }
-        let records = (steps / n.record_every.max(1) as f64 + 2.0) * self.vehicles.len() as f64;
-        if records > MAX_RECORDED_SAMPLES as f64 {
-            return Err(SimError::InvalidValue {
-                field: "simulation.record_every".into(),
-                value: n.record_every as f64,
-                reason: "the run would record more than 5·10⁷ vehicle states (2.4 GB); raise record_every",
-            });
-        }
         if n.record_every == 0 {
             return Err(SimError::InvalidValue {
                 field: "simulation.record_every".into(),
                 value: 0.0,
                 reason: "must be ≥ 1",
+            });
+        }
+        let records = (steps / n.record_every as f64 + 2.0) * self.vehicles.len() as f64;
+        if records > MAX_RECORDED_SAMPLES as f64 {
+            return Err(SimError::InvalidValue {
+                field: "simulation.record_every".into(),
+                value: n.record_every as f64,
+                reason: "the run would record more than 5·10⁷ vehicle states (2.4 GB); raise record_every",
             });
         }
         let m = &self.mission;
@@ -280,6 +345,17 @@ impl Scenario {
         positive("avoidance.gain", a.barrier.gain)?;
         non_negative("avoidance.separation", a.separation)?;
         non_negative("avoidance.tie_break_ratio", a.compose.tie_break_ratio)?;
+        a.compose
+            .pinv
+            .validate()
+            .map_err(|e| SimError::InvalidValue {
+                field: "avoidance.pinv".into(),
+                value: f64::NAN,
+                reason: match e {
+                    towfleet_task::TaskError::InvalidOption { reason, .. } => reason,
+                    _ => "invalid",
+                },
+            })?;
         if self.vehicles.is_empty() {
             return Err(SimError::InvalidValue {
                 field: "vehicles".into(),
@@ -292,28 +368,28 @@ impl Scenario {
             if !seen.insert(v.name.as_str()) {
                 return Err(SimError::DuplicateVehicle {
                     name: v.name.clone(),
+                    field: format!("vehicles[{i}].name"),
                 });
             }
             v.model.validate().map_err(|source| SimError::Vehicle {
                 vehicle: v.name.clone(),
+                field: model_field(i, &v.model, &source),
                 source,
             })?;
             for (k, x) in v.initial.eta.iter().chain(v.initial.nu.iter()).enumerate() {
-                finite(&format!("vehicles[{i}].initial[{k}]"), *x)?;
+                let key = if k < 3 { "initial" } else { "velocity" };
+                finite(&format!("vehicles[{i}].{key}[{}]", k % 3), *x)?;
+            }
+            non_negative(&format!("vehicles[{i}].radius"), v.radius)?;
+            if let Some(t) = v.target {
+                finite(&format!("vehicles[{i}].target[0]"), t.x)?;
+                finite(&format!("vehicles[{i}].target[1]"), t.y)?;
+            }
+            if let Some(speed) = v.speed {
+                positive(&format!("vehicles[{i}].speed"), speed)?;
             }
         }
-        let leaders: Vec<&str> = self
-            .vehicles
-            .iter()
-            .filter(|v| v.role == Role::Leader)
-            .map(|v| v.name.as_str())
-            .collect();
-        if leaders.len() > 1 {
-            return Err(SimError::TooManyLeaders {
-                count: leaders.len(),
-                names: leaders.join(", "),
-            });
-        }
+        self.validate_teams()?;
         for (k, o) in self.obstacles.iter().enumerate() {
             finite(&format!("obstacles[{k}].centre[0]"), o.centre.x)?;
             finite(&format!("obstacles[{k}].centre[1]"), o.centre.y)?;
@@ -329,18 +405,8 @@ impl Scenario {
                     reason: "must be at least the obstacle's radius",
                 });
             }
-            for v in &self.vehicles {
-                let d = (v.initial.eta.xy() - o.centre).norm();
-                if d < o.safety_distance {
-                    return Err(SimError::StartsInsideObstacle {
-                        vehicle: v.name.clone(),
-                        obstacle: k,
-                        distance: d,
-                        safety: o.safety_distance,
-                    });
-                }
-            }
         }
+        self.validate_starts_outside_obstacles()?;
         // Same-point check: sort by x so the scan is O(N log N) for large swarms.
         let mut order: Vec<usize> = (0..self.vehicles.len()).collect();
         order.sort_by(|&a, &b| {
@@ -361,6 +427,7 @@ impl Scenario {
                 if d < SAME_POINT_DISTANCE {
                     let (a, b) = (i.min(j), i.max(j));
                     return Err(SimError::SamePosition {
+                        field: format!("vehicles[{b}].initial"),
                         first: self.vehicles[a].name.clone(),
                         second: self.vehicles[b].name.clone(),
                         distance: d,
@@ -376,27 +443,139 @@ impl Scenario {
                     found: f.positions.len(),
                 });
             }
-            let shape = towfleet_graph::Formation::new(f.positions.clone());
-            let kind = match f.kind {
-                FormationKind::Displacement => towfleet_graph::TargetKind::Displacement,
-                FormationKind::Distance => towfleet_graph::TargetKind::Distance,
-            };
-            towfleet_graph::validate_formation(&f.graph, &shape, kind).into_result()?;
+            let report = self.formation_report(f);
+            if let Some(e) = report.errors.into_iter().next() {
+                return Err(match e {
+                    towfleet_graph::GraphError::NonFinite { index, .. } => SimError::Formation {
+                        field: format!("formation.positions[{index}]"),
+                        source: e,
+                    },
+                    other => SimError::Graph(other),
+                });
+            }
+        }
+        for (l, level) in self.stack.levels.iter().enumerate() {
+            if level.sources.is_empty() {
+                return Err(SimError::EmptyLevel {
+                    field: format!("stack[{l}].tasks"),
+                    level: l,
+                });
+            }
         }
         Ok(())
     }
 
-    /// Warnings worth printing before a run (parallel links, non-rigid distance graph, ...).
+    /// No vehicle starts inside an obstacle's safety distance (plus its radius). A grid over
+    /// the obstacle centres makes this O(N + M) for scattered obstacles, not O(N·M); the first
+    /// violation in (vehicle, obstacle) order is reported.
+    fn validate_starts_outside_obstacles(&self) -> Result<(), SimError> {
+        if self.obstacles.is_empty() {
+            return Ok(());
+        }
+        let centres: Vec<Vector2<f64>> = self.obstacles.iter().map(|o| o.centre).collect();
+        let reach = self
+            .obstacles
+            .iter()
+            .map(|o| o.safety_distance)
+            .fold(0.0, f64::max)
+            + self.vehicles.iter().map(|v| v.radius).fold(0.0, f64::max);
+        let mut grid = crate::grid::Grid::new();
+        grid.rebuild(&centres, reach.max(1e-3));
+        for (i, v) in self.vehicles.iter().enumerate() {
+            let p = v.initial.eta.xy();
+            let mut first: Option<usize> = None;
+            grid.for_each_near(&p, reach, |k| {
+                let o = &self.obstacles[k];
+                if (p - o.centre).norm() < o.safety_distance + v.radius {
+                    first = Some(first.map_or(k, |f| f.min(k)));
+                }
+            });
+            if let Some(k) = first {
+                let o = &self.obstacles[k];
+                return Err(SimError::StartsInsideObstacle {
+                    field: format!("vehicles[{i}].initial"),
+                    vehicle: v.name.clone(),
+                    obstacle: k,
+                    distance: (p - o.centre).norm(),
+                    safety: o.safety_distance + v.radius,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// At most one leader per team (a connected part of the formation graph; the whole
+    /// scenario without a formation), and an own target only for a vehicle that leads or has
+    /// no formation links.
+    fn validate_teams(&self) -> Result<(), SimError> {
+        let n = self.vehicles.len();
+        let (labels, linked) = match &self.formation {
+            Some(f) if f.graph.node_count() == n => {
+                let mut linked = vec![false; n];
+                for (t, h) in f.graph.links() {
+                    linked[t] = true;
+                    linked[h] = true;
+                }
+                (f.graph.component_labels(), linked)
+            }
+            _ => (vec![0; n], vec![false; n]),
+        };
+        let teams = labels.iter().copied().max().map_or(0, |m| m + 1);
+        let mut leaders: Vec<Vec<usize>> = vec![Vec::new(); teams];
+        for (i, v) in self.vehicles.iter().enumerate() {
+            if v.role == Role::Leader {
+                leaders[labels[i]].push(i);
+            }
+        }
+        for team in &leaders {
+            if team.len() > 1 {
+                let names: Vec<&str> = team
+                    .iter()
+                    .map(|&i| self.vehicles[i].name.as_str())
+                    .collect();
+                return Err(SimError::TooManyLeaders {
+                    count: team.len(),
+                    names: names.join(", "),
+                    field: format!("vehicles[{}].role", team[1]),
+                });
+            }
+        }
+        for (i, v) in self.vehicles.iter().enumerate() {
+            if v.target.is_some() && v.role != Role::Leader && linked[i] {
+                return Err(SimError::FollowerWithTarget {
+                    vehicle: v.name.clone(),
+                    field: format!("vehicles[{i}].target"),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// The graph layer's findings on the formation, with a disconnected graph moved from the
+    /// errors to the warnings: each connected part is a team of its own (its own leader and
+    /// phases; see [`crate::mission`]).
+    fn formation_report(&self, f: &FormationSpec) -> towfleet_graph::FormationReport {
+        let shape = towfleet_graph::Formation::new(f.positions.clone());
+        let mut report = towfleet_graph::validate_formation(&f.graph, &shape, f.kind);
+        report
+            .errors
+            .retain(|e| !matches!(e, towfleet_graph::GraphError::Disconnected { .. }));
+        report
+    }
+
+    /// Warnings worth printing before a run (parallel links, non-rigid distance graph, a
+    /// formation in several teams, ...).
     pub fn warnings(&self) -> Vec<String> {
         let mut out = Vec::new();
         if let Some(f) = &self.formation {
-            let shape = towfleet_graph::Formation::new(f.positions.clone());
-            let kind = match f.kind {
-                FormationKind::Displacement => towfleet_graph::TargetKind::Displacement,
-                FormationKind::Distance => towfleet_graph::TargetKind::Distance,
-            };
-            for w in towfleet_graph::validate_formation(&f.graph, &shape, kind).warnings {
+            for w in self.formation_report(f).warnings {
                 out.push(w.to_string());
+            }
+            let parts = f.graph.components();
+            if parts > 1 {
+                out.push(format!(
+                    "the formation graph has {parts} connected parts: each is a team of its own, with its own leader and phases, and their relative placement is not controlled"
+                ));
             }
         }
         if self.mission.target.is_some() && self.leader().is_none() {
@@ -405,5 +584,21 @@ impl Scenario {
             );
         }
         out
+    }
+}
+
+/// The field path of a vehicle-layer error: `vehicles[i].speed_max` for a kinematic vehicle,
+/// `vehicles[i].guidance.<gain>` for a guidance gain, else `vehicles[i].params.<parameter>`.
+fn model_field(i: usize, model: &VehicleModel, e: &DynamicsError) -> String {
+    let base = format!("vehicles[{i}]");
+    match (model, e) {
+        (VehicleModel::Kinematic(_), _) => format!("{base}.speed_max"),
+        (_, DynamicsError::InvalidParameter { field, .. }) => match field.split_once('.') {
+            Some(("guidance", leaf)) => format!("{base}.guidance.{leaf}"),
+            Some((_, leaf)) => format!("{base}.params.{leaf}"),
+            None => format!("{base}.params.{field}"),
+        },
+        (_, DynamicsError::UnknownPreset { .. }) => format!("{base}.preset"),
+        _ => base,
     }
 }

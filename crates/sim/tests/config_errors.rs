@@ -848,31 +848,22 @@ fn self_loop_link() {
     assert!(table.contains(&e.line().expect("line")), "{e}");
 }
 
+/// A disconnected formation graph is no error since formations may hold several teams (each
+/// connected part is a team of its own, with its own leader and phases): it is accepted with a
+/// warning, and a vehicle in no link holds its start point.
 #[test]
-fn disconnected_formation_graph() {
+fn disconnected_formation_graph_is_a_warning() {
     // auv2 is in no link: two components.
     let text = with("  [\"towfish\", \"auv2\"],\n  [\"auv1\", \"auv2\"],\n", "");
-    let e = load_err(&text);
-    let ConfigError::Invalid {
-        field,
-        source,
-        line,
-        ..
-    } = &e
-    else {
-        panic!("expected Invalid, got {e:?}")
-    };
+    let s = load_str(&text, FILE).expect("a formation in two parts loads");
+    let warnings = s.warnings();
     assert!(
-        matches!(
-            source.as_ref(),
-            SimError::Graph(towfleet_graph::GraphError::Disconnected { components: 2 })
-        ),
-        "{e:?}"
+        warnings.iter().any(|w| w.contains("2 connected parts")),
+        "{warnings:?}"
     );
-    assert!(field.starts_with("formation"), "{e}");
-    assert!(e.to_string().contains("2 connected components"), "{e}");
-    let table = block(&text, line_of(&text, "[formation]"));
-    assert!(table.contains(line), "{e}: line {line} not in {table:?}");
+    let mission = towfleet_sim::MissionState::new(&s);
+    assert_eq!(mission.teams().len(), 2);
+    assert_eq!(mission.leader_of(2), None);
 }
 
 #[test]

@@ -46,9 +46,20 @@ fn check(name: &str, vehicles: Option<usize>, steps: f64, separation: Option<f64
     check_scenario(name, &sc);
 }
 
+/// How many of the scenario's sources keep candidate lists: the obstacle barriers (if there
+/// are obstacles) and the separation barriers (if they are on). `list_builds` sums their
+/// rebuilds.
+fn list_sources(sc: &Scenario) -> u64 {
+    let obstacles = u64::from(!sc.obstacles.is_empty());
+    let separation =
+        u64::from(sc.avoidance.separation > 0.0 || sc.vehicles.iter().any(|v| v.radius > 0.0));
+    obstacles + separation
+}
+
 /// Every skin gives the default skin's result, bit for bit.
 fn check_scenario(name: &str, sc: &Scenario) {
     let sc = sc.clone();
+    let k = list_sources(&sc);
     let default = run(&sc, None);
     let skin = Simulation::new(&sc).expect("valid").skin();
     assert!(skin > 0.0);
@@ -59,18 +70,22 @@ fn check_scenario(name: &str, sc: &Scenario) {
             "{name}: skin {s} m changes the result (default {skin} m)"
         );
         if s == 0.0 {
-            assert_eq!(other.2, other.3, "{name}: skin 0 rebuilds at every step");
+            assert_eq!(
+                other.2,
+                k * other.3,
+                "{name}: skin 0 rebuilds at every step"
+            );
         } else if s < skin {
             // Vehicles starting at rest move less than 50 µm in their first steps.
             assert!(
-                10 * other.2 >= 9 * other.3,
+                10 * other.2 >= 9 * k * other.3,
                 "{name}: a thin skin rebuilds (almost) every step"
             );
         }
     }
     // The default skin rebuilds at most every second step (measured: about every 5th).
     assert!(
-        2 * default.2 <= default.3,
+        2 * default.2 <= k * default.3,
         "{name}: {} builds in {} steps",
         default.2,
         default.3
@@ -164,7 +179,7 @@ fn an_unbounded_skin_keeps_every_pair() {
     let default = run(&sc, None);
     let exact = run(&sc, Some(0.0));
     assert!(default.0 == exact.0 && default.1 == exact.1);
-    assert_eq!(exact.2, exact.3);
+    assert_eq!(exact.2, list_sources(&sc) * exact.3);
     // And separation did bind: without it the run differs.
     let mut free = sc.clone();
     free.avoidance.separation = 0.0;

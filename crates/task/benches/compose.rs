@@ -5,8 +5,8 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Vector2;
 use std::hint::black_box;
 use towfleet_task::{
-    BarrierParams, ComposeOptions, FormationTask, Method, ObstacleTask, TargetTask, Task,
-    TaskContext, compose,
+    BarrierParams, ComposeOptions, Composer, FormationTask, Method, ObstacleTask, Stack,
+    TargetTask, Task, TaskContext,
 };
 
 fn bench(c: &mut Criterion) {
@@ -22,15 +22,18 @@ fn bench(c: &mut Criterion) {
     for method in Method::ALL {
         let opts = ComposeOptions::with_method(method);
         group.bench_function(method.name(), |b| {
-            let mut scratch = [0.0; 3];
+            let mut composer = Composer::new();
+            let mut stack = Stack::with_capacity(3, 3);
             b.iter(|| {
                 let ctx = black_box(ctx);
-                let evals = [
-                    obstacle.evaluate(&ctx),
-                    formation.evaluate(&ctx),
-                    target.evaluate(&ctx),
-                ];
-                compose(&evals, &mut scratch, &opts).map(|c| c.velocity)
+                stack.clear();
+                stack.push(obstacle.evaluate(&ctx));
+                stack.end_level();
+                stack.push(formation.evaluate(&ctx));
+                stack.end_level();
+                stack.push(target.evaluate(&ctx));
+                stack.end_level();
+                composer.compose(&stack, &opts).velocity
             })
         });
     }

@@ -1,47 +1,64 @@
 //! Composition of a priority stack of tasks into one desired planar velocity.
 //!
-//! Tasks come highest priority first. With vₖ = Jₖ†(σ̇ₖ,d + Λₖσ̃ₖ) (eq. 33), capped at the task's
-//! speed limit, and activations aₖ ∈ [0, 1]:
+//! A [`Stack`] holds levels, highest priority first; a level holds tasks of equal rank (see
+//! [`crate::stack`]). With vₖ = Jₖ†(σ̇ₖ,d + Λₖσ̃ₖ) (eq. 33), capped at the task's speed limit, and
+//! activations aₖ ∈ [0, 1]:
 //!
-//! - [`Method::Exact`] (default): v = a₁v₁ + N₁(a₂v₂) + N₁₂(a₃v₃) + …, where N₁..ₖ is the
-//!   null-space projector of the *augmented* Jacobian of all tasks above, built recursively as
-//!   N₁..ₖ = N₁..ₖ₋₁ − aₖ (JₖN₁..ₖ₋₁)†(JₖN₁..ₖ₋₁). For fully active tasks this is exactly
-//!   I − J₁..ₖ†J₁..ₖ, so Jᵢ N₁..ₖ = 0 for every i ≤ k: no lower task can change what a higher task
-//!   achieves (strict priority in the singularity-robust form of Chiaverini 1997). A set-based
-//!   task enters as the minimal correction v ← v + aₖ(JₖN₁..ₖ₋₁)†(ρₖ − Jₖv) (the Nakamura form),
-//!   so that several active constraints each hold exactly (Jₖv = ρₖ) where they are compatible;
-//!   for one constraint above everything else both forms coincide with eq. 48.
-//! - [`Method::Nested`]: the paper's eq. 35-36, v = v₁ + N₁(v₂ + N₂(v₃ + …)) with each task's own
-//!   Nₖ = I − aₖJₖ†Jₖ. Exact for two tasks; with three it lets task 3 disturb task 2 unless the
-//!   projectors commute (kept for reproducing the paper; see the tests).
-//! - [`Method::WeightedSum`]: motor schema, v = Σ wₖaₖvₖ, a set-based task contributing its
-//!   push-out Jₖ†max(ρₖ, 0) only (a repulsive schema).
+//! - [`Method::Exact`] (default): v = a₁v₁ + N₁(a₂v₂) + N₁₂(a₃v₃) + …, level by level, where
+//!   N₁..ₖ is the null-space projector of the *augmented* Jacobian of all levels above, built
+//!   recursively as N₁..ₖ = N₁..ₖ₋₁ − aₖ (JₖN₁..ₖ₋₁)†(JₖN₁..ₖ₋₁). For fully active tasks this is
+//!   exactly I − J₁..ₖ†J₁..ₖ, so Jᵢ N₁..ₖ = 0 for every i ≤ k: no lower level can change what a
+//!   higher level achieves (strict priority in the singularity-robust form of Chiaverini 1997).
+//!   An active set-based task enters as the minimal correction v ← v + aₖ(JₖN₁..ₖ₋₁)†(ρₖ − Jₖv)
+//!   (the Nakamura form), so that active constraints hold exactly (Jₖv = ρₖ); for one
+//!   constraint above everything else both forms coincide with eq. 48.
+//! - [`Method::Nested`]: the paper's eq. 35-36, v = v₁ + N₁(v₂ + N₂(v₃ + …)) with each level's
+//!   own Nₖ = I − aₖJₖ†Jₖ. Exact for two levels; with three it lets level 3 disturb level 2
+//!   unless the projectors commute (kept for reproducing the paper; see the tests).
+//! - [`Method::WeightedSum`]: motor schema, v = Σ wₖaₖvₖ over every task, a set-based task
+//!   contributing its push-out Jₖ†max(ρₖ, 0) only (a repulsive schema).
 //! - [`Method::Layered`]: subsumption, the highest active task suppresses the rest:
 //!   v = aₖvₖ + (1 − aₖ)·(layered rest); an active set-based task circles its centre at the speed
 //!   of the rest (wall following), so the vehicle keeps moving.
 //!
-//! ## Set-based gating (Moe et al. 2016), shared by every method
+//! ## Set-based levels (Moe et al. 2016), shared by every method
 //! A set-based task's reference ρₖ = Λ(σ_d − σ) is the slowest allowed rate of σ: negative
-//! outside the boundary (a bounded approach, σ̇ ≥ −Λ(σ − σ_d)), positive inside (push back).
-//! The lower (equality) tasks are first composed alone, giving v_free. Going down the set-based
-//! tasks, each is kept only if the candidate velocity (v_free with what the set-based tasks
-//! above removed) would change σ more slowly than allowed, Jₖv < ρₖ; a gated-off task gets
-//! effective activation 0. Where the gate flips, Jₖv = ρₖ, so the projection v₁ + N₁v equals v:
-//! the composed velocity is a continuous function of the state and does not chatter.
+//! outside the boundary (a bounded approach, σ̇ ≥ −Λ(σ − σ_d)), positive inside (push back), so
+//! each of its rows is a half-plane Jₖv ≥ ρₖ on the velocity. The equality tasks are first
+//! composed alone, giving v_free ("run the lower tasks alone"). Going down the levels, the
+//! constraints of a level are solved together with those of the levels above: the velocity
+//! closest to the candidate (v_free, with what the levels above removed) that satisfies every
+//! one of them and the stack's speed bound ([`crate::planar::project`]). The constraints that
+//! bind at that solution become active (effective activation aₖ, the others 0) and the lower
+//! levels are composed in their null space. Where the gate flips, Jₖv = ρₖ, so the projection
+//! equals the candidate: the composed velocity is a continuous function of the state and does
+//! not chatter. If the recomposed velocity would leave the feasible set of the levels above
+//! (lower tasks that do not fill the plane), it stops at the set's edge (a line search from the
+//! level's solution). Constraints that cannot hold together are relaxed by the least uniform
+//! violation; [`Composition::infeasible`] and [`Composition::relaxation`] say so.
 //!
 //! ## Tie-break: a goal straight behind the centre
-//! When a set-based task is active and the candidate velocity points (almost) straight at its
+//! When a set-based task binds and the candidate velocity points (almost) straight at its
 //! centre, N v ≈ 0 and pure NSB stalls on the boundary (the paper's Case 3 has this geometry).
 //! If the tangential part |t·v| of the candidate is below `tie_break_ratio·|v|`, it is raised to
 //! that size, keeping its sign; an exactly zero (|t·v| ≤ 1e-9·|v|) tangential part takes the
 //! sign of [`PassingSide`]. The tangent is t = (−n_y, n_x) for the normal n = Jₖᵀ, so
 //! [`PassingSide::CounterClockwise`] circles the centre counter-clockwise (the obstacle on the
-//! vehicle's left).
+//! vehicle's left). Two vehicles meeting head-on each see the other as such a centre, so both
+//! turn the same way round the pair: a passing-side rule.
 
 use nalgebra::{Matrix2, Vector2};
 
 use crate::pinv::{Damping, PinvOptions, SmallSvd};
+use crate::planar::{Bound, HalfPlane, project};
+use crate::stack::Stack;
 use crate::task::{TaskEval, TaskKind};
+
+/// A composed velocity counts as satisfying a constraint n·v ≥ b while n·v ≥ b − this·(1 + |b|)
+/// (default 1e-9, relative): below, the line search of the set-based levels pulls it back to
+/// the feasible set. Far above the rounding of a recomposed velocity (10⁻¹⁶), far below anything
+/// a vehicle could follow.
+pub const CONSTRAINT_TOLERANCE: f64 = 1e-9;
 
 /// Tangential parts below this fraction of |v| count as exactly zero in the tie-break
 /// (default 1e-9, dimensionless); they take the sign of [`PassingSide`].
@@ -70,13 +87,16 @@ impl Method {
         Method::Layered,
     ];
 
+    /// The configuration names, in the order of [`Method::ALL`].
+    pub const NAMES: &'static [&'static str] = &["nsb", "nsb-nested", "weighted-sum", "layered"];
+
     /// The configuration name: `"nsb"`, `"nsb-nested"`, `"weighted-sum"`, `"layered"`.
     pub fn name(self) -> &'static str {
         match self {
-            Method::Exact => "nsb",
-            Method::Nested => "nsb-nested",
-            Method::WeightedSum => "weighted-sum",
-            Method::Layered => "layered",
+            Method::Exact => Self::NAMES[0],
+            Method::Nested => Self::NAMES[1],
+            Method::WeightedSum => Self::NAMES[2],
+            Method::Layered => Self::NAMES[3],
         }
     }
 
@@ -97,6 +117,25 @@ pub enum PassingSide {
 }
 
 impl PassingSide {
+    /// Both sides, in documentation order.
+    pub const ALL: [PassingSide; 2] = [PassingSide::CounterClockwise, PassingSide::Clockwise];
+
+    /// The configuration names, in the order of [`PassingSide::ALL`].
+    pub const NAMES: &'static [&'static str] = &["counter-clockwise", "clockwise"];
+
+    /// The configuration name: `"counter-clockwise"` or `"clockwise"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            PassingSide::CounterClockwise => Self::NAMES[0],
+            PassingSide::Clockwise => Self::NAMES[1],
+        }
+    }
+
+    /// Parses a configuration name (see [`PassingSide::name`]).
+    pub fn from_name(name: &str) -> Option<PassingSide> {
+        Self::ALL.into_iter().find(|s| s.name() == name)
+    }
+
     fn sign(self) -> f64 {
         match self {
             PassingSide::CounterClockwise => 1.0,
@@ -160,6 +199,33 @@ pub struct Composition {
     pub sigma_min: f64,
     /// True when the tie-break added a tangential part.
     pub tie_break: bool,
+    /// True when the set-based tasks of some level could not all hold at once: they were
+    /// relaxed by [`relaxation`](Self::relaxation) (least violation, see [`crate::planar`]).
+    pub infeasible: bool,
+    /// The largest uniform relaxation applied to a level's constraints (m/s; 0 when feasible).
+    pub relaxation: f64,
+    /// Tasks skipped because their Jacobian, reference or activation was not finite (a
+    /// composition error: the velocity is composed from the rest).
+    pub non_finite: usize,
+}
+
+impl Composition {
+    /// The composition of an empty stack: zero velocity, nothing active.
+    #[inline]
+    pub fn empty() -> Self {
+        Self {
+            velocity: Vector2::zeros(),
+            active: 0,
+            constraints_active: 0,
+            rank: 0,
+            rank_loss: false,
+            sigma_min: f64::INFINITY,
+            tie_break: false,
+            infeasible: false,
+            relaxation: 0.0,
+            non_finite: 0,
+        }
+    }
 }
 
 /// The velocity of one task, vₖ = Jₖ†·rate, capped at its speed limit.
@@ -215,6 +281,7 @@ fn repulsive_velocity(eval: &TaskEval, pinv: &PinvOptions) -> Vector2<f64> {
     task_velocity(&clipped, pinv)
 }
 
+#[inline]
 fn cap(v: Vector2<f64>, limit: f64) -> Vector2<f64> {
     let n = v.norm();
     if !n.is_finite() {
@@ -262,6 +329,7 @@ fn own_rank(j: &Matrix2<f64>, opts: &PinvOptions) -> (usize, f64, Option<Vector2
 }
 
 /// Tracks the augmented null-space projector N₁..ₖ down a stack.
+#[derive(Clone, Copy, Debug)]
 struct Projector {
     /// N₁..ₖ with partial activations (what the composition uses).
     p: Matrix2<f64>,
@@ -286,6 +354,45 @@ impl Projector {
             rank: 0,
             rank_loss: false,
             sigma_min: f64::INFINITY,
+        }
+    }
+
+    /// Where the velocity `v` (the composition so far) may still move: the affine set
+    /// v + range(N) of the fully active tasks' projector (partial activations count as full
+    /// here).
+    fn subspace(&self, v: Vector2<f64>) -> crate::planar::Subspace {
+        use crate::planar::Subspace;
+        match self.null {
+            Null::Plane => Subspace::Plane,
+            Null::Line(t) => Subspace::Line { point: v, dir: t },
+            Null::Nothing => Subspace::Point(v),
+            Null::General => {
+                // Rank of the binary projector: its trace (its eigenvalues are 0 or 1).
+                let p = &self.p_full;
+                let tr = p.trace();
+                if tr > 1.5 {
+                    Subspace::Plane
+                } else if tr > 0.5 {
+                    // The column of t tᵀ with the larger norm is a multiple of t.
+                    let (c0, c1) = (p.column(0).into_owned(), p.column(1).into_owned());
+                    let c = if c0.norm_squared() >= c1.norm_squared() {
+                        c0
+                    } else {
+                        c1
+                    };
+                    let n = c.norm();
+                    if n > 0.0 {
+                        Subspace::Line {
+                            point: v,
+                            dir: c / n,
+                        }
+                    } else {
+                        Subspace::Plane
+                    }
+                } else {
+                    Subspace::Point(v)
+                }
+            }
         }
     }
 
@@ -358,7 +465,11 @@ impl Projector {
             self.partial = true;
         }
         let svd = SmallSvd::new(&(jacobian * self.p));
-        self.p = symmetrize(&(self.p - svd.row_space_projector_above(threshold) * a));
+        // N ← N − a·N P N, P the projector onto the row space of J N. For a projector N (full
+        // activations above) N P N = P and this is the exact N − a P; for a partial N it keeps
+        // 0 ⪯ N ⪯ I (N − aNPN = N^½(I − a N^½PN^½)N^½), where N − aP could turn negative.
+        let pr = svd.row_space_projector_above(threshold);
+        self.p = symmetrize(&(self.p - self.p * pr * self.p * a));
         // Rank report on the binary stack.
         let full = SmallSvd::new(&(jacobian * self.p_full));
         let r = full.rank(threshold);
@@ -419,280 +530,1011 @@ impl Projector {
     }
 }
 
-/// Applies the set-based gating and tie-break; writes effective activations into
-/// `effective` (same length as `evals`) and returns (tie-break velocity Δ, index of the last
-/// kept set-based task, number kept, tie-break used).
-fn gate(
-    evals: &[TaskEval],
-    effective: &mut [f64],
+/// Reusable scratch of [`Composer::compose`]: per-task activations, the constraint planes of
+/// the set-based levels and the equality parts of the levels. Keep one per thread; once it has
+/// grown to the largest stack seen, composing allocates nothing.
+#[derive(Clone, Debug, Default)]
+pub struct Composer {
+    /// Effective activation of every task after the gating.
+    effective: Vec<f64>,
+    /// Per task: bit r set when row r is an active constraint.
+    active_rows: Vec<u8>,
+    /// Per task: the reference ρ with the level's relaxation applied (set-based tasks).
+    relaxed: Vec<Vector2<f64>>,
+    /// Constraint planes of the set-based levels seen so far (relaxed), and their owners.
+    planes: Vec<HalfPlane>,
+    owners: Vec<(u32, u8)>,
+    /// Planes with activation 1 (the ones the line search keeps).
+    strict: Vec<bool>,
+    bisectors: Vec<HalfPlane>,
+    /// Per level: its equality part (one task, or the stacked least-squares task of several).
+    equality: Vec<Option<(TaskEval, f64)>>,
+}
+
+/// The one active, finite equality task of a stack whose other tasks are all finite and
+/// inactive (activation ≤ 0), if there is exactly one. A non-finite task anywhere disqualifies
+/// the stack: the general path counts it as a composition error.
+#[inline]
+fn lone_equality(evals: &[TaskEval]) -> Option<&TaskEval> {
+    let mut found = None;
+    for e in evals {
+        if e.activation > 0.0 || e.activation.is_nan() {
+            // Active, or a NaN activation (which the general path counts as an error).
+            if found.is_some() || e.kind != TaskKind::Equality || !finite_eval(e) {
+                return None;
+            }
+            found = Some(e);
+        } else if !finite_eval(e) {
+            return None;
+        }
+    }
+    found
+}
+
+/// Which rows of a padded Jacobian are used: 1 when the second row is zero, else 2.
+fn rows_of(j: &Matrix2<f64>) -> usize {
+    if j[(1, 0)] == 0.0 && j[(1, 1)] == 0.0 {
+        1
+    } else {
+        2
+    }
+}
+
+#[inline]
+fn finite_eval(e: &TaskEval) -> bool {
+    let j = &e.jacobian;
+    // One test for the common case: a sum of finite numbers is finite unless it overflows, and
+    // a NaN or infinity anywhere makes it non-finite; only then look entry by entry.
+    let sum = j[(0, 0)] + j[(0, 1)] + j[(1, 0)] + j[(1, 1)] + e.rate.x + e.rate.y + e.activation;
+    sum.is_finite()
+        || (j.iter().all(|x| x.is_finite())
+            && e.rate.iter().all(|x| x.is_finite())
+            && e.activation.is_finite())
+}
+
+/// The least-squares task of several equality tasks of one level: rows √aₖ·Jₖ, √aₖ·ρₖ stacked
+/// and reduced by Givens rotations to a 2 × 2 upper-triangular R and its right-hand side, which
+/// have the same least-squares solution and the same row space. The speed limit is the
+/// smallest of the tasks'.
+fn stacked(evals: &[TaskEval], effective: &[f64]) -> TaskEval {
+    let mut r: Matrix2<f64> = Matrix2::zeros();
+    let mut y: Vector2<f64> = Vector2::zeros();
+    let mut limit = f64::INFINITY;
+    for (e, &a) in evals.iter().zip(effective) {
+        if a <= 0.0 || e.kind != TaskKind::Equality {
+            continue;
+        }
+        limit = limit.min(e.speed_limit);
+        let w = a.sqrt();
+        for row in 0..rows_of(&e.jacobian) {
+            let mut new = [
+                e.jacobian[(row, 0)] * w,
+                e.jacobian[(row, 1)] * w,
+                e.rate[row] * w,
+            ];
+            for k in 0..2 {
+                let (rk, nk): (f64, f64) = (r[(k, k)], new[k]);
+                let rho = rk.hypot(nk);
+                if rho == 0.0 {
+                    continue;
+                }
+                let (c, s) = (rk / rho, nk / rho);
+                for col in k..2 {
+                    let (a0, b0) = (r[(k, col)], new[col]);
+                    r[(k, col)] = c * a0 + s * b0;
+                    new[col] = -s * a0 + c * b0;
+                }
+                let (a0, b0) = (y[k], new[2]);
+                y[k] = c * a0 + s * b0;
+                new[2] = -s * a0 + c * b0;
+            }
+        }
+    }
+    TaskEval {
+        jacobian: r,
+        rate: y,
+        activation: 1.0,
+        kind: TaskKind::Equality,
+        speed_limit: limit,
+        weight: 1.0,
+    }
+}
+
+/// The tie-break's tangential addition for set-based task `e` (one row) against `candidate`,
+/// or `None` when the candidate's tangential part is already large enough.
+fn tie_break(
+    e: &TaskEval,
+    candidate: &Vector2<f64>,
     opts: &ComposeOptions,
-) -> (Vector2<f64>, Option<usize>, usize, bool) {
-    // v_free: the equality tasks alone, exact composition.
+) -> Option<Vector2<f64>> {
+    let row = Vector2::new(e.jacobian[(0, 0)], e.jacobian[(0, 1)]);
+    let speed = candidate.norm();
+    let rn = row.norm();
+    if rows_of(&e.jacobian) != 1 || rn <= 0.0 || speed <= 0.0 || opts.tie_break_ratio <= 0.0 {
+        return None;
+    }
+    let t = Vector2::new(-row.y, row.x) / rn;
+    let ct = t.dot(candidate);
+    let floor = opts.tie_break_ratio * speed;
+    if ct.abs() >= floor {
+        return None;
+    }
+    let sign = if ct.abs() <= TIE_ZERO_RATIO * speed {
+        opts.passing_side.sign()
+    } else {
+        ct.signum()
+    };
+    Some(t * ((sign * floor - ct) * e.activation))
+}
+
+/// The task's Jacobian and reference restricted to its active rows `mask` (rows not in the
+/// mask zeroed), or the task itself when every row is active.
+fn restricted(e: &TaskEval, mask: u8, rate: Vector2<f64>) -> (Matrix2<f64>, Vector2<f64>) {
+    let mut j = e.jacobian;
+    let mut r = rate;
+    for row in 0..2 {
+        if mask & (1 << row) == 0 {
+            j.row_mut(row).fill(0.0);
+            r[row] = 0.0;
+        }
+    }
+    (j, r)
+}
+
+/// The point of the segment from `anchor` (feasible) to `v` farthest towards `v` that keeps
+/// every strict plane (within [`CONSTRAINT_TOLERANCE`]) and |·| ≤ `radius`; `v` itself when it
+/// is feasible.
+fn keep_inside(
+    planes: &[HalfPlane],
+    strict: &[bool],
+    anchor: Vector2<f64>,
+    v: Vector2<f64>,
+    radius: f64,
+) -> (Vector2<f64>, bool) {
+    let mut s = 1.0f64;
+    for (p, _) in planes.iter().zip(strict).filter(|(_, s)| **s) {
+        let tol = CONSTRAINT_TOLERANCE * (1.0 + p.bound.abs());
+        let at_v = p.normal.dot(&v) - p.bound;
+        if at_v < -tol {
+            let at_anchor = (p.normal.dot(&anchor) - p.bound).max(0.0);
+            let denom = at_anchor - at_v;
+            if denom > 0.0 {
+                s = s.min(at_anchor / denom);
+            }
+        }
+    }
+    if radius.is_finite() && v.norm() > radius * (1.0 + CONSTRAINT_TOLERANCE) {
+        // |a + s d| = R for the largest s ∈ [0, 1].
+        let d = v - anchor;
+        let (a2, ad, d2) = (anchor.norm_squared(), anchor.dot(&d), d.norm_squared());
+        if d2 > 0.0 {
+            let disc = (ad * ad - d2 * (a2 - radius * radius)).max(0.0);
+            let root = (-ad + disc.sqrt()) / d2;
+            if root.is_finite() {
+                s = s.min(root.max(0.0));
+            }
+        }
+    }
+    if s < 1.0 {
+        (anchor + (v - anchor) * s.max(0.0), true)
+    } else {
+        (v, false)
+    }
+}
+
+/// What the gating of the set-based levels decided.
+struct Gate {
+    /// The tie-break's addition to the candidate.
+    delta: Vector2<f64>,
+    /// Index of the last active set-based task (the tie-break is added after it).
+    last_set: Option<usize>,
+    kept: usize,
+    tie: bool,
+    infeasible: bool,
+    relaxation: f64,
+    /// The solution of the last set-based level (feasible for every level's constraints).
+    anchor: Option<Vector2<f64>>,
+}
+
+impl Composer {
+    /// An empty composer; it grows to the stacks it composes.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// A composer with room for stacks of `tasks` tasks (two constraint rows each) in `levels`
+    /// levels: composing such stacks never allocates.
+    pub fn with_capacity(tasks: usize, levels: usize) -> Self {
+        Self {
+            effective: Vec::with_capacity(tasks),
+            active_rows: Vec::with_capacity(tasks),
+            relaxed: Vec::with_capacity(tasks),
+            planes: Vec::with_capacity(2 * tasks),
+            owners: Vec::with_capacity(2 * tasks),
+            strict: Vec::with_capacity(2 * tasks),
+            bisectors: Vec::with_capacity(2 * tasks),
+            equality: Vec::with_capacity(levels),
+        }
+    }
+
+    /// Composes `stack` (highest level first) into one velocity; see the module docs. Never
+    /// fails: a non-finite task is skipped and counted in [`Composition::non_finite`], and the
+    /// velocity is always finite.
+    ///
+    /// # Example: eq. 48 for a vehicle inside the safety distance
+    /// ```
+    /// use nalgebra::Vector2;
+    /// use towfleet_task::{BarrierParams, Composer, ComposeOptions, ObstacleTask, Stack, TargetTask, Task, TaskContext};
+    /// let ctx = TaskContext::at(Vector2::new(0.0, 0.3)); // 0.3 m from the centre, d = 0.5
+    /// let obstacle = ObstacleTask { centre: Vector2::zeros(), params: BarrierParams::default() };
+    /// let target = TargetTask { target: Vector2::new(2.0, 0.3), gain: 1.0, speed_max: 10.0 };
+    /// let stack = Stack::from_levels(&[&[obstacle.evaluate(&ctx)], &[target.evaluate(&ctx)]]);
+    /// let c = Composer::new().compose(&stack, &ComposeOptions::default());
+    /// // v₁ = r̂Λ(d − σ) = (0, 0.2); N₁v₂ = (I − r̂r̂ᵀ)(2, 0) = (2, 0).
+    /// assert!((c.velocity - Vector2::new(2.0, 0.2)).norm() < 1e-12);
+    /// ```
+    #[inline]
+    pub fn compose(&mut self, stack: &Stack, opts: &ComposeOptions) -> Composition {
+        let evals = stack.evals();
+        if evals.is_empty() {
+            return Composition::empty();
+        }
+        // Fast path: one active equality task and no active set-based one (the common case of
+        // a vehicle with nothing near, or only barriers outside their band) composes to that
+        // task's own velocity under every method (times its weight in the weighted sum).
+        if let Some(e) = lone_equality(evals) {
+            let mut c = single(e, opts);
+            // The closest velocity within the speed bound is the capped one.
+            c.velocity = cap(c.velocity, stack.speed_bound());
+            return c;
+        }
+        self.compose_stack(stack, opts)
+    }
+
+    /// [`compose`](Self::compose) beyond its one-task fast path.
+    fn compose_stack(&mut self, stack: &Stack, opts: &ComposeOptions) -> Composition {
+        let evals = stack.evals();
+        let n = evals.len();
+        // The exact method with no constraint binding at v_free (barriers in their band but
+        // slack: the commonest stack near obstacles) composes to v_free, which the equality
+        // parts give by themselves.
+        if opts.method == Method::Exact
+            && let Some(c) = fast_exact(stack, opts)
+        {
+            return c;
+        }
+        self.effective.clear();
+        self.effective.resize(n, 0.0);
+        self.active_rows.clear();
+        self.active_rows.resize(n, 0);
+        self.relaxed.clear();
+        self.relaxed.extend(evals.iter().map(|e| e.rate));
+        let mut non_finite = 0;
+        for (k, e) in evals.iter().enumerate() {
+            if finite_eval(e) {
+                self.effective[k] = e.activation.clamp(0.0, 1.0);
+            } else {
+                non_finite += 1;
+            }
+        }
+        // The equality part of every level.
+        self.equality.clear();
+        for l in 0..stack.level_count() {
+            let range = stack.level_range(l);
+            let eq = count_equality(&evals[range.clone()], &self.effective[range.clone()]);
+            self.equality.push(match eq {
+                EqualityCount::None => None,
+                EqualityCount::One(i) => {
+                    let k = range.start + i;
+                    Some((evals[k], self.effective[k]))
+                }
+                EqualityCount::Many => {
+                    Some((stacked(&evals[range.clone()], &self.effective[range]), 1.0))
+                }
+            });
+        }
+        if opts.method == Method::Exact {
+            return self.exact_levels(stack, opts, non_finite);
+        }
+        let gate = self.gate(stack, opts);
+        let effective = &self.effective;
+        let mut proj = Projector::new();
+        let mut velocity = Vector2::zeros();
+        let mut active = 0;
+        match opts.method {
+            Method::Exact => {
+                for l in 0..stack.level_count() {
+                    for k in stack.level_range(l) {
+                        let e = &evals[k];
+                        let a = effective[k];
+                        if a > 0.0 && e.kind == TaskKind::SetBased {
+                            active += 1;
+                            let (j, r) = restricted(e, self.active_rows[k], self.relaxed[k]);
+                            proj.constrain(&j, &r, a, &mut velocity, &opts.pinv);
+                        }
+                        if Some(k) == gate.last_set {
+                            velocity += proj.p * gate.delta;
+                        }
+                    }
+                    if let Some((e, a)) = &self.equality[l]
+                        && *a > 0.0
+                    {
+                        active += eq_tasks(evals, effective, stack.level_range(l));
+                        velocity += proj.p * task_velocity(e, &opts.pinv) * *a;
+                        proj.push(&e.jacobian, *a, &opts.pinv);
+                    }
+                }
+            }
+            Method::Nested => {
+                let mut acc = Vector2::zeros();
+                for l in (0..stack.level_count()).rev() {
+                    if let Some((e, a)) = &self.equality[l]
+                        && *a > 0.0
+                    {
+                        acc = nested_step(e, &e.jacobian, &e.rate, *a, acc, &opts.pinv);
+                    }
+                    for k in stack.level_range(l).rev() {
+                        if Some(k) == gate.last_set {
+                            acc += gate.delta;
+                        }
+                        let e = &evals[k];
+                        let a = effective[k];
+                        if a > 0.0 && e.kind == TaskKind::SetBased {
+                            let (j, r) = restricted(e, self.active_rows[k], self.relaxed[k]);
+                            acc = nested_step(e, &j, &r, a, acc, &opts.pinv);
+                        }
+                    }
+                }
+                velocity = acc;
+                active = self.rank_report(stack, &mut proj, &opts.pinv);
+            }
+            Method::WeightedSum => {
+                for (k, e) in evals.iter().enumerate() {
+                    let a = effective[k];
+                    if a > 0.0 {
+                        let own = if e.kind == TaskKind::SetBased {
+                            repulsive_velocity(e, &opts.pinv)
+                        } else {
+                            task_velocity(e, &opts.pinv)
+                        };
+                        velocity += own * (a * e.weight);
+                    }
+                }
+                if gate.last_set.is_some() {
+                    velocity += gate.delta;
+                }
+                active = self.rank_report(stack, &mut proj, &opts.pinv);
+            }
+            Method::Layered => {
+                velocity = layered(evals, effective, opts);
+                active = self.rank_report(stack, &mut proj, &opts.pinv);
+            }
+        }
+        if !velocity.iter().all(|x| x.is_finite()) {
+            velocity = gate.anchor.unwrap_or_else(Vector2::zeros);
+        }
+        // The null-space methods keep the set-based levels' constraints: a recomposition that
+        // left their feasible set stops at its edge.
+        if matches!(opts.method, Method::Exact | Method::Nested)
+            && let Some(anchor) = gate.anchor
+        {
+            velocity = keep_inside(
+                &self.planes,
+                &self.strict,
+                anchor,
+                velocity,
+                stack.speed_bound(),
+            )
+            .0;
+        }
+        Composition {
+            velocity,
+            active,
+            constraints_active: gate.kept,
+            rank: proj.rank,
+            rank_loss: proj.rank_loss,
+            sigma_min: proj.sigma_min,
+            tie_break: gate.tie,
+            infeasible: gate.infeasible,
+            relaxation: gate.relaxation,
+            non_finite,
+        }
+    }
+
+    /// The exact method, level by level (see the module docs): each set-based level's problem
+    /// is solved for the velocity closest to what the levels below it give (composed alone in
+    /// the null space left by the levels above), on the affine set those levels leave free and
+    /// with the constraints of the set-based levels above kept; its binding constraints become
+    /// minimal corrections within that null space, and the levels below act in what remains.
+    fn exact_levels(
+        &mut self,
+        stack: &Stack,
+        opts: &ComposeOptions,
+        non_finite: usize,
+    ) -> Composition {
+        let evals = stack.evals();
+        let radius = stack.speed_bound();
+        let levels = stack.level_count();
+        let mut proj = Projector::new();
+        let mut velocity = Vector2::zeros();
+        let mut active = 0;
+        let mut kept = 0;
+        let mut tie = false;
+        let mut infeasible = false;
+        let mut relaxation = 0.0f64;
+        let mut anchor: Option<Vector2<f64>> = None;
+        self.planes.clear();
+        self.owners.clear();
+        self.strict.clear();
+        for l in 0..levels {
+            let range = stack.level_range(l);
+            let hard = self.planes.len();
+            for k in range.clone() {
+                let e = &evals[k];
+                if e.kind != TaskKind::SetBased || self.effective[k] <= 0.0 {
+                    continue;
+                }
+                let strict = self.effective[k] >= 1.0;
+                self.effective[k] = 0.0;
+                self.active_rows[k] = 0;
+                for row in 0..rows_of(&e.jacobian) {
+                    let r = Vector2::new(e.jacobian[(row, 0)], e.jacobian[(row, 1)]);
+                    if let Some(hp) = HalfPlane::from_row(r, e.rate[row]) {
+                        self.planes.push(hp);
+                        self.owners.push((k as u32, row as u8));
+                        self.strict.push(strict);
+                    }
+                }
+            }
+            if self.planes.len() > hard {
+                // The lower levels alone, in the null space left so far: the candidate.
+                let mut below = proj;
+                let mut candidate = velocity;
+                for eq in self.equality[l..].iter().flatten() {
+                    let (e, a) = eq;
+                    if *a > 0.0 {
+                        candidate += below.p * task_velocity(e, &opts.pinv) * *a;
+                        below.push(&e.jacobian, *a, &opts.pinv);
+                    }
+                }
+                let subspace = proj.subspace(velocity);
+                let mut sol = crate::planar::project_in(
+                    &self.planes,
+                    hard,
+                    candidate,
+                    radius,
+                    subspace,
+                    &mut self.bisectors,
+                );
+                let mut delta = Vector2::zeros();
+                let mut changed = false;
+                for i in tight_planes(&sol, hard) {
+                    let (k, _) = self.owners[i];
+                    if let Some(d) = tie_break(&evals[k as usize], &candidate, opts) {
+                        delta += d;
+                        candidate += d;
+                        tie = true;
+                        changed = true;
+                    }
+                }
+                if changed {
+                    sol = crate::planar::project_in(
+                        &self.planes,
+                        hard,
+                        candidate,
+                        radius,
+                        subspace,
+                        &mut self.bisectors,
+                    );
+                }
+                if !sol.feasible() {
+                    infeasible = true;
+                    relaxation = relaxation.max(sol.relaxation);
+                    for p in &mut self.planes[hard..] {
+                        *p = p.relaxed(sol.relaxation);
+                    }
+                }
+                for i in tight_planes(&sol, hard) {
+                    let (k, row) = self.owners[i];
+                    self.active_rows[k as usize] |= 1 << row;
+                }
+                let mut last = None;
+                for k in range.clone() {
+                    let e = &evals[k];
+                    if self.active_rows[k] == 0 || e.kind != TaskKind::SetBased {
+                        continue;
+                    }
+                    self.effective[k] = e.activation.clamp(0.0, 1.0);
+                    if !sol.feasible() {
+                        for row in 0..2 {
+                            let rn = e.jacobian.row(row).norm();
+                            self.relaxed[k][row] = e.rate[row] - sol.relaxation * rn;
+                        }
+                    }
+                    let (j, r) = restricted(e, self.active_rows[k], self.relaxed[k]);
+                    proj.constrain(&j, &r, self.effective[k], &mut velocity, &opts.pinv);
+                    active += 1;
+                    kept += 1;
+                    last = Some(k);
+                }
+                if last.is_some() {
+                    velocity += proj.p * delta;
+                }
+                anchor = Some(sol.velocity);
+            }
+            if let Some((e, a)) = &self.equality[l]
+                && *a > 0.0
+            {
+                active += eq_tasks(evals, &self.effective, range);
+                velocity += proj.p * task_velocity(e, &opts.pinv) * *a;
+                proj.push(&e.jacobian, *a, &opts.pinv);
+            }
+        }
+        if !velocity.iter().all(|x| x.is_finite()) {
+            velocity = anchor.unwrap_or_else(Vector2::zeros);
+        }
+        if let Some(anchor) = anchor {
+            velocity = keep_inside(&self.planes, &self.strict, anchor, velocity, radius).0;
+        }
+        Composition {
+            velocity,
+            active,
+            constraints_active: kept,
+            rank: proj.rank,
+            rank_loss: proj.rank_loss,
+            sigma_min: proj.sigma_min,
+            tie_break: tie,
+            infeasible,
+            relaxation,
+            non_finite,
+        }
+    }
+
+    /// The augmented projector down the active stack, for the rank report of the methods that
+    /// do not build it themselves; returns the number of active tasks.
+    fn rank_report(&self, stack: &Stack, proj: &mut Projector, pinv: &PinvOptions) -> usize {
+        let evals = stack.evals();
+        let mut active = 0;
+        for l in 0..stack.level_count() {
+            for k in stack.level_range(l) {
+                let e = &evals[k];
+                if self.effective[k] > 0.0 && e.kind == TaskKind::SetBased {
+                    active += 1;
+                    let (j, _) = restricted(e, self.active_rows[k], self.relaxed[k]);
+                    proj.push(&j, self.effective[k], pinv);
+                }
+            }
+            if let Some((e, a)) = &self.equality[l]
+                && *a > 0.0
+            {
+                active += eq_tasks(evals, &self.effective, stack.level_range(l));
+                proj.push(&e.jacobian, *a, pinv);
+            }
+        }
+        active
+    }
+
+    /// The set-based levels, top-down: each level's constraints solved together with the
+    /// levels above (see the module docs). Writes the effective activations and active rows.
+    fn gate(&mut self, stack: &Stack, opts: &ComposeOptions) -> Gate {
+        let evals = stack.evals();
+        let radius = stack.speed_bound();
+        // v_free: the equality parts alone, exact composition.
+        let mut proj = Projector::new();
+        let mut v_free = Vector2::zeros();
+        for (e, a) in self.equality.iter().flatten() {
+            if *a > 0.0 {
+                v_free += proj.p * task_velocity(e, &opts.pinv) * *a;
+                proj.push(&e.jacobian, *a, &opts.pinv);
+            }
+        }
+        let mut gate = Gate {
+            delta: Vector2::zeros(),
+            last_set: None,
+            kept: 0,
+            tie: false,
+            infeasible: false,
+            relaxation: 0.0,
+            anchor: None,
+        };
+        let mut candidate = v_free;
+        let mut set_proj = Projector::new();
+        let mut set_velocity = Vector2::zeros();
+        self.planes.clear();
+        self.owners.clear();
+        self.strict.clear();
+        for l in 0..stack.level_count() {
+            let hard = self.planes.len();
+            for k in stack.level_range(l) {
+                let e = &evals[k];
+                if e.kind != TaskKind::SetBased || self.effective[k] <= 0.0 {
+                    continue;
+                }
+                let strict = self.effective[k] >= 1.0;
+                // Gated off unless a row binds below.
+                self.effective[k] = 0.0;
+                for row in 0..rows_of(&e.jacobian) {
+                    let r = Vector2::new(e.jacobian[(row, 0)], e.jacobian[(row, 1)]);
+                    if let Some(hp) = HalfPlane::from_row(r, e.rate[row]) {
+                        self.planes.push(hp);
+                        self.owners.push((k as u32, row as u8));
+                        self.strict.push(strict);
+                    }
+                }
+                self.relaxed[k] = e.rate;
+                self.active_rows[k] = 0;
+            }
+            if self.planes.len() == hard {
+                continue;
+            }
+            let mut sol = project(&self.planes, hard, candidate, radius, &mut self.bisectors);
+            // Tie-break on the binding single-row constraints, in their order in the level.
+            let mut changed = false;
+            for i in tight_planes(&sol, hard) {
+                let (k, _) = self.owners[i];
+                if let Some(d) = tie_break(&evals[k as usize], &candidate, opts) {
+                    gate.delta += d;
+                    candidate += d;
+                    gate.tie = true;
+                    changed = true;
+                }
+            }
+            if changed {
+                sol = project(&self.planes, hard, candidate, radius, &mut self.bisectors);
+            }
+            if !sol.feasible() {
+                gate.infeasible = true;
+                gate.relaxation = gate.relaxation.max(sol.relaxation);
+                for p in &mut self.planes[hard..] {
+                    *p = p.relaxed(sol.relaxation);
+                }
+            }
+            for i in tight_planes(&sol, hard) {
+                let (k, row) = self.owners[i];
+                self.active_rows[k as usize] |= 1 << row;
+            }
+            // Activate the binding tasks (in level order) and move the candidate into their
+            // null space.
+            for k in stack.level_range(l) {
+                let e = &evals[k];
+                if self.active_rows[k] == 0 || e.kind != TaskKind::SetBased {
+                    continue;
+                }
+                self.effective[k] = e.activation.clamp(0.0, 1.0);
+                if !sol.feasible() {
+                    for row in 0..2 {
+                        let rn = e.jacobian.row(row).norm();
+                        self.relaxed[k][row] = e.rate[row] - sol.relaxation * rn;
+                    }
+                }
+                let (j, r) = restricted(e, self.active_rows[k], self.relaxed[k]);
+                set_proj.constrain(&j, &r, self.effective[k], &mut set_velocity, &opts.pinv);
+                gate.kept += 1;
+                gate.last_set = Some(k);
+            }
+            candidate = set_velocity + set_proj.p * (v_free + gate.delta);
+            candidate = keep_inside(&self.planes, &self.strict, sol.velocity, candidate, radius).0;
+            gate.anchor = Some(sol.velocity);
+        }
+        gate
+    }
+}
+
+/// The exact composition of the two commonest stacks near obstacles, without the general
+/// path's bookkeeping and bit for bit what it gives (the same operations in the same order):
+///
+/// - every active set-based row holds at v_free with room to spare (barriers in their band
+///   but slack, so the level problems would find none binding): the result is v_free;
+/// - exactly one active set-based task, of one row (a vehicle at one obstacle): the level
+///   problem with one plane binds iff v_free violates it; then the tie-break, the minimal
+///   correction and the lower levels in its null space, as in the general path.
+///
+/// `None` for any other stack (several barriers that may bind, a level with several equality
+/// tasks, a non-finite task), which the general path handles.
+fn fast_exact(stack: &Stack, opts: &ComposeOptions) -> Option<Composition> {
+    let evals = stack.evals();
+    let mut barrier: Option<usize> = None;
+    let mut barriers = 0;
+    let mut barrier_below_equality = false;
     let mut proj = Projector::new();
     let mut v_free = Vector2::zeros();
-    for e in evals
-        .iter()
-        .filter(|e| e.kind == TaskKind::Equality && e.activation > 0.0)
-    {
-        v_free += proj.p * task_velocity(e, &opts.pinv) * e.activation;
-        proj.push(&e.jacobian, e.activation, &opts.pinv);
+    let mut eqs_total = 0;
+    for l in 0..stack.level_count() {
+        let mut eq: Option<&TaskEval> = None;
+        for k in stack.level_range(l) {
+            let e = &evals[k];
+            if !finite_eval(e) {
+                return None;
+            }
+            if e.activation <= 0.0 {
+                continue;
+            }
+            match e.kind {
+                TaskKind::Equality => {
+                    if eq.is_some() {
+                        return None;
+                    }
+                    eq = Some(e);
+                }
+                TaskKind::SetBased => {
+                    barriers += 1;
+                    barrier = Some(k);
+                    // An equality task above the barrier: its level problem lives in that
+                    // task's null space (the general path).
+                    barrier_below_equality |= eqs_total > 0;
+                }
+            }
+        }
+        if let Some(e) = eq {
+            let a = e.activation.clamp(0.0, 1.0);
+            eqs_total += 1;
+            v_free += proj.p * task_velocity(e, &opts.pinv) * a;
+            proj.push(&e.jacobian, a, &opts.pinv);
+        }
     }
-    let mut candidate = v_free;
+    // Beyond the speed bound the level problems must bring the velocity into its disc.
+    let bound = stack.speed_bound();
+    if v_free.norm_squared() > bound * bound {
+        return None;
+    }
+    let free = |v: Vector2<f64>, p: &Projector| {
+        v.iter().all(|x| x.is_finite()).then_some(Composition {
+            velocity: v,
+            active: eqs_total,
+            rank: p.rank,
+            rank_loss: p.rank_loss,
+            sigma_min: p.sigma_min,
+            ..Composition::empty()
+        })
+    };
+    // All slack (or no barrier): v_free.
+    let slack = evals
+        .iter()
+        .filter(|e| e.kind == TaskKind::SetBased && e.activation > 0.0)
+        .all(|e| {
+            (0..rows_of(&e.jacobian)).all(|row| {
+                let r = Vector2::new(e.jacobian[(row, 0)], e.jacobian[(row, 1)]);
+                // Slack beyond any rounding of the normalised comparison the level solver
+                // makes (n·v ≥ b with n = r/|r|): 10⁻¹² of the terms' size.
+                let slack = r.dot(&v_free) - e.rate[row];
+                let scale =
+                    e.rate[row].abs() + (r.x.abs() + r.y.abs()) * (v_free.x.abs() + v_free.y.abs());
+                slack > 1e-12 * scale + f64::MIN_POSITIVE
+            })
+        });
+    if slack {
+        return free(v_free, &proj);
+    }
+    if barriers != 1 || barrier_below_equality {
+        return None;
+    }
+    let kb = barrier?;
+    let b = &evals[kb];
+    if rows_of(&b.jacobian) != 1 {
+        return None;
+    }
+    let row = Vector2::new(b.jacobian[(0, 0)], b.jacobian[(0, 1)]);
+    let plane = HalfPlane::from_row(row, b.rate.x)?;
+    let a_b = b.activation.clamp(0.0, 1.0);
+    // The level's problem with one plane: it binds iff the candidate violates it (the test of
+    // `planar::project`).
+    if plane.normal.dot(&v_free) >= plane.bound {
+        return free(v_free, &proj);
+    }
     let mut delta = Vector2::zeros();
-    let mut last = None;
-    let mut kept = 0;
-    let mut tie = false;
-    let mut set_proj = Projector::new();
-    let mut set_velocity = Vector2::zeros();
-    for (k, e) in evals.iter().enumerate() {
-        effective[k] = e.activation;
-        if e.kind != TaskKind::SetBased || e.activation <= 0.0 {
+    let mut candidate = v_free;
+    let tie = match tie_break(b, &candidate, opts) {
+        Some(d) => {
+            delta += d;
+            candidate += d;
+            true
+        }
+        None => false,
+    };
+    // The tie-break is tangential: the plane still binds at the new candidate.
+    if plane.normal.dot(&candidate) >= plane.bound || plane.normal.dot(&candidate).is_nan() {
+        return None;
+    }
+    // Exact loop over the levels, as in the general path.
+    let mut proj = Projector::new();
+    let mut velocity = Vector2::zeros();
+    let mut active = 0;
+    for l in 0..stack.level_count() {
+        let mut eq: Option<&TaskEval> = None;
+        for k in stack.level_range(l) {
+            let e = &evals[k];
+            if k == kb {
+                active += 1;
+                proj.constrain(&e.jacobian, &e.rate, a_b, &mut velocity, &opts.pinv);
+                velocity += proj.p * delta;
+            } else if e.kind == TaskKind::Equality && e.activation > 0.0 {
+                eq = Some(e);
+            }
+        }
+        if let Some(e) = eq {
+            let a = e.activation.clamp(0.0, 1.0);
+            active += 1;
+            velocity += proj.p * task_velocity(e, &opts.pinv) * a;
+            proj.push(&e.jacobian, a, &opts.pinv);
+        }
+    }
+    if !velocity.iter().all(|x| x.is_finite()) {
+        return None;
+    }
+    // The line search of the general path: only if the recomposed velocity left the plane
+    // (or the speed bound).
+    if velocity.norm_squared() > bound * bound {
+        return None;
+    }
+    if a_b >= 1.0
+        && plane.normal.dot(&velocity) - plane.bound
+            < -CONSTRAINT_TOLERANCE * (1.0 + plane.bound.abs())
+    {
+        return None;
+    }
+    Some(Composition {
+        velocity,
+        active,
+        constraints_active: 1,
+        rank: proj.rank,
+        rank_loss: proj.rank_loss,
+        sigma_min: proj.sigma_min,
+        tie_break: tie,
+        ..Composition::empty()
+    })
+}
+
+/// The planes of `sol.tight` at index `hard` or beyond (this level's), in order.
+fn tight_planes(sol: &crate::planar::Projection, hard: usize) -> impl Iterator<Item = usize> + '_ {
+    sol.tight.iter().filter_map(move |b| match b {
+        Some(Bound::Plane(i)) if *i >= hard => Some(*i),
+        _ => None,
+    })
+}
+
+/// How many equality tasks a level has (with activation > 0).
+enum EqualityCount {
+    None,
+    One(usize),
+    Many,
+}
+
+fn count_equality(evals: &[TaskEval], effective: &[f64]) -> EqualityCount {
+    let mut found = EqualityCount::None;
+    for (i, (e, a)) in evals.iter().zip(effective).enumerate() {
+        if e.kind == TaskKind::Equality && *a > 0.0 {
+            found = match found {
+                EqualityCount::None => EqualityCount::One(i),
+                _ => return EqualityCount::Many,
+            };
+        }
+    }
+    found
+}
+
+/// Number of active equality tasks in `range`.
+fn eq_tasks(evals: &[TaskEval], effective: &[f64], range: core::ops::Range<usize>) -> usize {
+    range
+        .filter(|&k| evals[k].kind == TaskKind::Equality && effective[k] > 0.0)
+        .count()
+}
+
+/// One step of the nested form: a·vₖ + (I − a Jₖ†Jₖ)·acc.
+fn nested_step(
+    e: &TaskEval,
+    j: &Matrix2<f64>,
+    rate: &Vector2<f64>,
+    a: f64,
+    acc: Vector2<f64>,
+    pinv: &PinvOptions,
+) -> Vector2<f64> {
+    let task = TaskEval {
+        jacobian: *j,
+        rate: *rate,
+        ..*e
+    };
+    let n = crate::pinv::null_space_projector(j, pinv);
+    let nk = Matrix2::identity() - (Matrix2::identity() - n) * a;
+    task_velocity(&task, pinv) * a + nk * acc
+}
+
+/// The layered (subsumption) arbitration over every task in order.
+fn layered(evals: &[TaskEval], effective: &[f64], opts: &ComposeOptions) -> Vector2<f64> {
+    // Bottom-up: rest = velocity of the tasks below k.
+    let mut rest = Vector2::zeros();
+    for (k, e) in evals.iter().enumerate().rev() {
+        let a = effective[k];
+        if a <= 0.0 {
             continue;
         }
-        let approach = e.jacobian * candidate;
-        let rows = if e.jacobian.row(1).iter().all(|&x| x == 0.0) {
-            1
+        let own = if e.kind == TaskKind::SetBased {
+            repulsive_velocity(e, &opts.pinv)
         } else {
-            2
+            task_velocity(e, &opts.pinv)
         };
-        let inward = (0..rows).any(|r| approach[r] < e.rate[r]);
-        if !inward {
-            effective[k] = 0.0;
-            continue;
-        }
-        kept += 1;
-        last = Some(k);
         let row = Vector2::new(e.jacobian[(0, 0)], e.jacobian[(0, 1)]);
-        let one_row = e.jacobian.row(1).iter().all(|&x| x == 0.0);
-        let speed = candidate.norm();
-        let rn = row.norm();
-        if inward && one_row && rn > 0.0 && speed > 0.0 && opts.tie_break_ratio > 0.0 {
-            let t = Vector2::new(-row.y, row.x) / rn;
-            let ct = t.dot(&candidate);
-            let floor = opts.tie_break_ratio * speed;
-            if ct.abs() < floor {
-                let sign = if ct.abs() <= TIE_ZERO_RATIO * speed {
+        let behaviour =
+            if e.kind == TaskKind::SetBased && rows_of(&e.jacobian) == 1 && row.norm() > 0.0 {
+                // Wall following: circle the centre at the speed of the rest.
+                let t = Vector2::new(-row.y, row.x) / row.norm();
+                let ct = t.dot(&rest);
+                let sign = if ct.abs() <= TIE_ZERO_RATIO * rest.norm() {
                     opts.passing_side.sign()
                 } else {
                     ct.signum()
                 };
-                let d = t * ((sign * floor - ct) * e.activation);
-                delta += d;
-                candidate += d;
-                tie = true;
-            }
-        }
-        // The candidate becomes what the exact composition gives so far: the set-based
-        // corrections, plus N₁..ₖ (v_free + Δ).
-        set_proj.constrain(
-            &e.jacobian,
-            &e.rate,
-            e.activation,
-            &mut set_velocity,
-            &opts.pinv,
-        );
-        candidate = set_velocity + set_proj.p * (v_free + delta);
+                own + t * (sign * rest.norm())
+            } else {
+                own
+            };
+        rest = behaviour * a + rest * (1.0 - a);
     }
-    (delta, last, kept, tie)
+    rest
 }
 
-/// Composes a priority stack (highest priority first) into one velocity.
-///
-/// `evals` is read; `scratch` must be at least as long as `evals` and receives the effective
-/// activations (after gating). No heap allocation.
-///
-/// # Example: eq. 48 for a vehicle inside the safety distance
-/// ```
-/// use nalgebra::Vector2;
-/// use towfleet_task::{compose, ComposeOptions, ObstacleTask, BarrierParams, TargetTask, Task, TaskContext};
-/// let ctx = TaskContext::at(Vector2::new(0.0, 0.3)); // 0.3 m from the centre, d = 0.5
-/// let obstacle = ObstacleTask { centre: Vector2::zeros(), params: BarrierParams::default() };
-/// let target = TargetTask { target: Vector2::new(2.0, 0.3), gain: 1.0, speed_max: 10.0 };
-/// let evals = [obstacle.evaluate(&ctx), target.evaluate(&ctx)];
-/// let mut scratch = [0.0; 2];
-/// let c = compose(&evals, &mut scratch, &ComposeOptions::default()).unwrap();
-/// // v₁ = r̂Λ(d − σ) = (0, 0.2); N₁v₂ = (I − r̂r̂ᵀ)(2, 0) = (2, 0).
-/// assert!((c.velocity - Vector2::new(2.0, 0.2)).norm() < 1e-12);
-/// ```
-pub fn compose(
-    evals: &[TaskEval],
-    scratch: &mut [f64],
-    opts: &ComposeOptions,
-) -> Result<Composition, crate::TaskError> {
-    if scratch.len() < evals.len() {
-        return Err(crate::TaskError::ScratchTooSmall {
-            needed: evals.len(),
-            got: scratch.len(),
-        });
-    }
-    // Fast path: one equality task (the common case of a vehicle with nothing nearby) composes
-    // to its own velocity under every method (times its weight in the weighted sum).
-    if let [e] = evals
-        && e.kind == TaskKind::Equality
+/// The one-equality-task stack in every method.
+#[inline]
+fn single(e: &TaskEval, opts: &ComposeOptions) -> Composition {
+    // The commonest stack of all, a fully active J = I task without damping, in closed form:
+    // v = cap(ρ), rank 2, σ_min = 1 (what the general lines below give).
+    if e.activation == 1.0
+        && opts.pinv.damping == Damping::None
+        && opts.method != Method::WeightedSum
+        && e.jacobian == Matrix2::identity()
     {
-        scratch[0] = e.activation;
-        // The commonest stack of all, a fully active J = I task without damping, in closed
-        // form: v = cap(ρ), rank 2, σ_min = 1 (what the general lines below give).
-        if e.activation == 1.0
-            && opts.pinv.damping == Damping::None
-            && opts.method != Method::WeightedSum
-            && e.jacobian == Matrix2::identity()
-        {
-            let v = cap(e.rate, e.speed_limit);
-            return Ok(Composition {
-                velocity: if v.x.is_finite() && v.y.is_finite() {
-                    v
-                } else {
-                    Vector2::zeros()
-                },
-                active: 1,
-                constraints_active: 0,
-                rank: 2,
-                rank_loss: false,
-                sigma_min: 1.0,
-                tie_break: false,
-            });
-        }
-        let mut proj = Projector::new();
-        let mut velocity = Vector2::zeros();
-        if e.activation > 0.0 {
-            let w = if opts.method == Method::WeightedSum {
-                e.weight
+        let v = cap(e.rate, e.speed_limit);
+        return Composition {
+            velocity: if v.x.is_finite() && v.y.is_finite() {
+                v
             } else {
-                1.0
-            };
-            velocity = task_velocity(e, &opts.pinv) * (e.activation * w);
-            proj.push(&e.jacobian, e.activation, &opts.pinv);
-        }
-        if !velocity.iter().all(|x| x.is_finite()) {
-            velocity = Vector2::zeros();
-        }
-        return Ok(Composition {
-            velocity,
-            active: usize::from(e.activation > 0.0),
-            constraints_active: 0,
-            rank: proj.rank,
-            rank_loss: proj.rank_loss,
-            sigma_min: proj.sigma_min,
-            tie_break: false,
-        });
+                Vector2::zeros()
+            },
+            active: 1,
+            rank: 2,
+            sigma_min: 1.0,
+            ..Composition::empty()
+        };
     }
-    let effective = &mut scratch[..evals.len()];
-    let (delta, last_set, constraints_active, tie_break) = gate(evals, effective, opts);
-    let effective = &*effective;
-
-    // Rank report: the augmented projector down the active stack, whatever the method.
     let mut proj = Projector::new();
     let mut velocity = Vector2::zeros();
-    let mut active = 0;
-    match opts.method {
-        Method::Exact => {
-            for (k, e) in evals.iter().enumerate() {
-                let a = effective[k];
-                if a > 0.0 {
-                    active += 1;
-                    if e.kind == TaskKind::SetBased {
-                        proj.constrain(&e.jacobian, &e.rate, a, &mut velocity, &opts.pinv);
-                    } else {
-                        velocity += proj.p * task_velocity(e, &opts.pinv) * a;
-                        proj.push(&e.jacobian, a, &opts.pinv);
-                    }
-                }
-                if Some(k) == last_set {
-                    velocity += proj.p * delta;
-                }
-            }
-        }
-        Method::Nested => {
-            let mut acc = Vector2::zeros();
-            for (k, e) in evals.iter().enumerate().rev() {
-                if Some(k) == last_set {
-                    acc += delta;
-                }
-                let a = effective[k];
-                if a > 0.0 {
-                    let n = crate::pinv::null_space_projector(&e.jacobian, &opts.pinv);
-                    let nk = Matrix2::identity() - (Matrix2::identity() - n) * a;
-                    acc = task_velocity(e, &opts.pinv) * a + nk * acc;
-                }
-            }
-            velocity = acc;
-            for (k, e) in evals.iter().enumerate() {
-                if effective[k] > 0.0 {
-                    active += 1;
-                    proj.push(&e.jacobian, effective[k], &opts.pinv);
-                }
-            }
-        }
-        Method::WeightedSum => {
-            for (k, e) in evals.iter().enumerate() {
-                let a = effective[k];
-                if a > 0.0 {
-                    active += 1;
-                    let own = if e.kind == TaskKind::SetBased {
-                        repulsive_velocity(e, &opts.pinv)
-                    } else {
-                        task_velocity(e, &opts.pinv)
-                    };
-                    velocity += own * (a * e.weight);
-                    proj.push(&e.jacobian, a, &opts.pinv);
-                }
-            }
-            if last_set.is_some() {
-                velocity += delta;
-            }
-        }
-        Method::Layered => {
-            // Bottom-up: rest = velocity of the tasks below k.
-            let mut rest = Vector2::zeros();
-            for (k, e) in evals.iter().enumerate().rev() {
-                let a = effective[k];
-                if a <= 0.0 {
-                    continue;
-                }
-                let own = if e.kind == TaskKind::SetBased {
-                    repulsive_velocity(e, &opts.pinv)
-                } else {
-                    task_velocity(e, &opts.pinv)
-                };
-                let row = Vector2::new(e.jacobian[(0, 0)], e.jacobian[(0, 1)]);
-                let one_row = e.jacobian.row(1).iter().all(|&x| x == 0.0);
-                let behaviour = if e.kind == TaskKind::SetBased && one_row && row.norm() > 0.0 {
-                    // Wall following: circle the centre at the speed of the rest.
-                    let t = Vector2::new(-row.y, row.x) / row.norm();
-                    let ct = t.dot(&rest);
-                    let sign = if ct.abs() <= TIE_ZERO_RATIO * rest.norm() {
-                        opts.passing_side.sign()
-                    } else {
-                        ct.signum()
-                    };
-                    own + t * (sign * rest.norm())
-                } else {
-                    own
-                };
-                rest = behaviour * a + rest * (1.0 - a);
-            }
-            velocity = rest;
-            for (k, e) in evals.iter().enumerate() {
-                if effective[k] > 0.0 {
-                    active += 1;
-                    proj.push(&e.jacobian, effective[k], &opts.pinv);
-                }
-            }
-        }
+    let a = e.activation.clamp(0.0, 1.0);
+    if a > 0.0 {
+        let w = if opts.method == Method::WeightedSum {
+            e.weight
+        } else {
+            1.0
+        };
+        velocity = task_velocity(e, &opts.pinv) * (a * w);
+        proj.push(&e.jacobian, a, &opts.pinv);
     }
     if !velocity.iter().all(|x| x.is_finite()) {
         velocity = Vector2::zeros();
     }
-    Ok(Composition {
+    Composition {
         velocity,
-        active,
-        constraints_active,
+        active: usize::from(a > 0.0),
         rank: proj.rank,
         rank_loss: proj.rank_loss,
         sigma_min: proj.sigma_min,
-        tie_break,
-    })
+        ..Composition::empty()
+    }
+}
+
+/// Composes `evals` with each task in a level of its own (strict priority in the given
+/// order). Allocates a [`Composer`] and a [`Stack`]: for one-off use; a loop keeps both.
+///
+/// # Example
+/// ```
+/// use nalgebra::Vector2;
+/// use towfleet_task::{compose, BarrierParams, ComposeOptions, ObstacleTask, TargetTask, Task, TaskContext};
+/// let ctx = TaskContext::at(Vector2::new(5.5, 0.0));
+/// let obstacle = ObstacleTask { centre: Vector2::new(6.0, 0.0), params: BarrierParams::default() };
+/// let target = TargetTask::new(Vector2::new(15.0, 0.0));
+/// let c = compose(&[obstacle.evaluate(&ctx), target.evaluate(&ctx)], &ComposeOptions::default());
+/// assert!(c.tie_break && c.velocity.x.abs() < 1e-12); // head-on: slides round, does not push in
+/// ```
+pub fn compose(evals: &[TaskEval], opts: &ComposeOptions) -> Composition {
+    Composer::new().compose(&Stack::one_per_level(evals), opts)
 }
 
 #[cfg(test)]
@@ -702,8 +1544,7 @@ mod tests {
     use crate::{Task, TaskContext};
 
     fn run(evals: &[TaskEval], method: Method) -> Composition {
-        let mut s = [0.0; 8];
-        compose(evals, &mut s, &ComposeOptions::with_method(method)).expect("scratch fits")
+        compose(evals, &ComposeOptions::with_method(method))
     }
 
     #[test]
@@ -796,16 +1637,13 @@ mod tests {
         };
         let target = TargetTask::new(Vector2::new(15.0, 0.0));
         let evals = [obstacle.evaluate(&ctx), target.evaluate(&ctx)];
-        let mut s = [0.0; 2];
         let no_tie = compose(
             &evals,
-            &mut s,
             &ComposeOptions {
                 tie_break_ratio: 0.0,
                 ..ComposeOptions::default()
             },
-        )
-        .expect("scratch fits");
+        );
         assert!(
             no_tie.velocity.norm() < 1e-15,
             "pure NSB stalls: {}",
@@ -864,10 +1702,57 @@ mod tests {
     }
 
     #[test]
-    fn scratch_too_small_is_an_error() {
-        let t = TaskEval::velocity(Vector2::new(1.0, 0.0));
-        let mut s = [0.0; 1];
-        assert!(compose(&[t, t], &mut s, &ComposeOptions::default()).is_err());
+    fn non_finite_task_is_skipped_and_counted() {
+        let good = TaskEval::velocity(Vector2::new(1.0, 0.0));
+        let bad = TaskEval::equality(Matrix2::new(f64::NAN, 0.0, 0.0, 0.0), Vector2::zeros());
+        let c = compose(&[bad, good], &ComposeOptions::default());
+        assert_eq!(c.non_finite, 1);
+        assert_eq!(c.velocity, Vector2::new(1.0, 0.0));
+    }
+
+    #[test]
+    fn two_barriers_of_one_level_hold_together() {
+        // Two neighbours at ±45° ahead, both approaching too fast for the goal straight ahead:
+        // one level keeps both, the strict order of two levels keeps them too.
+        let ctx = TaskContext::at(Vector2::zeros());
+        let params = BarrierParams {
+            safety_distance: 1.0,
+            activation_band: 1.0,
+            gain: 1.0,
+        };
+        let a = ObstacleTask {
+            centre: Vector2::new(1.0, 1.0),
+            params,
+        };
+        let b = ObstacleTask {
+            centre: Vector2::new(1.0, -1.0),
+            params,
+        };
+        let goal = FormationTask::new(Vector2::new(1.0, 0.0));
+        let (ea, eb) = (a.evaluate(&ctx), b.evaluate(&ctx));
+        let stack = Stack::from_levels(&[&[ea, eb], &[goal.evaluate(&ctx)]]);
+        let c = Composer::new().compose(&stack, &ComposeOptions::default());
+        for e in [ea, eb] {
+            let approach = e.jacobian.row(0).transpose().dot(&c.velocity);
+            assert!(approach >= e.rate.x - 1e-12, "{approach} < {}", e.rate.x);
+        }
+        assert_eq!(c.constraints_active, 2);
+        assert!(!c.infeasible);
+    }
+
+    #[test]
+    fn stacked_level_is_the_least_squares_solution() {
+        // x = 1 and x = 3 at equal rank: x = 2 (y free, minimum norm 0).
+        let t1 = TaskEval::equality(Matrix2::new(1.0, 0.0, 0.0, 0.0), Vector2::new(1.0, 0.0));
+        let t2 = TaskEval::equality(Matrix2::new(1.0, 0.0, 0.0, 0.0), Vector2::new(3.0, 0.0));
+        let stack = Stack::from_levels(&[&[t1, t2]]);
+        let c = Composer::new().compose(&stack, &ComposeOptions::default());
+        assert!(
+            (c.velocity - Vector2::new(2.0, 0.0)).norm() < 1e-14,
+            "{}",
+            c.velocity
+        );
+        assert_eq!(c.rank, 1);
     }
 
     #[test]
@@ -876,5 +1761,39 @@ mod tests {
             assert_eq!(Method::from_name(m.name()), Some(m));
         }
         assert_eq!(Method::from_name("nope"), None);
+        for s in PassingSide::ALL {
+            assert_eq!(PassingSide::from_name(s.name()), Some(s));
+        }
+    }
+
+    proptest::proptest! {
+        /// The augmented projector with partial activations stays an orthogonal-projector-like
+        /// operator: symmetric, with every eigenvalue in [0, 1], whatever the tasks, their
+        /// activations and the damping.
+        #[test]
+        fn partially_active_projector_is_symmetric_with_eigenvalues_in_0_1(
+            tasks in proptest::collection::vec(
+                ((-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0), 0.0f64..=1.0,
+                 proptest::bool::ANY),
+                1..5),
+            damped in proptest::bool::ANY,
+        ) {
+            let opts = if damped {
+                PinvOptions::damped(Damping::Constant { lambda: 0.1 })
+            } else {
+                PinvOptions::default()
+            };
+            let mut proj = Projector::new();
+            for ((a, b, c, d), act, one_row) in tasks {
+                let j = if one_row { Matrix2::new(a, b, 0.0, 0.0) } else { Matrix2::new(a, b, c, d) };
+                proj.push(&j, act, &opts);
+                let p = proj.p;
+                proptest::prop_assert!((p - p.transpose()).amax() <= 1e-14);
+                let eig = p.symmetric_eigenvalues();
+                for e in eig.iter() {
+                    proptest::prop_assert!(*e >= -1e-12 && *e <= 1.0 + 1e-12, "eigenvalue {} of {}", e, p);
+                }
+            }
+        }
     }
 }

@@ -62,14 +62,19 @@ impl DynComposer {
         self.projector.as_ref()
     }
 
-    /// Composes `tasks` (highest priority first) with [`Method::Exact`] or [`Method::Nested`]
-    /// (weighted-sum and layered arbitration are not defined for dynamic stacks; they are
-    /// computed as [`Method::Exact`]).
+    /// Composes `tasks` (highest priority first) with [`Method::Exact`] or [`Method::Nested`];
+    /// weighted-sum and layered arbitration are not implemented for dynamic stacks and give
+    /// [`TaskError::UnsupportedMethod`].
     pub fn compose(
         &mut self,
         tasks: &[DynTask<'_>],
         method: Method,
     ) -> Result<DynComposition, TaskError> {
+        if !matches!(method, Method::Exact | Method::Nested) {
+            return Err(TaskError::UnsupportedMethod {
+                method: method.name(),
+            });
+        }
         let n = self.n;
         for (i, t) in tasks.iter().enumerate() {
             if t.jacobian.ncols() != n || t.jacobian.nrows() != t.rate.len() {
@@ -155,6 +160,62 @@ mod tests {
         assert!((v[0] - 0.5).abs() < 1e-14 && v[1].abs() < 1e-14);
         assert_eq!(out.rank, 4);
         assert!(out.rank_loss);
+    }
+
+    #[test]
+    fn arbitration_methods_are_refused() {
+        let j = Mat::<f64>::identity(2, 2);
+        let mut c = DynComposer::new(2, PinvOptions::default());
+        for m in [Method::WeightedSum, Method::Layered] {
+            let err = c.compose(
+                &[DynTask {
+                    jacobian: j.as_ref(),
+                    rate: &[1.0, 0.0],
+                    activation: 1.0,
+                }],
+                m,
+            );
+            assert!(
+                matches!(err, Err(TaskError::UnsupportedMethod { .. })),
+                "{m:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn nested_and_exact_differ_as_the_static_path() {
+        // The static counter-example of compose.rs: task 3 disturbs task 2 in the nested form.
+        let s = std::f64::consts::FRAC_1_SQRT_2;
+        let j1 = Mat::from_fn(1, 2, |_, c| [1.0, 0.0][c]);
+        let j2 = Mat::from_fn(1, 2, |_, c| [s, s][c]);
+        let j3 = Mat::<f64>::identity(2, 2);
+        let tasks = [
+            DynTask {
+                jacobian: j1.as_ref(),
+                rate: &[0.0],
+                activation: 1.0,
+            },
+            DynTask {
+                jacobian: j2.as_ref(),
+                rate: &[0.0],
+                activation: 1.0,
+            },
+            DynTask {
+                jacobian: j3.as_ref(),
+                rate: &[0.0, 1.0],
+                activation: 1.0,
+            },
+        ];
+        let mut c = DynComposer::new(2, PinvOptions::default());
+        c.compose(&tasks, Method::Nested).expect("shapes fit");
+        let nested = (c.velocity()[0], c.velocity()[1]);
+        c.compose(&tasks, Method::Exact).expect("shapes fit");
+        let exact = (c.velocity()[0], c.velocity()[1]);
+        assert!(
+            (s * nested.0 + s * nested.1 - 0.5 * s).abs() < 1e-15,
+            "{nested:?}"
+        );
+        assert!(exact.0.abs() < 1e-15 && exact.1.abs() < 1e-15, "{exact:?}");
     }
 
     #[test]

@@ -23,13 +23,21 @@ pub enum TaskError {
         /// Columns of the matrix.
         cols: usize,
     },
-    /// The scratch buffer passed to a composition is shorter than the stack.
-    #[error("scratch buffer holds {got} entries, the stack needs {needed}")]
-    ScratchTooSmall {
-        /// Entries needed.
-        needed: usize,
-        /// Entries given.
-        got: usize,
+    /// An option is out of its domain (a negative or non-finite tolerance, say).
+    #[error("{field} = {value}: {reason}")]
+    InvalidOption {
+        /// The option, e.g. `relative_tolerance`.
+        field: &'static str,
+        /// The value given.
+        value: f64,
+        /// What it must be.
+        reason: &'static str,
+    },
+    /// A composition method that the dynamic-size composer does not implement.
+    #[error("method {method} is not available for dynamic-size stacks (use nsb or nsb-nested)")]
+    UnsupportedMethod {
+        /// The method's configuration name.
+        method: &'static str,
     },
     /// A dynamic-size task's shapes do not fit the stack.
     #[error(

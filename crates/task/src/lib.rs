@@ -16,8 +16,11 @@
 //! - [`pinv`]: SVD-based Moore–Penrose and damped least-squares pseudoinverses that never divide
 //!   by zero and report rank and smallest singular value (the paper's J† = Jᵀ(JJᵀ)⁻¹, eq. 32, is
 //!   undefined where J loses rank);
-//! - [`compose`](mod@compose): the exact (augmented-Jacobian) composition as default, the paper's nested form
-//!   (eq. 35-36), and weighted-sum and layered arbitration for comparison (the paper's Fig. 11);
+//! - [`Stack`] and [`compose`](mod@compose): tasks in priority levels (tasks of equal rank
+//!   share a level), the exact (augmented-Jacobian) composition as default, the paper's nested
+//!   form (eq. 35-36), and weighted-sum and layered arbitration for comparison (Fig. 11);
+//! - [`planar`]: the exact 2-variable problem of a level of set-based tasks (every barrier of
+//!   the level kept at once; least violation when they conflict);
 //! - set-based obstacle and separation tasks read as first-order barriers (σ̇ ≥ −Λ(σ − d)) with
 //!   a gating that keeps the composed velocity continuous (no chattering), and a
 //!   deterministic tie-break for a goal straight behind an obstacle centre;
@@ -35,8 +38,7 @@
 //! let obstacle = ObstacleTask { centre: Vector2::new(4.5, 0.0), params: BarrierParams::default() };
 //! let target = TargetTask::new(Vector2::new(15.0, 0.0));
 //! let stack = [obstacle.evaluate(&ctx), target.evaluate(&ctx)];
-//! let mut scratch = [0.0; 2];
-//! let out = compose(&stack, &mut scratch, &ComposeOptions::default()).unwrap();
+//! let out = compose(&stack, &ComposeOptions::default());
 //! // Inside the 0.5 m safety distance the velocity never points further in.
 //! let n = (ctx.position - obstacle.centre).normalize();
 //! assert!(out.velocity.dot(&n) >= 0.0);
@@ -47,11 +49,23 @@ pub mod compose;
 pub mod dynamic;
 mod error;
 pub mod pinv;
+pub mod planar;
+pub mod stack;
 mod task;
 pub mod tasks;
 
-pub use compose::{ComposeOptions, Composition, Method, PassingSide, compose, task_velocity};
+/// The linear-algebra crates of the public API (re-exported so versions always match).
+pub use faer;
+pub use nalgebra;
+
+pub use compose::{
+    ComposeOptions, Composer, Composition, Method, PassingSide, compose, task_velocity,
+};
 pub use error::TaskError;
-pub use pinv::{Damping, Pinv, PinvOptions, null_space_projector, pseudo_inverse};
+pub use pinv::{
+    Damping, Pinv, PinvOptions, null_space_projector, null_space_projector_dyn, pseudo_inverse,
+    pseudo_inverse_dyn,
+};
+pub use stack::Stack;
 pub use task::{Task, TaskContext, TaskEval, TaskJacobian, TaskKind, TaskVector};
 pub use tasks::{BarrierParams, FormationTask, ObstacleTask, SeparationTask, TargetTask};

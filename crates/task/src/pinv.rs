@@ -89,6 +89,42 @@ impl PinvOptions {
         }
     }
 
+    /// Checks that the tolerances and damping factors are finite and ≥ 0 (ε > 0 for the
+    /// variable damping). Every computation here is total whatever the options (negative
+    /// values are taken by magnitude, non-finite ones as 0), but a configuration that gives
+    /// them is almost certainly a mistake: a loader should reject it with this.
+    pub fn validate(&self) -> Result<(), TaskError> {
+        let check = |field: &'static str, value: f64, positive: bool| {
+            let ok = value.is_finite() && if positive { value > 0.0 } else { value >= 0.0 };
+            if ok {
+                Ok(())
+            } else {
+                Err(TaskError::InvalidOption {
+                    field,
+                    value,
+                    reason: if positive {
+                        "must be a finite number > 0"
+                    } else {
+                        "must be a finite number ≥ 0"
+                    },
+                })
+            }
+        };
+        check("relative_tolerance", self.relative_tolerance, false)?;
+        check("absolute_tolerance", self.absolute_tolerance, false)?;
+        match self.damping {
+            Damping::None => Ok(()),
+            Damping::Constant { lambda } => check("damping.lambda", lambda, false),
+            Damping::Variable {
+                epsilon,
+                lambda_max,
+            } => {
+                check("damping.epsilon", epsilon, true)?;
+                check("damping.lambda_max", lambda_max, false)
+            }
+        }
+    }
+
     /// The truncation threshold τ = max(rtol·σ_max, atol) for a matrix whose largest singular
     /// value is `sigma_max`.
     pub fn threshold(&self, sigma_max: f64) -> f64 {
@@ -267,6 +303,25 @@ impl<const R: usize, const C: usize> SmallSvd<R, C> {
             .count()
     }
 
+    /// Which columns hold the min(R, C) true singular values: the largest ones (ties by
+    /// index). The other C − R columns of a wide matrix are zero in exact arithmetic; in
+    /// floating point they come out tiny (10⁻¹⁵⁵ has been seen) and must never be inverted,
+    /// whatever the tolerances.
+    fn true_columns(&self) -> [bool; C] {
+        let mut keep = [true; C];
+        if C > R {
+            let mut order = [0usize; C];
+            for (j, o) in order.iter_mut().enumerate() {
+                *o = j;
+            }
+            order.sort_by(|&a, &b| self.sigma[b].total_cmp(&self.sigma[a]).then(a.cmp(&b)));
+            for &j in &order[R..] {
+                keep[j] = false;
+            }
+        }
+        keep
+    }
+
     /// The pseudoinverse under `opts`, with its rank report.
     pub fn pinv(&self, opts: &PinvOptions) -> Pinv<R, C> {
         self.pinv_above(opts.threshold(self.sigma_max()), opts)
@@ -279,8 +334,9 @@ impl<const R: usize, const C: usize> SmallSvd<R, C> {
         let sigma_min = self.sigma_min();
         let lambda = opts.damping_factor(sigma_min);
         let mut matrix = SMatrix::<f64, C, R>::zeros();
+        let keep = self.true_columns();
         if self.scale > 0.0 {
-            for j in 0..C {
+            for j in (0..C).filter(|&j| keep[j]) {
                 let s = self.sigma[j];
                 let f = PinvOptions::filter(s, threshold, lambda);
                 if f == 0.0 || s == 0.0 {
@@ -316,7 +372,8 @@ impl<const R: usize, const C: usize> SmallSvd<R, C> {
     /// matrix is a projection J·N and the threshold must be relative to J, not to J·N).
     pub fn row_space_projector_above(&self, threshold: f64) -> SMatrix<f64, C, C> {
         let mut p = SMatrix::<f64, C, C>::zeros();
-        for j in 0..C {
+        let keep = self.true_columns();
+        for j in (0..C).filter(|&j| keep[j]) {
             if self.sigma[j] > threshold && self.sigma[j] > 0.0 {
                 let vj = self.v.column(j);
                 p += vj * vj.transpose();
@@ -359,6 +416,71 @@ pub fn null_space_projector<const R: usize, const C: usize>(
     SMatrix::<f64, C, C>::identity() - SmallSvd::new(a).row_space_projector(opts)
 }
 
+/// Null-space projector N = I − A†A (n × n) of a dynamic-size m × n matrix, through faer's SVD
+/// with the truncation of [`pseudo_inverse_dyn`] (undamped): N = I − Σ_{σⱼ > τ} vⱼvⱼᵀ.
+/// Returns N and the numerical rank. Errors as [`pseudo_inverse_dyn`].
+///
+/// # Example
+/// ```
+/// use towfleet_task::faer::Mat;
+/// use towfleet_task::pinv::{PinvOptions, null_space_projector_dyn};
+/// // Two vehicles (4 DOF) keeping their x difference: J = [1, 0, −1, 0].
+/// let j = Mat::from_fn(1, 4, |_, c| [1.0, 0.0, -1.0, 0.0][c]);
+/// let (n, rank) = null_space_projector_dyn(j.as_ref(), &PinvOptions::default()).unwrap();
+/// assert_eq!(rank, 1);
+/// // J N = 0, and moving both vehicles together along x is in the null space.
+/// let both = Mat::from_fn(4, 1, |r, _| [1.0, 0.0, 1.0, 0.0][r]);
+/// assert!(((&n * &both) - &both).norm_max() < 1e-15);
+/// assert!((&j * &n).norm_max() < 1e-15);
+/// ```
+pub fn null_space_projector_dyn(
+    a: faer::MatRef<'_, f64>,
+    opts: &PinvOptions,
+) -> Result<(faer::Mat<f64>, usize), TaskError> {
+    let (m, n) = (a.nrows(), a.ncols());
+    check_finite_dyn(a)?;
+    let mut out = faer::Mat::<f64>::identity(n, n);
+    let k = m.min(n);
+    if k == 0 {
+        return Ok((out, 0));
+    }
+    let svd = a
+        .thin_svd()
+        .map_err(|_| TaskError::SvdNoConvergence { rows: m, cols: n })?;
+    let s = svd.S().column_vector();
+    let v = svd.V();
+    let threshold = opts.threshold(s[0].max(0.0));
+    let mut rank = 0;
+    for j in 0..k {
+        let sj = s[j].max(0.0);
+        if sj > threshold && sj > 0.0 {
+            rank += 1;
+            for c in 0..n {
+                let vc = v[(c, j)];
+                for r in 0..n {
+                    out[(r, c)] -= v[(r, j)] * vc;
+                }
+            }
+        }
+    }
+    Ok((out, rank))
+}
+
+fn check_finite_dyn(a: faer::MatRef<'_, f64>) -> Result<(), TaskError> {
+    for j in 0..a.ncols() {
+        for i in 0..a.nrows() {
+            if !a[(i, j)].is_finite() {
+                return Err(TaskError::NonFinite {
+                    what: "matrix entry",
+                    row: i,
+                    col: j,
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
 /// A pseudoinverse of a dynamic-size matrix, with its rank report.
 #[derive(Clone, Debug)]
 pub struct DynPinv {
@@ -381,17 +503,7 @@ pub fn pseudo_inverse_dyn(
     opts: &PinvOptions,
 ) -> Result<DynPinv, TaskError> {
     let (m, n) = (a.nrows(), a.ncols());
-    for j in 0..n {
-        for i in 0..m {
-            if !a[(i, j)].is_finite() {
-                return Err(TaskError::NonFinite {
-                    what: "matrix entry",
-                    row: i,
-                    col: j,
-                });
-            }
-        }
-    }
+    check_finite_dyn(a)?;
     let k = m.min(n);
     if k == 0 {
         return Ok(DynPinv {

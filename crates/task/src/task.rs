@@ -35,6 +35,7 @@ pub struct TaskContext {
 
 impl TaskContext {
     /// A context at rest at `position`, heading 0, time 0.
+    #[inline]
     pub fn at(position: Vector2<f64>) -> Self {
         Self {
             time: 0.0,
@@ -75,6 +76,7 @@ pub struct TaskEval {
 
 impl TaskEval {
     /// An equality task with Jacobian `jacobian` and reference `rate`, fully active.
+    #[inline]
     pub fn equality(jacobian: TaskJacobian, rate: TaskVector) -> Self {
         Self {
             jacobian,
@@ -87,6 +89,7 @@ impl TaskEval {
     }
 
     /// A planar velocity task, J = I, reference `velocity` (m/s).
+    #[inline]
     pub fn velocity(velocity: Vector2<f64>) -> Self {
         Self::equality(Matrix2::identity(), velocity)
     }

@@ -44,6 +44,7 @@ impl Default for BarrierParams {
 }
 
 /// The activation of a barrier at distance σ: 1 inside the influence band (σ < d + δ), else 0.
+#[inline]
 pub fn barrier_activation(sigma: f64, params: &BarrierParams) -> f64 {
     if sigma < params.safety_distance + params.activation_band.max(0.0) {
         1.0
@@ -57,6 +58,7 @@ pub fn barrier_activation(sigma: f64, params: &BarrierParams) -> f64 {
 /// At the centre (|η − P| < [`CENTRE_EPSILON`], where eq. 40 fails) r̂ is taken as the opposite
 /// of the vehicle's heading, so a vehicle that reached the centre is pushed back the way it came;
 /// the result is always a finite unit vector.
+#[inline]
 pub fn barrier_normal(
     position: &Vector2<f64>,
     centre: &Vector2<f64>,
@@ -67,14 +69,23 @@ pub fn barrier_normal(
     if dist.is_finite() && dist >= CENTRE_EPSILON {
         (r / dist, dist)
     } else {
-        let h = if heading.is_finite() { heading } else { 0.0 };
-        (
-            Vector2::new(-h.cos(), -h.sin()),
-            if dist.is_finite() { dist } else { 0.0 },
-        )
+        at_centre(heading, dist)
     }
 }
 
+/// [`barrier_normal`] at the centre, kept out of line (`cold`) so that the compiler does not
+/// compute the heading's sine and cosine speculatively on every call.
+#[cold]
+#[inline(never)]
+fn at_centre(heading: f64, dist: f64) -> (Vector2<f64>, f64) {
+    let h = if heading.is_finite() { heading } else { 0.0 };
+    (
+        Vector2::new(-h.cos(), -h.sin()),
+        if dist.is_finite() { dist } else { 0.0 },
+    )
+}
+
+#[inline]
 fn barrier_jacobian(n: &Vector2<f64>) -> TaskJacobian {
     Matrix2::new(n.x, n.y, 0.0, 0.0)
 }
@@ -133,6 +144,7 @@ macro_rules! barrier_task {
                 barrier_activation(dist, &self.params)
             }
             /// Same as the default, with r̂ and σ computed once.
+            #[inline]
             fn evaluate(&self, ctx: &TaskContext) -> TaskEval {
                 let (n, dist) = barrier_normal(&ctx.position, &self.$centre, ctx.heading);
                 TaskEval {

@@ -37,7 +37,6 @@ fn simulate(
         final_position: p,
     };
     let mut evals: Vec<TaskEval> = Vec::with_capacity(8);
-    let mut scratch = [0.0; 8];
     for _ in 0..steps {
         let ctx = TaskContext::at(p);
         evals.clear();
@@ -60,7 +59,7 @@ fn simulate(
                 .min((p - n).norm() - params.safety_distance);
         }
         evals.push(TargetTask::new(target).evaluate(&ctx));
-        let c = compose(&evals, &mut scratch, &ComposeOptions::default()).expect("scratch fits");
+        let c = compose(&evals, &ComposeOptions::default());
         if let Some((pc, pv)) = prev {
             if (pc.constraints_active > 0) != (c.constraints_active > 0) {
                 run.toggles += 1;

@@ -3,8 +3,8 @@
 
 use nalgebra::Vector2;
 use towfleet_task::{
-    BarrierParams, ComposeOptions, FormationTask, Method, ObstacleTask, PinvOptions,
-    SeparationTask, TargetTask, Task, TaskContext, compose, pseudo_inverse,
+    BarrierParams, ComposeOptions, Composer, FormationTask, Method, ObstacleTask, PinvOptions,
+    SeparationTask, Stack, TargetTask, Task, TaskContext, pseudo_inverse,
 };
 use towfleet_testkit::{CountingAllocator, count_allocations};
 
@@ -23,23 +23,38 @@ fn evaluation_and_composition_allocate_nothing() {
     };
     let formation = FormationTask::new(Vector2::new(0.3, -0.2));
     let target = TargetTask::new(Vector2::new(5.0, 0.0));
-    let mut scratch = [0.0; 4];
+    // Conflicting barriers (the least-violation path) are in the window too.
+    let squeeze = ObstacleTask {
+        centre: Vector2::new(0.2, 0.1),
+        params: BarrierParams::default(),
+    };
+    let mut composer = Composer::new();
+    let mut stack = Stack::with_capacity(8, 4);
+    stack.set_speed_bound(1.0);
     let mut sum = Vector2::zeros();
+    let fill = |stack: &mut Stack, ctx: &TaskContext| {
+        stack.clear();
+        stack.push(obstacle.evaluate(ctx));
+        stack.push(neighbour.evaluate(ctx));
+        stack.push(squeeze.evaluate(ctx));
+        stack.end_level();
+        stack.push(formation.evaluate(ctx));
+        stack.end_level();
+        stack.push(target.evaluate(ctx));
+        stack.end_level();
+    };
+    // Warm-up: the composer grows to this stack once.
+    fill(&mut stack, &TaskContext::at(Vector2::new(0.4, 0.1)));
+    composer.compose(&stack, &ComposeOptions::default());
     let ((), allocations) = count_allocations(|| {
         for k in 0..1000 {
             let ctx = TaskContext::at(Vector2::new(0.4 + 1e-3 * k as f64, 0.1));
-            let stack = [
-                obstacle.evaluate(&ctx),
-                neighbour.evaluate(&ctx),
-                formation.evaluate(&ctx),
-                target.evaluate(&ctx),
-            ];
+            fill(&mut stack, &ctx);
             for method in Method::ALL {
-                let c = compose(&stack, &mut scratch, &ComposeOptions::with_method(method))
-                    .expect("scratch fits");
+                let c = composer.compose(&stack, &ComposeOptions::with_method(method));
                 sum += c.velocity;
             }
-            sum += pseudo_inverse(&stack[0].jacobian, &PinvOptions::default()).matrix
+            sum += pseudo_inverse(&stack.evals()[0].jacobian, &PinvOptions::default()).matrix
                 * Vector2::new(1.0, 0.0);
         }
     });

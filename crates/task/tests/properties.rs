@@ -7,7 +7,8 @@ use nalgebra::{Matrix2, SMatrix, Vector2};
 use proptest::prelude::*;
 use towfleet_task::pinv::{Damping, PinvOptions, SmallSvd, null_space_projector, pseudo_inverse};
 use towfleet_task::{
-    ComposeOptions, Composition, Method, TaskEval, TaskKind, compose, task_velocity,
+    ComposeOptions, Composer, Composition, Method, Stack, TaskEval, TaskKind, compose,
+    task_velocity,
 };
 
 /// A random R × C matrix B·diag(s)·C of rank ≤ k, with singular-value scales spanning
@@ -195,10 +196,7 @@ fn equality_task() -> impl Strategy<Value = TaskEval> {
 }
 
 fn velocity(stack: &[TaskEval]) -> Vector2<f64> {
-    let mut s = vec![0.0; stack.len()];
-    compose(stack, &mut s, &ComposeOptions::default())
-        .expect("scratch fits")
-        .velocity
+    compose(stack, &ComposeOptions::default()).velocity
 }
 
 proptest! {
@@ -222,9 +220,8 @@ proptest! {
         // removed direction is the difference of nearly equal rows), times the size of the
         // unprojected lower velocities vₖ = Jₖ†·rate.
         let opts = PinvOptions::default();
-        let mut s = vec![0.0; other.len()];
         let sigma_min = [&stack[..], &longer[..], &other[..]].iter().map(|st| {
-            compose(st, &mut s, &ComposeOptions::default()).expect("scratch fits").sigma_min
+            compose(st, &ComposeOptions::default()).sigma_min
         }).fold(1.0f64, f64::min);
         let scale = (1.0 + other.iter().chain(std::iter::once(&extra))
             .map(|t| task_velocity(t, &opts).norm()).sum::<f64>()) / sigma_min;
@@ -250,8 +247,7 @@ proptest! {
             t.activation = a;
             t
         }).collect();
-        let mut s = vec![0.0; evals.len()];
-        let c = compose(&evals, &mut s, &ComposeOptions::with_method(method)).expect("scratch fits");
+        let c = compose(&evals, &ComposeOptions::with_method(method));
         prop_assert!(c.velocity.iter().all(|v| v.is_finite()));
         prop_assert!(c.rank <= 2);
     }
@@ -270,13 +266,12 @@ proptest! {
             if set { t.kind = TaskKind::SetBased; t.jacobian.row_mut(1).fill(0.0); t.rate.y = 0.0; }
             t
         }).collect();
-        let mut s = vec![0.0; evals.len()];
-        let fast = compose(&evals, &mut s, &ComposeOptions::default()).expect("scratch fits");
+        let fast = compose(&evals, &ComposeOptions::default());
         let general_opts = ComposeOptions {
             pinv: PinvOptions::damped(Damping::Constant { lambda: 0.0 }),
             ..ComposeOptions::default()
         };
-        let slow = compose(&evals, &mut s, &general_opts).expect("scratch fits");
+        let slow = compose(&evals, &general_opts);
         let scale = 1.0 + evals.iter().map(|t| task_velocity(t, &PinvOptions::default()).norm()).sum::<f64>();
         prop_assert!((fast.velocity - slow.velocity).norm() <= 1e-9 * scale / fast.sigma_min.min(1.0),
             "fast {} vs svd {}", fast.velocity, slow.velocity);
@@ -285,14 +280,16 @@ proptest! {
     }
 }
 
-/// `t` composed alone (a fast path) and with an inactive copy after it (the general path).
+/// `t` composed alone (a fast path) and under an active barrier that never binds (the general
+/// path: the level's problem is solved and finds the barrier slack).
 fn alone_and_general(t: TaskEval, method: Method) -> (Composition, Composition) {
-    let mut off = t;
-    off.activation = 0.0;
-    let mut s = [0.0; 2];
+    let mut slack = TaskEval::equality(Matrix2::new(1.0, 0.0, 0.0, 0.0), Vector2::new(-1e9, 0.0));
+    slack.kind = TaskKind::SetBased;
     let opts = ComposeOptions::with_method(method);
-    let one = compose(&[t], &mut s, &opts).expect("scratch fits");
-    let two = compose(&[t, off], &mut s, &opts).expect("scratch fits");
+    let one = compose(&[t], &opts);
+    let two = compose(&[slack, t], &opts);
+    // The barrier was active (activation 1) but gated off: it counts in neither.
+    assert_eq!(two.constraints_active, 0);
     (one, two)
 }
 
@@ -338,4 +335,178 @@ proptest! {
         prop_assert_eq!((one.rank, one.rank_loss, one.active), (two.rank, two.rank_loss, two.active));
         prop_assert_eq!(one.sigma_min, two.sigma_min);
     }
+}
+
+/// A barrier row n·v ≥ b (n unit) as a set-based task, fully active.
+fn barrier(angle: f64, bound: f64) -> TaskEval {
+    let mut t = TaskEval::equality(
+        Matrix2::new(angle.cos(), angle.sin(), 0.0, 0.0),
+        Vector2::new(bound, 0.0),
+    );
+    t.kind = TaskKind::SetBased;
+    t
+}
+
+proptest! {
+    /// The set-based path: one or several barriers at the top level, all jointly feasible by
+    /// construction (a point w satisfies every one, within the speed bound), and any equality
+    /// tasks below: the composed velocity keeps Jᵢ·v ≥ ρᵢ for every barrier, under the exact and
+    /// the nested form, with or without the speed bound.
+    #[test]
+    fn top_level_barriers_hold_when_jointly_feasible(
+        barriers in proptest::collection::vec((-3.2f64..3.2, 0.0f64..1.5), 1..7),
+        w in (-1.0f64..1.0, -1.0f64..1.0),
+        lower in proptest::collection::vec(equality_task(), 1..3),
+        bounded in any::<bool>(),
+        nested in any::<bool>(),
+    ) {
+        let w = Vector2::new(w.0, w.1);
+        // b = n·w − slack: w is feasible for every barrier.
+        let tasks: Vec<TaskEval> = barriers.iter().map(|&(a, slack)| {
+            let n = Vector2::new(a.cos(), a.sin());
+            barrier(a, n.dot(&w) - slack)
+        }).collect();
+        let mut stack = Stack::new();
+        for t in &tasks {
+            stack.push(*t);
+        }
+        stack.end_level();
+        for t in &lower {
+            stack.push(*t);
+            stack.end_level();
+        }
+        if bounded {
+            stack.set_speed_bound(w.norm() + 0.5);
+        }
+        let method = if nested { Method::Nested } else { Method::Exact };
+        let c = Composer::new().compose(&stack, &ComposeOptions::with_method(method));
+        prop_assert!(!c.infeasible, "a jointly feasible set was relaxed by {}", c.relaxation);
+        for t in &tasks {
+            let jv = t.jacobian.row(0).transpose().dot(&c.velocity);
+            // Rounding of J·v is relative to |v| (an ill-conditioned lower task can ask for
+            // 10⁷ m/s): 10⁻¹² of it, beside the absolute 10⁻⁹.
+            let tol = 1e-9 * (1.0 + t.rate.x.abs()) + 1e-12 * c.velocity.norm();
+            prop_assert!(jv >= t.rate.x - tol,
+                "J·v = {} < ρ = {} (v = {})", jv, t.rate.x, c.velocity);
+        }
+        if bounded {
+            prop_assert!(c.velocity.norm() <= stack.speed_bound() * (1.0 + 1e-9));
+        }
+    }
+
+    /// Barriers that cannot all hold are relaxed, reported, and the velocity stays finite.
+    #[test]
+    fn conflicting_barriers_are_reported(
+        a in -3.2f64..3.2,
+        push in 0.05f64..1.0,
+    ) {
+        // n·v ≥ push and −n·v ≥ push: no velocity does both.
+        let stack = Stack::from_levels(&[&[barrier(a, push), barrier(a + std::f64::consts::PI, push)],
+            &[TaskEval::velocity(Vector2::new(1.0, 0.0))]]);
+        let c = Composer::new().compose(&stack, &ComposeOptions::default());
+        prop_assert!(c.infeasible);
+        prop_assert!((c.relaxation - push).abs() < 1e-6, "relaxation {}", c.relaxation);
+        prop_assert!(c.velocity.iter().all(|x| x.is_finite()));
+    }
+}
+
+/// Zero tolerances: only the min(R, C) true singular values may be inverted (the C − R extra
+/// Jacobi columns of a wide matrix are not singular values), so the result is finite and a
+/// Moore–Penrose inverse for every uniform random matrix.
+fn check_zero_tolerance<const R: usize, const C: usize>(
+    a: SMatrix<f64, R, C>,
+) -> Result<(), TestCaseError> {
+    let opts = PinvOptions {
+        relative_tolerance: 0.0,
+        absolute_tolerance: 0.0,
+        damping: Damping::None,
+    };
+    prop_assert!(opts.validate().is_ok());
+    let p = pseudo_inverse(&a, &opts);
+    let x = p.matrix;
+    prop_assert!(x.iter().all(|v| v.is_finite()), "pinv not finite: {}", x);
+    let n = null_space_projector(&a, &opts);
+    prop_assert!(n.iter().all(|v| v.is_finite()));
+    let sig = reference_sigma(&a);
+    let k = R.min(C);
+    prop_assert_eq!(
+        p.rank,
+        sig.iter().take(k).filter(|&&s| s > 0.0).count().min(k)
+    );
+    let kappa = sig[0] / sig[k - 1];
+    prop_assume!(kappa < 1e8);
+    let tol = 1e-12 * kappa;
+    prop_assert!((a * x * a - a).amax() <= tol * (1.0 + a.amax()), "AXA = A");
+    prop_assert!((x * a * x - x).amax() <= tol * (1.0 + x.amax()), "XAX = X");
+    let ax = a * x;
+    let xa = x * a;
+    prop_assert!((ax - ax.transpose()).amax() <= tol, "AX symmetric");
+    prop_assert!((xa - xa.transpose()).amax() <= tol, "XA symmetric");
+    // N = I − A†A: A N = 0 for a full-rank A.
+    prop_assert!((a * n).amax() <= tol * (1.0 + a.amax()), "A N = 0");
+    Ok(())
+}
+
+fn uniform<const R: usize, const C: usize>() -> impl Strategy<Value = SMatrix<f64, R, C>> {
+    proptest::collection::vec(-1.0f64..1.0, R * C)
+        .prop_map(|v| SMatrix::<f64, R, C>::from_row_slice(&v))
+}
+
+proptest! {
+    #[test]
+    fn zero_tolerance_wide_1x2(a in uniform::<1, 2>()) { check_zero_tolerance(a)?; }
+    #[test]
+    fn zero_tolerance_wide_1x3(a in uniform::<1, 3>()) { check_zero_tolerance(a)?; }
+    #[test]
+    fn zero_tolerance_wide_2x3(a in uniform::<2, 3>()) { check_zero_tolerance(a)?; }
+    #[test]
+    fn zero_tolerance_tall_3x2(a in uniform::<3, 2>()) { check_zero_tolerance(a)?; }
+    #[test]
+    fn zero_tolerance_square_2x2(a in uniform::<2, 2>()) { check_zero_tolerance(a)?; }
+    #[test]
+    fn zero_tolerance_square_3x3(a in uniform::<3, 3>()) { check_zero_tolerance(a)?; }
+}
+
+/// The matrix that gave σ = [7.6e-160, 5.709, 2.899] and an infinite pseudoinverse.
+#[test]
+fn zero_tolerance_regression_wide_2x3() {
+    let a = nalgebra::Matrix2x3::new(1.0, -3.0, -3.0, -3.0, -3.0, -2.0);
+    let opts = PinvOptions {
+        relative_tolerance: 0.0,
+        absolute_tolerance: 0.0,
+        damping: Damping::None,
+    };
+    let p = pseudo_inverse(&a, &opts);
+    assert!(p.matrix.iter().all(|v| v.is_finite()), "{}", p.matrix);
+    assert_eq!(p.rank, 2);
+    assert!((a * p.matrix - nalgebra::Matrix2::identity()).amax() < 1e-14);
+    let n = null_space_projector(&a, &opts);
+    // Rank 2 in 3 columns: a one-dimensional null space, N of trace 1.
+    assert!((n.trace() - 1.0).abs() < 1e-14, "{n}");
+}
+
+#[test]
+fn invalid_tolerances_are_rejected() {
+    for (r, a) in [
+        (-1e-9, 0.0),
+        (f64::NAN, 0.0),
+        (0.0, f64::INFINITY),
+        (0.0, -1.0),
+    ] {
+        let opts = PinvOptions {
+            relative_tolerance: r,
+            absolute_tolerance: a,
+            damping: Damping::None,
+        };
+        assert!(opts.validate().is_err(), "{r} {a}");
+    }
+    assert!(
+        PinvOptions::damped(Damping::Variable {
+            epsilon: 0.0,
+            lambda_max: 0.1
+        })
+        .validate()
+        .is_err()
+    );
+    assert!(PinvOptions::default().validate().is_ok());
 }

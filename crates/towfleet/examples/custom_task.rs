@@ -1,10 +1,12 @@
-//! A downstream planner's own task, stacked under an obstacle and over go-to-target, composed
-//! with the exact null-space-based (NSB) method: `cargo run -p towfleet --example custom_task`.
+//! A downstream planner's own task, at the level of an obstacle barrier (both kept at once) and
+//! over go-to-target, composed by hand with the exact null-space-based (NSB) method:
+//! `cargo run -p towfleet --example custom_task`. (To run such a task inside a TOML-configured
+//! simulation, make it a task source: see the `towfleet-example-planner` crate.)
 
 use towfleet::nalgebra::{Matrix2, Vector2};
 use towfleet::task::{
-    BarrierParams, ComposeOptions, ObstacleTask, TargetTask, Task, TaskContext, TaskJacobian,
-    TaskKind, TaskVector, compose,
+    BarrierParams, ComposeOptions, Composer, ObstacleTask, Stack, TargetTask, Task, TaskContext,
+    TaskJacobian, TaskKind, TaskVector,
 };
 
 /// Keep within `range` metres of the leader (acoustic modem range): a set-based task
@@ -50,24 +52,20 @@ fn main() {
         range: 6.0,
     };
     let target = TargetTask::new(Vector2::new(15.0, 0.0));
-    let stack = [
-        obstacle.evaluate(&ctx),
-        range.evaluate(&ctx),
-        target.evaluate(&ctx),
-    ];
-    let mut scratch = [0.0; 3];
-    let out = compose(&stack, &mut scratch, &ComposeOptions::default()).expect("scratch fits");
+    // (obstacle + range) / target: the two constraints share the top level.
+    let mut stack = Stack::new();
+    stack.push(obstacle.evaluate(&ctx));
+    stack.push(range.evaluate(&ctx));
+    stack.end_level();
+    stack.push(target.evaluate(&ctx));
+    stack.end_level();
+    let out = Composer::new().compose(&stack, &ComposeOptions::default());
     println!(
         "desired velocity ({:.3}, {:.3}) m/s; {} constraint(s) active, augmented rank {}",
         out.velocity.x, out.velocity.y, out.constraints_active, out.rank
     );
     // Neither constraint is crossed faster than its barrier allows.
-    assert!(
-        obstacle
-            .evaluate(&ctx)
-            .jacobian
-            .row(0)
-            .dot(&out.velocity.transpose())
-            >= stack[0].rate.x - 1e-12
-    );
+    for e in &stack.evals()[..2] {
+        assert!(e.jacobian.row(0).dot(&out.velocity.transpose()) >= e.rate.x - 1e-12);
+    }
 }

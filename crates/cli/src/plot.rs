@@ -40,7 +40,7 @@ pub const MAX_POINTS_PER_LINE: usize = 2000;
 pub const POINT_BUDGET: usize = 400_000;
 
 /// The embedded font (DejaVu Sans, Bitstream Vera license: `assets/fonts/LICENSE-DejaVu.txt`).
-static FONT_BYTES: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
+static FONT_BYTES: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
 static FONT_ONCE: Once = Once::new();
 const FONT: &str = "sans-serif";
 
@@ -723,23 +723,8 @@ mod tests {
 
     fn summary() -> towfleet_sim::Summary {
         towfleet_sim::Summary {
-            scenario: String::new(),
             method: "nsb",
-            reached_target: false,
-            time_to_target_s: None,
-            formation_time_s: None,
-            reformed_times_s: Vec::new(),
-            min_safety_margin_m: None,
-            min_vehicle_separation_m: None,
-            final_formation_error_m: 0.0,
-            max_formation_error_after_formed_m: None,
-            max_comm_range_m: None,
-            stalled: Vec::new(),
-            path_length_m: Vec::new(),
-            leader_position_when_formed_m: None,
-            steps: 0,
-            simulated_time_s: 0.0,
-            wall_time_s: 0.0,
+            ..towfleet_sim::Summary::default()
         }
     }
 

@@ -115,7 +115,7 @@ fn sync_parent(path: &Path) {
 /// let dir = std::env::temp_dir().join(format!("towfleet-doc-atomic-{}", std::process::id()));
 /// std::fs::create_dir_all(&dir).unwrap();
 /// let path = dir.join("hello.txt");
-/// towfleet::output::write_atomic(&path, |w| writeln!(w, "hello")).unwrap();
+/// towfleet_cli::output::write_atomic(&path, |w| writeln!(w, "hello")).unwrap();
 /// assert_eq!(std::fs::read_to_string(&path).unwrap(), "hello\n");
 /// # std::fs::remove_dir_all(&dir).unwrap();
 /// ```
@@ -220,22 +220,18 @@ pub fn write_data(dir: &Path, out: &RunOutput) -> Result<Vec<PathBuf>, OutputErr
 /// # Example
 ///
 /// ```
-/// # use towfleet::sim::*;
+/// # use towfleet_sim::*;
 /// # let out = RunOutput {
 /// #     scene: SceneInfo { name: "doc".into(), links: vec![], obstacles: vec![], target: None,
-/// #         vehicles: vec![VehicleInfo { name: "A".into(), role: Role::Leader, kind: "kinematic" }] },
+/// #         vehicles: vec![VehicleInfo { name: "A".into(), role: Role::Leader, kind: "kinematic",
+/// #             ..VehicleInfo::default() }] },
 /// #     recording: Recording { vehicles: 1, times: vec![0.0, 0.1],
 /// #         samples: vec![Sample::default(), Sample { x: 0.1, u: 1.0, ..Sample::default() }] },
-/// #     summary: Summary { scenario: "doc".into(), method: "nsb", reached_target: false,
-/// #         time_to_target_s: None, formation_time_s: None, reformed_times_s: vec![],
-/// #         min_safety_margin_m: None, min_vehicle_separation_m: None,
-/// #         final_formation_error_m: 0.0, max_formation_error_after_formed_m: None,
-/// #         max_comm_range_m: None, stalled: vec![], path_length_m: vec![0.1],
-/// #         leader_position_when_formed_m: None, steps: 1, simulated_time_s: 0.1,
-/// #         wall_time_s: 0.0 },
+/// #     summary: Summary { scenario: "doc".into(), method: "nsb", path_length_m: vec![0.1],
+/// #         steps: 1, simulated_time_s: 0.1, ..Summary::default() },
 /// # };
 /// let dir = std::env::temp_dir().join(format!("towfleet-doc-run-{}", std::process::id()));
-/// let written = towfleet::output::write_run(&dir, &out).unwrap();
+/// let written = towfleet_cli::output::write_run(&dir, &out).unwrap();
 /// assert!(written.iter().any(|p| p.ends_with("trajectory.csv")));
 /// assert!(written.iter().any(|p| p.ends_with("paths.png")));
 /// # std::fs::remove_dir_all(&dir).unwrap();

@@ -1,4 +1,8 @@
-//! The `towfleet` command line.
+//! # towfleet-cli: the `towfleet` command line
+//!
+//! Argument parsing, the result files, the plots and the progress bar: everything of a run
+//! that is not the library's. The binary is the facade crate's `towfleet` (feature `cli`),
+//! whose `main` is [`main`]; the modules are public for tools that write runs the same way.
 //!
 //! ```text
 //! towfleet run [CONFIG] [--out DIR] [--no-plots]   run a scenario (default: the paper's Case 3)
@@ -28,15 +32,19 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 
-use towfleet::output::{OutputError, create_run_dir, write_data};
-use towfleet::plot::plot_run;
-use towfleet::progress::Progress;
-use towfleet::sim::{self, RunOutput, SimError};
+pub mod output;
+pub mod plot;
+pub mod progress;
+
+use output::{OutputError, create_run_dir, write_data};
+use plot::plot_run;
+use progress::Progress;
+use towfleet_sim::{self as sim, RunOutput, SimError};
 
 /// The paper's Case 3 scenario, run by `towfleet run` without a CONFIG.
-const DEFAULT_SCENARIO: &str = include_str!("../../../configs/paper/case3.toml");
+const DEFAULT_SCENARIO: &str = sim::scenarios::PAPER_CASE3;
 /// How error messages name the embedded scenario.
-const DEFAULT_ORIGIN: &str = "<embedded configs/paper/case3.toml>";
+const DEFAULT_ORIGIN: &str = sim::scenarios::PAPER_CASE3_ORIGIN;
 
 const EXIT_CODES_HELP: &str = "\
 Exit codes:
@@ -139,18 +147,10 @@ impl From<OutputError> for Failure {
 
 /// A run's error: bad input when it is about the scenario, internal otherwise.
 fn sim_failure(e: SimError) -> Failure {
-    match e {
-        SimError::InvalidValue { .. }
-        | SimError::Vehicle { .. }
-        | SimError::Graph(_)
-        | SimError::DuplicateVehicle { .. }
-        | SimError::UnknownVehicle { .. }
-        | SimError::TooManyLeaders { .. }
-        | SimError::StartsInsideObstacle { .. }
-        | SimError::SamePosition { .. }
-        | SimError::FormationSize { .. }
-        | SimError::UnknownWorkload { .. } => Failure::BadInput(Box::new(e)),
-        _ => Failure::Internal(Box::new(e)),
+    if e.is_input_error() {
+        Failure::BadInput(Box::new(e))
+    } else {
+        Failure::Internal(Box::new(e))
     }
 }
 
@@ -171,7 +171,9 @@ fn report(error: &(dyn Error + 'static)) -> String {
     text
 }
 
-fn main() -> ExitCode {
+/// The command line: parses the arguments, runs the command, prints errors and returns the exit
+/// code (see the crate docs).
+pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run {
@@ -258,7 +260,7 @@ fn check(config: &Path) -> Result<(), Failure> {
     Ok(())
 }
 
-/// Runs a built-in workload and prints one JSON line: the [`towfleet_sim::bench::BenchReport`]
+/// Runs a built-in workload and prints one JSON line: the [`sim::bench::BenchReport`]
 /// fields plus `peak_rss_mb`, the process's peak resident memory (VmHWM, Linux; null elsewhere).
 fn bench(
     workload: Workload,
@@ -271,12 +273,8 @@ fn bench(
         Workload::Medium => "medium",
         Workload::Large => "large",
     };
-    let report =
-        towfleet_sim::bench::run_workload_repeated(name, vehicles, threads, repeat as usize)
-            .map_err(|e| match e {
-                towfleet_sim::SimError::NonFiniteState { .. } => Failure::Internal(Box::new(e)),
-                other => Failure::BadInput(Box::new(other)),
-            })?;
+    let report = sim::bench::run_workload_repeated(name, vehicles, threads, repeat as usize)
+        .map_err(sim_failure)?;
     let mut json = serde_json::to_value(&report).map_err(|e| Failure::Internal(Box::new(e)))?;
     if let serde_json::Value::Object(map) = &mut json {
         map.insert(
@@ -329,7 +327,16 @@ fn human_summary(out: &RunOutput, dir: &Path, files: usize) -> String {
     let stalled = if s.stalled.is_empty() {
         "none".to_string()
     } else {
-        s.stalled.join(", ")
+        s.stalled
+            .iter()
+            .map(|r| {
+                format!(
+                    "{} ({} at t = {:.2} s, ({:.2}, {:.2}) m)",
+                    r.vehicle, r.kind, r.time_s, r.position_m[0], r.position_m[1]
+                )
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
     };
     format!(
         "scenario       {} (method {})\n\

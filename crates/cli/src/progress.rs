@@ -20,7 +20,7 @@ const BAR_WIDTH: usize = 30;
 /// # Example
 ///
 /// ```
-/// use towfleet::progress::Progress;
+/// use towfleet_cli::progress::Progress;
 /// let mut progress = Progress::new(1000, true);
 /// let mut callback = |step: u64, total: u64, t: f64| progress.update(step, total, t);
 /// for step in 0..=1000 {

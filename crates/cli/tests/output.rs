@@ -6,10 +6,10 @@ use std::io;
 use std::path::{Path, PathBuf};
 
 use nalgebra::Vector2;
-use towfleet::output::{self, OutputError, TRAJECTORY_HEADER};
-use towfleet::plot;
-use towfleet::sim::{
-    ObstacleInfo, Recording, Role, RunOutput, Sample, SceneInfo, Summary, VehicleInfo,
+use towfleet_cli::output::{self, OutputError, TRAJECTORY_HEADER};
+use towfleet_cli::plot;
+use towfleet_sim::{
+    ObstacleInfo, Recording, Role, RunOutput, Sample, SceneInfo, StallReport, Summary, VehicleInfo,
 };
 
 /// Three vehicles on circles about two obstacles, `steps` recorded times 0.1 s apart.
@@ -54,6 +54,7 @@ fn circling_run(vehicles: usize, steps: usize) -> RunOutput {
                 name: n.clone(),
                 role: if i == 0 { Role::Leader } else { Role::Follower },
                 kind: "marine",
+                ..VehicleInfo::default()
             })
             .collect(),
         links,
@@ -83,12 +84,18 @@ fn circling_run(vehicles: usize, steps: usize) -> RunOutput {
         final_formation_error_m: 1e-17,
         max_formation_error_after_formed_m: None,
         max_comm_range_m: Some(5.9),
-        stalled: vec!["AUV2".to_string()],
+        stalled: vec![StallReport {
+            vehicle: "AUV2".to_string(),
+            time_s: 12.5,
+            position_m: [1.0, -2.0],
+            kind: "stopped",
+        }],
         path_length_m: vec![1.0; vehicles],
         leader_position_when_formed_m: Some([4.0, 0.0]),
         steps: steps as u64,
         simulated_time_s: times.last().copied().unwrap_or(0.0),
         wall_time_s: 0.25,
+        ..Summary::default()
     };
     RunOutput {
         scene,
@@ -180,7 +187,9 @@ fn summary_json_has_the_fields_and_a_trailing_newline() {
     assert_eq!(v["reached_target"], false);
     assert!(v["time_to_target_s"].is_null());
     assert_eq!(v["formation_time_s"].as_f64(), Some(0.1 + 0.2));
-    assert_eq!(v["stalled"][0], "AUV2");
+    assert_eq!(v["stalled"][0]["vehicle"], "AUV2");
+    assert_eq!(v["stalled"][0]["time_s"].as_f64(), Some(12.5));
+    assert_eq!(v["stalled"][0]["kind"], "stopped");
     assert_eq!(v["steps"], 5);
 }
 

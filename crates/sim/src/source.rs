@@ -1,0 +1,455 @@
+//! [`TaskSource`]: what puts tasks into a level of a vehicle's stack at one step, and the
+//! read-only [`WorldView`] it sees.
+//!
+//! A stack is a list of levels; each level is a list of sources. At every step, for every
+//! vehicle, the simulation asks each source of each level, top level first, to
+//! [`push`](TaskSource::push) its tasks ([`TaskEval`]s) for that vehicle into the level; the
+//! levels are then composed ([`towfleet_task::Composer`]). The built-in sources (obstacles,
+//! separation, mission = target + formation, comm-range) are sources like any other and own their state:
+//! their candidate lists, rebuilt in [`prepare`](TaskSource::prepare).
+//!
+//! A source sees the whole world (every vehicle's state, the obstacles, the formation graph,
+//! the time and each team's phase), so a task that involves other vehicles (range to the
+//! leader, separation, a rendezvous) needs no per-step rebuild by the caller.
+//!
+//! `push` runs in parallel over vehicles and must only read `self` and the world; the result
+//! must depend on nothing else (no interior mutability), so that runs stay bit-identical
+//! whatever the thread count.
+//!
+//! # Example: a planner's own source
+//! ```
+//! use towfleet_sim::source::{TaskOut, TaskSource, WorldView};
+//! use towfleet_task::{TaskContext, TaskEval, TaskKind, nalgebra::{Matrix2, Vector2}};
+//!
+//! /// Keep every vehicle north of the line y = y0 (a set-based task σ = y ≥ y0).
+//! #[derive(Clone, Debug)]
+//! struct NorthOf { y0: f64 }
+//!
+//! impl TaskSource for NorthOf {
+//!     fn name(&self) -> &str { "north-of" }
+//!     fn push(&self, _: &WorldView<'_>, _: usize, ctx: &TaskContext, out: &mut TaskOut<'_>) {
+//!         let mut e = TaskEval::equality(
+//!             Matrix2::new(0.0, 1.0, 0.0, 0.0),
+//!             Vector2::new(1.0 * (self.y0 - ctx.position.y), 0.0),
+//!         );
+//!         e.kind = TaskKind::SetBased;
+//!         out.push(e);
+//!     }
+//! }
+//! ```
+
+use nalgebra::Vector2;
+use towfleet_graph::Graph;
+use towfleet_task::{Stack, TaskContext, TaskEval};
+
+use crate::SimError;
+use crate::mission::{Goal, MissionState, Phase};
+use crate::scenario::{Obstacle, Scenario};
+
+/// Where a simulation runs its parallel passes: the worker pool (if any) and the chunks the
+/// vehicles are split into.
+#[derive(Clone, Copy)]
+pub struct Exec<'a> {
+    pub(crate) pool: Option<&'a rayon::ThreadPool>,
+    pub(crate) chunks: usize,
+}
+
+impl core::fmt::Debug for Exec<'_> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("Exec")
+            .field("threads", &self.pool.map_or(1, |p| p.current_num_threads()))
+            .field("chunks", &self.chunks)
+            .finish()
+    }
+}
+
+impl Exec<'_> {
+    /// Runs `f(k, &mut items[k])` for every item, in parallel on the simulation's pool if it
+    /// has one (in order on the calling thread otherwise). `f` must not depend on the order.
+    pub fn for_each<T: Send>(&self, items: &mut [T], f: impl Fn(usize, &mut T) + Sync + Send) {
+        match self.pool {
+            Some(pool) => {
+                use rayon::prelude::*;
+                pool.install(|| items.par_iter_mut().enumerate().for_each(|(k, t)| f(k, t)));
+            }
+            None => {
+                for (k, t) in items.iter_mut().enumerate() {
+                    f(k, t);
+                }
+            }
+        }
+    }
+
+    /// `f` over the chunks `0..count` of a range of `n` items, reduced with `merge` (which must
+    /// be associative and commutative in its result, like a minimum, a maximum or an or, so
+    /// that the result does not depend on the thread count).
+    pub fn reduce<R: Send>(
+        &self,
+        n: usize,
+        identity: impl Fn() -> R + Sync + Send,
+        f: impl Fn(core::ops::Range<usize>) -> R + Sync + Send,
+        merge: impl Fn(R, R) -> R + Sync + Send,
+    ) -> R {
+        match self.pool {
+            Some(pool) => {
+                use rayon::prelude::*;
+                let chunk = n.div_ceil(self.chunks.max(1)).max(1);
+                pool.install(|| {
+                    (0..n.div_ceil(chunk))
+                        .into_par_iter()
+                        .map(|c| f(c * chunk..((c + 1) * chunk).min(n)))
+                        .reduce(&identity, &merge)
+                })
+            }
+            None => merge(identity(), f(0..n)),
+        }
+    }
+
+    /// `f(first, chunk)` over `items` split into [`chunks`](Self::chunks) contiguous chunks
+    /// (`first` is the chunk's first index), in parallel on the pool if there is one, the
+    /// results reduced with `merge` (order-independent, as for [`reduce`](Self::reduce)).
+    /// Allocates nothing.
+    pub fn map_chunks_mut<T: Send, R: Send>(
+        &self,
+        items: &mut [T],
+        identity: impl Fn() -> R + Sync + Send,
+        f: impl Fn(usize, &mut [T]) -> R + Sync + Send,
+        merge: impl Fn(R, R) -> R + Sync + Send,
+    ) -> R {
+        match self.pool {
+            Some(pool) => {
+                use rayon::prelude::*;
+                let chunk = items.len().div_ceil(self.chunks.max(1)).max(1);
+                pool.install(|| {
+                    items
+                        .par_chunks_mut(chunk)
+                        .enumerate()
+                        .map(|(c, t)| f(c * chunk, t))
+                        .reduce(&identity, &merge)
+                })
+            }
+            None => merge(identity(), f(0, items)),
+        }
+    }
+
+    /// Number of chunks the vehicles are split into for the parallel passes (1 on one thread).
+    pub fn chunks(&self) -> usize {
+        self.chunks
+    }
+}
+
+/// How the vehicles moved during the last step (m), measured by the integration: what a
+/// source with candidate lists accumulates to know when they may be stale.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Motion {
+    /// The largest distance any vehicle moved (m; NaN if a position became non-finite).
+    pub max_step: f64,
+    /// The diagonal of the bounding box of all vehicles' displacements (m; NaN likewise): no two
+    /// vehicles moved more than this relative to each other.
+    pub relative_step: f64,
+}
+
+/// What a source sees of the world at one step: read only, the state at the start of the
+/// step.
+#[derive(Clone, Copy, Debug)]
+pub struct WorldView<'a> {
+    /// Simulation time (s).
+    pub time: f64,
+    /// Time step (s).
+    pub dt: f64,
+    /// Steps taken so far.
+    pub step: u64,
+    /// The scenario (vehicles, obstacles, settings).
+    pub scenario: &'a Scenario,
+    /// Every vehicle's planar position (m), scenario order.
+    pub positions: &'a [Vector2<f64>],
+    /// Every vehicle's velocity over ground (m/s).
+    pub velocities: &'a [Vector2<f64>],
+    /// Every vehicle's heading ψ (rad).
+    pub headings: &'a [f64],
+    /// Every vehicle's speed bound (m/s): `speed_max`, or `u_max` for a marine vehicle.
+    pub max_speeds: &'a [f64],
+    /// Every vehicle's body radius (m).
+    pub radii: &'a [f64],
+    /// The formation graph, if any.
+    pub graph: Option<&'a Graph>,
+    /// The graph layer's feedback uᵢ = −Σₖ dᵢₖψₖ(zₖ) of every vehicle (m/s; zero without a
+    /// formation).
+    pub formation_feedback: &'a [Vector2<f64>],
+    /// Teams, phases, goals and arrivals.
+    pub mission: &'a MissionState,
+    /// The Verlet skin candidate lists should use (m): see [`crate::Simulation::set_skin`].
+    pub skin: f64,
+    /// How the vehicles moved during the last step.
+    pub motion: Motion,
+    /// The simulation's parallel execution, for sources whose `prepare` has per-vehicle work.
+    pub exec: Exec<'a>,
+}
+
+impl WorldView<'_> {
+    /// Number of vehicles.
+    pub fn vehicle_count(&self) -> usize {
+        self.positions.len()
+    }
+
+    /// The obstacles.
+    pub fn obstacles(&self) -> &[Obstacle] {
+        &self.scenario.obstacles
+    }
+
+    /// What a task of vehicle `i` sees: time, position, velocity, heading.
+    #[inline]
+    pub fn context(&self, i: usize) -> TaskContext {
+        TaskContext {
+            time: self.time,
+            position: self.positions[i],
+            velocity: self.velocities[i],
+            heading: self.headings[i],
+        }
+    }
+
+    /// Vehicle `i`'s goal this step.
+    #[inline]
+    pub fn goal(&self, i: usize) -> Goal {
+        self.mission.goal(i)
+    }
+
+    /// The leader of vehicle `i`'s team, if any.
+    #[inline]
+    pub fn leader_of(&self, i: usize) -> Option<usize> {
+        self.mission.leader_of(i)
+    }
+
+    /// The phase of vehicle `i`'s team.
+    pub fn phase(&self, i: usize) -> Phase {
+        self.mission.phase_of(i)
+    }
+}
+
+/// Smallest clearances a source measured while pushing tasks, reported to the run's metrics
+/// (large scenes take their clearance metrics from these: see `Summary`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Clearance {
+    /// Smallest (distance to an obstacle centre − its safety distance − the vehicle's radius)
+    /// (m).
+    pub obstacle_margin: f64,
+    /// Smallest centre-to-centre distance between two vehicles (m).
+    pub separation: f64,
+    /// Smallest distance between two vehicles' bodies (centre distance − both radii) (m).
+    pub gap: f64,
+}
+
+impl Default for Clearance {
+    fn default() -> Self {
+        Self {
+            obstacle_margin: f64::INFINITY,
+            separation: f64::INFINITY,
+            gap: f64::INFINITY,
+        }
+    }
+}
+
+impl Clearance {
+    /// Both findings (minima, so independent of the order).
+    pub fn merge(self, other: Clearance) -> Clearance {
+        Clearance {
+            obstacle_margin: self.obstacle_margin.min(other.obstacle_margin),
+            separation: self.separation.min(other.separation),
+            gap: self.gap.min(other.gap),
+        }
+    }
+}
+
+/// Where a source puts its tasks for one vehicle: the open level of the vehicle's stack, and
+/// the clearances it measured.
+#[derive(Debug)]
+pub struct TaskOut<'a> {
+    pub(crate) stack: &'a mut Stack,
+    pub(crate) clearance: &'a mut Clearance,
+}
+
+impl TaskOut<'_> {
+    /// Adds a task to the level being filled.
+    #[inline]
+    pub fn push(&mut self, eval: TaskEval) {
+        self.stack.push(eval);
+    }
+
+    /// Reports a clearance to an obstacle (m; negative inside the safety distance).
+    #[inline]
+    pub fn report_obstacle_margin(&mut self, margin: f64) {
+        self.clearance.obstacle_margin = self.clearance.obstacle_margin.min(margin);
+    }
+
+    /// Reports the centre distance and body gap to another vehicle (m).
+    #[inline]
+    pub fn report_vehicle_distance(&mut self, distance: f64, gap: f64) {
+        self.clearance.separation = self.clearance.separation.min(distance);
+        self.clearance.gap = self.clearance.gap.min(gap);
+    }
+}
+
+/// What puts tasks into a level of a vehicle's stack at one step.
+///
+/// Required: [`push`](TaskSource::push). Everything else has a default; `()` is a source
+/// that adds nothing. To go into a [`Scenario`]'s stack a source must also be `Clone` (every
+/// simulation starts from its own copy; see [`SourceBox`]).
+pub trait TaskSource: Send + Sync {
+    /// A short name for reports and errors (default `"task"`).
+    fn name(&self) -> &str {
+        "task"
+    }
+
+    /// Called once when a simulation starts, before the first step (default: nothing). An
+    /// error stops [`crate::Simulation::new`].
+    fn init(&mut self, _world: &WorldView<'_>) -> Result<(), SimError> {
+        Ok(())
+    }
+
+    /// Called once per step before any vehicle's tasks are pushed (default: nothing): the
+    /// place to rebuild per-vehicle state such as candidate lists (in parallel through
+    /// `world.exec` if it is large).
+    fn prepare(&mut self, _world: &WorldView<'_>) {}
+
+    /// Pushes this source's tasks for vehicle `vehicle` (whose task context is `ctx`) into
+    /// `out`. Runs in parallel over vehicles; must allocate nothing after warm-up.
+    fn push(&self, world: &WorldView<'_>, vehicle: usize, ctx: &TaskContext, out: &mut TaskOut<'_>);
+
+    /// How many times this source has rebuilt per-vehicle state (candidate lists) so far
+    /// (default 0); reported by benchmarks.
+    fn rebuilds(&self) -> u64 {
+        0
+    }
+}
+
+impl TaskSource for () {
+    fn name(&self) -> &str {
+        "none"
+    }
+    fn push(&self, _: &WorldView<'_>, _: usize, _: &TaskContext, _: &mut TaskOut<'_>) {}
+}
+
+/// A [`TaskSource`] that can be cloned behind a box: every `TaskSource + Clone`.
+pub trait CloneSource: TaskSource {
+    /// A boxed copy.
+    fn clone_box(&self) -> Box<dyn CloneSource>;
+}
+
+impl<T: TaskSource + Clone + 'static> CloneSource for T {
+    fn clone_box(&self) -> Box<dyn CloneSource> {
+        Box::new(self.clone())
+    }
+}
+
+/// A task source in a scenario's stack: cloned for each simulation. The built-in sources are
+/// held by value and dispatched statically (their `push` runs for every vehicle at every step);
+/// any other source is boxed.
+#[derive(Clone)]
+pub struct SourceBox(Inner);
+
+enum Inner {
+    Obstacles(crate::sources::ObstacleSource),
+    Separation(crate::sources::SeparationSource),
+    Target(crate::sources::TargetSource),
+    Formation(crate::sources::FormationSource),
+    Mission(crate::sources::MissionSource),
+    CommRange(crate::sources::CommRangeSource),
+    Custom(Box<dyn CloneSource>),
+}
+
+impl Clone for Inner {
+    fn clone(&self) -> Self {
+        match self {
+            Inner::Obstacles(s) => Inner::Obstacles(s.clone()),
+            Inner::Separation(s) => Inner::Separation(s.clone()),
+            Inner::Target(s) => Inner::Target(s.clone()),
+            Inner::Formation(s) => Inner::Formation(s.clone()),
+            Inner::Mission(s) => Inner::Mission(s.clone()),
+            Inner::CommRange(s) => Inner::CommRange(s.clone()),
+            Inner::Custom(s) => Inner::Custom(s.clone_box()),
+        }
+    }
+}
+
+/// Calls `$body` with `$s` bound to the source inside `$inner`, whatever its kind.
+macro_rules! each {
+    ($inner:expr, $s:ident => $body:expr) => {
+        match $inner {
+            Inner::Obstacles($s) => $body,
+            Inner::Separation($s) => $body,
+            Inner::Target($s) => $body,
+            Inner::Formation($s) => $body,
+            Inner::Mission($s) => $body,
+            Inner::CommRange($s) => $body,
+            Inner::Custom($s) => $body,
+        }
+    };
+}
+
+impl SourceBox {
+    /// Boxes `source` (a built-in source is kept by value).
+    pub fn new<S: TaskSource + Clone + 'static>(source: S) -> Self {
+        use std::any::Any;
+        let any: &dyn Any = &source;
+        let inner = if let Some(s) = any.downcast_ref::<crate::sources::ObstacleSource>() {
+            Inner::Obstacles(s.clone())
+        } else if let Some(s) = any.downcast_ref::<crate::sources::SeparationSource>() {
+            Inner::Separation(s.clone())
+        } else if let Some(s) = any.downcast_ref::<crate::sources::TargetSource>() {
+            Inner::Target(s.clone())
+        } else if let Some(s) = any.downcast_ref::<crate::sources::FormationSource>() {
+            Inner::Formation(s.clone())
+        } else if let Some(s) = any.downcast_ref::<crate::sources::MissionSource>() {
+            Inner::Mission(s.clone())
+        } else if let Some(s) = any.downcast_ref::<crate::sources::CommRangeSource>() {
+            Inner::CommRange(s.clone())
+        } else {
+            Inner::Custom(Box::new(source))
+        };
+        SourceBox(inner)
+    }
+
+    /// The source.
+    pub fn get(&self) -> &dyn TaskSource {
+        match &self.0 {
+            Inner::Obstacles(s) => s,
+            Inner::Separation(s) => s,
+            Inner::Target(s) => s,
+            Inner::Formation(s) => s,
+            Inner::Mission(s) => s,
+            Inner::CommRange(s) => s,
+            Inner::Custom(s) => &**s,
+        }
+    }
+
+    /// The source, mutably.
+    pub fn get_mut(&mut self) -> &mut dyn TaskSource {
+        match &mut self.0 {
+            Inner::Obstacles(s) => s,
+            Inner::Separation(s) => s,
+            Inner::Target(s) => s,
+            Inner::Formation(s) => s,
+            Inner::Mission(s) => s,
+            Inner::CommRange(s) => s,
+            Inner::Custom(s) => &mut **s,
+        }
+    }
+
+    /// [`TaskSource::push`] of the source, statically dispatched for the built-ins.
+    #[inline]
+    pub fn push(
+        &self,
+        world: &WorldView<'_>,
+        vehicle: usize,
+        ctx: &TaskContext,
+        out: &mut TaskOut<'_>,
+    ) {
+        each!(&self.0, s => s.push(world, vehicle, ctx, out))
+    }
+}
+
+impl core::fmt::Debug for SourceBox {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "SourceBox({})", self.get().name())
+    }
+}

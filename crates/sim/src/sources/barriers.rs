@@ -1,0 +1,254 @@
+//! The safety sources: obstacle barriers (eq. 37-42) and vehicle–vehicle separation barriers,
+//! each with its own Verlet candidate lists.
+//!
+//! The obstacle lists (skin 2 s, obstacles are fixed) are rebuilt once a vehicle has moved 2 s
+//! since their build; the neighbour lists (skin s, with a neighbour grid) as soon as two
+//! vehicles may have moved s relative to each other. So at every step a pair within reach is
+//! among the candidates, and the stack is the same as a fresh grid query would give, whatever
+//! the skin (`tests/verlet.rs`); per step a vehicle only filters its few candidates.
+
+use nalgebra::Vector2;
+use towfleet_task::{BarrierParams, ObstacleTask, SeparationTask, Task, TaskContext};
+
+use super::lists::{ChunkedLists, LIST_RADIUS_SLACK};
+use crate::SimError;
+use crate::grid::Grid;
+use crate::source::{TaskOut, TaskSource, WorldView};
+
+/// The barriers' influence band is at least this factor times v_max/Λ (default 1.1): beyond
+/// the band a barrier could only bind an approach faster than Λδ, so with δ ≥ v_max/Λ it never
+/// drops out while it constrains.
+pub const BAND_SPEED_FACTOR: f64 = 1.1;
+
+/// The obstacle lists' skin is this factor times s (default 2). Obstacles do not move, so those
+/// lists stay valid until a vehicle has moved the whole of their skin (every 2 s of travel),
+/// and obstacles are sparse enough that the wider radius adds few candidates.
+pub const OBSTACLE_SKIN_FACTOR: f64 = 2.0;
+
+/// Barrier gain and influence band, each from the source's own parameter or the scenario's
+/// `[avoidance]`, the band raised to [`BAND_SPEED_FACTOR`]·v_max/Λ.
+fn resolve(world: &WorldView<'_>, gain: Option<f64>, band: Option<f64>) -> BarrierParams {
+    let a = &world.scenario.avoidance.barrier;
+    let gain = gain.unwrap_or(a.gain);
+    let v_max = world.max_speeds.iter().copied().fold(0.0, f64::max);
+    let band = band
+        .unwrap_or(a.activation_band)
+        .max(0.0)
+        .max(BAND_SPEED_FACTOR * v_max / gain);
+    BarrierParams {
+        safety_distance: 0.0,
+        activation_band: band,
+        gain,
+    }
+}
+
+/// Obstacle barriers: for each obstacle within reach, σ = |η − P₀| ≥ d + rᵢ (the obstacle's
+/// safety distance plus the vehicle's radius), in obstacle order. Built-in name `obstacles`.
+#[derive(Clone, Debug, Default)]
+pub struct ObstacleSource {
+    /// Barrier gain Λ (1/s; default: `avoidance.gain`).
+    pub gain: Option<f64>,
+    /// Influence band δ (m; default: `avoidance.activation_band`, raised to 1.1·v_max/Λ).
+    pub band: Option<f64>,
+    params: BarrierParams,
+    reach: f64,
+    grid: Grid,
+    lists: ChunkedLists,
+}
+
+impl ObstacleSource {
+    /// Obstacle barriers with the given gain Λ (1/s) and band δ (m); `None` takes the
+    /// scenario's `[avoidance]` value.
+    pub fn new(gain: Option<f64>, band: Option<f64>) -> Self {
+        Self {
+            gain,
+            band,
+            ..Self::default()
+        }
+    }
+}
+
+impl TaskSource for ObstacleSource {
+    fn name(&self) -> &str {
+        "obstacles"
+    }
+
+    fn init(&mut self, world: &WorldView<'_>) -> Result<(), SimError> {
+        self.params = resolve(world, self.gain, self.band);
+        let obstacles = world.obstacles();
+        let max_safety = obstacles
+            .iter()
+            .map(|o| o.safety_distance)
+            .fold(0.0, f64::max);
+        let max_radius = world.radii.iter().copied().fold(0.0, f64::max);
+        self.reach = max_safety + max_radius + self.params.activation_band;
+        let centres: Vec<Vector2<f64>> = obstacles.iter().map(|o| o.centre).collect();
+        self.grid.rebuild(&centres, self.reach.max(1e-3));
+        self.lists.init(world);
+        Ok(())
+    }
+
+    fn prepare(&mut self, world: &WorldView<'_>) {
+        if world.obstacles().is_empty() {
+            return;
+        }
+        let skin = OBSTACLE_SKIN_FACTOR * world.skin;
+        let moved = self.lists.any_moved(world, skin);
+        if self.lists.built && self.lists.skin == skin && !moved {
+            return;
+        }
+        let reach = (self.reach + skin) * (1.0 + LIST_RADIUS_SLACK);
+        let obstacles = world.obstacles();
+        let grid = &self.grid;
+        let positions = world.positions;
+        self.lists.rebuild(world, skin, |i, near| {
+            let p = positions[i];
+            grid.for_each_near(&p, reach, |k| {
+                if (obstacles[k].centre - p).norm_squared() <= reach * reach {
+                    near.push(k as u32);
+                }
+            });
+        });
+    }
+
+    #[inline(always)]
+    fn push(&self, world: &WorldView<'_>, i: usize, ctx: &TaskContext, out: &mut TaskOut<'_>) {
+        let p = ctx.position;
+        let radius = world.radii[i];
+        let reach2 = self.reach * self.reach;
+        let obstacles = world.obstacles();
+        // In obstacle order: the candidates are sorted, so filtering keeps the order.
+        for &k in self.lists.get(i) {
+            let o = &obstacles[k as usize];
+            if (o.centre - p).norm_squared() > reach2 {
+                continue;
+            }
+            let d = o.safety_distance + radius;
+            out.report_obstacle_margin((p - o.centre).norm() - d);
+            out.push(
+                ObstacleTask {
+                    centre: o.centre,
+                    params: BarrierParams {
+                        safety_distance: d,
+                        ..self.params
+                    },
+                }
+                .evaluate(ctx),
+            );
+        }
+    }
+
+    fn rebuilds(&self) -> u64 {
+        self.lists.builds
+    }
+}
+
+/// Vehicle–vehicle separation barriers: for each other vehicle j within reach,
+/// σ = |ηᵢ − ηⱼ| ≥ d + rᵢ + rⱼ (the separation distance plus both body radii), the neighbour
+/// treated as a point obstacle at its position (each vehicle of the pair carries its own copy,
+/// so the pair separates symmetrically), in index order. Off when d + 2·max r is 0. Built-in
+/// name `separation`.
+#[derive(Clone, Debug, Default)]
+pub struct SeparationSource {
+    /// Separation d kept between bodies (m; default: `avoidance.separation`).
+    pub distance: Option<f64>,
+    /// Barrier gain Λ (1/s; default: `avoidance.gain`).
+    pub gain: Option<f64>,
+    /// Influence band δ (m; default: `avoidance.activation_band`, raised to 1.1·v_max/Λ).
+    pub band: Option<f64>,
+    params: BarrierParams,
+    separation: f64,
+    reach: f64,
+    grid: Grid,
+    lists: ChunkedLists,
+}
+
+impl SeparationSource {
+    /// Separation barriers keeping `distance` (m) between bodies, with gain Λ (1/s) and band δ
+    /// (m); `None` takes the scenario's `[avoidance]` value.
+    pub fn new(distance: Option<f64>, gain: Option<f64>, band: Option<f64>) -> Self {
+        Self {
+            distance,
+            gain,
+            band,
+            ..Self::default()
+        }
+    }
+}
+
+impl TaskSource for SeparationSource {
+    fn name(&self) -> &str {
+        "separation"
+    }
+
+    fn init(&mut self, world: &WorldView<'_>) -> Result<(), SimError> {
+        self.params = resolve(world, self.gain, self.band);
+        self.separation = self.distance.unwrap_or(world.scenario.avoidance.separation);
+        let max_radius = world.radii.iter().copied().fold(0.0, f64::max);
+        let d = self.separation + 2.0 * max_radius;
+        self.reach = if d > 0.0 {
+            d + self.params.activation_band
+        } else {
+            0.0
+        };
+        self.lists.init(world);
+        Ok(())
+    }
+
+    fn prepare(&mut self, world: &WorldView<'_>) {
+        if self.reach <= 0.0 {
+            return;
+        }
+        let skin = world.skin;
+        let moved = self.lists.relative_moved(world, skin);
+        if self.lists.built && self.lists.skin == skin && !moved {
+            return;
+        }
+        self.grid.rebuild(world.positions, self.reach + skin);
+        let reach = (self.reach + skin) * (1.0 + LIST_RADIUS_SLACK);
+        let grid = &self.grid;
+        let positions = world.positions;
+        self.lists.rebuild(world, skin, |i, near| {
+            let p = positions[i];
+            grid.for_each_near(&p, reach, |j| {
+                if j != i && (positions[j] - p).norm_squared() <= reach * reach {
+                    near.push(j as u32);
+                }
+            });
+        });
+    }
+
+    #[inline(always)]
+    fn push(&self, world: &WorldView<'_>, i: usize, ctx: &TaskContext, out: &mut TaskOut<'_>) {
+        if self.reach <= 0.0 {
+            return;
+        }
+        let p = ctx.position;
+        let reach2 = self.reach * self.reach;
+        let ri = world.radii[i];
+        for &j in self.lists.get(i) {
+            let j = j as usize;
+            let q = world.positions[j];
+            if (q - p).norm_squared() > reach2 {
+                continue;
+            }
+            let bodies = ri + world.radii[j];
+            let dist = (q - p).norm();
+            out.report_vehicle_distance(dist, dist - bodies);
+            out.push(
+                SeparationTask {
+                    neighbour: q,
+                    params: BarrierParams {
+                        safety_distance: self.separation + bodies,
+                        ..self.params
+                    },
+                }
+                .evaluate(ctx),
+            );
+        }
+    }
+
+    fn rebuilds(&self) -> u64 {
+        self.lists.builds
+    }
+}

@@ -1,0 +1,20 @@
+//! The built-in task sources, registered under these names (see [`crate::registry`]):
+//!
+//! | name | source | level of the default stack |
+//! |---|---|---|
+//! | `obstacles` | [`ObstacleSource`]: a barrier per obstacle within reach | safety |
+//! | `separation` | [`SeparationSource`]: a barrier per neighbour within reach | safety |
+//! | `mission` | [`MissionSource`]: each vehicle's goal, `target` or `formation` | mission |
+//! | `target` | [`TargetSource`]: go to the goal point (or stop) | (part of `mission`) |
+//! | `formation` | [`FormationSource`]: the formation velocity uᵢ + v(t) | (part of `mission`) |
+//! | `comm-range` | [`CommRangeSource`]: keep within range of the leader | (not in the default) |
+
+mod barriers;
+pub(crate) mod lists;
+mod mission;
+mod range;
+
+pub use barriers::{BAND_SPEED_FACTOR, OBSTACLE_SKIN_FACTOR, ObstacleSource, SeparationSource};
+pub use lists::{LIST_HEADROOM_ITEMS, LIST_HEADROOM_PER_VEHICLE, LIST_RADIUS_SLACK};
+pub use mission::{FormationSource, MissionSource, TargetSource};
+pub use range::{CommRangeSource, DEFAULT_COMM_RANGE};

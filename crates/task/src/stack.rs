@@ -1,0 +1,174 @@
+//! [`Stack`]: evaluated tasks grouped into priority levels, the input of
+//! [`Composer::compose`](crate::Composer::compose).
+//!
+//! A stack is a list of levels, highest priority first; a level holds one or more tasks of
+//! equal rank, the way OpenSoT writes `(T1 + T2) / T3`: T1 and T2 share the top level, T3 acts
+//! in what they leave free. What equal rank means:
+//!
+//! - the **set-based** tasks of a level (obstacle and separation barriers, a planner's own
+//!   inequalities) are kept together: the velocity closest to what the lower levels want,
+//!   subject to every one of them at once ([`crate::planar`]);
+//! - the **equality** tasks of a level are one least-squares task: their rows are stacked,
+//!   each weighted by the square root of its activation, and solved together (min Σₖ aₖ|Jₖv − ρₖ|²).
+//!
+//! A stack owns its buffers and is meant to be cleared and refilled every step: after it has
+//! grown to the largest stack seen, [`Stack::clear`], [`Stack::push`] and
+//! [`Stack::end_level`] allocate nothing.
+
+use crate::task::TaskEval;
+
+/// Evaluated tasks in priority levels (highest first), and the speed bound of the vehicle
+/// they steer.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Stack {
+    evals: Vec<TaskEval>,
+    /// End offset (exclusive) of every closed level, increasing; tasks after the last end form
+    /// an open level.
+    ends: Vec<usize>,
+    speed_bound: f64,
+}
+
+impl Default for Stack {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Stack {
+    /// An empty stack with no speed bound.
+    pub fn new() -> Self {
+        Self::with_capacity(0, 0)
+    }
+
+    /// An empty stack with room for `tasks` tasks in `levels` levels.
+    pub fn with_capacity(tasks: usize, levels: usize) -> Self {
+        Self {
+            evals: Vec::with_capacity(tasks),
+            ends: Vec::with_capacity(levels),
+            speed_bound: f64::INFINITY,
+        }
+    }
+
+    /// A stack with each task in a level of its own, in the given order: strict priority
+    /// among all of them.
+    pub fn one_per_level(evals: &[TaskEval]) -> Self {
+        let mut s = Self::with_capacity(evals.len(), evals.len());
+        for e in evals {
+            s.push(*e);
+            s.end_level();
+        }
+        s
+    }
+
+    /// A stack with the given levels (empty levels are skipped).
+    pub fn from_levels(levels: &[&[TaskEval]]) -> Self {
+        let mut s = Self::new();
+        for l in levels {
+            for e in *l {
+                s.push(*e);
+            }
+            s.end_level();
+        }
+        s
+    }
+
+    /// Removes every task and level (keeps the buffers and the speed bound).
+    pub fn clear(&mut self) {
+        self.evals.clear();
+        self.ends.clear();
+    }
+
+    /// Adds a task to the open level.
+    #[inline]
+    pub fn push(&mut self, eval: TaskEval) {
+        self.evals.push(eval);
+    }
+
+    /// The open level (the tasks pushed since the last [`end_level`](Self::end_level)), for
+    /// sources that fill it directly.
+    pub fn tasks_mut(&mut self) -> &mut Vec<TaskEval> {
+        &mut self.evals
+    }
+
+    /// Closes the open level; does nothing if it is empty (a level with no task is no level).
+    #[inline]
+    pub fn end_level(&mut self) {
+        let n = self.evals.len();
+        if self.ends.last().copied().unwrap_or(0) < n {
+            self.ends.push(n);
+        }
+    }
+
+    /// The upper bound on the composed speed |v| (m/s; default ∞): the vehicle's own speed
+    /// bound, so that the set-based levels are solved for a velocity it can fly.
+    pub fn speed_bound(&self) -> f64 {
+        self.speed_bound
+    }
+
+    /// Sets the speed bound (m/s); NaN or a negative value means none (∞).
+    pub fn set_speed_bound(&mut self, bound: f64) {
+        self.speed_bound = if bound >= 0.0 { bound } else { f64::INFINITY };
+    }
+
+    /// Every task, highest level first.
+    pub fn evals(&self) -> &[TaskEval] {
+        &self.evals
+    }
+
+    /// Number of tasks.
+    pub fn len(&self) -> usize {
+        self.evals.len()
+    }
+
+    /// True without tasks.
+    pub fn is_empty(&self) -> bool {
+        self.evals.is_empty()
+    }
+
+    /// Number of levels (the open one counts if it has tasks).
+    pub fn level_count(&self) -> usize {
+        self.ends.len() + usize::from(self.open_start() < self.evals.len())
+    }
+
+    fn open_start(&self) -> usize {
+        self.ends.last().copied().unwrap_or(0)
+    }
+
+    /// The index range of level `l` in [`evals`](Self::evals).
+    pub fn level_range(&self, l: usize) -> core::ops::Range<usize> {
+        let start = if l == 0 { 0 } else { self.ends[l - 1] };
+        let end = self.ends.get(l).copied().unwrap_or(self.evals.len());
+        start..end
+    }
+
+    /// The levels, highest first.
+    pub fn levels(&self) -> impl Iterator<Item = &[TaskEval]> + '_ {
+        (0..self.level_count()).map(move |l| &self.evals[self.level_range(l)])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector2;
+
+    #[test]
+    fn levels_close_and_skip_empty() {
+        let t = TaskEval::velocity(Vector2::new(1.0, 0.0));
+        let mut s = Stack::new();
+        s.end_level();
+        s.push(t);
+        s.push(t);
+        s.end_level();
+        s.end_level();
+        s.push(t);
+        assert_eq!(s.level_count(), 2);
+        assert_eq!(s.level_range(0), 0..2);
+        assert_eq!(s.level_range(1), 2..3);
+        s.end_level();
+        assert_eq!(s.level_count(), 2);
+        assert_eq!(s.levels().map(<[_]>::len).collect::<Vec<_>>(), vec![2, 1]);
+        s.clear();
+        assert_eq!(s.level_count(), 0);
+    }
+}
