@@ -175,6 +175,46 @@ pub struct Dp45Solution<X> {
     pub h_next: f64,
 }
 
+/// One accepted step of [`DormandPrince45::integrate_dense`], with its continuous extension:
+/// Hairer's 4th-order dense output for DOPRI5 (*Solving ODEs I*, §II.6), exact at both ends of
+/// the step and continuous from one step to the next, at no extra evaluation of f.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Dp45Step<X> {
+    /// Start of the step (s).
+    pub t0: f64,
+    /// Step size (s).
+    pub h: f64,
+    /// The five coefficient states of the interpolant.
+    r: [X; 5],
+}
+
+impl<X: OdeState> Dp45Step<X> {
+    /// End of the step (s).
+    pub fn t1(&self) -> f64 {
+        self.t0 + self.h
+    }
+
+    /// The state at time `t` (s), for t in [t0, t0 + h] (extrapolated outside).
+    pub fn at(&self, t: f64) -> X {
+        let th = (t - self.t0) / self.h;
+        let th1 = 1.0 - th;
+        let [r1, r2, r3, r4, r5] = &self.r;
+        // y(θ) = r1 + θ(r2 + (1 − θ)(r3 + θ(r4 + (1 − θ) r5))).
+        let a = r4.add_scaled(th1, r5);
+        let b = r3.add_scaled(th, &a);
+        let c = r2.add_scaled(th1, &b);
+        r1.add_scaled(th, &c)
+    }
+}
+
+// Dense-output coefficients of DOPRI5 (Hairer's dopri5.f).
+const D1: f64 = -12715105075.0 / 11282082432.0;
+const D3: f64 = 87487479700.0 / 32700410799.0;
+const D4: f64 = -10690763975.0 / 1880347072.0;
+const D5: f64 = 701980252875.0 / 199316789632.0;
+const D6: f64 = -1453857185.0 / 822651844.0;
+const D7: f64 = 69997945.0 / 29380423.0;
+
 // Dormand–Prince 5(4) tableau.
 const C2: f64 = 1.0 / 5.0;
 const C3: f64 = 3.0 / 10.0;
@@ -266,10 +306,44 @@ impl DormandPrince45 {
     /// ```
     pub fn integrate<X: OdeState, F: FnMut(f64, &X) -> X>(
         &self,
+        f: F,
+        t0: f64,
+        y0: X,
+        t1: f64,
+    ) -> Result<Dp45Solution<X>, DynamicsError> {
+        self.integrate_dense(f, t0, y0, t1, |_| {})
+    }
+
+    /// [`integrate`](Self::integrate), calling `on_step` with every accepted step and its
+    /// continuous extension ([`Dp45Step::at`]), so a trajectory can be sampled at any times
+    /// without restarting the integration (and without limiting its steps to the samples).
+    ///
+    /// # Example: sampling a trajectory
+    /// ```
+    /// use nalgebra::Vector2;
+    /// use towfleet_dynamics::DormandPrince45;
+    /// let dp = DormandPrince45 { rtol: 1e-9, atol: 1e-12, ..Default::default() };
+    /// let times: Vec<f64> = (0..=100).map(|k| 0.0628 * k as f64).collect();
+    /// let mut samples = Vec::new();
+    /// let mut next = 0;
+    /// dp.integrate_dense(|_t, y: &Vector2<f64>| Vector2::new(y.y, -y.x), 0.0,
+    ///     Vector2::new(1.0, 0.0), 6.28, |step| {
+    ///         while next < times.len() && times[next] <= step.t1() {
+    ///             samples.push(step.at(times[next]));
+    ///             next += 1;
+    ///         }
+    ///     }).unwrap();
+    /// for (t, y) in times.iter().zip(&samples) {
+    ///     assert!((y.x - t.cos()).abs() < 1e-7, "t = {t}");
+    /// }
+    /// ```
+    pub fn integrate_dense<X: OdeState, F: FnMut(f64, &X) -> X, S: FnMut(&Dp45Step<X>)>(
+        &self,
         mut f: F,
         t0: f64,
         y0: X,
         t1: f64,
+        mut on_step: S,
     ) -> Result<Dp45Solution<X>, DynamicsError> {
         self.validate()?;
         error::finite("t0", t0)?;
@@ -363,6 +437,24 @@ impl DormandPrince45 {
                 (self.safety * err.powf(-0.2)).clamp(self.fac_min, self.fac_max)
             };
             if err <= 1.0 {
+                // Dense output: r1 = y, r2 = y₁ − y, r3 = h k1 − r2, r4 = r2 − h k7 − r3,
+                // r5 = h Σ dᵢ kᵢ.
+                let ydiff = y_new.add_scaled(-1.0, &y);
+                let zero = y.add_scaled(-1.0, &y);
+                let bspl = zero.add_scaled(h, &k1).add_scaled(-1.0, &ydiff);
+                let r4 = ydiff.add_scaled(-h, &k7).add_scaled(-1.0, &bspl);
+                let r5 = zero
+                    .add_scaled(h * D1, &k1)
+                    .add_scaled(h * D3, &k3)
+                    .add_scaled(h * D4, &k4)
+                    .add_scaled(h * D5, &k5)
+                    .add_scaled(h * D6, &k6)
+                    .add_scaled(h * D7, &k7);
+                on_step(&Dp45Step {
+                    t0: t,
+                    h,
+                    r: [y, ydiff, bspl, r4, r5],
+                });
                 t = if last { t1 } else { t + h };
                 y = y_new;
                 k1 = k7; // FSAL

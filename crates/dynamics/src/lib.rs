@@ -56,7 +56,9 @@
 //!
 //! [`rk4_step`] / [`euler_step`] (fixed step, used by [`Vehicle::step`] with τ held over the
 //! step) and [`DormandPrince45`] (adaptive, for accuracy-critical runs and reference
-//! solutions). All work on stack-allocated [`OdeState`]s; a step allocates nothing.
+//! solutions, with Hairer's continuous extension: [`DormandPrince45::integrate_dense`] samples
+//! a trajectory at any times without restarting). [`simulate_open_loop`] takes either
+//! ([`OpenLoopMethod`]). All work on stack-allocated [`OdeState`]s; a step allocates nothing.
 //!
 //! ## Architecture invariant
 //!
@@ -76,10 +78,12 @@ mod vehicle;
 pub use current::{Current, GaussMarkovCurrent, GaussMarkovDefaults};
 pub use error::{DynamicsError, PRESET_NAMES};
 pub use guidance::{GuidanceController, GuidanceParams, SIDESLIP_MIN_SURGE};
-pub use integrate::{DormandPrince45, Dp45Solution, Integrator, OdeState, euler_step, rk4_step};
+pub use integrate::{
+    DormandPrince45, Dp45Solution, Dp45Step, Integrator, OdeState, euler_step, rk4_step,
+};
 pub use maneuver::{
-    ForceSchedule, MAX_OPEN_LOOP_STEPS, NewtonParams, SteadyTurn, Trajectory, ZigZag,
-    simulate_open_loop, steady_turn, steady_turn_with, turning_circle, zigzag,
+    ForceSchedule, MAX_OPEN_LOOP_STEPS, NewtonParams, OpenLoopMethod, SteadyTurn, Trajectory,
+    ZigZag, simulate_open_loop, steady_turn, steady_turn_with, turning_circle, zigzag,
 };
 pub use model::{
     Axis, Limits, MarineParams, Preset, SMALL_ANGLE, VehicleState, rotate, rotate_small,

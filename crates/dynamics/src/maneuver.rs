@@ -5,7 +5,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::current::Current;
 use crate::error::{self, DynamicsError};
-use crate::integrate::Integrator;
+use crate::integrate::{DormandPrince45, Integrator};
 use crate::model::{MarineParams, VehicleState};
 use crate::wrap_angle;
 
@@ -124,9 +124,49 @@ pub struct Trajectory {
 /// Largest number of steps [`simulate_open_loop`] accepts (10⁸).
 pub const MAX_OPEN_LOOP_STEPS: usize = 100_000_000;
 
+/// How [`simulate_open_loop`] integrates between samples.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum OpenLoopMethod {
+    /// One fixed step of the sample interval.
+    Fixed(Integrator),
+    /// Dormand–Prince 5(4) with error control over each sample interval (the force is held
+    /// over the interval, so the integration restarts at each sample, where the input jumps;
+    /// the step-size control carries its proposed step across). For accuracy-critical runs and
+    /// reference solutions.
+    Adaptive(DormandPrince45),
+}
+
+impl From<Integrator> for OpenLoopMethod {
+    fn from(i: Integrator) -> Self {
+        OpenLoopMethod::Fixed(i)
+    }
+}
+
+impl From<DormandPrince45> for OpenLoopMethod {
+    fn from(d: DormandPrince45) -> Self {
+        OpenLoopMethod::Adaptive(d)
+    }
+}
+
 /// Simulate one marine vehicle under open-loop forces `force(t, state)` (saturated at the
-/// limits, held over each step) for `duration` (s) with fixed step `dt` (s), sampling the
-/// `current` once per step. Records every step (this allocates; it is not the hot loop).
+/// limits, held over each sample interval) for `duration` (s), sampled every `dt` (s), with
+/// the `current` sampled once per interval, integrated by `method` (a fixed-step
+/// [`Integrator`] or the adaptive [`DormandPrince45`]). Records every sample (this allocates;
+/// it is not the hot loop).
+///
+/// # Example: the same turn, RK4 and Dormand–Prince
+/// ```
+/// use nalgebra::Vector3;
+/// use towfleet_dynamics::*;
+/// let p = MarineParams::preset(Preset::PaperDefault);
+/// let start = VehicleState::at_rest(0.0, 0.0, 0.0);
+/// let turn = |_t: f64, _s: &VehicleState| Vector3::new(60.0, 0.0, 10.0);
+/// let rk4 = simulate_open_loop(&p, start, turn, &mut Current::None, 0.01, 20.0, Integrator::Rk4).unwrap();
+/// let dp = DormandPrince45 { rtol: 1e-10, atol: 1e-12, ..Default::default() };
+/// let ref_ = simulate_open_loop(&p, start, turn, &mut Current::None, 0.5, 20.0, dp).unwrap();
+/// let (a, b) = (rk4.states.last().unwrap(), ref_.states.last().unwrap());
+/// assert!((a.eta - b.eta).norm() < 1e-6);
+/// ```
 pub fn simulate_open_loop<F: FnMut(f64, &VehicleState) -> Vector3<f64>>(
     params: &MarineParams,
     initial: VehicleState,
@@ -134,8 +174,16 @@ pub fn simulate_open_loop<F: FnMut(f64, &VehicleState) -> Vector3<f64>>(
     current: &mut Current,
     dt: f64,
     duration: f64,
-    integrator: Integrator,
+    method: impl Into<OpenLoopMethod>,
 ) -> Result<Trajectory, DynamicsError> {
+    let method = method.into();
+    if let OpenLoopMethod::Adaptive(dp) = &method {
+        dp.validate()?;
+    }
+    let mut h_next = match &method {
+        OpenLoopMethod::Adaptive(dp) => dp.h_init,
+        OpenLoopMethod::Fixed(_) => dt,
+    };
     params.validate()?;
     error::positive("dt", dt)?;
     error::non_negative("duration", duration)?;
@@ -164,7 +212,20 @@ pub fn simulate_open_loop<F: FnMut(f64, &VehicleState) -> Vector3<f64>>(
             break;
         }
         let c = current.sample(dt);
-        s = integrator.step(&s, dt, |x| params.derivative(x, tau, c));
+        s = match &method {
+            OpenLoopMethod::Fixed(integrator) => {
+                integrator.step(&s, dt, |x| params.derivative(x, tau, c))
+            }
+            OpenLoopMethod::Adaptive(dp) => {
+                let dp = DormandPrince45 {
+                    h_init: h_next.min(dt),
+                    ..*dp
+                };
+                let sol = dp.integrate(|_, x| params.derivative(x, tau, c), t, s, t + dt)?;
+                h_next = sol.h_next.max(dp.h_min);
+                sol.y
+            }
+        };
         s.eta.z = wrap_angle(s.eta.z);
         if !s.is_finite() {
             return Err(DynamicsError::NonFiniteState { t: t + dt });

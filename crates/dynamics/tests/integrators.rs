@@ -186,3 +186,76 @@ fn dp45_reports_budget_and_bad_input() {
     );
     assert!(r.is_err(), "{r:?}");
 }
+
+/// The continuous extension of DP45: 4th order, exact at the step ends, continuous across
+/// steps; sampled on a fine grid it follows the exact solution of y'' = −y to the tolerance.
+#[test]
+fn dp45_dense_output_is_accurate_and_continuous() {
+    use towfleet_dynamics::{DormandPrince45, Dp45Step};
+    let dp = DormandPrince45 {
+        rtol: 1e-10,
+        atol: 1e-12,
+        ..Default::default()
+    };
+    let mut steps: Vec<Dp45Step<Vector2<f64>>> = Vec::new();
+    dp.integrate_dense(
+        |_t, y: &Vector2<f64>| Vector2::new(y.y, -y.x),
+        0.0,
+        Vector2::new(1.0, 0.0),
+        10.0,
+        |s| steps.push(*s),
+    )
+    .expect("integrates");
+    assert!(steps.len() > 10);
+    let mut worst = 0.0f64;
+    for s in &steps {
+        for k in 0..=20 {
+            let t = s.t0 + s.h * k as f64 / 20.0;
+            let y = s.at(t);
+            worst = worst.max((y - Vector2::new(t.cos(), -t.sin())).norm());
+        }
+    }
+    assert!(worst < 1e-8, "dense output error {worst}");
+    for w in steps.windows(2) {
+        let (a, b) = (w[0].at(w[0].t1()), w[1].at(w[1].t0));
+        assert!(
+            (a - b).norm() < 1e-15,
+            "jump {} at t = {}",
+            (a - b).norm(),
+            w[1].t0
+        );
+    }
+}
+
+/// The interpolant's own order: on one fixed step h, the mid-step error of the dense output
+/// for y' = y falls like h⁵ (local error of a 4th-order continuous extension).
+#[test]
+fn dp45_dense_output_mid_step_error_falls_like_h5() {
+    use towfleet_dynamics::DormandPrince45;
+    let mid_error = |h: f64| {
+        // One step only: h_init = h_max = interval.
+        let dp = DormandPrince45 {
+            h_init: h,
+            h_max: h,
+            rtol: 1.0,
+            atol: 1.0,
+            ..Default::default()
+        };
+        let mut e = 0.0;
+        dp.integrate_dense(
+            |_t, y: &nalgebra::Vector1<f64>| *y,
+            0.0,
+            nalgebra::Vector1::new(1.0),
+            h,
+            |s| e = (s.at(0.5 * h).x - (0.5 * h).exp()).abs(),
+        )
+        .expect("one step");
+        e
+    };
+    let (e1, e2) = (mid_error(0.2), mid_error(0.1));
+    let order = (e1 / e2).log2();
+    assert!(
+        order > 4.5 && order < 5.5,
+        "observed order {order} ({e1} / {e2})"
+    );
+}
