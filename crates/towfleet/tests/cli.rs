@@ -403,3 +403,73 @@ fn a_step_count_too_large_to_run_exits_2() {
         "simulation.dt",
     );
 }
+
+/// The `[[stack]]` section: an unknown task name, a parameter of the wrong type and a level
+/// with no task are bad input (exit 2) naming the file, the line and the field; a valid stack
+/// runs, and the summary names it.
+#[test]
+fn stack_errors_name_file_line_and_field() {
+    let dir = scratch("stack");
+    let base = fs::read_to_string(CASE3).expect("case3");
+    let with_stack = |stack: &str| format!("{base}\n{stack}");
+    let unknown = write(
+        &dir,
+        "unknown-task.toml",
+        &with_stack("[[stack]]\ntasks = [\"obstacles\", \"teleport\"]\n"),
+    );
+    let text = fs::read_to_string(&unknown).expect("read");
+    let line = text
+        .lines()
+        .position(|l| l.contains("teleport"))
+        .expect("line")
+        + 1;
+    check(
+        &["check", &unknown],
+        2,
+        &format!("unknown-task.toml:{line}: stack[0].tasks[1]: unknown task `teleport`"),
+    );
+    let wrong = write(
+        &dir,
+        "wrong-type.toml",
+        &with_stack("[[stack]]\ntasks = [{ type = \"comm-range\", range = \"far\" }]\n"),
+    );
+    check(
+        &["check", &wrong],
+        2,
+        "stack[0].tasks[0].range: task `comm-range`: invalid type",
+    );
+    let empty = write(
+        &dir,
+        "empty-level.toml",
+        &with_stack("[[stack]]\ntasks = []\n"),
+    );
+    check(
+        &["check", &empty],
+        2,
+        "stack[0].tasks: level 0 of the stack has no task",
+    );
+    let good = write(
+        &dir,
+        "good.toml",
+        &with_stack(
+            "[[stack]]\ntasks = [\"obstacles\", { type = \"comm-range\", range = 6.0 }]\n[[stack]]\ntasks = [\"mission\"]\n",
+        ),
+    );
+    let out = dir.join("good-run");
+    check(
+        &[
+            "run",
+            &good,
+            "--no-plots",
+            "--out",
+            &out.display().to_string(),
+        ],
+        0,
+        "",
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(out.join("summary.json")).expect("summary"))
+            .expect("json");
+    assert_eq!(summary["stack"], "(obstacles + comm-range) / mission");
+    assert!(summary["reached_target"].as_bool().expect("bool"));
+}
