@@ -46,8 +46,14 @@ pub(crate) fn run(quick: bool) -> Result<()> {
     }
     let [case3, medium, large, large_1k] = batches.map(median_batch);
     let criterion = criterion_rows()?;
-    let md = render(&criterion, &case3, &medium, &large, &large_1k, quick)?;
-    write_atomic(Path::new("docs/benchmarks.md"), &md)?;
+    let mut md = render(&criterion, &case3, &medium, &large, &large_1k, quick)?;
+    // Keep the instruction counts of `cargo xtask instructions` (a separate, slower command).
+    let path = Path::new("docs/benchmarks.md");
+    let old = std::fs::read_to_string(path).unwrap_or_default();
+    if let Some(section) = crate::instructions::section(&old) {
+        md = crate::instructions::splice(&md, section);
+    }
+    write_atomic(path, &md)?;
     eprintln!("wrote docs/benchmarks.md");
     Ok(())
 }
@@ -317,7 +323,7 @@ fn human(ns: f64) -> String {
 }
 
 /// Writes `text` to `path` through a temporary file and a rename.
-fn write_atomic(path: &Path, text: &str) -> Result<()> {
+pub(crate) fn write_atomic(path: &Path, text: &str) -> Result<()> {
     let tmp = path.with_extension("md.tmp");
     std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
     std::fs::rename(&tmp, path).with_context(|| format!("renaming onto {}", path.display()))?;

@@ -8,8 +8,11 @@
 //!   (default 20000 per property).
 //! - `cargo xtask bench [--quick]`: the criterion benches and the three workloads, written to
 //!   docs/benchmarks.md.
+//! - `cargo xtask instructions [--baseline BIN]`: instruction counts of the three workloads
+//!   under callgrind, against another binary's in the same run; written to docs/benchmarks.md.
 
 mod bench;
+mod instructions;
 mod tidy;
 
 use std::process::Command;
@@ -23,8 +26,22 @@ fn main() -> Result<()> {
         Some("tidy") => tidy::run(),
         Some("proptest") => proptest(args.get(1).map(String::as_str)),
         Some("bench") => bench::run(args.iter().any(|a| a == "--quick")),
+        Some("instructions") => {
+            let baseline = match args.get(1).map(String::as_str) {
+                None => None,
+                Some("--baseline") => match args.get(2) {
+                    Some(b) => Some(b.as_str()),
+                    None => bail!("--baseline needs the path of a towfleet binary"),
+                },
+                Some(other) => bail!("unknown argument {other:?} (expected --baseline BIN)"),
+            };
+            instructions::run(baseline)
+        }
         _ => {
-            eprintln!("usage: cargo xtask <ci | tidy | proptest [CASES] | bench [--quick]>");
+            eprintln!(
+                "usage: cargo xtask <ci | tidy | proptest [CASES] | bench [--quick] | \
+                 instructions [--baseline BIN]>"
+            );
             bail!("unknown or missing subcommand")
         }
     }

@@ -687,9 +687,15 @@ impl Simulation {
         // maximum of the √, bit for bit.
         let v = &mut self.vehicle_link_errors;
         v.fill(0.0);
+        // `>` rather than `f64::max`: the same for these values (a NaN error is skipped either
+        // way, the entries start at 0 and stay numbers) without max's NaN handling.
         for (&(t, h), &e) in self.link_ends.iter().zip(&self.link_errors) {
-            v[t] = v[t].max(e);
-            v[h] = v[h].max(e);
+            if e > v[t] {
+                v[t] = e;
+            }
+            if e > v[h] {
+                v[h] = e;
+            }
         }
         for x in v.iter_mut() {
             *x = x.sqrt();

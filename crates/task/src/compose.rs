@@ -204,8 +204,9 @@ pub struct Composition {
     pub infeasible: bool,
     /// The largest uniform relaxation applied to a level's constraints (m/s; 0 when feasible).
     pub relaxation: f64,
-    /// Tasks skipped because their Jacobian, reference or activation was not finite (a
-    /// composition error: the velocity is composed from the rest).
+    /// Active tasks skipped because their Jacobian, reference or activation was not finite (a
+    /// composition error: the velocity is composed from the rest). A NaN activation counts;
+    /// an inactive task (activation ≤ 0) contributes nothing and is not inspected.
     pub non_finite: usize,
 }
 
@@ -551,21 +552,21 @@ pub struct Composer {
     equality: Vec<Option<(TaskEval, f64)>>,
 }
 
-/// The one active, finite equality task of a stack whose other tasks are all finite and
-/// inactive (activation ≤ 0), if there is exactly one. A non-finite task anywhere disqualifies
-/// the stack: the general path counts it as a composition error.
+/// The one active equality task of a stack whose other tasks are all inactive (activation
+/// ≤ 0), if there is exactly one. An inactive task contributes nothing and is not inspected
+/// (its Jacobian may be anything); a NaN activation disqualifies the stack, whose general
+/// path counts it as a composition error. The task found may itself be non-finite: the
+/// caller checks.
 #[inline]
 fn lone_equality(evals: &[TaskEval]) -> Option<&TaskEval> {
     let mut found = None;
     for e in evals {
         if e.activation > 0.0 || e.activation.is_nan() {
-            // Active, or a NaN activation (which the general path counts as an error).
-            if found.is_some() || e.kind != TaskKind::Equality || !finite_eval(e) {
+            // Active, or a NaN activation.
+            if found.is_some() || e.kind != TaskKind::Equality {
                 return None;
             }
             found = Some(e);
-        } else if !finite_eval(e) {
-            return None;
         }
     }
     found
@@ -782,10 +783,14 @@ impl Composer {
         // Fast path: one active equality task and no active set-based one (the common case of
         // a vehicle with nothing near, or only barriers outside their band) composes to that
         // task's own velocity under every method (times its weight in the weighted sum).
-        if let Some(e) = lone_equality(evals) {
-            let mut c = single(e, opts);
+        if let Some(e) = lone_equality(evals)
+            && let Some(mut c) = single(e, opts)
+        {
             // The closest velocity within the speed bound is the capped one.
-            c.velocity = cap(c.velocity, stack.speed_bound());
+            let bound = stack.speed_bound();
+            if bound < f64::INFINITY {
+                c.velocity = cap(c.velocity, bound);
+            }
             return c;
         }
         self.compose_stack(stack, opts)
@@ -811,7 +816,9 @@ impl Composer {
         self.relaxed.extend(evals.iter().map(|e| e.rate));
         let mut non_finite = 0;
         for (k, e) in evals.iter().enumerate() {
-            if finite_eval(e) {
+            if e.activation <= 0.0 {
+                // Inactive: contributes nothing, whatever its Jacobian.
+            } else if finite_eval(e) {
                 self.effective[k] = e.activation.clamp(0.0, 1.0);
             } else {
                 non_finite += 1;
@@ -1243,11 +1250,11 @@ fn fast_exact(stack: &Stack, opts: &ComposeOptions) -> Option<Composition> {
         let mut eq: Option<&TaskEval> = None;
         for k in stack.level_range(l) {
             let e = &evals[k];
-            if !finite_eval(e) {
-                return None;
-            }
             if e.activation <= 0.0 {
                 continue;
+            }
+            if !finite_eval(e) {
+                return None;
             }
             match e.kind {
                 TaskKind::Equality => {
@@ -1472,28 +1479,38 @@ fn layered(evals: &[TaskEval], effective: &[f64], opts: &ComposeOptions) -> Vect
     rest
 }
 
-/// The one-equality-task stack in every method.
+/// The composition of a stack whose only active task is `e`, an equality task; `None` when
+/// `e` is not finite (the general path then counts the error and composes the rest).
 #[inline]
-fn single(e: &TaskEval, opts: &ComposeOptions) -> Composition {
+fn single(e: &TaskEval, opts: &ComposeOptions) -> Option<Composition> {
     // The commonest stack of all, a fully active J = I task without damping, in closed form:
-    // v = cap(ρ), rank 2, σ_min = 1 (what the general lines below give).
+    // v = cap(ρ), rank 2, σ_min = 1 (what the general lines below give). J = I and a = 1 are
+    // finite; |ρ| is finite exactly when ρ is (or its norm overflows, left to the general path).
     if e.activation == 1.0
         && opts.pinv.damping == Damping::None
         && opts.method != Method::WeightedSum
         && e.jacobian == Matrix2::identity()
     {
-        let v = cap(e.rate, e.speed_limit);
-        return Composition {
-            velocity: if v.x.is_finite() && v.y.is_finite() {
-                v
-            } else {
-                Vector2::zeros()
-            },
+        let n = e.rate.norm();
+        if !n.is_finite() {
+            return None;
+        }
+        let limit = e.speed_limit;
+        let velocity = if n > limit && limit >= 0.0 && n > 0.0 {
+            e.rate * (limit / n)
+        } else {
+            e.rate
+        };
+        return Some(Composition {
+            velocity,
             active: 1,
             rank: 2,
             sigma_min: 1.0,
             ..Composition::empty()
-        };
+        });
+    }
+    if !finite_eval(e) {
+        return None;
     }
     let mut proj = Projector::new();
     let mut velocity = Vector2::zeros();
@@ -1510,14 +1527,14 @@ fn single(e: &TaskEval, opts: &ComposeOptions) -> Composition {
     if !velocity.iter().all(|x| x.is_finite()) {
         velocity = Vector2::zeros();
     }
-    Composition {
+    Some(Composition {
         velocity,
         active: usize::from(a > 0.0),
         rank: proj.rank,
         rank_loss: proj.rank_loss,
         sigma_min: proj.sigma_min,
         ..Composition::empty()
-    }
+    })
 }
 
 /// Composes `evals` with each task in a level of its own (strict priority in the given
