@@ -46,6 +46,18 @@
 //! [`PassingSide::CounterClockwise`] circles the centre counter-clockwise (the obstacle on the
 //! vehicle's left). Two vehicles meeting head-on each see the other as such a centre, so both
 //! turn the same way round the pair: a passing-side rule.
+//!
+//! ## Blocked turn: crowds that would jam
+//! Many vehicles converging on one point (an antipodal ring) meet their neighbours obliquely,
+//! not head-on, and stop on a polygon: every velocity that makes progress would close on a
+//! neighbour, and the tie-break never fires. With [`ComposeOptions::blocked_turn`] = θ > 0, a
+//! level whose constraints bind and keep less than [`BLOCKED_PROGRESS`] = ½ of the progress of
+//! its request c (v·c < ½|c|² for the level's solution v) turns c towards the passing side
+//! (to the right for counter-clockwise passing) by θ·(1 − 2 v·c/|c|²), at most θ, and solves
+//! again. A vehicle that cannot move at all is turned by the whole θ: with θ = π/2 its request
+//! is tangential, and a jammed ring turns as a whole, a roundabout, until each vehicle's goal
+//! opens up. The angle grows continuously from zero at the threshold, so the velocity does not
+//! jump. The constraints still hold: only the request changes.
 
 use nalgebra::{Matrix2, Vector2};
 
@@ -63,6 +75,12 @@ pub const CONSTRAINT_TOLERANCE: f64 = 1e-9;
 /// Tangential parts below this fraction of |v| count as exactly zero in the tie-break
 /// (default 1e-9, dimensionless); they take the sign of [`PassingSide`].
 pub const TIE_ZERO_RATIO: f64 = 1e-9;
+
+/// A level's constraints block its request c when the solution v keeps less than this of its
+/// progress, v·c < this·|c|² (default 0.5, dimensionless): the blocked turn then turns c by
+/// `blocked_turn · (1 − (v·c/|c|²)/this)`, the whole angle once no progress is left. The
+/// turn grows continuously from 0, so it does not chatter at the threshold.
+pub const BLOCKED_PROGRESS: f64 = 0.5;
 
 /// How a priority stack is turned into one velocity.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -154,8 +172,14 @@ pub struct ComposeOptions {
     /// Smallest tangential part, as a fraction of |v|, kept while a set-based task is active
     /// (default 0.1, dimensionless; 0 disables the tie-break).
     pub tie_break_ratio: f64,
-    /// Passing side for an exact head-on approach (default counter-clockwise).
+    /// Passing side for an exact head-on approach (default counter-clockwise), and the way
+    /// the blocked turn goes.
     pub passing_side: PassingSide,
+    /// Blocked turn (rad, default 0 = off; exact method): when the constraints of a level hold
+    /// the velocity to less than [`BLOCKED_PROGRESS`] of what the lower levels ask, the
+    /// request is turned towards the passing side by up to this angle, in proportion to how
+    /// blocked it is (see the module documentation). At most π/2 makes sense.
+    pub blocked_turn: f64,
 }
 
 impl Default for ComposeOptions {
@@ -165,6 +189,7 @@ impl Default for ComposeOptions {
             pinv: PinvOptions::default(),
             tie_break_ratio: 0.1,
             passing_side: PassingSide::CounterClockwise,
+            blocked_turn: 0.0,
         }
     }
 }
@@ -199,6 +224,9 @@ pub struct Composition {
     pub sigma_min: f64,
     /// True when the tie-break added a tangential part.
     pub tie_break: bool,
+    /// True when the blocked turn turned a level's request (see
+    /// [`ComposeOptions::blocked_turn`]).
+    pub turned: bool,
     /// True when the set-based tasks of some level could not all hold at once: they were
     /// relaxed by [`relaxation`](Self::relaxation) (least violation, see [`crate::planar`]).
     pub infeasible: bool,
@@ -222,6 +250,7 @@ impl Composition {
             rank_loss: false,
             sigma_min: f64::INFINITY,
             tie_break: false,
+            turned: false,
             infeasible: false,
             relaxation: 0.0,
             non_finite: 0,
@@ -668,6 +697,32 @@ fn tie_break(
     Some(t * ((sign * floor - ct) * e.activation))
 }
 
+/// The blocked turn's change of `candidate`, given the level's solution `solved` for it, or
+/// `None` when it is not blocked (or the turn is off).
+fn blocked_turn(
+    solved: &Vector2<f64>,
+    candidate: &Vector2<f64>,
+    opts: &ComposeOptions,
+) -> Option<Vector2<f64>> {
+    let c2 = candidate.norm_squared();
+    if opts.blocked_turn <= 0.0 || c2 <= 0.0 || !c2.is_finite() {
+        return None;
+    }
+    let progress = solved.dot(candidate) / c2;
+    if progress >= BLOCKED_PROGRESS || progress.is_nan() {
+        return None;
+    }
+    let share = ((BLOCKED_PROGRESS - progress) / BLOCKED_PROGRESS).min(1.0);
+    // Keeping the other on the left (counter-clockwise round it) is a turn to the right.
+    let angle = -opts.passing_side.sign() * opts.blocked_turn * share;
+    let (sin, cos) = angle.sin_cos();
+    let turned = Vector2::new(
+        cos * candidate.x - sin * candidate.y,
+        sin * candidate.x + cos * candidate.y,
+    );
+    Some(turned - candidate)
+}
+
 /// The task's Jacobian and reference restricted to its active rows `mask` (rows not in the
 /// mask zeroed), or the task itself when every row is active.
 fn restricted(e: &TaskEval, mask: u8, rate: Vector2<f64>) -> (Matrix2<f64>, Vector2<f64>) {
@@ -942,6 +997,7 @@ impl Composer {
             rank_loss: proj.rank_loss,
             sigma_min: proj.sigma_min,
             tie_break: gate.tie,
+            turned: false,
             infeasible: gate.infeasible,
             relaxation: gate.relaxation,
             non_finite,
@@ -967,6 +1023,7 @@ impl Composer {
         let mut active = 0;
         let mut kept = 0;
         let mut tie = false;
+        let mut turned = false;
         let mut infeasible = false;
         let mut relaxation = 0.0f64;
         let mut anchor: Option<Vector2<f64>> = None;
@@ -1005,15 +1062,20 @@ impl Composer {
                     }
                 }
                 let subspace = proj.subspace(velocity);
-                let mut sol = crate::planar::project_in(
-                    &self.planes,
-                    hard,
-                    candidate,
-                    radius,
-                    subspace,
-                    &mut self.bisectors,
-                );
+                let (planes, bisectors) = (&self.planes, &mut self.bisectors);
+                let mut solve = |c: Vector2<f64>| {
+                    crate::planar::project_in(planes, hard, c, radius, subspace, bisectors)
+                };
+                let mut sol = solve(candidate);
                 let mut delta = Vector2::zeros();
+                if tight_planes(&sol, hard).next().is_some()
+                    && let Some(d) = blocked_turn(&sol.velocity, &candidate, opts)
+                {
+                    delta += d;
+                    candidate += d;
+                    turned = true;
+                    sol = solve(candidate);
+                }
                 let mut changed = false;
                 for i in tight_planes(&sol, hard) {
                     let (k, _) = self.owners[i];
@@ -1025,14 +1087,7 @@ impl Composer {
                     }
                 }
                 if changed {
-                    sol = crate::planar::project_in(
-                        &self.planes,
-                        hard,
-                        candidate,
-                        radius,
-                        subspace,
-                        &mut self.bisectors,
-                    );
+                    sol = solve(candidate);
                 }
                 if !sol.feasible() {
                     infeasible = true;
@@ -1091,6 +1146,7 @@ impl Composer {
             rank_loss: proj.rank_loss,
             sigma_min: proj.sigma_min,
             tie_break: tie,
+            turned,
             infeasible,
             relaxation,
             non_finite,
@@ -1327,6 +1383,14 @@ fn fast_exact(stack: &Stack, opts: &ComposeOptions) -> Option<Composition> {
     // `planar::project`).
     if plane.normal.dot(&v_free) >= plane.bound {
         return free(v_free, &proj);
+    }
+    // Blocked (the projection onto the plane keeps too little of v_free): the general path
+    // turns the request.
+    if opts.blocked_turn > 0.0 {
+        let solved = v_free + plane.normal * (plane.bound - plane.normal.dot(&v_free));
+        if blocked_turn(&solved, &v_free, opts).is_some() {
+            return None;
+        }
     }
     let mut delta = Vector2::zeros();
     let mut candidate = v_free;
@@ -1716,6 +1780,75 @@ mod tests {
         );
         let e = run(&evals, Method::Exact);
         assert!((e.velocity - Vector2::new(1.0, 0.1)).norm() < 1e-14);
+    }
+
+    /// A barrier straight ahead, n·v ≥ 0 with n = (−1, 0), and a request (1, 0) into it.
+    fn blocked_head_on(turn: f64, request: Vector2<f64>) -> Composition {
+        let mut wall = TaskEval::equality(Matrix2::new(-1.0, 0.0, 0.0, 0.0), Vector2::zeros());
+        wall.kind = TaskKind::SetBased;
+        let stack = Stack::from_levels(&[&[wall], &[TaskEval::velocity(request)]]);
+        let opts = ComposeOptions {
+            blocked_turn: turn,
+            tie_break_ratio: 0.0,
+            ..ComposeOptions::default()
+        };
+        Composer::new().compose(&stack, &opts)
+    }
+
+    #[test]
+    fn blocked_turn_turns_a_stopped_request_to_the_right() {
+        // Without the turn (and the tie-break) the vehicle stops at the wall.
+        let stopped = blocked_head_on(0.0, Vector2::new(1.0, 0.0));
+        assert!(stopped.velocity.norm() < 1e-15 && !stopped.turned);
+        // Progress 0 ⇒ the whole angle: (1, 0) turned by −π/2 is (0, −1), which the wall
+        // allows (n·v = 0): it slides along the wall keeping it on its left.
+        let c = blocked_head_on(std::f64::consts::FRAC_PI_2, Vector2::new(1.0, 0.0));
+        assert!(c.turned);
+        assert!(
+            (c.velocity - Vector2::new(0.0, -1.0)).norm() < 1e-12,
+            "{}",
+            c.velocity
+        );
+        // Clockwise passing turns the other way.
+        let mut stack = Stack::new();
+        let mut wall = TaskEval::equality(Matrix2::new(-1.0, 0.0, 0.0, 0.0), Vector2::zeros());
+        wall.kind = TaskKind::SetBased;
+        stack.push(wall);
+        stack.end_level();
+        stack.push(TaskEval::velocity(Vector2::new(1.0, 0.0)));
+        stack.end_level();
+        let cw = Composer::new().compose(
+            &stack,
+            &ComposeOptions {
+                blocked_turn: std::f64::consts::FRAC_PI_2,
+                tie_break_ratio: 0.0,
+                passing_side: PassingSide::Clockwise,
+                ..ComposeOptions::default()
+            },
+        );
+        assert!(
+            (cw.velocity - Vector2::new(0.0, 1.0)).norm() < 1e-12,
+            "{}",
+            cw.velocity
+        );
+    }
+
+    #[test]
+    fn blocked_turn_starts_from_zero_at_the_threshold() {
+        // A request at 45° into the wall keeps exactly half its progress: v = (0, 1/√2) for
+        // c = (1, 1)/√2, v·c/|c|² = 0.5 = BLOCKED_PROGRESS: no turn, the plain projection.
+        let h = std::f64::consts::FRAC_1_SQRT_2;
+        let c = blocked_head_on(std::f64::consts::FRAC_PI_2, Vector2::new(h, h));
+        assert!(!c.turned);
+        assert!((c.velocity - Vector2::new(0.0, h)).norm() < 1e-12);
+        // Just inside the threshold the turn is small: the velocity moves continuously.
+        let a = std::f64::consts::FRAC_PI_4 - 1e-6;
+        let c2 = blocked_head_on(std::f64::consts::FRAC_PI_2, Vector2::new(a.cos(), a.sin()));
+        assert!(c2.turned);
+        assert!((c2.velocity - c.velocity).norm() < 1e-5, "{}", c2.velocity);
+        // A request 60° off the way into the wall keeps sin²60° = 3/4 of its progress: no turn.
+        let b = std::f64::consts::FRAC_PI_3;
+        assert!(!blocked_head_on(1.0, Vector2::new(b.cos(), b.sin())).turned);
     }
 
     #[test]

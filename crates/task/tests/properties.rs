@@ -351,7 +351,7 @@ proptest! {
     /// The set-based path: one or several barriers at the top level, all jointly feasible by
     /// construction (a point w satisfies every one, within the speed bound), and any equality
     /// tasks below: the composed velocity keeps Jᵢ·v ≥ ρᵢ for every barrier, under the exact and
-    /// the nested form, with or without the speed bound.
+    /// the nested form, with or without the speed bound, with or without the blocked turn.
     #[test]
     fn top_level_barriers_hold_when_jointly_feasible(
         barriers in proptest::collection::vec((-3.2f64..3.2, 0.0f64..1.5), 1..7),
@@ -359,6 +359,7 @@ proptest! {
         lower in proptest::collection::vec(equality_task(), 1..3),
         bounded in any::<bool>(),
         nested in any::<bool>(),
+        turn in prop_oneof![Just(0.0), 0.0f64..std::f64::consts::FRAC_PI_2],
     ) {
         let w = Vector2::new(w.0, w.1);
         // b = n·w − slack: w is feasible for every barrier.
@@ -379,7 +380,8 @@ proptest! {
             stack.set_speed_bound(w.norm() + 0.5);
         }
         let method = if nested { Method::Nested } else { Method::Exact };
-        let c = Composer::new().compose(&stack, &ComposeOptions::with_method(method));
+        let opts = ComposeOptions { blocked_turn: turn, ..ComposeOptions::with_method(method) };
+        let c = Composer::new().compose(&stack, &opts);
         prop_assert!(!c.infeasible, "a jointly feasible set was relaxed by {}", c.relaxation);
         for t in &tasks {
             let jv = t.jacobian.row(0).transpose().dot(&c.velocity);
