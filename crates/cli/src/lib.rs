@@ -7,7 +7,7 @@
 //! ```text
 //! towfleet run [CONFIG] [--out DIR] [--no-plots]   run a scenario (default: the paper's Case 3)
 //! towfleet check CONFIG                            validate a scenario without running it
-//! towfleet bench --workload {case3,medium,large}   time a built-in workload
+//! towfleet bench --workload {case3,medium,large,crowd}   time a built-in workload
 //! ```
 //!
 //! `run` writes `trajectory.csv`, `summary.json` and the plots (SVG and PNG) into DIR (default
@@ -87,7 +87,8 @@ enum Command {
         /// Which workload.
         #[arg(long, value_enum)]
         workload: Workload,
-        /// Vehicle count for `medium` and `large` (default 100 and 10,000; obstacles scale).
+        /// Vehicle count for `medium`, `large` and `crowd` (default 100, 10,000 and 1,000;
+        /// obstacles scale).
         #[arg(long)]
         vehicles: Option<usize>,
         /// Stepping threads (default: the machine's parallelism).
@@ -109,6 +110,8 @@ enum Workload {
     Medium,
     /// A large swarm.
     Large,
+    /// 1,000 independent vehicles crossing each other.
+    Crowd,
 }
 
 /// Why a command failed, and so which exit code it gets.
@@ -245,7 +248,10 @@ fn run(config: Option<&Path>, out: Option<PathBuf>, plots: bool) -> Result<(), F
     if plots {
         written.extend(plot_run(&dir, &output)?);
     }
-    print!("{}", human_summary(&output, &dir, written.len()));
+    print!(
+        "{}",
+        human_summary(&output, &dir, written.len(), config.is_none())
+    );
     Ok(())
 }
 
@@ -272,6 +278,7 @@ fn bench(
         Workload::Case3 => "case3",
         Workload::Medium => "medium",
         Workload::Large => "large",
+        Workload::Crowd => "crowd",
     };
     let report = sim::bench::run_workload_repeated(name, vehicles, threads, repeat as usize)
         .map_err(sim_failure)?;
@@ -298,14 +305,59 @@ fn seconds(t: Option<f64>) -> Option<String> {
     t.map(|t| format!("{t:.2} s"))
 }
 
-/// The few lines `run` prints on stdout.
-fn human_summary(out: &RunOutput, dir: &Path, files: usize) -> String {
+/// How many stalled vehicles the human summary names before "and N more".
+const NAMED_STALLS: usize = 5;
+
+/// The few lines `run` prints on stdout. `embedded`: the run is the default scenario (the
+/// paper's Case 3 with kinematic vehicles), which gets a pointer to its marine variant.
+fn human_summary(out: &RunOutput, dir: &Path, files: usize, embedded: bool) -> String {
     let s = &out.summary;
-    let target = match (s.reached_target, seconds(s.time_to_target_s)) {
-        (true, Some(t)) => format!("reached at t = {t}"),
-        (true, None) => "reached".to_string(),
-        (false, _) => "not reached".to_string(),
-    };
+    let vehicles = &out.scene.vehicles;
+    let mut kinds: Vec<(&str, usize)> = Vec::new();
+    for v in vehicles {
+        match kinds.iter_mut().find(|(k, _)| *k == v.kind) {
+            Some((_, n)) => *n += 1,
+            None => kinds.push((v.kind, 1)),
+        }
+    }
+    let kinds = kinds
+        .iter()
+        .map(|(k, n)| format!("{n} {k}"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let mut lines = vec![format!(
+        "scenario       {} ({} vehicles: {kinds}; method {}; stack {})",
+        s.scenario,
+        vehicles.len(),
+        s.method,
+        s.stack
+    )];
+    if out.scene.target.is_some() || s.time_to_target_s.is_some() {
+        lines.push(format!(
+            "target         {}",
+            match (s.reached_target, seconds(s.time_to_target_s)) {
+                (true, Some(t)) => format!("reached at t = {t}"),
+                (true, None) => "reached".to_string(),
+                (false, _) => "not reached".to_string(),
+            }
+        ));
+    }
+    if s.with_target > 1 {
+        let last = s
+            .vehicles
+            .iter()
+            .filter_map(|v| v.arrival_time_s)
+            .fold(None, |m: Option<f64>, t| Some(m.map_or(t, |m| m.max(t))));
+        lines.push(format!(
+            "arrivals       {} of {} vehicles with a target{}",
+            s.arrived,
+            s.with_target,
+            match last {
+                Some(t) if s.arrived == s.with_target => format!(", the last at t = {t:.2} s"),
+                _ => String::new(),
+            }
+        ));
+    }
     let mut formation = match seconds(s.formation_time_s) {
         Some(t) => format!("formed at t = {t}"),
         None if out.scene.links.is_empty() => "none (no formation graph)".to_string(),
@@ -319,16 +371,50 @@ fn human_summary(out: &RunOutput, dir: &Path, files: usize) -> String {
             .collect();
         let _ = write!(formation, ", formed again at t = {} s", times.join(", "));
     }
-    let margin = match s.min_safety_margin_m {
-        Some(m) if m >= 0.0 => format!("{m:.3} m (safety distance held)"),
-        Some(m) => format!("{m:.3} m (safety distance VIOLATED)"),
-        None => "n/a (no obstacles)".to_string(),
-    };
-    let stalled = if s.stalled.is_empty() {
+    if s.teams.len() > 1 {
+        let formed = s
+            .teams
+            .iter()
+            .filter(|t| t.formation_time_s.is_some())
+            .count();
+        let _ = write!(
+            formation,
+            " ({} teams, {formed} formed at some time)",
+            s.teams.len()
+        );
+    }
+    lines.push(format!("formation      {formation}"));
+    lines.push(format!(
+        "safety margin  {}",
+        match s.min_safety_margin_m {
+            Some(m) if m >= 0.0 => format!("{m:.3} m (safety distance held)"),
+            Some(m) => format!("{m:.3} m (safety distance VIOLATED)"),
+            None => "n/a (no obstacles)".to_string(),
+        }
+    ));
+    if let (Some(d), Some(g)) = (s.min_vehicle_separation_m, s.min_vehicle_gap_m) {
+        let bodies = vehicles.iter().any(|v| v.radius > 0.0);
+        lines.push(if bodies {
+            format!(
+                "separation     closest centres {d:.3} m, body gap {g:.3} m{}",
+                if g < 0.0 { " (bodies OVERLAPPED)" } else { "" }
+            )
+        } else {
+            format!("separation     closest vehicles {d:.3} m apart")
+        });
+    }
+    let open: Vec<_> = s
+        .stalled
+        .iter()
+        .filter(|r| r.recovered_s.is_none())
+        .collect();
+    let recovered = s.stalled.len() - open.len();
+    let mut stalled = if open.is_empty() {
         "none".to_string()
     } else {
-        s.stalled
+        let mut named = open
             .iter()
+            .take(NAMED_STALLS)
             .map(|r| {
                 format!(
                     "{} ({} at t = {:.2} s, ({:.2}, {:.2}) m)",
@@ -336,23 +422,34 @@ fn human_summary(out: &RunOutput, dir: &Path, files: usize) -> String {
                 )
             })
             .collect::<Vec<_>>()
-            .join(", ")
+            .join(", ");
+        if open.len() > NAMED_STALLS {
+            let _ = write!(named, " and {} more", open.len() - NAMED_STALLS);
+        }
+        named
     };
-    format!(
-        "scenario       {} (method {})\n\
-         target         {target}\n\
-         formation      {formation}\n\
-         safety margin  {margin}\n\
-         stalled        {stalled}\n\
-         steps          {} ({:.2} s simulated, {:.3} s wall)\n\
-         output         {} ({files} files)\n",
-        s.scenario,
-        s.method,
-        s.steps,
-        s.simulated_time_s,
-        s.wall_time_s,
-        dir.display(),
-    )
+    if recovered > 0 {
+        let _ = write!(
+            stalled,
+            "; {recovered} stalled for a while and went on (summary.json `stalled`)"
+        );
+    }
+    lines.push(format!("stalled        {stalled}"));
+    lines.push(format!(
+        "steps          {} ({:.2} s simulated, {:.3} s wall)",
+        s.steps, s.simulated_time_s, s.wall_time_s
+    ));
+    lines.push(format!("output         {} ({files} files)", dir.display()));
+    if embedded {
+        lines.push(
+            "note           the paper's Case 3 with kinematic vehicles (Fig. 12); its 3-DOF marine \
+             variant: towfleet run configs/paper/case3-dynamics.toml"
+                .to_string(),
+        );
+    }
+    let mut text = lines.join("\n");
+    text.push('\n');
+    text
 }
 
 #[cfg(test)]

@@ -4,7 +4,11 @@
 //!   safety circles (dashed), the target and formation snapshots (the links drawn between the
 //!   vehicles at the first, the last and five evenly spaced recorded times), on equal axes (the
 //!   paper's Fig. 9, 12 and 13c-f);
-//! - `distances`: the length of every formation link over time (Fig. 10, 13a);
+//! - `distances`: the length of every formation link over time (Fig. 10, 13a), when there is a
+//!   formation;
+//! - `clearance`: over time, the smallest gap between any two vehicles' bodies and the smallest
+//!   margin of any vehicle to any obstacle's safety distance (both 0 at contact, drawn as a
+//!   dashed line), when there are two vehicles or an obstacle;
 //! - `yaw`: every vehicle's heading ψ in degrees over time (Fig. 13b), the line broken where ψ
 //!   wraps around ±180°.
 //!
@@ -61,33 +65,51 @@ pub enum Figure {
     Paths,
     /// Length of each formation link over time.
     Distances,
+    /// Smallest vehicle–vehicle body gap and vehicle–obstacle margin over time.
+    Clearance,
     /// Heading ψ of each vehicle over time.
     Yaw,
 }
 
 impl Figure {
     /// Every figure, in the order [`plot_run`] writes them.
-    pub const ALL: [Figure; 3] = [Figure::Paths, Figure::Distances, Figure::Yaw];
+    pub const ALL: [Figure; 4] = [
+        Figure::Paths,
+        Figure::Distances,
+        Figure::Clearance,
+        Figure::Yaw,
+    ];
 
-    /// The file stem: `paths`, `distances` or `yaw`.
+    /// The file stem: `paths`, `distances`, `clearance` or `yaw`.
     pub fn stem(self) -> &'static str {
         match self {
             Figure::Paths => "paths",
             Figure::Distances => "distances",
+            Figure::Clearance => "clearance",
             Figure::Yaw => "yaw",
+        }
+    }
+
+    /// Whether the figure has something to show for `out`: `distances` needs a formation
+    /// link, `clearance` two vehicles or an obstacle.
+    pub fn applies(self, out: &RunOutput) -> bool {
+        match self {
+            Figure::Paths | Figure::Yaw => true,
+            Figure::Distances => !out.scene.links.is_empty(),
+            Figure::Clearance => out.recording.vehicles >= 2 || !out.scene.obstacles.is_empty(),
         }
     }
 }
 
-/// Create `dir` if needed and write every [`Figure`] into it as `<stem>.svg` and `<stem>.png`,
-/// each file atomically. Returns the written paths.
+/// Create `dir` if needed and write every [`Figure`] that [applies](Figure::applies) into it
+/// as `<stem>.svg` and `<stem>.png`, each file atomically. Returns the written paths.
 pub fn plot_run(dir: &Path, out: &RunOutput) -> Result<Vec<PathBuf>, OutputError> {
     std::fs::create_dir_all(dir).map_err(|source| OutputError::Io {
         path: dir.to_path_buf(),
         source,
     })?;
     let mut written = Vec::with_capacity(2 * Figure::ALL.len());
-    for figure in Figure::ALL {
+    for figure in Figure::ALL.into_iter().filter(|f| f.applies(out)) {
         written.extend(plot_figure(dir, figure, out)?);
     }
     Ok(written)
@@ -147,6 +169,7 @@ fn draw<DB: DrawingBackend>(
     match figure {
         Figure::Paths => draw_paths(root, out)?,
         Figure::Distances => draw_distances(root, out)?,
+        Figure::Clearance => draw_clearance(root, out)?,
         Figure::Yaw => draw_yaw(root, out)?,
     }
     root.present()
@@ -172,7 +195,7 @@ fn figure_size(figure: Figure, out: &RunOutput) -> (u32, u32) {
             let h = plot_h + f64::from(2 * MARGIN + X_LABEL_AREA + TITLE_ALLOWANCE);
             (WIDTH, h.clamp(500.0, 1000.0).round() as u32)
         }
-        Figure::Distances | Figure::Yaw => (WIDTH, 600),
+        Figure::Distances | Figure::Clearance | Figure::Yaw => (WIDTH, 600),
     }
 }
 
@@ -676,6 +699,147 @@ fn draw_distances<DB: DrawingBackend>(
     )
 }
 
+/// The smallest body gap between two vehicles among `s` (m; `None` for fewer than two), by a
+/// sweep along x: `order` is scratch. The gap is centre distance − rᵢ − rⱼ.
+fn min_body_gap(s: &[Sample], radii: &[f64], order: &mut Vec<usize>) -> Option<f64> {
+    if s.len() < 2 {
+        return None;
+    }
+    let r_max = radii.iter().copied().fold(0.0, f64::max);
+    order.clear();
+    order.extend(0..s.len());
+    order.sort_by(|&a, &b| s[a].x.total_cmp(&s[b].x));
+    let mut best = f64::INFINITY;
+    for (k, &i) in order.iter().enumerate() {
+        for &j in &order[k + 1..] {
+            // Every later j is at least this far in x: no closer body among them.
+            if s[j].x - s[i].x - 2.0 * r_max >= best {
+                break;
+            }
+            let gap = (s[i].x - s[j].x).hypot(s[i].y - s[j].y) - radii[i] - radii[j];
+            best = best.min(gap);
+        }
+    }
+    best.is_finite().then_some(best)
+}
+
+/// The smallest margin of any vehicle among `s` to any obstacle's safety distance (m):
+/// distance to the centre − safety distance − rᵢ; `None` without obstacles. `by_x` are the
+/// obstacles sorted by centre x.
+fn min_obstacle_margin(
+    s: &[Sample],
+    radii: &[f64],
+    by_x: &[&towfleet_sim::ObstacleInfo],
+) -> Option<f64> {
+    if by_x.is_empty() {
+        return None;
+    }
+    let reach = by_x.iter().map(|o| o.safety_distance).fold(0.0, f64::max)
+        + radii.iter().copied().fold(0.0, f64::max);
+    let mut best = f64::INFINITY;
+    for (v, r) in s.iter().zip(radii) {
+        // Obstacles whose centre is within best + reach in x (all of them while best is ∞).
+        let window = if best.is_finite() {
+            best + reach
+        } else {
+            f64::INFINITY
+        };
+        let lo = by_x.partition_point(|o| o.centre.x < v.x - window);
+        for o in &by_x[lo..] {
+            if o.centre.x > v.x + window {
+                break;
+            }
+            let m = (v.x - o.centre.x).hypot(v.y - o.centre.y) - o.safety_distance - r;
+            best = best.min(m);
+        }
+    }
+    best.is_finite().then_some(best)
+}
+
+fn draw_clearance<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    out: &RunOutput,
+) -> DrawResult<DB> {
+    let rec = &out.recording;
+    let radii: Vec<f64> = (0..rec.vehicles)
+        .map(|i| out.scene.vehicles.get(i).map_or(0.0, |v| v.radius))
+        .collect();
+    let mut by_x: Vec<&towfleet_sim::ObstacleInfo> = out.scene.obstacles.iter().collect();
+    by_x.sort_by(|a, b| a.centre.x.total_cmp(&b.centre.x));
+    // Both series at the decimated times only: a figure cannot show more.
+    let times: Vec<usize> = decimated(rec.len(), MAX_POINTS_PER_LINE).collect();
+    let mut order = Vec::new();
+    let gaps: Vec<Option<f64>> = times
+        .iter()
+        .map(|&k| min_body_gap(rec.at(k), &radii, &mut order))
+        .collect();
+    let margins: Vec<Option<f64>> = times
+        .iter()
+        .map(|&k| min_obstacle_margin(rec.at(k), &radii, &by_x))
+        .collect();
+    let mut series: Vec<(&str, &[Option<f64>], RGBColor)> = Vec::new();
+    if gaps.iter().any(Option::is_some) {
+        series.push(("closest vehicles (body gap)", &gaps, RGBColor(31, 119, 180)));
+    }
+    if margins.iter().any(Option::is_some) {
+        series.push((
+            "closest obstacle (margin to its safety distance)",
+            &margins,
+            RGBColor(214, 39, 40),
+        ));
+    }
+    let area = root.titled(&out.scene.name, text(TITLE_SIZE))?;
+    let mut b = Bounds::empty();
+    for (_, values, _) in &series {
+        for (&k, v) in times.iter().zip(values.iter()) {
+            if let Some(v) = v {
+                b.add(rec.times[k], *v);
+            }
+        }
+    }
+    let (t0, t1) = match (rec.times.first(), rec.times.last()) {
+        (Some(&a), Some(&z)) if a.is_finite() && z.is_finite() && z > a => (a, z),
+        (Some(&a), _) if a.is_finite() => (a, a + 1.0),
+        _ => (0.0, 1.0),
+    };
+    // Always show 0 (contact) and a little below it.
+    let (y0, y1) = if b.y0 <= b.y1 {
+        let span = (b.y1.max(0.0) - b.y0.min(0.0)).max(0.1);
+        (b.y0.min(0.0) - 0.05 * span, b.y1.max(0.0) + 0.08 * span)
+    } else {
+        (-0.1, 1.0)
+    };
+    let mut chart = ChartBuilder::on(&area)
+        .margin(MARGIN)
+        .x_label_area_size(X_LABEL_AREA)
+        .y_label_area_size(Y_LABEL_AREA)
+        .build_cartesian_2d(t0..t1, y0..y1)?;
+    draw_mesh(&mut chart, "t (s)", "clearance (m)")?;
+    chart
+        .draw_series(DashedLineSeries::new(
+            [(t0, 0.0), (t1, 0.0)],
+            6,
+            4,
+            BLACK.stroke_width(1),
+        ))?
+        .label("contact (0)")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
+    for (label, values, c) in &series {
+        let pts = times
+            .iter()
+            .zip(values.iter())
+            .filter_map(|(&k, v)| v.map(|v| (rec.times[k], v)));
+        draw_line(
+            &mut chart,
+            segments(pts, |_, _| false),
+            *c,
+            2,
+            Some(label.to_string()),
+        )?;
+    }
+    draw_legend(&mut chart)
+}
+
 fn draw_yaw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, out: &RunOutput) -> DrawResult<DB> {
     draw_time_series(
         root,
@@ -802,6 +966,58 @@ mod tests {
             split_sharp_turns(vec![(1.0, 1.0)], |_| (0, 0)),
             vec![vec![(1.0, 1.0)]]
         );
+    }
+
+    fn sample_at(x: f64, y: f64) -> Sample {
+        Sample {
+            x,
+            y,
+            ..Sample::default()
+        }
+    }
+
+    #[test]
+    fn sweeps_match_brute_force() {
+        // A seeded scatter of 60 vehicles with radii and 15 obstacles.
+        let mut seed = 0x1234_5678_u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let s: Vec<Sample> = (0..60)
+            .map(|_| sample_at(20.0 * next(), 20.0 * next()))
+            .collect();
+        let radii: Vec<f64> = (0..60).map(|_| 0.5 * next()).collect();
+        let obstacles: Vec<towfleet_sim::ObstacleInfo> = (0..15)
+            .map(|_| towfleet_sim::ObstacleInfo {
+                centre: nalgebra::Vector2::new(20.0 * next(), 20.0 * next()),
+                radius: 0.3,
+                safety_distance: 0.5 + next(),
+            })
+            .collect();
+        let mut brute_gap = f64::INFINITY;
+        for i in 0..s.len() {
+            for j in i + 1..s.len() {
+                let d = (s[i].x - s[j].x).hypot(s[i].y - s[j].y);
+                brute_gap = brute_gap.min(d - radii[i] - radii[j]);
+            }
+        }
+        let mut brute_margin = f64::INFINITY;
+        for (v, r) in s.iter().zip(&radii) {
+            for o in &obstacles {
+                let d = (v.x - o.centre.x).hypot(v.y - o.centre.y);
+                brute_margin = brute_margin.min(d - o.safety_distance - r);
+            }
+        }
+        let mut order = Vec::new();
+        assert_eq!(min_body_gap(&s, &radii, &mut order), Some(brute_gap));
+        let mut by_x: Vec<&towfleet_sim::ObstacleInfo> = obstacles.iter().collect();
+        by_x.sort_by(|a, b| a.centre.x.total_cmp(&b.centre.x));
+        assert_eq!(min_obstacle_margin(&s, &radii, &by_x), Some(brute_margin));
+        assert_eq!(min_body_gap(&s[..1], &radii[..1], &mut order), None);
+        assert_eq!(min_obstacle_margin(&s, &radii, &[]), None);
     }
 
     #[test]

@@ -89,6 +89,7 @@ fn circling_run(vehicles: usize, steps: usize) -> RunOutput {
             time_s: 12.5,
             position_m: [1.0, -2.0],
             kind: "stopped",
+            recovered_s: Some(20.0),
         }],
         path_length_m: vec![1.0; vehicles],
         leader_position_when_formed_m: Some([4.0, 0.0]),
@@ -190,6 +191,7 @@ fn summary_json_has_the_fields_and_a_trailing_newline() {
     assert_eq!(v["stalled"][0]["vehicle"], "AUV2");
     assert_eq!(v["stalled"][0]["time_s"].as_f64(), Some(12.5));
     assert_eq!(v["stalled"][0]["kind"], "stopped");
+    assert_eq!(v["stalled"][0]["recovered_s"].as_f64(), Some(20.0));
     assert_eq!(v["steps"], 5);
 }
 
@@ -335,7 +337,8 @@ fn many_vehicles_plot_without_legend_and_with_decimated_lines() {
     let out = circling_run(40, 5000);
     let dir = scratch("many");
     let written = plot::plot_run(&dir, &out).expect("plot");
-    assert_eq!(written.len(), 6);
+    // paths, distances, clearance and yaw, as SVG and PNG.
+    assert_eq!(written.len(), 8);
     let paths = fs::read_to_string(dir.join("paths.svg")).expect("svg");
     assert!(!paths.contains("AUV39"), "no legend above 20 vehicles");
     for p in &written {
@@ -357,7 +360,7 @@ fn a_thousand_vehicles_plot_without_snapshots() {
         "1000 vehicles x 300 samples plotted in {:?}",
         start.elapsed()
     );
-    assert_eq!(written.len(), 6);
+    assert_eq!(written.len(), 8);
     assert_svg(&dir.join("paths.svg"));
     assert_png(&dir.join("paths.png"));
 }
@@ -369,7 +372,8 @@ fn an_empty_recording_still_plots() {
     out.scene.obstacles.clear();
     let dir = scratch("empty");
     let written = output::write_run(&dir, &out).expect("write run");
-    assert_eq!(written.len(), 8);
+    // The data and four figures (three vehicles: a clearance figure, if empty).
+    assert_eq!(written.len(), 10);
     let csv = fs::read_to_string(dir.join("trajectory.csv")).expect("csv");
     assert_eq!(csv, "t,vehicle,x,y,psi,u,v,r\n");
 }

@@ -5,7 +5,10 @@
 //!   0.01 s step, 30 s simulated, run to the end;
 //! - `medium`: 100 marine vehicles in a 10 × 10 formation crossing a field of 100 obstacles;
 //! - `large`: 10,000 kinematic vehicles on a sparse formation graph (nearest-4 links, about 5
-//!   links per vehicle) among 1,000 obstacles, with vehicle–vehicle separation enforced.
+//!   links per vehicle) among 1,000 obstacles, with vehicle–vehicle separation enforced;
+//! - `crowd`: 1,000 independent kinematic vehicles (body radius 0.5 m) on a 2 m grid, each
+//!   going to its point reflection through the grid's centre, so every vehicle crosses the
+//!   crowd: separation barriers bind everywhere from the first step.
 //!
 //! Nothing is recorded but the first and last states, so the figures measure the stepping loop.
 
@@ -25,7 +28,7 @@ use crate::scenario::{
 use crate::{SimError, Simulation};
 
 /// Workload names.
-pub const WORKLOADS: [&str; 3] = ["case3", "medium", "large"];
+pub const WORKLOADS: [&str; 4] = ["case3", "medium", "large", "crowd"];
 
 /// What a workload run measured.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -114,6 +117,7 @@ pub fn workload(name: &str, vehicles: Option<usize>) -> Result<Scenario, SimErro
             separation: 0.5,
             seed: 0x5eed_1234,
         })),
+        "crowd" => Ok(crowd(vehicles.unwrap_or(1_000))),
         other => Err(SimError::UnknownWorkload {
             name: other.to_string(),
             known: WORKLOADS.join(", "),
@@ -241,6 +245,61 @@ fn field(f: FieldSpec) -> Scenario {
         numerics: Numerics {
             dt: f.dt,
             duration: f.steps as f64 * f.dt,
+            integrator: Integrator::Rk4,
+            record_every: usize::MAX,
+            ..Numerics::default()
+        },
+        current: towfleet_dynamics::Current::None,
+        stack: crate::StackSpec::default(),
+    }
+}
+
+/// `n` independent vehicles on a grid of 2 m (40 columns or fewer), each going to its point
+/// reflection through the grid's centre at 1 m/s: 0.05 s steps for 30 s.
+fn crowd(n: usize) -> Scenario {
+    const SPACING: f64 = 2.0;
+    let cols = n.clamp(1, 40);
+    let rows = n.div_ceil(cols);
+    let centre = Vector2::new(
+        (cols - 1) as f64 * SPACING / 2.0,
+        (rows - 1) as f64 * SPACING / 2.0,
+    );
+    let model = VehicleModel::Kinematic(KinematicParams { speed_max: 1.0 });
+    let vehicles = (0..n)
+        .map(|i| {
+            let p = Vector2::new((i % cols) as f64 * SPACING, (i / cols) as f64 * SPACING);
+            let to = 2.0 * centre - p;
+            let heading = (to.y - p.y).atan2(to.x - p.x);
+            let mut v = VehicleSpec::new(
+                &format!("v{i}"),
+                Role::Follower,
+                model,
+                VehicleState {
+                    eta: Vector3::new(p.x, p.y, heading),
+                    nu: Vector3::zeros(),
+                },
+            );
+            v.radius = 0.5;
+            v.target = Some(to);
+            v
+        })
+        .collect();
+    Scenario {
+        name: "bench-crowd".into(),
+        vehicles,
+        formation: None,
+        obstacles: Vec::new(),
+        mission: Mission {
+            stop_at_target: false,
+            ..Mission::default()
+        },
+        avoidance: Avoidance {
+            separation: 0.1,
+            ..Avoidance::default()
+        },
+        numerics: Numerics {
+            dt: 0.05,
+            duration: 30.0,
             integrator: Integrator::Rk4,
             record_every: usize::MAX,
             ..Numerics::default()

@@ -260,6 +260,8 @@ struct RawAvoidance {
     activation_band: Option<f64>,
     gain: Option<f64>,
     separation: Option<f64>,
+    reciprocal: Option<bool>,
+    crowd_turn: Option<f64>,
     tie_break_ratio: Option<f64>,
     passing_side: Option<Name<PassingSide>>,
 }
@@ -611,6 +613,8 @@ fn build(raw: RawScenario, registry: &Registry) -> Result<Scenario, SimError> {
                 gain: a.gain.unwrap_or(ad.barrier.gain),
             },
             separation: a.separation.unwrap_or(ad.separation),
+            reciprocal: a.reciprocal.unwrap_or(ad.reciprocal),
+            crowd_turn: a.crowd_turn.unwrap_or(ad.crowd_turn),
             compose: towfleet_task::ComposeOptions {
                 method: a.method.map_or(ad.compose.method, |n| n.0),
                 tie_break_ratio: a.tie_break_ratio.unwrap_or(ad.compose.tie_break_ratio),

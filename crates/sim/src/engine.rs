@@ -24,7 +24,7 @@ use std::time::Instant;
 use nalgebra::Vector2;
 use towfleet_dynamics::{Current, Vehicle, VehicleModel};
 use towfleet_graph::{Formation, Graph, TargetPotential};
-use towfleet_task::{Composer, Stack};
+use towfleet_task::{ComposeOptions, Composer, Stack};
 
 use crate::SimError;
 use crate::metrics::{CompositionStats, Metrics};
@@ -104,27 +104,40 @@ impl Planner {
         out: &mut [Vector2<f64>],
         stats: &mut [CompositionStats],
     ) -> Clearance {
-        let opts = &world.scenario.avoidance.compose;
+        let avoidance = &world.scenario.avoidance;
+        let opts = &avoidance.compose;
+        let crowd = ComposeOptions {
+            blocked_turn: avoidance.crowd_turn,
+            ..*opts
+        };
         let mut clearance = Clearance::default();
         for (r, (o, st)) in out.iter_mut().zip(stats.iter_mut()).enumerate() {
             let i = first + r;
             let ctx = world.context(i);
-            // No speed bound on the composition (the vehicle caps its speed itself, scaling the
-            // velocity, which keeps every barrier that allows an approach: ρ ≤ 0).
             self.stack.clear();
-            {
-                let mut sink = TaskOut {
-                    stack: &mut self.stack,
-                    clearance: &mut clearance,
-                };
-                for level in levels {
-                    for s in level {
-                        s.push(world, i, &ctx, &mut sink);
-                    }
-                    sink.stack.end_level();
+            let mut sink = TaskOut {
+                stack: &mut self.stack,
+                clearance: &mut clearance,
+                neighbours: 0,
+            };
+            for level in levels {
+                for s in level {
+                    s.push(world, i, &ctx, &mut sink);
                 }
+                sink.stack.end_level();
             }
-            let c = self.composer.compose(&self.stack, opts);
+            // Alone, no speed bound on the composition: the vehicle caps its speed itself,
+            // scaling the velocity, which keeps every barrier that allows an approach (ρ ≤ 0).
+            // Among other vehicles a reciprocal barrier may demand a speed (ρ > 0), which
+            // scaling could break: the composition keeps within the vehicle's maximum speed.
+            let c = if sink.neighbours > 0 {
+                self.stack.set_speed_bound(world.max_speeds[i]);
+                let c = self.composer.compose(&self.stack, &crowd);
+                self.stack.set_speed_bound(f64::INFINITY);
+                c
+            } else {
+                self.composer.compose(&self.stack, opts)
+            };
             *o = c.velocity;
             st.record(&c);
         }

@@ -100,7 +100,8 @@ struct Track {
     e_ref: f64,
     /// Position at the last progress.
     pos_ref: Vector2<f64>,
-    stalled: Option<(f64, Vector2<f64>)>,
+    /// The last stall: when and where it was detected, and when progress resumed.
+    stalled: Option<(f64, Vector2<f64>, Option<f64>)>,
 }
 
 /// What a track update reads.
@@ -128,8 +129,16 @@ impl Track {
             self.t_ref = c.time;
             self.e_ref = e;
             self.pos_ref = p;
-        } else if c.time - self.t_ref > c.stall_time && self.stalled.is_none() && !done {
-            self.stalled = Some((c.time, p));
+            if let Some((_, _, recovered @ None)) = &mut self.stalled {
+                *recovered = Some(c.time);
+            }
+        } else if c.time - self.t_ref > c.stall_time
+            && !done
+            && self
+                .stalled
+                .is_none_or(|(_, _, recovered)| recovered.is_some())
+        {
+            self.stalled = Some((c.time, p, None));
         }
     }
 }
@@ -361,11 +370,12 @@ impl Metrics {
                 .iter()
                 .zip(&self.tracks)
                 .filter_map(|(v, t)| {
-                    t.stalled.map(|(time, p)| StallReport {
+                    t.stalled.map(|(time, p, recovered)| StallReport {
                         vehicle: v.name.clone(),
                         time_s: time,
                         position_m: [p.x, p.y],
                         kind: "stopped",
+                        recovered_s: recovered,
                     })
                 })
                 .collect(),

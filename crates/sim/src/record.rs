@@ -88,6 +88,9 @@ pub struct StallReport {
     pub position_m: [f64; 2],
     /// What it was doing: `"stopped"` (it moved less than 0.5 m in the window).
     pub kind: &'static str,
+    /// When it made progress again (s), or null if it never did. The report is of the
+    /// vehicle's last stall.
+    pub recovered_s: Option<f64>,
 }
 
 /// One team (a connected part of the formation) in the summary.

@@ -221,7 +221,7 @@ impl Registry {
     }
 
     /// The built-in sources: `obstacles` (`gain`, `band`), `separation` (`distance`, `gain`,
-    /// `band`), `mission` (`gain`), `target` (`gain`), `formation`, `comm-range` (`range`,
+    /// `band`, `reciprocal`), `mission` (`gain`), `target` (`gain`), `formation`, `comm-range` (`range`,
     /// `gain`, `band`); see
     /// [`crate::sources`]. Parameters left out take the scenario's `[avoidance]` and
     /// `[mission]` values.
@@ -234,11 +234,13 @@ impl Registry {
             )))
         });
         r.register("separation", |p| {
-            Ok(SourceBox::new(SeparationSource::new(
+            let mut s = SeparationSource::new(
                 p.non_negative("distance")?,
                 p.positive("gain")?,
                 p.non_negative("band")?,
-            )))
+            );
+            s.reciprocal = p.bool("reciprocal")?;
+            Ok(SourceBox::new(s))
         });
         r.register("target", |p| {
             Ok(SourceBox::new(TargetSource {

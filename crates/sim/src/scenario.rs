@@ -157,6 +157,17 @@ pub struct Avoidance {
     pub barrier: BarrierParams,
     /// Minimum vehicle–vehicle distance (m, default 0: no separation task).
     pub separation: f64,
+    /// Reciprocal separation (default false): each vehicle of a pair takes half of the
+    /// avoidance relative to the pair's mean velocity (ORCA's reciprocity), so that vehicles
+    /// moving together are not held back, but a vehicle squeezed between others may find no
+    /// velocity that keeps every pair, and then bodies can overlap. Not reciprocal, each
+    /// treats the other as standing still: standing still always keeps every pair, so the
+    /// separation holds by construction (see [`crate::sources::SeparationSource`]).
+    pub reciprocal: bool,
+    /// Blocked turn of a vehicle with another vehicle within reach (rad, default π/2; 0 turns
+    /// it off): see [`ComposeOptions::blocked_turn`]. Around fixed obstacles only the
+    /// tie-break acts.
+    pub crowd_turn: f64,
     /// Composition method, tolerances and tie-break.
     pub compose: ComposeOptions,
 }
@@ -166,6 +177,8 @@ impl Default for Avoidance {
         Self {
             barrier: BarrierParams::default(),
             separation: 0.0,
+            reciprocal: false,
+            crowd_turn: std::f64::consts::FRAC_PI_2,
             compose: ComposeOptions::default(),
         }
     }
@@ -345,6 +358,14 @@ impl Scenario {
         positive("avoidance.gain", a.barrier.gain)?;
         non_negative("avoidance.separation", a.separation)?;
         non_negative("avoidance.tie_break_ratio", a.compose.tie_break_ratio)?;
+        non_negative("avoidance.crowd_turn", a.crowd_turn)?;
+        if a.crowd_turn > std::f64::consts::FRAC_PI_2 {
+            return Err(SimError::InvalidValue {
+                field: "avoidance.crowd_turn".into(),
+                value: a.crowd_turn,
+                reason: "must be at most π/2 rad (1.5707963267948966)",
+            });
+        }
         a.compose
             .pinv
             .validate()

@@ -266,6 +266,9 @@ impl Clearance {
 pub struct TaskOut<'a> {
     pub(crate) stack: &'a mut Stack,
     pub(crate) clearance: &'a mut Clearance,
+    /// Other vehicles reported within reach of this one (see
+    /// [`report_vehicle_distance`](Self::report_vehicle_distance)).
+    pub(crate) neighbours: u32,
 }
 
 impl TaskOut<'_> {
@@ -281,9 +284,12 @@ impl TaskOut<'_> {
         self.clearance.obstacle_margin = self.clearance.obstacle_margin.min(margin);
     }
 
-    /// Reports the centre distance and body gap to another vehicle (m).
+    /// Reports the centre distance and body gap to another vehicle (m). A vehicle with another
+    /// one within reach is planned as in a crowd: its composition is bounded by its maximum
+    /// speed and uses the blocked turn ([`crate::scenario::Avoidance::crowd_turn`]).
     #[inline]
     pub fn report_vehicle_distance(&mut self, distance: f64, gap: f64) {
+        self.neighbours += 1;
         self.clearance.separation = self.clearance.separation.min(distance);
         self.clearance.gap = self.clearance.gap.min(gap);
     }

@@ -585,6 +585,31 @@ fn negative_activation_band() {
 }
 
 #[test]
+fn crowd_turn_beyond_a_right_angle() {
+    invalid_at(
+        "activation_band = 0.3",
+        "activation_band = 0.3\ncrowd_turn = 2.0",
+        "avoidance.crowd_turn",
+        &["π/2"],
+    );
+    invalid_at(
+        "activation_band = 0.3",
+        "activation_band = 0.3\ncrowd_turn = -0.1",
+        "avoidance.crowd_turn",
+        &["≥ 0"],
+    );
+}
+
+#[test]
+fn reciprocal_must_be_a_boolean() {
+    parse_at(
+        "activation_band = 0.3",
+        "activation_band = 0.3\nreciprocal = \"yes\"",
+        &["reciprocal"],
+    );
+}
+
+#[test]
 fn zero_mass() {
     let e = invalid_at(
         "preset = \"towfish\"",

@@ -1,5 +1,5 @@
-//! A simulation step allocates nothing after warm-up, on all three bench workloads (`case3`,
-//! `medium`, `large`), proven with a counting global allocator. Warm-up lets the reusable
+//! A simulation step allocates nothing after warm-up, on the bench workloads (`case3`,
+//! `medium`, `large`, `crowd`), proven with a counting global allocator. Warm-up lets the reusable
 //! buffers (task stacks, grid cells, candidate lists, rayon's queues) reach their working
 //! size; the counted window then covers nearly all of each run (a short window once hid a
 //! candidate list outgrowing its headroom in a later, denser part of `large`).
@@ -50,5 +50,11 @@ fn steps_allocate_nothing_after_warm_up() {
         allocations("large", None, Some(2), 10, 280),
         0,
         "large, two threads"
+    );
+    // Crowds: separation levels of many constraints solved together, blocked turns.
+    assert_eq!(
+        allocations("crowd", None, Some(2), 20, 560),
+        0,
+        "crowd, two threads"
     );
 }

@@ -172,6 +172,8 @@ fn run_without_config_runs_the_embedded_case3_and_writes_everything() {
         "paths.png",
         "distances.svg",
         "distances.png",
+        "clearance.svg",
+        "clearance.png",
         "yaw.svg",
         "yaw.png",
     ] {

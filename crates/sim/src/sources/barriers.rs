@@ -144,10 +144,19 @@ impl TaskSource for ObstacleSource {
 }
 
 /// Vehicle–vehicle separation barriers: for each other vehicle j within reach,
-/// σ = |ηᵢ − ηⱼ| ≥ d + rᵢ + rⱼ (the separation distance plus both body radii), the neighbour
-/// treated as a point obstacle at its position (each vehicle of the pair carries its own copy,
-/// so the pair separates symmetrically), in index order. Off when d + 2·max r is 0. Built-in
-/// name `separation`.
+/// σ = |ηᵢ − ηⱼ| ≥ d + rᵢ + rⱼ (the separation distance plus both body radii), in index order.
+/// Off when d + 2·max r is 0. Built-in name `separation`.
+///
+/// Each vehicle of a pair carries its own copy of the barrier, n·vᵢ ≥ −Λ(σ − d) + n·v̄ with n
+/// the unit vector from j to i. Not reciprocal (the default), v̄ = 0: each treats the other as
+/// standing still, and vᵢ = 0 always satisfies every barrier outside its safety distance, so
+/// a level of them is never infeasible. Reciprocal, v̄ = (vᵢ + vⱼ)/2 is the pair's mean
+/// velocity at the start of the step: each vehicle takes half of the correction the pair
+/// needs (ORCA's reciprocity), and two vehicles moving together are not held back, but
+/// standing still may no longer be allowed, and a squeezed vehicle's level can be infeasible
+/// (then relaxed, and the pair's distance can dip below d). Either way, if both vehicles keep
+/// their barriers, σ̇ = n·(vᵢ' − vⱼ') ≥ −2Λ(σ − d), so that, moving in straight lines for a
+/// step dt with 2Λ·dt ≤ 1, σ − d never turns negative (σ is convex in the positions).
 #[derive(Clone, Debug, Default)]
 pub struct SeparationSource {
     /// Separation d kept between bodies (m; default: `avoidance.separation`).
@@ -156,8 +165,13 @@ pub struct SeparationSource {
     pub gain: Option<f64>,
     /// Influence band δ (m; default: `avoidance.activation_band`, raised to 1.1·v_max/Λ).
     pub band: Option<f64>,
+    /// Reciprocal barriers (default: `avoidance.reciprocal`).
+    pub reciprocal: Option<bool>,
     params: BarrierParams,
     separation: f64,
+    shared: bool,
+    /// Closest approach assumed for sizing the candidate lists (m).
+    spacing: f64,
     reach: f64,
     grid: Grid,
     lists: ChunkedLists,
@@ -176,6 +190,19 @@ impl SeparationSource {
     }
 }
 
+/// Fraction of the separation distance assumed as the closest any two vehicles come when the
+/// candidate lists are sized by packing (default 0.8, dimensionless): the barriers keep the
+/// full distance up to a relaxed level's give.
+const PACKING_SLACK: f64 = 0.8;
+
+impl SeparationSource {
+    fn bound_lists(&mut self, world: &WorldView<'_>, skin: f64) {
+        let radius = (self.reach + skin) * (1.0 + LIST_RADIUS_SLACK);
+        let others = world.vehicle_count().saturating_sub(1);
+        self.lists.bound_by_packing(radius, self.spacing, others);
+    }
+}
+
 impl TaskSource for SeparationSource {
     fn name(&self) -> &str {
         "separation"
@@ -184,13 +211,20 @@ impl TaskSource for SeparationSource {
     fn init(&mut self, world: &WorldView<'_>) -> Result<(), SimError> {
         self.params = resolve(world, self.gain, self.band);
         self.separation = self.distance.unwrap_or(world.scenario.avoidance.separation);
+        self.shared = self
+            .reciprocal
+            .unwrap_or(world.scenario.avoidance.reciprocal);
         let max_radius = world.radii.iter().copied().fold(0.0, f64::max);
+        let min_radius = world.radii.iter().copied().fold(f64::INFINITY, f64::min);
         let d = self.separation + 2.0 * max_radius;
         self.reach = if d > 0.0 {
             d + self.params.activation_band
         } else {
             0.0
         };
+        // The closest two vehicles come (m), less what a relaxed level may give away.
+        self.spacing = PACKING_SLACK * (self.separation + 2.0 * min_radius.min(max_radius));
+        self.bound_lists(world, world.skin);
         self.lists.init(world);
         Ok(())
     }
@@ -205,6 +239,7 @@ impl TaskSource for SeparationSource {
             return;
         }
         self.grid.rebuild(world.positions, self.reach + skin);
+        self.bound_lists(world, skin);
         let reach = (self.reach + skin) * (1.0 + LIST_RADIUS_SLACK);
         let grid = &self.grid;
         let positions = world.positions;
@@ -235,16 +270,19 @@ impl TaskSource for SeparationSource {
             let bodies = ri + world.radii[j];
             let dist = (q - p).norm();
             out.report_vehicle_distance(dist, dist - bodies);
-            out.push(
-                SeparationTask {
-                    neighbour: q,
-                    params: BarrierParams {
-                        safety_distance: self.separation + bodies,
-                        ..self.params
-                    },
-                }
-                .evaluate(ctx),
-            );
+            let mut e = SeparationTask {
+                neighbour: q,
+                params: BarrierParams {
+                    safety_distance: self.separation + bodies,
+                    ..self.params
+                },
+            }
+            .evaluate(ctx);
+            if self.shared {
+                let mean = (ctx.velocity + world.velocities[j]) * 0.5;
+                e.rate.x += e.jacobian[(0, 0)] * mean.x + e.jacobian[(0, 1)] * mean.y;
+            }
+            out.push(e);
         }
     }
 

@@ -46,14 +46,14 @@ impl NearLists {
         self.start.push(self.items.len() as u32);
     }
 
-    /// Keeps room for twice the current entries, and at least [`LIST_HEADROOM_PER_VEHICLE`]
-    /// per vehicle of the range (and [`LIST_HEADROOM_ITEMS`]): a rebuild allocates only when a
+    /// Keeps room for twice the current entries, and at least `per_vehicle` (at least
+    /// [`LIST_HEADROOM_PER_VEHICLE`]) per vehicle of the range (and [`LIST_HEADROOM_ITEMS`]): a rebuild allocates only when a
     /// scene's candidates exceed both (a formation closing in on itself or reaching a much
     /// denser obstacle field), as the task stacks and grid cells grow only past their
     /// high-water marks.
-    pub(crate) fn keep_headroom(&mut self, vehicles: usize) {
+    pub(crate) fn keep_headroom(&mut self, vehicles: usize, per_vehicle: usize) {
         let want = (2 * self.items.len())
-            .max(LIST_HEADROOM_PER_VEHICLE * vehicles)
+            .max(per_vehicle * vehicles)
             .max(LIST_HEADROOM_ITEMS);
         if self.items.capacity() < want {
             self.items.reserve(want - self.items.len());
@@ -88,9 +88,42 @@ pub(crate) struct ChunkedLists {
     pub(crate) skin: f64,
     pub(crate) builds: u64,
     pub(crate) built: bool,
+    /// Room per vehicle from packing (0: none known), see [`Self::bound_by_packing`].
+    pub(crate) bound: usize,
+}
+
+/// An estimate, from above, of the discs of diameter `spacing` (m) that fit with their centres
+/// within `radius` (m) of a point's disc: the hexagonal packing density π/(2√3) (the densest
+/// in the plane, Thue) times the area of the disc of radius `radius + spacing/2`, which holds
+/// every such disc whole, over the area of one disc. It counts the point's own disc too, so it
+/// has one to spare; `packing_bound_covers_the_densest_packing` checks it against the
+/// hexagonal lattice at many radii. (A finite arrangement is not bound by the plane's density
+/// in general; should one exceed the estimate, its list grows once, as any high-water mark.)
+pub(crate) fn packing_bound(radius: f64, spacing: f64) -> Option<usize> {
+    if !(spacing > 0.0 && radius.is_finite() && radius >= 0.0) {
+        return None;
+    }
+    let ratio = (radius + 0.5 * spacing) / (0.5 * spacing);
+    let density = std::f64::consts::PI / (2.0 * 3f64.sqrt());
+    let count = (density * ratio * ratio).floor();
+    (count < 1e6).then_some(count as usize)
 }
 
 impl ChunkedLists {
+    /// Candidates kept room for per vehicle: the packing bound when one is known, at least
+    /// [`LIST_HEADROOM_PER_VEHICLE`].
+    fn per_vehicle(&self) -> usize {
+        self.bound.max(LIST_HEADROOM_PER_VEHICLE)
+    }
+
+    /// Bounds the candidate lists by packing: no two vehicles closer than `spacing` (m), the
+    /// lists reach `radius` (m). With the bound, a crowd that packs as tight as its barriers
+    /// allow never outgrows the lists (no allocation in a step); `cap` is the most there can
+    /// be (the other vehicles or obstacles).
+    pub(crate) fn bound_by_packing(&mut self, radius: f64, spacing: f64, cap: usize) {
+        self.bound = packing_bound(radius, spacing).map_or(0, |b| b.min(cap));
+    }
+
     /// Sizes the chunks for `world` (call in `init`).
     pub(crate) fn init(&mut self, world: &WorldView<'_>) {
         let n = world.vehicle_count();
@@ -100,7 +133,7 @@ impl ChunkedLists {
             .map(|_| NearLists::default())
             .collect();
         self.start = vec![0; n + 1];
-        self.items = Vec::with_capacity(LIST_HEADROOM_ITEMS.max(LIST_HEADROOM_PER_VEHICLE * n));
+        self.items = Vec::with_capacity(LIST_HEADROOM_ITEMS.max(self.per_vehicle() * n));
         self.moved = 0.0;
         self.built = false;
     }
@@ -114,6 +147,7 @@ impl ChunkedLists {
     ) {
         let n = world.vehicle_count();
         let chunk = self.chunk;
+        let per_vehicle = self.per_vehicle();
         world.exec.for_each(&mut self.lists, |c, list| {
             let range: Range<usize> = c * chunk..((c + 1) * chunk).min(n);
             list.clear();
@@ -121,7 +155,7 @@ impl ChunkedLists {
             for i in range {
                 list.push_list(|near| fill(i, near));
             }
-            list.keep_headroom(count);
+            list.keep_headroom(count, per_vehicle);
         });
         // Gather the chunks (in order) into one buffer.
         self.items.clear();
@@ -134,7 +168,7 @@ impl ChunkedLists {
             }
         }
         self.start[i] = self.items.len() as u32;
-        let want = 2 * self.items.len();
+        let want = (2 * self.items.len()).max(per_vehicle * n);
         if self.items.capacity() < want {
             self.items.reserve(want - self.items.len());
         }
@@ -168,5 +202,48 @@ impl ChunkedLists {
     pub(crate) fn relative_moved(&mut self, world: &WorldView<'_>, skin: f64) -> bool {
         self.moved += world.motion.relative_step;
         self.moved >= skin || self.moved.is_nan()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Points of the hexagonal lattice of spacing `s` (the densest packing) within `r` of a
+    /// lattice point, that point excluded.
+    fn hex_count(r: f64, s: f64) -> usize {
+        let k = (r / s).ceil() as i64 + 2;
+        let mut n = 0;
+        for i in -k..=k {
+            for j in -k..=k {
+                let x = s * (i as f64 + 0.5 * j as f64);
+                let y = s * (3f64.sqrt() / 2.0 * j as f64);
+                let d = (x * x + y * y).sqrt();
+                if d > 0.0 && d <= r * (1.0 + 1e-12) {
+                    n += 1;
+                }
+            }
+        }
+        n
+    }
+
+    #[test]
+    fn packing_bound_covers_the_densest_packing() {
+        for &s in &[0.25, 0.5, 1.1] {
+            for k in 0..40 {
+                let r = s * (0.5 + 0.25 * k as f64);
+                let bound = packing_bound(r, s).expect("bounded");
+                assert!(
+                    bound >= hex_count(r, s),
+                    "r {r} s {s}: {bound} < {}",
+                    hex_count(r, s)
+                );
+            }
+        }
+        // Six neighbours at one spacing: the bound is close (8), not wildly loose.
+        assert_eq!(hex_count(1.0, 1.0), 6);
+        assert_eq!(packing_bound(1.0, 1.0), Some(8));
+        assert_eq!(packing_bound(1.0, 0.0), None);
+        assert_eq!(packing_bound(f64::NAN, 1.0), None);
     }
 }
