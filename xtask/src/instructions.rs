@@ -17,7 +17,7 @@ pub(crate) const BEGIN: &str = "<!-- instructions:begin (cargo xtask instruction
 pub(crate) const END: &str = "<!-- instructions:end -->";
 
 /// The workloads counted.
-const WORKLOADS: [&str; 3] = ["case3", "medium", "large"];
+const WORKLOADS: [&str; 4] = ["case3", "medium", "large", "crowd"];
 
 /// Runs the counts and rewrites the section.
 pub(crate) fn run(baseline: Option<&str>) -> Result<()> {
@@ -29,7 +29,15 @@ pub(crate) fn run(baseline: Option<&str>) -> Result<()> {
     let mut rows = Vec::new();
     for w in WORKLOADS {
         let now = count(current, w)?;
-        let base = baseline.map(|b| count(b, w)).transpose()?;
+        // A baseline older than a workload does not know it: no baseline figure for that one.
+        let base = match baseline.map(|b| count(b, w)) {
+            Some(Ok(n)) => Some(n),
+            Some(Err(e)) => {
+                eprintln!("baseline has no {w} figure: {e:#}");
+                None
+            }
+            None => None,
+        };
         eprintln!(
             "{w}: {now} instructions{}",
             match base {
@@ -112,6 +120,9 @@ fn render(rows: &[(&str, u64, Option<u64>)], baseline: Option<&str>) -> String {
                     thousands(now),
                     thousands(b)
                 );
+            }
+            None if baseline.is_some() => {
+                let _ = writeln!(s, "| {w} | {} | — | — |", thousands(now));
             }
             None => {
                 let _ = writeln!(s, "| {w} | {} |", thousands(now));
