@@ -32,21 +32,26 @@ pub(crate) fn run(quick: bool) -> Result<()> {
     crate::cargo(&["build", "--release", "-p", "towfleet"], &[])?;
     // BATCHES batches, the workloads interleaved within each, so that every workload is
     // sampled at several moments of the machine's (shared, drifting) speed.
-    let specs: [(&str, Option<usize>, usize); 4] = [
+    let specs: [(&str, Option<usize>, usize); 5] = [
         ("case3", None, REPEAT_CASE3),
         ("medium", None, REPEAT_SWARM),
         ("large", None, REPEAT_SWARM),
         ("large", Some(1_000), REPEAT_SWARM),
+        ("crowd", None, REPEAT_SWARM),
     ];
-    let mut batches: [Vec<Value>; 4] = Default::default();
+    let mut batches: [Vec<Value>; 5] = Default::default();
     for _ in 0..BATCHES {
         for (runs, &(name, vehicles, repeat)) in batches.iter_mut().zip(&specs) {
             runs.push(workload(name, vehicles, repeat)?);
         }
     }
-    let [case3, medium, large, large_1k] = batches.map(median_batch);
+    let [case3, medium, large, large_1k, crowd] = batches.map(median_batch);
     let criterion = criterion_rows()?;
-    let mut md = render(&criterion, &case3, &medium, &large, &large_1k, quick)?;
+    let mut md = render(
+        &criterion,
+        [&case3, &medium, &large, &large_1k, &crowd],
+        quick,
+    )?;
     // Keep the instruction counts of `cargo xtask instructions` (a separate, slower command).
     let path = Path::new("docs/benchmarks.md");
     let old = std::fs::read_to_string(path).unwrap_or_default();
@@ -195,10 +200,7 @@ fn verdict2(median_ok: bool, worst_ok: bool) -> &'static str {
 
 fn render(
     criterion: &[(String, f64, Option<u64>)],
-    case3: &Value,
-    medium: &Value,
-    large: &Value,
-    large_1k: &Value,
+    [case3, medium, large, large_1k, crowd]: [&Value; 5],
     quick: bool,
 ) -> Result<String> {
     use std::fmt::Write;
@@ -217,7 +219,7 @@ fn render(
         {REPEAT_SWARM} for the others): R runs in one process, each from a freshly built \
         scenario and simulation, reported as the run with the median stepping time. Runs are \
         deterministic, so repeating only filters the machine's timing noise. {BATCHES} batches \
-        were taken, the four workloads interleaved; each row is the batch with the median \
+        were taken, the five workloads interleaved; each row is the batch with the median \
         stepping time, and the ranges are over the {BATCHES} batches. End to end is building the \
         scenario (for `case3`, parsing its TOML) and the simulation, then stepping; nothing is \
         written. On this shared VM the speed drifts by up to about 1.9× from minute to minute \
@@ -233,6 +235,7 @@ fn render(
         ("medium", medium),
         ("large", large),
         ("large (1,000 vehicles)", large_1k),
+        ("crowd", crowd),
     ] {
         writeln!(
             s,
@@ -306,8 +309,10 @@ fn render(
         "\nThe workload scenes are built by `towfleet_sim::bench::workload` (seeded): `case3` is \
         configs/paper/case3-dynamics.toml for 30 s at 0.01 s; `medium` is 100 marine vehicles (10 × 10, 3 m spacing) \
         among 100 obstacles at 0.01 s for 2,000 steps; `large` is 10,000 kinematic vehicles (100 × 100, 2 m spacing, \
-        nearest-4 formation graph) among 1,000 obstacles with 0.5 m separation, 0.05 s for 300 steps. Nothing is \
-        recorded but the first and last states."
+        nearest-4 formation graph) among 1,000 obstacles with 0.5 m separation, 0.05 s for 300 steps; `crowd` is \
+        1,000 independent kinematic vehicles (radius 0.5 m, 40 × 25 on a 2 m grid) each going to its point \
+        reflection through the centre, 0.1 m separation, 0.05 s for 600 steps. Nothing is recorded but the \
+        first and last states."
     )?;
     Ok(s)
 }
