@@ -4,7 +4,8 @@
 //! References: ψ_d = atan2(v_dy, v_dx), u_d = min(|v_d|, u_max)·max(0, cos e_ψ)ⁿ with
 //! e_ψ = wrap_angle(ψ_d − ψ), so the vehicle slows while pointing away and turns on the spot
 //! (u_d = 0) when the error exceeds 90°, except at low desired speed, where it backs up (see
-//! [`GuidanceParams::reverse_below`]). Below `speed_threshold` the last heading reference
+//! [`GuidanceParams::reverse_below`]; the speed thresholds are fractions of u_max). Below
+//! `speed_threshold` the last heading reference
 //! is held (no atan2 of noise) and u_d = 0.
 //!
 //! Heading (cascade P–P with model feed-forward, equivalent to PD on ψ):
@@ -24,30 +25,36 @@ use nalgebra::{Vector2, Vector3};
 use crate::model::{MarineParams, VehicleState, clip};
 use crate::wrap_angle;
 
-/// Sideslip compensation runs only above this surge speed (default 0.3, m/s): below, β =
-/// atan2(v, u) is dominated by the sway of turning on the spot, not by a crab angle.
-pub const SIDESLIP_MIN_SURGE: f64 = 0.3;
-
 /// Gains and thresholds of the [`GuidanceController`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GuidanceParams {
-    /// Below this desired speed the heading reference is held (default 1e-3, m/s).
+    /// Below this desired speed, as a fraction of u_max, the heading reference is held
+    /// (default 1e-3, dimensionless: 1 mm/s for u_max = 1 m/s).
     pub speed_threshold: f64,
-    /// Below this desired speed a vehicle whose desired velocity lies behind it (|e_ψ| > 90°)
-    /// backs up instead of turning round: ψ_d = atan2(−v_d), u_d = |v_d| cos e_ψ < 0 (default
-    /// 0.3, m/s; 0 disables). The paper's vehicles steer with two reversible horizontal
-    /// propellers (Section 2), so slow reversing is within their means; without it an
-    /// underactuated vehicle cannot settle on a point and orbits it.
+    /// Below this desired speed, as a fraction of u_max, a vehicle whose desired velocity lies
+    /// behind it (|e_ψ| > 90°) backs up instead of turning round: ψ_d = atan2(−v_d),
+    /// u_d = |v_d| cos e_ψ < 0 (default 0.3, dimensionless; 0 disables). The paper's vehicles
+    /// steer with two reversible horizontal propellers (Section 2), so slow reversing is
+    /// within their means; without it an underactuated vehicle cannot settle on a point and
+    /// orbits it. Relative to u_max so that a slow vessel (0.3 m/s) does not back up at every
+    /// speed it has.
     pub reverse_below: f64,
-    /// Below this desired speed the vehicle keeps station: it holds its heading and follows
-    /// only the component of v_d along it, u_d = v_d·(cos ψ, sin ψ) (default 0.02, m/s). Near a
-    /// goal the direction of a small v_d swings with every centimetre of error; chasing it
-    /// would spin the vehicle on the spot.
+    /// Below this desired speed, as a fraction of u_max, the vehicle keeps station: it holds
+    /// its heading and follows only the component of v_d along it, u_d = v_d·(cos ψ, sin ψ)
+    /// (default 0.005, dimensionless). Near a goal the direction of a small v_d swings with
+    /// every centimetre of error; chasing it would spin the vehicle on the spot. Low enough
+    /// that a follower whose formation gain is capped (the approach rule of the sim layer)
+    /// still corrects a few centimetres of error instead of holding it.
     pub hover_speed: f64,
     /// Steer the course (direction of the velocity over ground) rather than the heading onto
-    /// v_d, by subtracting the sideslip angle β = atan2(v, u) from ψ_d while u > [`SIDESLIP_MIN_SURGE`]
-    /// (default true). Without it a turning AUV crabs sideways off its path.
+    /// v_d, by subtracting the sideslip angle β = atan2(v, u) from ψ_d while u exceeds
+    /// `sideslip_min_surge`·u_max (default true). Without it a turning AUV crabs sideways off
+    /// its path.
     pub sideslip_compensation: bool,
+    /// Sideslip compensation runs only above this fraction of u_max in surge (default 0.3,
+    /// dimensionless): below, β = atan2(v, u) is dominated by the sway of turning on the spot,
+    /// not by a crab angle.
+    pub sideslip_min_surge: f64,
     /// Exponent n of the surge reduction u_d = |v_d|·max(0, cos e_ψ)ⁿ (default 3,
     /// dimensionless): the vehicle all but stops to turn when the heading error is large, so it
     /// can settle on a point closer than its turning radius instead of orbiting it.
@@ -77,8 +84,9 @@ impl Default for GuidanceParams {
         Self {
             speed_threshold: 1e-3,
             reverse_below: 0.3,
-            hover_speed: 0.02,
+            hover_speed: 0.005,
             sideslip_compensation: true,
+            sideslip_min_surge: 0.3,
             heading_slowdown: 3.0,
             heading_gain: 1.0,
             yaw_rate_gain: 4.0,
@@ -99,6 +107,7 @@ impl GuidanceParams {
         non_negative("guidance.speed_threshold", self.speed_threshold)?;
         non_negative("guidance.reverse_below", self.reverse_below)?;
         non_negative("guidance.hover_speed", self.hover_speed)?;
+        non_negative("guidance.sideslip_min_surge", self.sideslip_min_surge)?;
         non_negative("guidance.heading_slowdown", self.heading_slowdown)?;
         non_negative("guidance.heading_gain", self.heading_gain)?;
         non_negative("guidance.yaw_rate_gain", self.yaw_rate_gain)?;
@@ -146,11 +155,11 @@ impl GuidanceController {
     }
 
     /// Surge and heading references (u_d in m/s, ψ_d in (−π, π]) for the desired earth-frame
-    /// velocity `v_desired` (m/s). u_d is not capped at the vehicle's u_max here (the
-    /// controller does not know it); [`GuidanceController::force`] caps it. A non-finite
-    /// `v_desired` is treated as zero.
-    pub fn reference(&self, v_desired: Vector2<f64>, s: &VehicleState) -> (f64, f64) {
-        self.reference_trig(v_desired, s, s.eta.z.sin_cos())
+    /// velocity `v_desired` (m/s) of a vehicle of surge bound `u_max` (m/s, which scales the
+    /// sideslip threshold). u_d is not capped at u_max here; [`GuidanceController::force`]
+    /// caps it. A non-finite `v_desired` is treated as zero.
+    pub fn reference(&self, v_desired: Vector2<f64>, s: &VehicleState, u_max: f64) -> (f64, f64) {
+        self.reference_trig(v_desired, s, s.eta.z.sin_cos(), u_max)
     }
 
     /// [`GuidanceController::reference`] with `(sn, cs)` = (sin ψ, cos ψ) of `s` given.
@@ -159,17 +168,24 @@ impl GuidanceController {
         v_desired: Vector2<f64>,
         s: &VehicleState,
         (sn, cs): (f64, f64),
+        u_max: f64,
     ) -> (f64, f64) {
         let speed = v_desired.norm();
         let held = wrap_angle(self.held_heading.unwrap_or(s.eta.z));
-        if !speed.is_finite() || speed < self.params.speed_threshold {
+        let p = &self.params;
+        let (threshold, hover, reverse) = (
+            p.speed_threshold * u_max,
+            p.hover_speed * u_max,
+            p.reverse_below * u_max,
+        );
+        if !speed.is_finite() || speed < threshold {
             return (0.0, held);
         }
         let psi = s.eta.z;
         // v_d in the body frame: along the bow and to starboard.
         let along = cs * v_desired.x + sn * v_desired.y;
         let across = -sn * v_desired.x + cs * v_desired.y;
-        if speed < self.params.hover_speed {
+        if speed < hover {
             // Station keeping: hold the heading, creep along it (forward or back).
             return (along, held);
         }
@@ -178,11 +194,12 @@ impl GuidanceController {
         // e = ψ_d − ψ = atan2(v_d) − β − ψ is the angle of the body-frame v_d rotated by −β,
         // i.e. of (along, across)·(u, −v)-conjugate: one atan2, and cos e without a cosine.
         let (u, v) = (s.nu.x, s.nu.y);
-        let (ex, ey) = if self.params.sideslip_compensation && u > SIDESLIP_MIN_SURGE {
-            (along * u + across * v, across * u - along * v)
-        } else {
-            (along, across)
-        };
+        let (ex, ey) =
+            if self.params.sideslip_compensation && u > self.params.sideslip_min_surge * u_max {
+                (along * u + across * v, across * u - along * v)
+            } else {
+                (along, across)
+            };
         let e = ey.atan2(ex);
         let norm = (ex * ex + ey * ey).sqrt();
         let psi_d = wrap_angle(psi + e);
@@ -197,7 +214,7 @@ impl GuidanceController {
         } else {
             e.cos()
         };
-        if c < 0.0 && speed < self.params.reverse_below {
+        if c < 0.0 && speed < reverse {
             return (-speed * pow(-c), wrap_angle(psi_d + std::f64::consts::PI));
         }
         (speed * pow(c.max(0.0)), psi_d)
@@ -226,7 +243,7 @@ impl GuidanceController {
     ) -> Vector3<f64> {
         let g = self.params;
         let lim = params.limits;
-        let (u_ref, psi_d) = self.reference_trig(v_desired, s, trig);
+        let (u_ref, psi_d) = self.reference_trig(v_desired, s, trig, lim.u_max);
         if psi_d.is_finite() {
             self.held_heading = Some(psi_d);
         }

@@ -46,7 +46,7 @@
 //! ## Guidance
 //!
 //! [`GuidanceController`]: ψ_d = atan2(v_dy, v_dx) − β (course control with the sideslip β
-//! removed above [`SIDESLIP_MIN_SURGE`]), u_d = |v_d|·max(0, cos e_ψ)ⁿ capped at ū (n = 3 by
+//! removed above a fraction of ū, [`GuidanceParams::sideslip_min_surge`]), u_d = |v_d|·max(0, cos e_ψ)ⁿ capped at ū (n = 3 by
 //! default); slow desired velocities behind the vehicle are followed in reverse, and below a
 //! hover speed the heading is held (see [`GuidanceParams`]). Then surge PI and heading cascade
 //! controllers with model feed-forward, saturated.
@@ -68,6 +68,7 @@
 #![deny(missing_docs)]
 
 mod current;
+mod envelope;
 mod error;
 mod guidance;
 mod integrate;
@@ -76,8 +77,12 @@ mod model;
 mod vehicle;
 
 pub use current::{Current, GaussMarkovCurrent, GaussMarkovDefaults};
+pub use envelope::{
+    ENVELOPE_DT, ENVELOPE_SAMPLES, PRESET_ENVELOPES, REACTION_CREEP, REACTION_HORIZON,
+    ReactionEnvelope, SETTLED_COURSE, reaction_distance,
+};
 pub use error::{DynamicsError, PRESET_NAMES};
-pub use guidance::{GuidanceController, GuidanceParams, SIDESLIP_MIN_SURGE};
+pub use guidance::{GuidanceController, GuidanceParams};
 pub use integrate::{
     DormandPrince45, Dp45Solution, Dp45Step, Integrator, OdeState, euler_step, rk4_step,
 };

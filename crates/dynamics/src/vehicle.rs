@@ -27,6 +27,9 @@ impl KinematicParams {
 }
 
 /// Which kind of vehicle, with its parameters.
+// Stored by value in every vehicle (Copy, no heap, one cache-friendly array): the few hundred
+// bytes a kinematic vehicle carries unused are cheaper than a pointer chase per step.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum VehicleModel {
     /// Speed-capped single integrator.

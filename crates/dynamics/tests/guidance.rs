@@ -92,25 +92,31 @@ fn heading_control_turns_the_short_way_across_pi() {
 fn reference_reduces_surge_with_heading_error() {
     let c = GuidanceController::new(GuidanceParams::default());
     let s = VehicleState::at_rest(0.0, 0.0, 0.0);
-    let (u, psi) = c.reference(Vector2::new(1.0, 0.0), &s);
+    let (u, psi) = c.reference(Vector2::new(1.0, 0.0), &s, 1.0);
     assert_eq!((u, psi), (1.0, 0.0));
     // u_d = |v_d| cos³(e_ψ) (GuidanceParams::heading_slowdown = 3).
-    let (u, psi) = c.reference(Vector2::new(1.0, 1.0), &s);
+    let (u, psi) = c.reference(Vector2::new(1.0, 1.0), &s, 1.0);
     assert!(
         (u - 2f64.sqrt() * (PI / 4.0).cos().powi(3)).abs() < 1e-12
             && (psi - PI / 4.0).abs() < 1e-15
     );
-    let (u, _) = c.reference(Vector2::new(-1.0, 0.1), &s);
+    let (u, _) = c.reference(Vector2::new(-1.0, 0.1), &s, 1.0);
     assert_eq!(u, 0.0, "turn on the spot when pointing away at speed");
     // Slow and behind (|v_d| < reverse_below = 0.3 m/s): back up, bow kept on the line.
-    let (u, psi) = c.reference(Vector2::new(-0.2, 0.0), &s);
+    let (u, psi) = c.reference(Vector2::new(-0.2, 0.0), &s, 1.0);
     assert!(
         (u + 0.2).abs() < 1e-12 && psi.abs() < 1e-12,
         "reverse: u = {u}, ψ = {psi}"
     );
-    // Below hover_speed = 0.02 m/s: hold the heading, creep along it.
-    let (u, psi) = c.reference(Vector2::new(0.01, 0.01), &s);
-    assert!((u - 0.01).abs() < 1e-15 && psi == 0.0);
+    // Below hover_speed·u_max = 0.005 m/s: hold the heading, creep along it.
+    let (u, psi) = c.reference(Vector2::new(0.003, 0.003), &s, 1.0);
+    assert!((u - 0.003).abs() < 1e-15 && psi == 0.0);
+    // The thresholds scale with u_max: |v_d| = 0.0042 m/s is below a 2 m/s vehicle's hover
+    // speed (0.01 m/s) and above a 0.3 m/s vessel's (0.0015 m/s), which steers onto it.
+    let (_, psi) = c.reference(Vector2::new(0.003, 0.003), &s, 2.0);
+    assert!(psi == 0.0);
+    let (_, psi) = c.reference(Vector2::new(0.003, 0.003), &s, 0.3);
+    assert!((psi - PI / 4.0).abs() < 1e-12, "ψ_d = {psi}");
 }
 
 /// Below the speed threshold the heading reference is held: a tiny noisy v_d does not spin the
@@ -155,7 +161,7 @@ proptest! {
     })]
 
     /// The references equal the module docs' formulas written out with atan2 and cos:
-    /// ψ_d = wrap(atan2(v_d) − β), β = atan2(v, u) above SIDESLIP_MIN_SURGE, e = wrap(ψ_d − ψ),
+    /// ψ_d = wrap(atan2(v_d) − β), β = atan2(v, u) above sideslip_min_surge·u_max (u_max = 1 here), e = wrap(ψ_d − ψ),
     /// u_d = |v_d|·max(0, cos e)³, or, below `reverse_below` with the goal behind,
     /// u_d = −|v_d|·(−cos e)³ with ψ_d turned by π.
     #[test]
@@ -166,8 +172,8 @@ proptest! {
         let c = GuidanceController::new(GuidanceParams::default());
         let s = VehicleState { eta: Vector3::new(0.0, 0.0, psi), nu: Vector3::new(u, v, 0.0) };
         let vd = Vector2::new(speed * dir.cos(), speed * dir.sin());
-        let (u_d, psi_d) = c.reference(vd, &s);
-        let beta = if u > SIDESLIP_MIN_SURGE { v.atan2(u) } else { 0.0 };
+        let (u_d, psi_d) = c.reference(vd, &s, 1.0);
+        let beta = if u > GuidanceParams::default().sideslip_min_surge * 1.0 { v.atan2(u) } else { 0.0 };
         let mut want_psi = wrap_angle(vd.y.atan2(vd.x) - beta);
         let ce = wrap_angle(want_psi - psi).cos();
         let want_u = if ce < 0.0 && speed < GuidanceParams::default().reverse_below {

@@ -1,0 +1,317 @@
+//! The reaction envelope of a vehicle: how far it still travels along its direction of motion
+//! after the commanded velocity turns away from it. A velocity-level barrier (the obstacle and
+//! separation tasks) assumes the commanded velocity is the velocity; an underactuated marine
+//! vehicle follows it with a lag (it must brake with a bounded surge force and turn with a
+//! bounded yaw rate, and drifts in sway while it turns), so it can overshoot the boundary by up
+//! to this distance. Keeping the envelope on top of every safety distance
+//! ([`reaction_distance`]) turns that lag into a margin instead of a violation.
+//!
+//! The envelope is measured on the vehicle itself: its model, preset and guidance gains,
+//! stepped with the scenario's time step and integrator (so the discrete step is part of
+//! it). From straight motion at the given speed, and from turns at ±r_max, the command turns
+//! to every direction from 90° to 180° away from the motion (every 15°), at a small and at the
+//! full speed, and to zero; the result is the largest forward excursion over all of them.
+
+use nalgebra::{Vector2, Vector3};
+
+use crate::guidance::GuidanceParams;
+use crate::integrate::Integrator;
+use crate::model::{MarineParams, Preset, VehicleState};
+use crate::vehicle::{Vehicle, VehicleModel};
+
+/// Speeds at which a [`ReactionEnvelope`] is sampled: k/8 of u_max, k = 1..8.
+pub const ENVELOPE_SAMPLES: usize = 8;
+
+/// Time step (s) and integrator the envelopes are measured with (default 0.01 s, RK4); a
+/// scenario's own step adds one step of travel at full speed ([`ReactionEnvelope::at`]).
+pub const ENVELOPE_DT: f64 = 0.01;
+
+/// A vehicle's reaction distance as a function of its speed: [`reaction_distance`] sampled at
+/// k/8 of u_max (k = 1..8) with [`ENVELOPE_DT`], made non-decreasing (each sample is the
+/// largest of itself and those below it), so that [`at`](Self::at) is an upper bound at every
+/// sampled speed and monotone between them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReactionEnvelope {
+    /// u_max (m/s); 0 for a vehicle with no lag (kinematic).
+    pub u_max: f64,
+    /// Reaction distance (m) at (k + 1)/8 of u_max.
+    pub samples: [f64; ENVELOPE_SAMPLES],
+}
+
+impl ReactionEnvelope {
+    /// No lag: 0 at every speed (a kinematic vehicle).
+    pub const NONE: ReactionEnvelope = ReactionEnvelope {
+        u_max: 0.0,
+        samples: [0.0; ENVELOPE_SAMPLES],
+    };
+
+    /// The envelope of `model`: for the built-in presets with the default guidance, the table
+    /// [`PRESET_ENVELOPES`] (checked against a fresh measurement by this module's tests);
+    /// otherwise measured (about 10 ms).
+    pub fn of(model: &VehicleModel) -> ReactionEnvelope {
+        let VehicleModel::Marine { params, guidance } = model else {
+            return Self::NONE;
+        };
+        if *guidance == GuidanceParams::default()
+            && let Some(k) = Preset::ALL
+                .iter()
+                .position(|p| MarineParams::preset(*p) == *params)
+        {
+            return ReactionEnvelope {
+                u_max: params.limits.u_max,
+                samples: PRESET_ENVELOPES[k],
+            };
+        }
+        Self::measure(model)
+    }
+
+    /// The straight braking distance of eq. 2 at each sample speed: surge force saturated at
+    /// −τ̄_u from speed v against the linear damping d11 (the quadratic damping, which only
+    /// helps, left out): x(v) = (m11/d11)·(v − (τ̄_u/d11)·ln(1 + d11·v/τ̄_u)), or m11·v²/(2τ̄_u)
+    /// without damping.
+    pub fn braking(params: &MarineParams) -> ReactionEnvelope {
+        let u_max = params.limits.u_max;
+        let (m, d, t) = (params.m11, params.d11, params.limits.tau_u_max);
+        let distance = |v: f64| {
+            if d > 0.0 {
+                (m / d) * (v - (t / d) * (d * v / t).ln_1p())
+            } else {
+                m * v * v / (2.0 * t)
+            }
+        };
+        let mut samples = [0.0; ENVELOPE_SAMPLES];
+        for (k, x) in samples.iter_mut().enumerate() {
+            *x = distance(u_max * (k + 1) as f64 / ENVELOPE_SAMPLES as f64);
+        }
+        ReactionEnvelope { u_max, samples }
+    }
+
+    /// Measures the envelope of `model` ([`reaction_distance`] at the eight speeds).
+    pub fn measure(model: &VehicleModel) -> ReactionEnvelope {
+        let VehicleModel::Marine { params, .. } = model else {
+            return Self::NONE;
+        };
+        let u_max = params.limits.u_max;
+        let mut samples = [0.0; ENVELOPE_SAMPLES];
+        let mut highest = 0.0f64;
+        for (k, x) in samples.iter_mut().enumerate() {
+            let speed = u_max * (k + 1) as f64 / ENVELOPE_SAMPLES as f64;
+            highest = highest.max(reaction_distance(
+                model,
+                speed,
+                ENVELOPE_DT,
+                Integrator::Rk4,
+            ));
+            *x = highest;
+        }
+        ReactionEnvelope { u_max, samples }
+    }
+
+    /// The reaction distance (m) at `speed` (m/s) for a scenario stepped with `dt` (s): the
+    /// sample at or above `speed` (the last one beyond u_max), plus the `speed·dt` a vehicle
+    /// travels in the step before its command reacts. 0 for [`Self::NONE`].
+    #[inline]
+    pub fn at(&self, speed: f64, dt: f64) -> f64 {
+        if self.u_max <= 0.0 {
+            return 0.0;
+        }
+        let speed = if speed.is_finite() {
+            speed.abs()
+        } else {
+            self.u_max
+        };
+        let k = ((speed / self.u_max) * ENVELOPE_SAMPLES as f64).ceil() as usize;
+        let sample = self.samples[k.clamp(1, ENVELOPE_SAMPLES) - 1];
+        sample + speed * dt.max(0.0)
+    }
+
+    /// The largest reaction distance (m): at u_max, for a scenario step `dt` (s).
+    pub fn max(&self, dt: f64) -> f64 {
+        self.at(self.u_max, dt)
+    }
+}
+
+/// [`ReactionEnvelope::measure`] of each [`Preset`] (in [`Preset::ALL`] order) with the default
+/// guidance, in metres at k/8 of its u_max: measured once, kept here so that a simulation of
+/// preset vehicles does not repeat the measurement; the test
+/// `preset_envelopes_are_current` fails if the model or the guidance changes them.
+#[rustfmt::skip]
+pub const PRESET_ENVELOPES: [[f64; ENVELOPE_SAMPLES]; 4] = [
+    // CyberShip2
+    [0.656697410474854, 1.5147120913660272, 1.5147120913660272, 1.897789512785272, 2.6531699543323484, 3.432979401231291, 4.268869217097971, 5.158173275266097],
+    // SmallAuv
+    [0.4926726154573116, 0.9876048602258188, 1.0467988721464245, 1.2299884904357041, 1.4800317138942658, 1.8159826347684471, 2.238795794149837, 2.7019649426583907],
+    // Towfish
+    [0.11989903904032428, 0.2434141937591063, 0.3353697747846175, 0.43300578039876153, 0.5412933409361209, 0.664902492514074, 0.8031852160338657, 0.9424737068137522],
+    // PaperDefault
+    [0.24371327057752123, 0.4926726154573116, 0.5011548757730985, 0.5766986242014314, 0.6735202443907582, 0.7944001600077493, 0.9742490025874891, 1.171906081837543],
+];
+
+/// Longest a single reaction is followed (s, default 120): every preset stops advancing well
+/// within it; a vehicle that still advances is reported by the largest excursion so far.
+pub const REACTION_HORIZON: f64 = 120.0;
+
+/// A reaction ends when the vehicle's speed along its first direction of motion falls below
+/// this fraction of the starting speed (default 1e-3, dimensionless).
+pub const REACTION_CREEP: f64 = 1e-3;
+
+/// A reaction ends when the course (direction of the velocity over ground) is within this
+/// angle of the command's (default 5°, in rad).
+pub const SETTLED_COURSE: f64 = 5.0 * std::f64::consts::PI / 180.0;
+
+/// Directions of the turned command, from 90° to 180° away from the motion (default every
+/// 15°, both sides).
+const COMMAND_ANGLES_DEG: [f64; 7] = [90.0, 105.0, 120.0, 135.0, 150.0, 165.0, 180.0];
+
+/// The farthest `model` travels along its direction of motion (m), starting at `speed` (m/s)
+/// straight ahead or turning at ±r_max, after the commanded velocity turns 90°–180° away from
+/// the motion (or to zero); stepped with `dt` (s) and `integrator`. 0 for a kinematic vehicle,
+/// which follows its command within the step. Deterministic; allocates nothing.
+///
+/// # Example
+/// ```
+/// use towfleet_dynamics::*;
+/// let model = VehicleModel::Marine {
+///     params: MarineParams::preset(Preset::PaperDefault),
+///     guidance: GuidanceParams::default(),
+/// };
+/// let d = reaction_distance(&model, 1.0, 0.01, Integrator::Rk4);
+/// // Braking from 1 m/s with 200 N on 215 kg and 70 kg/s of drag takes at least 0.35 m.
+/// assert!(d > 0.35 && d < 1.5, "{d}");
+/// let kinematic = VehicleModel::Kinematic(KinematicParams { speed_max: 1.0 });
+/// assert_eq!(reaction_distance(&kinematic, 1.0, 0.01, Integrator::Rk4), 0.0);
+/// ```
+pub fn reaction_distance(model: &VehicleModel, speed: f64, dt: f64, integrator: Integrator) -> f64 {
+    let r_max = match model {
+        VehicleModel::Kinematic(_) => return 0.0,
+        VehicleModel::Marine { params, .. } => params.limits.r_max,
+    };
+    if !(speed > 0.0 && speed.is_finite() && dt > 0.0 && dt.is_finite()) {
+        return 0.0;
+    }
+    let steps = (REACTION_HORIZON / dt).ceil().min(1e7) as usize;
+    let mut worst = 0.0f64;
+    for r0 in [0.0, r_max, -r_max] {
+        let start = VehicleState {
+            eta: Vector3::zeros(),
+            nu: Vector3::new(speed, 0.0, r0),
+        };
+        let mut commands = [Vector2::zeros(); 1 + 2 * 2 * COMMAND_ANGLES_DEG.len()];
+        let mut k = 1;
+        for a in COMMAND_ANGLES_DEG {
+            for side in [1.0, -1.0] {
+                let (s, c) = (side * a.to_radians()).sin_cos();
+                for magnitude in [0.05 * speed, speed] {
+                    commands[k] = Vector2::new(c, s) * magnitude;
+                    k += 1;
+                }
+            }
+        }
+        for command in commands {
+            let Ok(mut v) = Vehicle::new(*model, start) else {
+                return f64::INFINITY;
+            };
+            // The motion at the start is along +x (the vehicle has not yet turned): the
+            // excursion is the largest x reached.
+            let mut reached = 0.0f64;
+            for _ in 0..steps {
+                v.step(command, Vector2::zeros(), dt, integrator);
+                let x = v.state.eta.x;
+                if !x.is_finite() {
+                    return f64::INFINITY;
+                }
+                reached = reached.max(x);
+                // Done once it no longer advances (the command points away from +x, so the
+                // guidance only turns it further away; REACTION_CREEP of the speed is left), or
+                // once its course has settled on the command's direction: what it still gains
+                // then is the steady tracking error of a straight course, not the reaction.
+                let g = v.ground_velocity();
+                let settled = command.norm_squared() > 0.0
+                    && g.norm_squared() > 0.0
+                    && g.angle(&command) < SETTLED_COURSE;
+                if g.x <= REACTION_CREEP * speed || settled {
+                    break;
+                }
+            }
+            worst = worst.max(reached);
+        }
+    }
+    worst
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{GuidanceParams, KinematicParams, MarineParams, Preset};
+
+    fn marine(p: Preset) -> VehicleModel {
+        VehicleModel::Marine {
+            params: MarineParams::preset(p),
+            guidance: GuidanceParams::default(),
+        }
+    }
+
+    #[test]
+    fn at_least_the_braking_distance_of_eq_2() {
+        // A lower bound with the surge force saturated from the start: m11 u̇ = −τ_max − d11 u
+        // gives x = (m11/d11)(u₀ − (τ_max/d11) ln(1 + d11 u₀/τ_max)).
+        for p in Preset::ALL {
+            let m = MarineParams::preset(p);
+            let u0 = m.limits.u_max;
+            let (m11, d11, t) = (m.m11, m.d11, m.limits.tau_u_max);
+            let braking = (m11 / d11) * (u0 - (t / d11) * (1.0 + d11 * u0 / t).ln());
+            let d = reaction_distance(&marine(p), u0, 0.01, Integrator::Rk4);
+            assert!(d >= braking * 0.99, "{p:?}: {d} < braking {braking}");
+            assert!(d < 20.0 * braking + 1.0, "{p:?}: {d} vs braking {braking}");
+        }
+    }
+
+    #[test]
+    fn preset_envelopes_are_current() {
+        for (k, p) in Preset::ALL.iter().enumerate() {
+            let fresh = ReactionEnvelope::measure(&marine(*p)).samples;
+            // To rounding (libm's trigonometry may differ in the last bits between machines).
+            let same = fresh
+                .iter()
+                .zip(&PRESET_ENVELOPES[k])
+                .all(|(a, b)| (a - b).abs() <= 1e-9 * (1.0 + b.abs()));
+            assert!(same, "{p:?}: PRESET_ENVELOPES[{k}] must be {fresh:?}");
+        }
+    }
+
+    #[test]
+    fn envelope_is_monotone_and_covers_the_samples() {
+        let m = marine(Preset::PaperDefault);
+        let e = ReactionEnvelope::of(&m);
+        let mut last = 0.0;
+        for k in 0..=40 {
+            let s = e.u_max * k as f64 / 40.0;
+            let a = e.at(s, 0.0);
+            assert!(a >= last, "not monotone at {s}");
+            last = a;
+        }
+        for k in 1..=ENVELOPE_SAMPLES {
+            let s = e.u_max * k as f64 / ENVELOPE_SAMPLES as f64;
+            assert!(e.at(s, 0.0) >= reaction_distance(&m, s, ENVELOPE_DT, Integrator::Rk4));
+        }
+        // One step of travel is added, and nothing for a kinematic vehicle.
+        assert!((e.at(1.0, 0.05) - e.at(1.0, 0.0) - 0.05).abs() < 1e-15);
+        assert_eq!(
+            ReactionEnvelope::of(&VehicleModel::Kinematic(KinematicParams { speed_max: 1.0 }))
+                .at(1.0, 0.1),
+            0.0
+        );
+    }
+
+    #[test]
+    fn grows_with_speed_and_is_zero_for_kinematic_points() {
+        let m = marine(Preset::Towfish);
+        let slow = reaction_distance(&m, 0.3, 0.01, Integrator::Rk4);
+        let fast = reaction_distance(&m, 1.0, 0.01, Integrator::Rk4);
+        assert!(slow < fast, "{slow} vs {fast}");
+        let k = VehicleModel::Kinematic(KinematicParams { speed_max: 2.0 });
+        assert_eq!(reaction_distance(&k, 2.0, 0.01, Integrator::Rk4), 0.0);
+        assert_eq!(reaction_distance(&m, 0.0, 0.01, Integrator::Rk4), 0.0);
+        assert_eq!(reaction_distance(&m, 1.0, f64::NAN, Integrator::Rk4), 0.0);
+    }
+}
