@@ -262,6 +262,7 @@ struct RawAvoidance {
     separation: Option<f64>,
     reciprocal: Option<bool>,
     crowd_turn: Option<f64>,
+    reaction_margin: Option<bool>,
     tie_break_ratio: Option<f64>,
     passing_side: Option<Name<PassingSide>>,
 }
@@ -615,6 +616,7 @@ fn build(raw: RawScenario, registry: &Registry) -> Result<Scenario, SimError> {
             separation: a.separation.unwrap_or(ad.separation),
             reciprocal: a.reciprocal.unwrap_or(ad.reciprocal),
             crowd_turn: a.crowd_turn.unwrap_or(ad.crowd_turn),
+            reaction_margin: a.reaction_margin.unwrap_or(ad.reaction_margin),
             compose: towfleet_task::ComposeOptions {
                 method: a.method.map_or(ad.compose.method, |n| n.0),
                 tie_break_ratio: a.tie_break_ratio.unwrap_or(ad.compose.tie_break_ratio),

@@ -22,7 +22,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use nalgebra::Vector2;
-use towfleet_dynamics::{Current, Vehicle, VehicleModel};
+use towfleet_dynamics::{Current, ReactionEnvelope, Vehicle, VehicleModel};
 use towfleet_graph::{Formation, Graph, TargetPotential};
 use towfleet_task::{ComposeOptions, Composer, Stack};
 
@@ -213,8 +213,32 @@ struct State {
     headings: Vec<f64>,
     max_speeds: Vec<f64>,
     radii: Vec<f64>,
+    /// Each vehicle's reaction envelope (none for kinematic vehicles, or with
+    /// `avoidance.reaction_margin` off).
+    envelopes: Vec<ReactionEnvelope>,
     /// The formation feedback uᵢ of this step.
     feedback: Vec<Vector2<f64>>,
+}
+
+/// Each vehicle's reaction envelope: [`ReactionEnvelope::of`] its model (a table for the
+/// presets; a model met twice is measured once), or none with `avoidance.reaction_margin` off.
+fn envelopes(scenario: &Scenario) -> Vec<ReactionEnvelope> {
+    let mut seen: Vec<(VehicleModel, ReactionEnvelope)> = Vec::new();
+    scenario
+        .vehicles
+        .iter()
+        .map(|v| {
+            if !scenario.avoidance.reaction_margin {
+                return ReactionEnvelope::NONE;
+            }
+            if let Some((_, e)) = seen.iter().find(|(m, _)| *m == v.model) {
+                return *e;
+            }
+            let e = ReactionEnvelope::of(&v.model);
+            seen.push((v.model, e));
+            e
+        })
+        .collect()
 }
 
 /// The read-only view of the world of `$s` (a `&Simulation` or `&mut Simulation`), borrowing
@@ -231,6 +255,7 @@ macro_rules! world {
             headings: &$s.state.headings,
             max_speeds: &$s.state.max_speeds,
             radii: &$s.state.radii,
+            envelopes: &$s.state.envelopes,
             graph: $s.graph.as_ref(),
             formation_feedback: &$s.state.feedback,
             mission: &$s.mission,
@@ -337,6 +362,7 @@ impl Simulation {
             headings: vehicles.iter().map(|v| v.state.eta.z).collect(),
             max_speeds: vehicles.iter().map(|v| v.max_speed()).collect(),
             radii: scenario.vehicles.iter().map(|v| v.radius).collect(),
+            envelopes: envelopes(scenario),
             feedback: vec![Vector2::zeros(); n],
         };
         let mut sim = Self {
@@ -674,6 +700,7 @@ impl Simulation {
             formation_error,
             self.graph.is_some(),
             &self.vehicle_link_errors,
+            &self.stats,
             &exec,
         );
     }

@@ -17,8 +17,9 @@ use crate::source::{Clearance, Exec};
 /// measured (default 4096).
 pub const EXACT_METRIC_PAIRS: usize = 4096;
 
-/// A vehicle that moved farther than this (m, default 0.5) since its last progress is not
-/// stalled, even if its goal error did not fall (a follower keeping pace with a moving slot).
+/// A stalled vehicle that stayed within this distance (m, default 0.5) of where it last made
+/// progress, along a path shorter than twice it, is reported `"stopped"`; one that moved more
+/// is `"trapped"` or `"circling"` (see [`crate::StallReport::kind`]).
 pub const STALL_DISPLACEMENT: f64 = 0.5;
 
 /// One vehicle's composition diagnostics over a run: how often its stack was degenerate.
@@ -98,10 +99,21 @@ struct Track {
     /// Time and goal error at the last progress.
     t_ref: f64,
     e_ref: f64,
-    /// Position at the last progress.
+    /// Position, path length and constrained steps at the last progress.
     pos_ref: Vector2<f64>,
-    /// The last stall: when and where it was detected, and when progress resumed.
-    stalled: Option<(f64, Vector2<f64>, Option<f64>)>,
+    path_ref: f64,
+    constrained_ref: u64,
+    /// The last stall: when and where it was detected, when progress resumed, and its kind.
+    stalled: Option<Stall>,
+}
+
+/// A stall seen by a [`Track`].
+#[derive(Clone, Copy, Debug)]
+struct Stall {
+    time: f64,
+    position: Vector2<f64>,
+    recovered: Option<f64>,
+    kind: &'static str,
 }
 
 /// What a track update reads.
@@ -114,6 +126,8 @@ struct TrackContext<'a> {
     tol: f64,
     stall_time: f64,
     stall_progress: f64,
+    /// Each vehicle's composition diagnostics (the steps a constraint bound).
+    stats: &'a [CompositionStats],
 }
 
 impl Track {
@@ -122,23 +136,43 @@ impl Track {
         self.path += (p - self.prev).norm();
         self.prev = p;
         let e = c.mission.goal_error(i, c.positions, c.link_error);
-        let moved = (p - self.pos_ref).norm_squared() > STALL_DISPLACEMENT * STALL_DISPLACEMENT;
+        let constrained = c.stats.get(i).map_or(0, |s| s.constrained_steps);
         // Done: the vehicle, or its team's leader, has reached its target.
         let done = c.mission.done(i);
-        if e <= c.tol || e < self.e_ref - c.stall_progress || moved {
+        // Progress is the goal error falling, however far the vehicle travels meanwhile: a
+        // vehicle circling its goal, or running along a wall, is not making any.
+        if e <= c.tol || e < self.e_ref - c.stall_progress {
             self.t_ref = c.time;
             self.e_ref = e;
             self.pos_ref = p;
-            if let Some((_, _, recovered @ None)) = &mut self.stalled {
+            self.path_ref = self.path;
+            self.constrained_ref = constrained;
+            if let Some(Stall {
+                recovered: recovered @ None,
+                ..
+            }) = &mut self.stalled
+            {
                 *recovered = Some(c.time);
             }
         } else if c.time - self.t_ref > c.stall_time
             && !done
-            && self
-                .stalled
-                .is_none_or(|(_, _, recovered)| recovered.is_some())
+            && self.stalled.is_none_or(|s| s.recovered.is_some())
         {
-            self.stalled = Some((c.time, p, None));
+            let moved = (p - self.pos_ref).norm() > STALL_DISPLACEMENT
+                || self.path - self.path_ref > 2.0 * STALL_DISPLACEMENT;
+            let kind = if !moved {
+                "stopped"
+            } else if constrained > self.constrained_ref {
+                "trapped"
+            } else {
+                "circling"
+            };
+            self.stalled = Some(Stall {
+                time: c.time,
+                position: p,
+                recovered: None,
+                kind,
+            });
         }
     }
 }
@@ -189,6 +223,8 @@ impl Metrics {
                     t_ref: 0.0,
                     e_ref: f64::INFINITY,
                     pos_ref: v.initial.eta.xy(),
+                    path_ref: 0.0,
+                    constrained_ref: 0,
                     stalled: None,
                 })
                 .collect(),
@@ -222,6 +258,7 @@ impl Metrics {
         formation_error: f64,
         has_graph: bool,
         link_error: &[f64],
+        stats: &[CompositionStats],
         exec: &Exec<'_>,
     ) {
         let n = positions.len();
@@ -283,6 +320,7 @@ impl Metrics {
                 .max(scenario.mission.target_tolerance),
             stall_time: scenario.numerics.stall_time,
             stall_progress: scenario.numerics.stall_progress,
+            stats,
         };
         // With the tracks, the largest squared distance of a follower to its team's leader
         // once the team formed (the communication range, Assumption 2); a maximum, so the same
@@ -370,12 +408,12 @@ impl Metrics {
                 .iter()
                 .zip(&self.tracks)
                 .filter_map(|(v, t)| {
-                    t.stalled.map(|(time, p, recovered)| StallReport {
+                    t.stalled.map(|s| StallReport {
                         vehicle: v.name.clone(),
-                        time_s: time,
-                        position_m: [p.x, p.y],
-                        kind: "stopped",
-                        recovered_s: recovered,
+                        time_s: s.time,
+                        position_m: [s.position.x, s.position.y],
+                        kind: s.kind,
+                        recovered_s: s.recovered,
                     })
                 })
                 .collect(),

@@ -109,6 +109,9 @@ pub struct MissionState {
     with_target: Vec<usize>,
     /// Speed bound of each vehicle (m/s).
     max_speeds: Vec<f64>,
+    /// Whether each vehicle is underactuated (marine): it keeps station at its target after
+    /// arriving, instead of stopping.
+    underactuated: Vec<bool>,
     arrival: Vec<Option<f64>>,
     goals: Vec<Goal>,
     /// v(t) of each team this step (m/s).
@@ -219,6 +222,11 @@ impl MissionState {
                 .vehicles
                 .iter()
                 .map(|v| v.model.max_speed())
+                .collect(),
+            underactuated: scenario
+                .vehicles
+                .iter()
+                .map(|v| matches!(v.model, towfleet_dynamics::VehicleModel::Marine { .. }))
                 .collect(),
             lead,
             team_of: labels,
@@ -366,9 +374,15 @@ impl MissionState {
             let Some(i) = team.leader else { continue };
             let speed = self.speeds[i].min(self.max_speeds[i]);
             self.goals[i] = if self.arrival[i].is_some() {
-                // Mission over: the leader stops (a zero velocity reference) rather than trying
-                // to hold a point, which an underactuated vehicle can only orbit (Brockett 1983).
-                Goal::Stop
+                // Mission over. A kinematic leader stops (a zero velocity reference: it stays
+                // where it is). A marine one keeps station on its target: it would drift on
+                // its momentum otherwise, and the go-to-target gain capped at κ·r_max (the
+                // approach rule of the mission sources) lets it hold a point without orbiting
+                // it, within the guidance's hover deadband.
+                match self.targets[i] {
+                    Some(target) if self.underactuated[i] => Goal::Point { target, speed },
+                    _ => Goal::Stop,
+                }
             } else {
                 match (team.phase, self.targets[i]) {
                     (Phase::Moving, Some(target)) => Goal::Point { target, speed },

@@ -86,7 +86,11 @@ pub struct StallReport {
     pub time_s: f64,
     /// Where the vehicle was then (m).
     pub position_m: [f64; 2],
-    /// What it was doing: `"stopped"` (it moved less than 0.5 m in the window).
+    /// What it was doing in the window since its last progress: `"stopped"` (it moved less
+    /// than [`crate::STALL_DISPLACEMENT`] from where it was, along a path of less than twice
+    /// that), `"trapped"` (it moved, and barriers held it back: a constraint of its stack
+    /// bound), `"circling"` (it moved freely, and its goal error did not fall: an orbit round
+    /// its goal).
     pub kind: &'static str,
     /// When it made progress again (s), or null if it never did. The report is of the
     /// vehicle's last stall.

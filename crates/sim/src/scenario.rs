@@ -168,6 +168,12 @@ pub struct Avoidance {
     /// it off): see [`ComposeOptions::blocked_turn`]. Around fixed obstacles only the
     /// tie-break acts.
     pub crowd_turn: f64,
+    /// Reaction margins (default true): a marine vehicle's barriers keep its reaction
+    /// envelope at its current speed (how far it may overshoot after the command turns away,
+    /// [`towfleet_dynamics::ReactionEnvelope`]) on top of every safety distance, so that its
+    /// lag does not carry it inside. False: the barriers assume the vehicle follows its
+    /// command at once, as a kinematic one does.
+    pub reaction_margin: bool,
     /// Composition method, tolerances and tie-break.
     pub compose: ComposeOptions,
 }
@@ -179,6 +185,7 @@ impl Default for Avoidance {
             separation: 0.0,
             reciprocal: false,
             crowd_turn: std::f64::consts::FRAC_PI_2,
+            reaction_margin: true,
             compose: ComposeOptions::default(),
         }
     }

@@ -39,6 +39,7 @@
 //! ```
 
 use nalgebra::Vector2;
+use towfleet_dynamics::{ReactionEnvelope, VehicleModel};
 use towfleet_graph::Graph;
 use towfleet_task::{Stack, TaskContext, TaskEval};
 
@@ -171,6 +172,9 @@ pub struct WorldView<'a> {
     pub max_speeds: &'a [f64],
     /// Every vehicle's body radius (m).
     pub radii: &'a [f64],
+    /// Every vehicle's reaction envelope: how far it may overshoot a barrier at a given speed
+    /// (see [`reaction_margin`](Self::reaction_margin)).
+    pub envelopes: &'a [ReactionEnvelope],
     /// The formation graph, if any.
     pub graph: Option<&'a Graph>,
     /// The graph layer's feedback uᵢ = −Σₖ dᵢₖψₖ(zₖ) of every vehicle (m/s; zero without a
@@ -195,6 +199,45 @@ impl WorldView<'_> {
     /// The obstacles.
     pub fn obstacles(&self) -> &[Obstacle] {
         &self.scenario.obstacles
+    }
+
+    /// Vehicle `i`'s reaction margin now towards a point at `centre` (m): its
+    /// [`ReactionEnvelope`] at its speed of approach to that point (the component of its
+    /// velocity over ground towards it), for this scenario's step. The built-in barriers keep
+    /// it on top of every safety distance (0 for kinematic vehicles, and with
+    /// `avoidance.reaction_margin` off).
+    #[inline]
+    pub fn reaction_margin(&self, i: usize, centre: Vector2<f64>) -> f64 {
+        let e = &self.envelopes[i];
+        if e.u_max <= 0.0 {
+            return 0.0;
+        }
+        let to = centre - self.positions[i];
+        let n = to.norm();
+        let approach = if n > 0.0 {
+            (self.velocities[i].dot(&to) / n).max(0.0)
+        } else {
+            self.velocities[i].norm()
+        };
+        e.at(approach, self.dt)
+    }
+
+    /// Vehicle `i`'s largest yaw rate (rad/s): r_max of a marine vehicle, ∞ for a kinematic one
+    /// (it turns within a step).
+    #[inline]
+    pub fn turn_rate(&self, i: usize) -> f64 {
+        match &self.scenario.vehicles[i].model {
+            VehicleModel::Marine { params, .. } => params.limits.r_max,
+            VehicleModel::Kinematic(_) => f64::INFINITY,
+        }
+    }
+
+    /// The largest reaction margin any vehicle can have (m): its envelope at full speed.
+    pub fn max_reaction_margin(&self) -> f64 {
+        self.envelopes
+            .iter()
+            .map(|e| e.max(self.dt))
+            .fold(0.0, f64::max)
     }
 
     /// What a task of vehicle `i` sees: time, position, velocity, heading.

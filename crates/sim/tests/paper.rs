@@ -80,7 +80,13 @@ fn check_case3(out: &RunOutput) {
     assert!(s.final_formation_error_m < 0.05);
     let last = out.recording.at(out.recording.len() - 1);
     assert!(((last[0].x - 15.0).powi(2) + last[0].y.powi(2)).sqrt() < 0.2);
-    assert!(s.stalled.is_empty(), "stalled: {:?}", s.stalled);
+    // No vehicle left stalled (a follower held back while the formation passes the obstacles
+    // may be reported for a while, with the time it went on).
+    assert!(
+        s.stalled.iter().all(|r| r.recovered_s.is_some()),
+        "stalled: {:?}",
+        s.stalled
+    );
 }
 
 #[test]

@@ -76,10 +76,14 @@ fn check_scenario(name: &str, sc: &Scenario) {
                 "{name}: skin 0 rebuilds at every step"
             );
         } else if s < skin {
-            // Vehicles starting at rest move less than 50 µm in their first steps.
+            // A thin skin rebuilds far more often than the default one (not at every step:
+            // a vehicle keeping station at its target moves less than 0.1 mm per step).
             assert!(
-                10 * other.2 >= 9 * k * other.3,
-                "{name}: a thin skin rebuilds (almost) every step"
+                other.2 >= 3 * default.2,
+                "{name}: a thin skin rebuilds {} times in {} steps, the default {}",
+                other.2,
+                other.3,
+                default.2
             );
         }
     }

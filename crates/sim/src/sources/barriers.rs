@@ -42,8 +42,10 @@ fn resolve(world: &WorldView<'_>, gain: Option<f64>, band: Option<f64>) -> Barri
     }
 }
 
-/// Obstacle barriers: for each obstacle within reach, σ = |η − P₀| ≥ d + rᵢ (the obstacle's
-/// safety distance plus the vehicle's radius), in obstacle order. Built-in name `obstacles`.
+/// Obstacle barriers: for each obstacle within reach, σ = |η − P₀| ≥ d + rᵢ + mᵢ (the
+/// obstacle's safety distance, the vehicle's radius and its reaction margin at its speed,
+/// [`WorldView::reaction_margin`]), in obstacle order. The margin reported is to d + rᵢ.
+/// Built-in name `obstacles`.
 #[derive(Clone, Debug, Default)]
 pub struct ObstacleSource {
     /// Barrier gain Λ (1/s; default: `avoidance.gain`).
@@ -81,7 +83,8 @@ impl TaskSource for ObstacleSource {
             .map(|o| o.safety_distance)
             .fold(0.0, f64::max);
         let max_radius = world.radii.iter().copied().fold(0.0, f64::max);
-        self.reach = max_safety + max_radius + self.params.activation_band;
+        self.reach =
+            max_safety + max_radius + world.max_reaction_margin() + self.params.activation_band;
         let centres: Vec<Vector2<f64>> = obstacles.iter().map(|o| o.centre).collect();
         self.grid.rebuild(&centres, self.reach.max(1e-3));
         self.lists.init(world);
@@ -124,12 +127,18 @@ impl TaskSource for ObstacleSource {
                 continue;
             }
             let d = o.safety_distance + radius;
-            out.report_obstacle_margin((p - o.centre).norm() - d);
+            let dist = (p - o.centre).norm();
+            out.report_obstacle_margin(dist - d);
+            let margin = world.reaction_margin(i, o.centre);
+            // Beyond its band (the reach allows for the largest margin) the barrier is off.
+            if dist >= d + margin + self.params.activation_band {
+                continue;
+            }
             out.push(
                 ObstacleTask {
                     centre: o.centre,
                     params: BarrierParams {
-                        safety_distance: d,
+                        safety_distance: d + margin,
                         ..self.params
                     },
                 }
@@ -144,7 +153,8 @@ impl TaskSource for ObstacleSource {
 }
 
 /// Vehicle–vehicle separation barriers: for each other vehicle j within reach,
-/// σ = |ηᵢ − ηⱼ| ≥ d + rᵢ + rⱼ (the separation distance plus both body radii), in index order.
+/// σ = |ηᵢ − ηⱼ| ≥ d + rᵢ + rⱼ + mᵢ + mⱼ (the separation distance, both body radii and both
+/// reaction margins, [`WorldView::reaction_margin`]), in index order.
 /// Off when d + 2·max r is 0. Built-in name `separation`.
 ///
 /// Each vehicle of a pair carries its own copy of the barrier, n·vᵢ ≥ −Λ(σ − d) + n·v̄ with n
@@ -218,7 +228,7 @@ impl TaskSource for SeparationSource {
         let min_radius = world.radii.iter().copied().fold(f64::INFINITY, f64::min);
         let d = self.separation + 2.0 * max_radius;
         self.reach = if d > 0.0 {
-            d + self.params.activation_band
+            d + 2.0 * world.max_reaction_margin() + self.params.activation_band
         } else {
             0.0
         };
@@ -273,7 +283,10 @@ impl TaskSource for SeparationSource {
             let mut e = SeparationTask {
                 neighbour: q,
                 params: BarrierParams {
-                    safety_distance: self.separation + bodies,
+                    safety_distance: self.separation
+                        + bodies
+                        + world.reaction_margin(i, q)
+                        + world.reaction_margin(j, p),
                     ..self.params
                 },
             }

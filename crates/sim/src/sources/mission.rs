@@ -30,6 +30,14 @@ impl TaskSource for TargetSource {
     }
 }
 
+/// A vehicle that turns at most at r_max approaches a point at most at κ·r_max·(its distance)
+/// (κ = this, default 0.5, dimensionless): the go-to-target gain Λ₂ is capped at κ·r_max. At
+/// distance D and speed u ≤ κ·r_max·D, circling the point would take a yaw rate u/D ≤ κ·r_max,
+/// which the heading loop has to spare, so it turns onto the point instead of orbiting it (an
+/// underactuated vehicle tracking Λ₂(P − η) with Λ₂ > r_max can settle on a circle round P).
+/// Kinematic vehicles turn at once (r_max = ∞): no cap.
+pub const APPROACH_TURN_FACTOR: f64 = 0.5;
+
 /// The task of vehicle `i`'s goal: go-to-target for a point, a zero velocity reference (stop)
 /// for an arrived leader, the formation velocity tᵢ = uᵢ + v(t) for a formation place.
 #[inline(always)]
@@ -45,7 +53,11 @@ fn push_goal(
         Goal::Point { target, speed } => out.push(
             TargetTask {
                 target,
-                gain: gain.unwrap_or(world.scenario.mission.target_gain),
+                // An underactuated vehicle approaches no faster than it can turn onto the
+                // target: Λ₂ ≤ κ·r_max (see APPROACH_TURN_FACTOR).
+                gain: gain
+                    .unwrap_or(world.scenario.mission.target_gain)
+                    .min(APPROACH_TURN_FACTOR * world.turn_rate(i)),
                 speed_max: speed,
             }
             .evaluate(ctx),
@@ -58,11 +70,26 @@ fn push_goal(
             }
             .evaluate(ctx),
         ),
-        // `FormationTask::evaluate`, built directly: J = I, ρ = tᵢ (Λσ̃ = 0).
-        Goal::Formation { feedforward } => out.push(TaskEval {
-            speed_limit: world.max_speeds[i],
-            ..TaskEval::velocity(world.formation_feedback[i] + feedforward)
-        }),
+        // `FormationTask::evaluate`, built directly: J = I, ρ = tᵢ (Λσ̃ = 0). The feedback of
+        // an underactuated vehicle is scaled so that its gain does not exceed κ·r_max, as the
+        // go-to-target gain (APPROACH_TURN_FACTOR): it settles on its slot instead of orbiting.
+        Goal::Formation { feedforward } => {
+            // With its neighbours in place, uᵢ = −k·deg(i)·eᵢ: the vehicle's own gain.
+            let gain = world.scenario.formation.as_ref().map_or(0.0, |f| f.gain)
+                * world
+                    .graph
+                    .map_or(0, |g| g.degree(towfleet_graph::NodeId(i))) as f64;
+            let cap = APPROACH_TURN_FACTOR * world.turn_rate(i);
+            let feedback = if gain > cap {
+                world.formation_feedback[i] * (cap / gain)
+            } else {
+                world.formation_feedback[i]
+            };
+            out.push(TaskEval {
+                speed_limit: world.max_speeds[i],
+                ..TaskEval::velocity(feedback + feedforward)
+            })
+        }
     }
 }
 
