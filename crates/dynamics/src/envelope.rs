@@ -65,27 +65,6 @@ impl ReactionEnvelope {
         Self::measure(model)
     }
 
-    /// The straight braking distance of eq. 2 at each sample speed: surge force saturated at
-    /// −τ̄_u from speed v against the linear damping d11 (the quadratic damping, which only
-    /// helps, left out): x(v) = (m11/d11)·(v − (τ̄_u/d11)·ln(1 + d11·v/τ̄_u)), or m11·v²/(2τ̄_u)
-    /// without damping.
-    pub fn braking(params: &MarineParams) -> ReactionEnvelope {
-        let u_max = params.limits.u_max;
-        let (m, d, t) = (params.m11, params.d11, params.limits.tau_u_max);
-        let distance = |v: f64| {
-            if d > 0.0 {
-                (m / d) * (v - (t / d) * (d * v / t).ln_1p())
-            } else {
-                m * v * v / (2.0 * t)
-            }
-        };
-        let mut samples = [0.0; ENVELOPE_SAMPLES];
-        for (k, x) in samples.iter_mut().enumerate() {
-            *x = distance(u_max * (k + 1) as f64 / ENVELOPE_SAMPLES as f64);
-        }
-        ReactionEnvelope { u_max, samples }
-    }
-
     /// Measures the envelope of `model` ([`reaction_distance`] at the eight speeds).
     pub fn measure(model: &VehicleModel) -> ReactionEnvelope {
         let VehicleModel::Marine { params, .. } = model else {
