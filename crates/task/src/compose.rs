@@ -851,6 +851,25 @@ impl Composer {
         self.compose_stack(stack, opts)
     }
 
+    /// Activates binding set-based task `k` (`e`) of a level solved as `sol`: its effective
+    /// activation, its reference relaxed by the level's relaxation if the level was
+    /// infeasible, and its Jacobian and reference restricted to its binding rows.
+    fn activate(
+        &mut self,
+        k: usize,
+        e: &TaskEval,
+        sol: &crate::planar::Projection,
+    ) -> (Matrix2<f64>, Vector2<f64>) {
+        self.effective[k] = e.activation.clamp(0.0, 1.0);
+        if !sol.feasible() {
+            for row in 0..2 {
+                let rn = e.jacobian.row(row).norm();
+                self.relaxed[k][row] = e.rate[row] - sol.relaxation * rn;
+            }
+        }
+        restricted(e, self.active_rows[k], self.relaxed[k])
+    }
+
     /// [`compose`](Self::compose) beyond its one-task fast path.
     fn compose_stack(&mut self, stack: &Stack, opts: &ComposeOptions) -> Composition {
         let evals = stack.evals();
@@ -1106,14 +1125,7 @@ impl Composer {
                     if self.active_rows[k] == 0 || e.kind != TaskKind::SetBased {
                         continue;
                     }
-                    self.effective[k] = e.activation.clamp(0.0, 1.0);
-                    if !sol.feasible() {
-                        for row in 0..2 {
-                            let rn = e.jacobian.row(row).norm();
-                            self.relaxed[k][row] = e.rate[row] - sol.relaxation * rn;
-                        }
-                    }
-                    let (j, r) = restricted(e, self.active_rows[k], self.relaxed[k]);
+                    let (j, r) = self.activate(k, e, &sol);
                     proj.constrain(&j, &r, self.effective[k], &mut velocity, &opts.pinv);
                     active += 1;
                     kept += 1;
@@ -1263,14 +1275,7 @@ impl Composer {
                 if self.active_rows[k] == 0 || e.kind != TaskKind::SetBased {
                     continue;
                 }
-                self.effective[k] = e.activation.clamp(0.0, 1.0);
-                if !sol.feasible() {
-                    for row in 0..2 {
-                        let rn = e.jacobian.row(row).norm();
-                        self.relaxed[k][row] = e.rate[row] - sol.relaxation * rn;
-                    }
-                }
-                let (j, r) = restricted(e, self.active_rows[k], self.relaxed[k]);
+                let (j, r) = self.activate(k, e, &sol);
                 set_proj.constrain(&j, &r, self.effective[k], &mut set_velocity, &opts.pinv);
                 gate.kept += 1;
                 gate.last_set = Some(k);
