@@ -17,8 +17,23 @@
 //!
 //! Both are saturated at Assumption 1's τ limits; the integrals only run inside a small error
 //! band and while the channel is not saturated (conditional-integration anti-windup). The
-//! wrap of e_ψ makes the heading loop always turn the short way across ±π. The controller
-//! uses the measured velocity over ground (Assumption 3); it does not know the current.
+//! wrap of e_ψ makes the heading loop always turn the short way across ±π.
+//!
+//! Current. The controller measures the velocity over ground (Assumption 3) and is not told the
+//! current: it estimates it. A model-based observer predicts the body-frame velocity over ground
+//! ν̂ from the applied τ, the vehicle's own model (eq. 2 in the water-relative velocity) and the
+//! current estimate V̂_c, and corrects both from the prediction error ẽ = ν − ν̂ (a velocity
+//! observer with a bias state, Fossen 2011 §11.3):
+//!
+//! ν̂̇ = f(ψ, ν̂, τ, V̂_c) + L ẽ,  V̂̇_c = R(ψ) Γ ẽ_xy,
+//!
+//! per axis (surge, sway) Γ = ω²·m/d and L = max(0, 2ω − d/m) with d the damping slope at the
+//! current speed, which places the error dynamics' poles at −ω (double) for the linearised
+//! model: ω is [`GuidanceParams::current_observer`]. The references are then computed for the
+//! water-relative motion: the desired velocity through the water is v_d − V̂_c and the surge,
+//! sideslip and coupling terms use ν_r = ν − R(ψ)ᵀV̂_c. A vehicle keeping station in a
+//! current thus points into it and holds the speed of the current through the water, and one
+//! underway crabs onto its course over ground. |V̂_c| is kept below u_max.
 
 use nalgebra::{Vector2, Vector3};
 
@@ -48,12 +63,14 @@ pub struct GuidanceParams {
     pub hover_speed: f64,
     /// Steer the course (direction of the velocity over ground) rather than the heading onto
     /// v_d, by subtracting the sideslip angle β = atan2(v, u) from ψ_d while u exceeds
-    /// `sideslip_min_surge`·u_max (default true). Without it a turning AUV crabs sideways off
-    /// its path.
+    /// `sideslip_min_surge`·u_max, fully from twice that (default true). Without it a turning
+    /// AUV crabs sideways off its path.
     pub sideslip_compensation: bool,
-    /// Sideslip compensation runs only above this fraction of u_max in surge (default 0.3,
-    /// dimensionless): below, β = atan2(v, u) is dominated by the sway of turning on the spot,
-    /// not by a crab angle.
+    /// Sideslip compensation fades in above this fraction of u_max in water-relative surge and
+    /// is complete at twice it (default 0.3, dimensionless): at low speed β = atan2(v, u) is
+    /// dominated by the sway of turning, not by a crab angle, and steering on it makes a vehicle
+    /// that keeps station in a current weave (measured: at 0.3 u_max a 0.3 m/s current kept the
+    /// paper's Case 3 AUVs swinging ±28° about the current for 75 s).
     pub sideslip_min_surge: f64,
     /// Exponent n of the surge reduction u_d = |v_d|·max(0, cos e_ψ)ⁿ (default 3,
     /// dimensionless): the vehicle all but stops to turn when the heading error is large, so it
@@ -77,6 +94,10 @@ pub struct GuidanceParams {
     /// Feed-forward cancellation of the Coriolis terms m22·v·r and the Munk moment
     /// (m11 − m22)·u·v with the measured velocity (default true).
     pub cancel_coupling: bool,
+    /// Bandwidth ω of the current observer (default 0.5, rad/s; 0 turns the estimation off and
+    /// the controller then tracks v_d as if the water were still). The estimate of a constant
+    /// current settles with a time constant of about 2/ω (4 s at the default).
+    pub current_observer: f64,
 }
 
 impl Default for GuidanceParams {
@@ -96,6 +117,7 @@ impl Default for GuidanceParams {
             surge_integral_gain: 0.2,
             surge_integral_band: 0.1,
             cancel_coupling: true,
+            current_observer: 0.5,
         }
     }
 }
@@ -115,7 +137,8 @@ impl GuidanceParams {
         non_negative("guidance.heading_integral_band", self.heading_integral_band)?;
         non_negative("guidance.surge_gain", self.surge_gain)?;
         non_negative("guidance.surge_integral_gain", self.surge_integral_gain)?;
-        non_negative("guidance.surge_integral_band", self.surge_integral_band)
+        non_negative("guidance.surge_integral_band", self.surge_integral_band)?;
+        non_negative("guidance.current_observer", self.current_observer)
     }
 }
 
@@ -126,6 +149,11 @@ pub struct GuidanceController {
     surge_integral: f64,
     heading_integral: f64,
     held_heading: Option<f64>,
+    /// The current observer's estimate V̂_c (m/s, earth frame).
+    current: Vector2<f64>,
+    /// The observer's prediction ν̂ of this step's body-frame velocity over ground (m/s, m/s,
+    /// rad/s); `None` before the first step.
+    predicted: Option<Vector3<f64>>,
 }
 
 impl GuidanceController {
@@ -136,7 +164,14 @@ impl GuidanceController {
             surge_integral: 0.0,
             heading_integral: 0.0,
             held_heading: None,
+            current: Vector2::new(0.0, 0.0),
+            predicted: None,
         }
+    }
+
+    /// The current estimate V̂_c (m/s, earth frame): zero with the observer off.
+    pub fn current_estimate(&self) -> Vector2<f64> {
+        self.current
     }
 
     /// The gains in use.
@@ -194,12 +229,21 @@ impl GuidanceController {
         // e = ψ_d − ψ = atan2(v_d) − β − ψ is the angle of the body-frame v_d rotated by −β,
         // i.e. of (along, across)·(u, −v)-conjugate: one atan2, and cos e without a cosine.
         let (u, v) = (s.nu.x, s.nu.y);
-        let (ex, ey) =
-            if self.params.sideslip_compensation && u > self.params.sideslip_min_surge * u_max {
-                (along * u + across * v, across * u - along * v)
-            } else {
-                (along, across)
-            };
+        // Faded in over surges from `sideslip_min_surge`·u_max to twice that: the heading is
+        // turned by β_w = atan2(w·v, u), w ∈ [0, 1], so the reference has no jump at the
+        // threshold (a vehicle keeping station in a current sits right at a constant surge).
+        let m = self.params.sideslip_min_surge * u_max;
+        let w = if self.params.sideslip_compensation && u > m {
+            if m > 0.0 { ((u - m) / m).min(1.0) } else { 1.0 }
+        } else {
+            0.0
+        };
+        let (ex, ey) = if w > 0.0 {
+            let v = w * v;
+            (along * u + across * v, across * u - along * v)
+        } else {
+            (along, across)
+        };
         let e = ey.atan2(ex);
         let norm = (ex * ex + ey * ey).sqrt();
         let psi_d = wrap_angle(psi + e);
@@ -243,7 +287,49 @@ impl GuidanceController {
     ) -> Vector3<f64> {
         let g = self.params;
         let lim = params.limits;
-        let (u_ref, psi_d) = self.reference_trig(v_desired, s, trig, lim.u_max);
+        let observe = g.current_observer > 0.0 && dt > 0.0 && dt.is_finite();
+        // The observer's correction from this step's prediction error ẽ = ν − ν̂.
+        let (sn, cs) = trig;
+        let mut injection = Vector3::zeros();
+        if observe {
+            if let Some(p) = self.predicted {
+                let e = s.nu - p;
+                let w = g.current_observer;
+                let ur = s.nu.x - (cs * self.current.x + sn * self.current.y);
+                let vr = s.nu.y - (-sn * self.current.x + cs * self.current.y);
+                // Damping slopes per unit mass at the present water speed (1/s).
+                let a_u = (params.d11 + params.quadratic[0] * ur.abs()).max(0.0) / params.m11;
+                let a_v = (params.d22 + params.quadratic[1] * vr.abs()).max(0.0) / params.m22;
+                let gain = |a: f64| if a > 0.0 { w * w / a } else { 0.0 };
+                let (gu, gv) = (gain(a_u) * e.x, gain(a_v) * e.y);
+                let mut c = self.current + dt * Vector2::new(cs * gu - sn * gv, sn * gu + cs * gv);
+                let n = c.norm();
+                if !n.is_finite() {
+                    c = Vector2::zeros();
+                } else if n > lim.u_max {
+                    c *= lim.u_max / n;
+                }
+                self.current = c;
+                injection = Vector3::new(
+                    (2.0 * w - a_u).max(0.0) * e.x,
+                    (2.0 * w - a_v).max(0.0) * e.y,
+                    2.0 * w * e.z,
+                );
+            }
+        }
+        // The motion through the water: v_d − V̂_c, and ν_r = ν − R(ψ)ᵀV̂_c.
+        let c = self.current;
+        let relative = VehicleState {
+            eta: s.eta,
+            nu: Vector3::new(
+                s.nu.x - (cs * c.x + sn * c.y),
+                s.nu.y - (-sn * c.x + cs * c.y),
+                s.nu.z,
+            ),
+        };
+        let ground = s;
+        let s = &relative;
+        let (u_ref, psi_d) = self.reference_trig(v_desired - c, s, trig, lim.u_max);
         if psi_d.is_finite() {
             self.held_heading = Some(psi_d);
         }
@@ -264,6 +350,20 @@ impl GuidanceController {
             - cancel * params.m22 * v * r;
 
         let tau = lim.saturate_force(Vector3::new(tau_u, 0.0, tau_r));
+        if observe {
+            // Predict the next step's velocity over ground: ν̂ + dt·(f(ψ, ν̂, τ, V̂_c) + L ẽ).
+            let p = self.predicted.unwrap_or(ground.nu);
+            let f = params.derivative(
+                &VehicleState {
+                    eta: ground.eta,
+                    nu: p,
+                },
+                tau,
+                c,
+            );
+            let next = p + dt * (f.nu + injection);
+            self.predicted = next.iter().all(|x| x.is_finite()).then_some(next);
+        }
         if dt > 0.0 && dt.is_finite() {
             if e_u.abs() < g.surge_integral_band && tau_u.abs() < lim.tau_u_max {
                 self.surge_integral += e_u * dt;

@@ -46,10 +46,13 @@
 //! ## Guidance
 //!
 //! [`GuidanceController`]: ψ_d = atan2(v_dy, v_dx) − β (course control with the sideslip β
-//! removed above a fraction of ū, [`GuidanceParams::sideslip_min_surge`]), u_d = |v_d|·max(0, cos e_ψ)ⁿ capped at ū (n = 3 by
-//! default); slow desired velocities behind the vehicle are followed in reverse, and below a
-//! hover speed the heading is held (see [`GuidanceParams`]). Then surge PI and heading cascade
-//! controllers with model feed-forward, saturated.
+//! removed, faded in above a fraction of ū, [`GuidanceParams::sideslip_min_surge`]),
+//! u_d = |v_d|·max(0, cos e_ψ)ⁿ capped at ū (n = 3 by default); slow desired velocities behind
+//! the vehicle are followed in reverse, and below a hover speed the heading is held (see
+//! [`GuidanceParams`]). Then surge PI and heading cascade controllers with model feed-forward,
+//! saturated. A current observer estimates the ocean current from the vehicle's own model and
+//! its measured velocity over ground, and the references are computed for the motion through
+//! the water (v_d − V̂_c): see [`GuidanceParams::current_observer`].
 //! Heading errors use [`wrap_angle`], so turns across ±π go the short way.
 //!
 //! ## Integration

@@ -70,3 +70,55 @@ fn speed_bound_holds() {
     );
     assert_eq!(Current::None.at(), Vector2::zeros());
 }
+
+/// The guidance's current observer: a vehicle of every preset asked to hold a point in a
+/// constant current of 0.3·u_max (four directions) estimates it to within 2 % of its speed after
+/// 20 observer time constants (2/ω each), lies along it and holds the point to within 5 cm.
+/// (Its benefit shows on formations: `crates/sim/tests/current.rs`.)
+#[test]
+fn observer_estimates_a_constant_current_and_the_vehicle_holds_station() {
+    for preset in Preset::ALL {
+        let params = MarineParams::preset(preset);
+        let u_max = params.limits.u_max;
+        for k in 0..4 {
+            let a = std::f64::consts::FRAC_PI_2 * k as f64 + 0.3;
+            let current = 0.3 * u_max * Vector2::new(a.cos(), a.sin());
+            let hold = |observer: f64| {
+                let guidance = GuidanceParams {
+                    current_observer: observer,
+                    ..GuidanceParams::default()
+                };
+                let model = VehicleModel::Marine { params, guidance };
+                let mut v = Vehicle::new(model, VehicleState::default()).unwrap();
+                let (dt, t_end) = (0.01, 20.0 * 2.0 / 0.5);
+                for _ in 0..(t_end / dt) as usize {
+                    // Go-to-point at the turn-limited gain 0.5·r_max (the sim layer's rule).
+                    let gain = 0.5 * params.limits.r_max;
+                    v.step(-gain * v.position(), current, dt, Integrator::Rk4);
+                }
+                (
+                    v.position().norm(),
+                    v.controller().current_estimate(),
+                    v.state.eta.z,
+                )
+            };
+            let (off, estimate, psi) = hold(0.5);
+            let err = (estimate - current).norm();
+            assert!(
+                err <= 0.02 * current.norm(),
+                "{preset:?} {k}: estimate {estimate:?} vs {current:?}"
+            );
+            assert!(off < 0.05, "{preset:?} {k}: {off} m off the point");
+            // Bow into the current, or stern into it (a vehicle below `reverse_below` may back
+            // up into it): the hull lies along the current either way.
+            let into = towfleet_dynamics::wrap_angle(psi - (-current.y).atan2(-current.x));
+            let along = into.abs().min(std::f64::consts::PI - into.abs());
+            assert!(
+                along < 0.2,
+                "{preset:?} {k}: heading {into} rad off the current"
+            );
+            let (_, none, _) = hold(0.0);
+            assert_eq!(none, Vector2::zeros(), "the observer off estimates nothing");
+        }
+    }
+}

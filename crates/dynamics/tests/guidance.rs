@@ -63,7 +63,10 @@ fn heading_control_turns_the_short_way_across_pi() {
         let target = -170f64.to_radians();
         let vd = Vector2::new(target.cos(), target.sin()) * 0.5 * v.max_speed();
         let mut crossed = false;
-        for _ in 0..2000 {
+        // 60 s: CyberShip II's sway decays slowly (d22/m22 ≈ 0.03 1/s), and at half its u_max the
+        // sideslip compensation is only partly faded in, so its heading takes over 40 s to come
+        // within 1° of the course.
+        for _ in 0..3000 {
             v.step(vd, Vector2::zeros(), 0.02, Integrator::Rk4);
             let psi = v.state.eta.z;
             assert!(
@@ -161,7 +164,8 @@ proptest! {
     })]
 
     /// The references equal the module docs' formulas written out with atan2 and cos:
-    /// ψ_d = wrap(atan2(v_d) − β), β = atan2(v, u) above sideslip_min_surge·u_max (u_max = 1 here), e = wrap(ψ_d − ψ),
+    /// ψ_d = wrap(atan2(v_d) − β), β = atan2(w·v, u) with w = clamp((u − m)/m, 0, 1), m =
+    /// sideslip_min_surge·u_max (u_max = 1 here), e = wrap(ψ_d − ψ),
     /// u_d = |v_d|·max(0, cos e)³, or, below `reverse_below` with the goal behind,
     /// u_d = −|v_d|·(−cos e)³ with ψ_d turned by π.
     #[test]
@@ -173,7 +177,9 @@ proptest! {
         let s = VehicleState { eta: Vector3::new(0.0, 0.0, psi), nu: Vector3::new(u, v, 0.0) };
         let vd = Vector2::new(speed * dir.cos(), speed * dir.sin());
         let (u_d, psi_d) = c.reference(vd, &s, 1.0);
-        let beta = if u > GuidanceParams::default().sideslip_min_surge * 1.0 { v.atan2(u) } else { 0.0 };
+        let m = GuidanceParams::default().sideslip_min_surge;
+        let w = ((u - m) / m).clamp(0.0, 1.0);
+        let beta = if w > 0.0 { (w * v).atan2(u) } else { 0.0 };
         let mut want_psi = wrap_angle(vd.y.atan2(vd.x) - beta);
         let ce = wrap_angle(want_psi - psi).cos();
         let want_u = if ce < 0.0 && speed < GuidanceParams::default().reverse_below {
