@@ -95,7 +95,8 @@ pub struct MissionState {
     team_of: Vec<usize>,
     /// The vehicle's target (its own, or the mission's for a leader without one).
     targets: Vec<Option<Vector2<f64>>>,
-    /// Speed bound toward the target (m/s).
+    /// Speed bound toward the target (m/s): the vehicle's `speed` or the mission's, for a
+    /// leader of followers at most the slowest follower's bound / (1 + `follower_headroom`).
     speeds: Vec<f64>,
     /// X^f slot, or the start point without a formation (m).
     slots: Vec<Vector2<f64>>,
@@ -194,11 +195,28 @@ impl MissionState {
                     .filter(|_| leads)
             })
             .collect();
-        let speeds = scenario
+        let max_speeds: Vec<f64> = scenario
+            .vehicles
+            .iter()
+            .map(|v| v.model.max_speed())
+            .collect();
+        let mut speeds: Vec<f64> = scenario
             .vehicles
             .iter()
             .map(|v| v.speed.unwrap_or(scenario.mission.speed))
             .collect();
+        // A leader of followers leaves them `follower_headroom` to catch up with (Fig. 13f).
+        let headroom = 1.0 + scenario.mission.follower_headroom;
+        for team in teams.iter().filter(|t| !t.links.is_empty()) {
+            let Some(l) = team.leader else { continue };
+            let slowest = team
+                .members
+                .iter()
+                .filter(|&&m| m != l)
+                .map(|&m| max_speeds[m])
+                .fold(f64::INFINITY, f64::min);
+            speeds[l] = speeds[l].min(slowest / headroom);
+        }
         let count = teams.len();
         let linked_teams = teams.iter().filter(|t| !t.links.is_empty()).count();
         let lead: Vec<Option<usize>> = labels.iter().map(|&t| teams[t].leader).collect();
@@ -218,11 +236,7 @@ impl MissionState {
         Self {
             kind,
             with_target,
-            max_speeds: scenario
-                .vehicles
-                .iter()
-                .map(|v| v.model.max_speed())
-                .collect(),
+            max_speeds,
             underactuated: scenario
                 .vehicles
                 .iter()

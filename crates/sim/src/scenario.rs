@@ -132,6 +132,17 @@ pub struct Mission {
     /// The formation counts as formed when its error falls below this (m, default 0.05). It
     /// counts as broken again above twice this value (hysteresis, for the re-formed report).
     pub formed_threshold: f64,
+    /// Speed headroom the followers keep over their leader (dimensionless, default 0.25): a
+    /// leader of followers travels at most at the slowest follower's speed bound divided by
+    /// 1 + this, so followers held back by an obstacle can catch up and the formation forms
+    /// again on the way (the paper's Fig. 13f) instead of only at the target. 0 lets the leader
+    /// travel at its followers' top speed, as the paper's `v(t)` of 1 m/s literally reads.
+    pub follower_headroom: f64,
+}
+
+impl Mission {
+    /// The default [`Mission::follower_headroom`].
+    pub const FOLLOWER_HEADROOM: f64 = 0.25;
 }
 
 impl Default for Mission {
@@ -144,6 +155,7 @@ impl Default for Mission {
             stop_at_target: true,
             form_first: true,
             formed_threshold: 0.05,
+            follower_headroom: Self::FOLLOWER_HEADROOM,
         }
     }
 }
@@ -356,6 +368,13 @@ impl Scenario {
         positive("mission.target_gain", m.target_gain)?;
         positive("mission.target_tolerance", m.target_tolerance)?;
         positive("mission.formed_threshold", m.formed_threshold)?;
+        if !(0.0..=10.0).contains(&m.follower_headroom) {
+            return Err(SimError::InvalidValue {
+                field: "mission.follower_headroom".into(),
+                value: m.follower_headroom,
+                reason: "must lie in [0, 10]",
+            });
+        }
         if let Some(t) = m.target {
             finite("mission.target[0]", t.x)?;
             finite("mission.target[1]", t.y)?;

@@ -91,7 +91,32 @@ fn check_case3(out: &RunOutput) {
 
 #[test]
 fn case3_kinematic_reproduces_the_paper() {
-    check_case3(&go("case3"));
+    let out = go("case3");
+    check_case3(&out);
+    // Fig. 13f: formed again between the obstacles and the target, i.e. before the leader
+    // arrives, thanks to the followers' speed headroom (mission.follower_headroom, default 0.25:
+    // the towfish travels at 0.8 m/s).
+    let s = &out.summary;
+    let arrived = s.time_to_target_s.expect("target reached");
+    assert!(
+        s.reformed_times_s.iter().any(|&t| t < arrived),
+        "formed again at {:?}, target at {arrived} s",
+        s.reformed_times_s
+    );
+    // And without the headroom it does not: the followers cannot catch up with a leader at
+    // their own top speed (the reading the headroom corrects).
+    let text = std::fs::read_to_string(format!(
+        "{}/../../configs/paper/case3.toml",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .expect("config")
+    .replace("[mission]", "[mission]\nfollower_headroom = 0.0");
+    let sc = towfleet_sim::config::load_str(&text, "case3, no headroom").expect("valid");
+    let s = towfleet_sim::run(&sc, &mut |_, _, _| {})
+        .expect("runs")
+        .summary;
+    let arrived = s.time_to_target_s.expect("target reached");
+    assert!(s.reformed_times_s.iter().all(|&t| t >= arrived));
 }
 
 #[test]
