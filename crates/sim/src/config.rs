@@ -237,6 +237,7 @@ struct RawMission {
     stop_at_target: Option<bool>,
     form_first: Option<bool>,
     formed_threshold: Option<f64>,
+    follower_headroom: Option<f64>,
 }
 
 /// `[formation]`.
@@ -297,6 +298,77 @@ struct RawParams {
     r_max: Option<f64>,
     tau_u_max: Option<f64>,
     tau_r_max: Option<f64>,
+}
+
+/// Overrides of the guidance gains and thresholds (`guidance = { heading_gain = 1.5 }`): see
+/// [`GuidanceParams`] for each field's meaning, unit and default.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawGuidance {
+    speed_threshold: Option<f64>,
+    reverse_below: Option<f64>,
+    hover_speed: Option<f64>,
+    sideslip_min_surge: Option<f64>,
+    heading_slowdown: Option<f64>,
+    heading_gain: Option<f64>,
+    yaw_rate_gain: Option<f64>,
+    heading_integral_gain: Option<f64>,
+    heading_integral_band: Option<f64>,
+    surge_gain: Option<f64>,
+    surge_integral_gain: Option<f64>,
+    surge_integral_band: Option<f64>,
+    current_observer: Option<f64>,
+    sideslip_compensation: Option<bool>,
+    cancel_coupling: Option<bool>,
+}
+
+impl RawGuidance {
+    /// Whether any field is given.
+    fn any(&self) -> bool {
+        self.speed_threshold.is_some()
+            || self.reverse_below.is_some()
+            || self.hover_speed.is_some()
+            || self.sideslip_min_surge.is_some()
+            || self.heading_slowdown.is_some()
+            || self.heading_gain.is_some()
+            || self.yaw_rate_gain.is_some()
+            || self.heading_integral_gain.is_some()
+            || self.heading_integral_band.is_some()
+            || self.surge_gain.is_some()
+            || self.surge_integral_gain.is_some()
+            || self.surge_integral_band.is_some()
+            || self.current_observer.is_some()
+            || self.sideslip_compensation.is_some()
+            || self.cancel_coupling.is_some()
+    }
+
+    /// The defaults with the overrides applied.
+    fn apply(&self) -> GuidanceParams {
+        let d = GuidanceParams::default();
+        GuidanceParams {
+            speed_threshold: self.speed_threshold.unwrap_or(d.speed_threshold),
+            reverse_below: self.reverse_below.unwrap_or(d.reverse_below),
+            hover_speed: self.hover_speed.unwrap_or(d.hover_speed),
+            sideslip_min_surge: self.sideslip_min_surge.unwrap_or(d.sideslip_min_surge),
+            heading_slowdown: self.heading_slowdown.unwrap_or(d.heading_slowdown),
+            heading_gain: self.heading_gain.unwrap_or(d.heading_gain),
+            yaw_rate_gain: self.yaw_rate_gain.unwrap_or(d.yaw_rate_gain),
+            heading_integral_gain: self
+                .heading_integral_gain
+                .unwrap_or(d.heading_integral_gain),
+            heading_integral_band: self
+                .heading_integral_band
+                .unwrap_or(d.heading_integral_band),
+            surge_gain: self.surge_gain.unwrap_or(d.surge_gain),
+            surge_integral_gain: self.surge_integral_gain.unwrap_or(d.surge_integral_gain),
+            surge_integral_band: self.surge_integral_band.unwrap_or(d.surge_integral_band),
+            current_observer: self.current_observer.unwrap_or(d.current_observer),
+            sideslip_compensation: self
+                .sideslip_compensation
+                .unwrap_or(d.sideslip_compensation),
+            cancel_coupling: self.cancel_coupling.unwrap_or(d.cancel_coupling),
+        }
+    }
 }
 
 /// The preset of a marine vehicle that names none.
@@ -362,6 +434,8 @@ struct RawVehicle {
     preset: Option<String>,
     #[serde(default)]
     params: RawParams,
+    #[serde(default)]
+    guidance: RawGuidance,
     speed_max: Option<f64>,
     initial: Nums<3>,
     velocity: Option<Nums<3>>,
@@ -606,6 +680,7 @@ fn build(raw: RawScenario, registry: &Registry) -> Result<Scenario, SimError> {
             stop_at_target: m.stop_at_target.unwrap_or(md.stop_at_target),
             form_first: m.form_first.unwrap_or(md.form_first),
             formed_threshold: m.formed_threshold.unwrap_or(md.formed_threshold),
+            follower_headroom: m.follower_headroom.unwrap_or(md.follower_headroom),
         },
         avoidance: Avoidance {
             barrier: towfleet_task::BarrierParams {
@@ -649,6 +724,13 @@ fn vehicle(i: usize, v: &RawVehicle) -> Result<VehicleSpec, SimError> {
                     "applies to marine vehicles; a kinematic one takes only speed_max",
                 ));
             }
+            if v.guidance.any() {
+                return Err(invalid_value(
+                    field("guidance"),
+                    f64::NAN,
+                    "applies to marine vehicles; a kinematic one follows its command at once",
+                ));
+            }
             if v.params.any() {
                 return Err(invalid_value(
                     field("params"),
@@ -680,7 +762,7 @@ fn vehicle(i: usize, v: &RawVehicle) -> Result<VehicleSpec, SimError> {
             v.params.apply(&mut p);
             VehicleModel::Marine {
                 params: p,
-                guidance: GuidanceParams::default(),
+                guidance: v.guidance.apply(),
             }
         }
     };

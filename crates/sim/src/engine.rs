@@ -258,6 +258,7 @@ macro_rules! world {
             envelopes: &$s.state.envelopes,
             graph: $s.graph.as_ref(),
             formation_feedback: &$s.state.feedback,
+            potential: $s.potential.as_ref(),
             mission: &$s.mission,
             skin: $s.skin,
             motion: $s.motion,

@@ -40,7 +40,7 @@
 
 use nalgebra::Vector2;
 use towfleet_dynamics::{ReactionEnvelope, VehicleModel};
-use towfleet_graph::Graph;
+use towfleet_graph::{Graph, TargetPotential};
 use towfleet_task::{Stack, TaskContext, TaskEval};
 
 use crate::SimError;
@@ -180,6 +180,9 @@ pub struct WorldView<'a> {
     /// The graph layer's feedback uᵢ = −Σₖ dᵢₖψₖ(zₖ) of every vehicle (m/s; zero without a
     /// formation).
     pub formation_feedback: &'a [Vector2<f64>],
+    /// The formation's link potential ψₖ (the feedback above is −Σₖ dᵢₖψₖ), if any: for a
+    /// source that needs one link's share of a vehicle's feedback.
+    pub potential: Option<&'a TargetPotential<2>>,
     /// Teams, phases, goals and arrivals.
     pub mission: &'a MissionState,
     /// The Verlet skin candidate lists should use (m): see [`crate::Simulation::set_skin`].

@@ -71,17 +71,11 @@ fn push_goal(
             .evaluate(ctx),
         ),
         // `FormationTask::evaluate`, built directly: J = I, ρ = tᵢ (Λσ̃ = 0). The feedback of
-        // an underactuated vehicle is scaled so that its gain does not exceed κ·r_max, as the
-        // go-to-target gain (APPROACH_TURN_FACTOR): it settles on its slot instead of orbiting.
+        // an underactuated vehicle is turn-limited (see `turn_limited_feedback`).
         Goal::Formation { feedforward } => {
-            // With its neighbours in place, uᵢ = −k·deg(i)·eᵢ: the vehicle's own gain.
-            let gain = world.scenario.formation.as_ref().map_or(0.0, |f| f.gain)
-                * world
-                    .graph
-                    .map_or(0, |g| g.degree(towfleet_graph::NodeId(i))) as f64;
             let cap = APPROACH_TURN_FACTOR * world.turn_rate(i);
-            let feedback = if gain > cap {
-                world.formation_feedback[i] * (cap / gain)
+            let feedback = if cap.is_finite() {
+                turn_limited_feedback(world, i, cap)
             } else {
                 world.formation_feedback[i]
             };
@@ -90,6 +84,52 @@ fn push_goal(
                 ..TaskEval::velocity(feedback + feedforward)
             })
         }
+    }
+}
+
+/// Vehicle `i`'s formation feedback uᵢ scaled so that no mode of its team's formation
+/// dynamics is faster than `cap` = κ·r_max (1/s), the go-to-target rule of
+/// [`APPROACH_TURN_FACTOR`] for a formation. uᵢ = u_L + u_F splits into the links to its team
+/// leader (who does not follow the feedback) and those to other followers; with the gain k and
+/// the link counts W_L, W_F the followers' error dynamics have row i of Gershgorin bound
+/// k·(s_L W_L + 2 s_F W_F), so s_L = min(1, cap/(2k W_L)) and s_F = min(1, cap/(4k W_F))
+/// (s_F = min(1, cap/(2k W_F)) without leader links) keep every mode at or below `cap`. Scaling
+/// the whole uᵢ by cap/(k·deg i) instead leaves the mode in which two linked followers move
+/// against each other up to (W_L + 2W_F)/deg times faster: with the paper's doubled AUV1–AUV2
+/// link, 5/3·cap, which sustained a 0.1 m limit cycle of the two AUVs at their slots.
+#[inline]
+fn turn_limited_feedback(world: &WorldView<'_>, i: usize, cap: f64) -> nalgebra::Vector2<f64> {
+    let total = world.formation_feedback[i];
+    let (Some(graph), Some(potential), Some(f)) = (
+        world.graph,
+        world.potential,
+        world.scenario.formation.as_ref(),
+    ) else {
+        return total;
+    };
+    let k = f.gain;
+    let leader = world.mission.leader_of(i);
+    let xi = world.positions[i];
+    let (mut to_leader, mut w_l, mut w_f) = (nalgebra::Vector2::zeros(), 0.0, 0.0);
+    for (link, j, sign) in graph.neighbors(towfleet_graph::NodeId(i)) {
+        if Some(j.0) == leader {
+            let xj = world.positions[j.0];
+            // d_ik = +1 at the tail: z = xᵢ − xⱼ and uᵢ −= ψ; at the head uᵢ += ψ(xⱼ − xᵢ).
+            to_leader += if sign > 0.0 {
+                -towfleet_graph::Potential::psi(potential, link, &(xi - xj))
+            } else {
+                towfleet_graph::Potential::psi(potential, link, &(xj - xi))
+            };
+            w_l += 1.0;
+        } else {
+            w_f += 1.0;
+        }
+    }
+    let scale = |bound: f64| if bound > cap { cap / bound } else { 1.0 };
+    if w_l > 0.0 {
+        to_leader * scale(2.0 * k * w_l) + (total - to_leader) * scale(4.0 * k * w_f)
+    } else {
+        total * scale(2.0 * k * w_f)
     }
 }
 
