@@ -1,5 +1,9 @@
 //! A counting global allocator proves that stepping vehicles and integrating with DP45
 //! allocate nothing after construction.
+//!
+//! The count is global, so this binary runs without libtest (`harness = false`): libtest's
+//! main thread allocates after spawning a test, and under load those allocations landed in
+//! the counted window.
 
 #![allow(clippy::unwrap_used, reason = "a test panics on failure by design")]
 
@@ -10,7 +14,6 @@ use towfleet_testkit::{CountingAllocator, count_allocations};
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
 
-#[test]
 fn steps_and_dp45_do_not_allocate() {
     let marine = VehicleModel::Marine {
         params: MarineParams::preset(Preset::PaperDefault),
@@ -49,4 +52,9 @@ fn steps_and_dp45_do_not_allocate() {
     });
     assert_eq!(allocations, 0, "allocations in the hot path");
     assert!(a.is_finite() && b.is_finite() && sol.y.is_finite() && st.stable);
+}
+
+fn main() {
+    steps_and_dp45_do_not_allocate();
+    println!("no_alloc: steps_and_dp45_do_not_allocate: ok");
 }

@@ -1,5 +1,9 @@
 //! Proves that the per-evaluation functions (`relative`, `feedback`, `formation_feedback`,
 //! `potential_energy`) allocate nothing, with a counting global allocator.
+//!
+//! The count is global, so this binary runs without libtest (`harness = false`): libtest's
+//! main thread allocates after spawning a test, and under load those allocations landed in
+//! the counted window.
 
 use nalgebra::Vector2;
 use towfleet_graph::{BoundedPotential, DistancePotential, Formation, Graph};
@@ -8,7 +12,6 @@ use towfleet_testkit::{CountingAllocator, count_allocations};
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
 
-#[test]
 fn evaluation_does_not_allocate() {
     let xf = Formation::grid(10, 10, 2.0);
     let g = Graph::nearest_k(&xf.positions, 4);
@@ -33,4 +36,9 @@ fn evaluation_does_not_allocate() {
         }
     });
     assert_eq!(allocations, 0, "evaluation allocated");
+}
+
+fn main() {
+    evaluation_does_not_allocate();
+    println!("no_alloc: evaluation_does_not_allocate: ok");
 }

@@ -3,6 +3,14 @@
 //! buffers (task stacks, grid cells, candidate lists, rayon's queues) reach their working
 //! size; the counted window then covers nearly all of each run (a short window once hid a
 //! candidate list outgrowing its headroom in a later, denser part of `large`).
+//!
+//! The count is global (every thread), so the binary runs without libtest (`harness = false`
+//! in Cargo.toml): libtest's main thread records, prints and waits for the test *after*
+//! spawning it, and when it is descheduled under load those 4 allocations used to land in the
+//! first window (`case3, left: 4`). Every simulation is also kept alive until the last window,
+//! so no pool's worker threads exit (and free or hand back their thread-local state) while
+//! another workload is counted. The process then runs only this file's code and the
+//! simulations' own worker threads.
 
 use towfleet_sim::{Simulation, bench};
 use towfleet_testkit::{CountingAllocator, count_allocations};
@@ -10,14 +18,15 @@ use towfleet_testkit::{CountingAllocator, count_allocations};
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
 
-/// Allocations during `steps` steps of workload `name` after `warm_up` steps.
+/// Allocations during `steps` steps of workload `name` after `warm_up` steps, with the
+/// simulation (returned so that its pool outlives the later windows).
 fn allocations(
     name: &str,
     vehicles: Option<usize>,
     threads: Option<usize>,
     warm_up: u64,
     steps: u64,
-) -> usize {
+) -> (usize, Simulation) {
     let mut sc = bench::workload(name, vehicles).expect("workload builds");
     if let Some(t) = threads {
         sc.numerics.threads = t;
@@ -33,28 +42,32 @@ fn allocations(
         "{name}: only {} list builds in the window",
         sim.list_builds() - builds
     );
-    allocations
+    (allocations, sim)
 }
 
-// One test function: the counter is global, so the workloads must not run concurrently.
-#[test]
-fn steps_allocate_nothing_after_warm_up() {
-    assert_eq!(allocations("case3", None, None, 20, 2900), 0, "case3");
-    assert_eq!(allocations("medium", None, None, 20, 1500), 0, "medium");
-    assert_eq!(
+/// The windows one after the other (the counter is global: they must not overlap), every
+/// simulation alive until the end.
+fn main() {
+    let mut alive = Vec::new();
+    let mut check = |label: &str, (count, sim): (usize, Simulation)| {
+        alive.push(sim);
+        assert_eq!(count, 0, "{label}");
+    };
+    check("case3", allocations("case3", None, None, 20, 2900));
+    check("medium", allocations("medium", None, None, 20, 1500));
+    check(
+        "large, one thread",
         allocations("large", None, Some(1), 10, 280),
-        0,
-        "large, one thread"
     );
-    assert_eq!(
+    check(
+        "large, two threads",
         allocations("large", None, Some(2), 10, 280),
-        0,
-        "large, two threads"
     );
     // Crowds: separation levels of many constraints solved together, blocked turns.
-    assert_eq!(
+    check(
+        "crowd, two threads",
         allocations("crowd", None, Some(2), 20, 560),
-        0,
-        "crowd, two threads"
     );
+    drop(alive);
+    println!("no_alloc: 5 workloads, 0 allocations after warm-up");
 }

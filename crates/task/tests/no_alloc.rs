@@ -1,5 +1,9 @@
 //! Evaluating and composing a per-vehicle stack allocates nothing, for every method, proven
 //! with a counting global allocator.
+//!
+//! The count is global, so this binary runs without libtest (`harness = false`): libtest's
+//! main thread allocates after spawning a test, and under load those allocations landed in
+//! the counted window.
 
 use nalgebra::Vector2;
 use towfleet_task::{
@@ -11,7 +15,6 @@ use towfleet_testkit::{CountingAllocator, count_allocations};
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
 
-#[test]
 fn evaluation_and_composition_allocate_nothing() {
     let obstacle = ObstacleTask {
         centre: Vector2::new(1.0, 0.0),
@@ -60,4 +63,9 @@ fn evaluation_and_composition_allocate_nothing() {
     });
     assert!(sum.iter().all(|x| x.is_finite()));
     assert_eq!(allocations, 0, "allocations during 1000 evaluations");
+}
+
+fn main() {
+    evaluation_and_composition_allocate_nothing();
+    println!("no_alloc: evaluation_and_composition_allocate_nothing: ok");
 }

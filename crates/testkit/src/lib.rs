@@ -14,7 +14,11 @@
 //! ```
 //!
 //! The count is global: it includes allocations by every thread while the closure runs, so a
-//! test binary should hold one counting test (or run its counting tests one at a time).
+//! test binary should hold one counting test (or run its counting tests one at a time), and
+//! run without libtest (`harness = false`, a `fn main`): libtest's main thread records, prints
+//! and waits for a test after spawning it, and when it is descheduled under load those
+//! allocations (4 of them) land in the counted window. Threads that exit during a window
+//! (a dropped rayon pool's workers) can allocate too: keep their owner alive until the end.
 
 #![allow(
     unsafe_code,
