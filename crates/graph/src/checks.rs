@@ -4,7 +4,10 @@
 
 use nalgebra::{SVector, Vector2};
 
-use crate::{Formation, Graph, GraphError, GraphWarning, LinkId, NodeId, rigidity_2d};
+use crate::{
+    Formation, Graph, GraphError, GraphWarning, LinkId, NodeId, distinct_pairs, rigidity_2d,
+    rigidity_svd_affordable,
+};
 
 /// Default absolute tolerance on a cycle's displacement mismatch in the validators
 /// (default `1e-9`, unit of `z`, m). Rounding alone leaves about `cycle length · ε · |z|`.
@@ -259,7 +262,10 @@ impl FormationReport {
 /// Displacements taken from a formation are feasible by construction; for desired
 /// displacements given directly use [`validate_displacements`].
 ///
-/// Cost `O(N + ℓ log ℓ)`, plus the rigidity SVD `O(ℓ N²)` for distance-based formations.
+/// Cost `O(N + ℓ log ℓ)`, plus, for distance-based formations, the rigidity SVD `O(ℓ N²)` up
+/// to [`crate::RIGIDITY_MAX_RANK`] and [`crate::RIGIDITY_MAX_ENTRIES`]. Above them the SVD is not run: fewer than `2N − 3` distinct links
+/// give [`GraphWarning::TooFewLinks`] (never rigid, by counting), more give
+/// [`GraphWarning::RigiditySkipped`].
 pub fn validate_formation<const P: usize>(
     g: &Graph,
     formation: &Formation<P>,
@@ -301,13 +307,30 @@ pub fn validate_formation<const P: usize>(
                 .iter()
                 .map(|p| Vector2::new(p[0], p.get(1).copied().unwrap_or(0.0)))
                 .collect();
-            match rigidity_2d(g, &planar) {
-                Ok(r) if !r.is_rigid() => report.warnings.push(GraphWarning::NotRigid {
-                    rank: r.rank,
-                    required: r.required,
-                }),
-                Ok(_) => {}
-                Err(e) => report.errors.push(e),
+            if rigidity_svd_affordable(g) {
+                match rigidity_2d(g, &planar) {
+                    Ok(r) if !r.is_rigid() => report.warnings.push(GraphWarning::NotRigid {
+                        rank: r.rank,
+                        required: r.required,
+                    }),
+                    Ok(_) => {}
+                    Err(e) => report.errors.push(e),
+                }
+            } else {
+                let required = if n >= 2 { 2 * n - 3 } else { 0 };
+                let pairs = distinct_pairs(g);
+                report.warnings.push(if pairs < required {
+                    // Fewer rows than the rank rigidity needs: not rigid, no SVD needed.
+                    GraphWarning::TooFewLinks {
+                        links: pairs,
+                        required,
+                    }
+                } else {
+                    GraphWarning::RigiditySkipped {
+                        nodes: n,
+                        links: g.link_count(),
+                    }
+                });
             }
         } else {
             report

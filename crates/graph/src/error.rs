@@ -153,6 +153,22 @@ pub enum GraphWarning {
         /// Rank required for infinitesimal rigidity (`2N − 3`).
         required: usize,
     },
+    /// A distance-based formation on a graph with fewer distinct links than the `2N − 3`
+    /// rows an infinitesimally rigid framework needs (found by counting, without an SVD).
+    TooFewLinks {
+        /// Distinct node pairs joined by a link.
+        links: usize,
+        /// `2N − 3`.
+        required: usize,
+    },
+    /// The rigidity SVD of a distance-based formation was skipped: it is above
+    /// [`crate::RIGIDITY_MAX_RANK`] or [`crate::RIGIDITY_MAX_ENTRIES`].
+    RigiditySkipped {
+        /// Nodes `N`.
+        nodes: usize,
+        /// Links `ℓ`.
+        links: usize,
+    },
     /// Rigidity could only be checked for planar formations (`p = 2`).
     RigidityUnchecked {
         /// Dimension `p` of the formation.
@@ -184,6 +200,20 @@ impl core::fmt::Display for GraphWarning {
                 f,
                 "distance-based formation on a graph that is not infinitesimally rigid \
                  (rigidity rank {rank}, need {required}): the shape is not fixed"
+            ),
+            Self::TooFewLinks { links, required } => write!(
+                f,
+                "distance-based formation on a graph that is not infinitesimally rigid \
+                 ({links} distinct links, need at least 2N - 3 = {required}): the shape is not fixed"
+            ),
+            Self::RigiditySkipped { nodes, links } => write!(
+                f,
+                "rigidity of the distance-based formation not checked: the rigidity matrix \
+                 ({links} links x {} coordinates) is above the size the check runs \
+                 (rank {}, {} entries); the shape is fixed only if the graph is rigid",
+                2 * nodes,
+                crate::RIGIDITY_MAX_RANK,
+                crate::RIGIDITY_MAX_ENTRIES
             ),
             Self::RigidityUnchecked { dimension } => {
                 write!(

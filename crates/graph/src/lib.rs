@@ -122,5 +122,6 @@ pub use potential::{
 pub use faer;
 pub use nalgebra;
 pub use rigidity::{
-    RIGIDITY_RELATIVE_TOL, Rigidity, is_infinitesimally_rigid_2d, rigidity_2d, rigidity_rank_2d,
+    RIGIDITY_MAX_ENTRIES, RIGIDITY_MAX_RANK, RIGIDITY_RELATIVE_TOL, Rigidity, distinct_pairs,
+    is_infinitesimally_rigid_2d, rigidity_2d, rigidity_rank_2d, rigidity_svd_affordable,
 };

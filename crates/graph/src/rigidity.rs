@@ -11,6 +11,39 @@ use crate::{Graph, GraphError};
 /// size are reported as degenerate.
 pub const RIGIDITY_RELATIVE_TOL: f64 = 1e-9;
 
+/// Largest rank the pre-flight rigidity SVD is asked to reveal (default 200: `min(ℓ, 2N)`,
+/// so a minimally rigid graph is checked up to N = 101). The dense SVD of [`rigidity_2d`]
+/// costs `O(ℓ N²)` time and `O(ℓ N)` memory: 2,000 vehicles on a ring took 65 s, a complete
+/// graph on 8,000 would need 12 GB. At these limits it takes well under a second.
+pub const RIGIDITY_MAX_RANK: usize = 200;
+
+/// Largest rigidity matrix the pre-flight check decomposes (default 10⁶ entries `ℓ · 2N`, 8 MB;
+/// a complete graph is checked up to N = 100). Above this or [`RIGIDITY_MAX_RANK`],
+/// [`validate_formation`] does not run the SVD: a graph with fewer than `2N − 3` distinct
+/// links is reported not rigid by counting (`O(ℓ log ℓ)`, exact: the rank is at most the
+/// number of distinct rows), any other is reported unchecked
+/// ([`GraphWarning::RigiditySkipped`]).
+///
+/// [`validate_formation`]: crate::validate_formation
+/// [`GraphWarning::RigiditySkipped`]: crate::GraphWarning::RigiditySkipped
+pub const RIGIDITY_MAX_ENTRIES: usize = 1_000_000;
+
+/// True when the rigidity SVD of `g` is within [`RIGIDITY_MAX_RANK`] and
+/// [`RIGIDITY_MAX_ENTRIES`], so that [`validate_formation`](crate::validate_formation) runs it.
+pub fn rigidity_svd_affordable(g: &Graph) -> bool {
+    let (l, c) = (g.link_count(), 2 * g.node_count());
+    l.min(c) <= RIGIDITY_MAX_RANK && l.saturating_mul(c) <= RIGIDITY_MAX_ENTRIES
+}
+
+/// The number of distinct node pairs joined by a link of `g` (parallel and reversed links
+/// count once: they add no rank to the rigidity matrix). `O(ℓ log ℓ)`.
+pub fn distinct_pairs(g: &Graph) -> usize {
+    let mut pairs: Vec<(usize, usize)> = g.links().map(|(t, h)| (t.min(h), t.max(h))).collect();
+    pairs.sort_unstable();
+    pairs.dedup();
+    pairs.len()
+}
+
 /// The outcome of a planar rigidity test, see [`rigidity_2d`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Rigidity {

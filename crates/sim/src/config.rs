@@ -11,6 +11,7 @@
 //! are found, during the conversion or in [`Scenario::validate`], and the line is that of the
 //! field (found by walking the document's spans along the path).
 
+use std::io::Read;
 use std::path::Path;
 
 use nalgebra::{Vector2, Vector3};
@@ -31,6 +32,8 @@ use crate::scenario::{
 };
 use crate::stack::{LevelSpec, StackSpec};
 
+pub mod limits;
+
 /// Why a configuration could not be loaded.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -42,6 +45,27 @@ pub enum ConfigError {
         file: String,
         /// The operating system's reason.
         source: std::io::Error,
+    },
+    /// The path is not a regular file (a directory, a FIFO, a device such as `/dev/zero`):
+    /// found from its metadata, before it is opened.
+    #[error("{file}: cannot read: not a regular file ({kind})")]
+    NotAFile {
+        /// The file.
+        file: String,
+        /// What it is instead, e.g. `a FIFO`.
+        kind: &'static str,
+    },
+    /// The file (or text) is larger than [`limits::MAX_FILE_BYTES`].
+    #[error(
+        "{file}: cannot read: {size} bytes or more, above the {limit}-byte limit of a scenario file"
+    )]
+    TooLarge {
+        /// The file.
+        file: String,
+        /// Its size as far as it was read (bytes).
+        size: u64,
+        /// The limit (bytes).
+        limit: u64,
     },
     /// TOML syntax, an unknown field, a wrong type or a missing value.
     #[error("{file}:{line}:{column}: {message}")]
@@ -73,7 +97,9 @@ impl ConfigError {
     /// The 1-based line the error points at, if any.
     pub fn line(&self) -> Option<usize> {
         match self {
-            ConfigError::Io { .. } => None,
+            ConfigError::Io { .. }
+            | ConfigError::NotAFile { .. }
+            | ConfigError::TooLarge { .. } => None,
             ConfigError::Parse { line, .. } | ConfigError::Invalid { line, .. } => Some(*line),
         }
     }
@@ -171,34 +197,59 @@ impl<'de, T: Named> Deserialize<'de> for Name<T> {
     }
 }
 
-/// Exactly N numbers: a shorter or longer array is an error (serde's fixed-size arrays ignore
-/// extra items).
+/// Exactly N numbers: a shorter or longer array is an error naming the expected length
+/// (serde's fixed-size arrays ignore extra items). The length is checked before the items'
+/// types, so `[0, 0, 0, 99, "junk"]` for 3 numbers reports its length.
 #[derive(Clone, Copy, Debug)]
 struct Nums<const N: usize>([f64; N]);
 
 impl<'de, const N: usize> Deserialize<'de> for Nums<N> {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let v = Vec::<f64>::deserialize(d)?;
-        <[f64; N]>::try_from(v.as_slice())
-            .map(Nums)
-            .map_err(|_| serde::de::Error::invalid_length(v.len(), &ExactLength(N, "numbers")))
+        let v = Vec::<toml::Value>::deserialize(d)?;
+        if v.len() != N {
+            return Err(serde::de::Error::invalid_length(
+                v.len(),
+                &ExactLength(N, "numbers"),
+            ));
+        }
+        let mut out = [0.0; N];
+        for (o, item) in out.iter_mut().zip(&v) {
+            *o = match item {
+                toml::Value::Float(x) => *x,
+                toml::Value::Integer(i) => *i as f64,
+                other => {
+                    return Err(serde::de::Error::invalid_type(
+                        serde::de::Unexpected::Other(other.type_str()),
+                        &"a number",
+                    ));
+                }
+            };
+        }
+        Ok(Nums(out))
     }
 }
 
-/// A link `[tail, head]`: exactly two names.
+/// A link `[tail, head]`: exactly two names (length checked before the items' types).
 #[derive(Clone, Debug)]
 struct LinkNames([String; 2]);
 
 impl<'de> Deserialize<'de> for LinkNames {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let v = Vec::<String>::deserialize(d)?;
-        match <[String; 2]>::try_from(v) {
-            Ok(a) => Ok(LinkNames(a)),
-            Err(v) => Err(serde::de::Error::invalid_length(
+        let v = Vec::<toml::Value>::deserialize(d)?;
+        if v.len() != 2 {
+            return Err(serde::de::Error::invalid_length(
                 v.len(),
                 &ExactLength(2, "vehicle names [tail, head]"),
-            )),
+            ));
         }
+        let name = |item: &toml::Value| match item {
+            toml::Value::String(s) => Ok(s.clone()),
+            other => Err(serde::de::Error::invalid_type(
+                serde::de::Unexpected::Other(other.type_str()),
+                &"a vehicle name",
+            )),
+        };
+        Ok(LinkNames([name(&v[0])?, name(&v[1])?]))
     }
 }
 
@@ -424,11 +475,74 @@ pub fn load_file(path: &Path) -> Result<Scenario, ConfigError> {
 /// Loads and validates a scenario file whose `[[stack]]` may name the sources of `registry`.
 pub fn load_file_with(registry: &Registry, path: &Path) -> Result<Scenario, ConfigError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
-        file: file.clone(),
-        source,
-    })?;
+    let text = read_bounded(path, &file)?;
     load_str_with(registry, &text, &file)
+}
+
+/// Reads a scenario file of at most [`limits::MAX_FILE_BYTES`]: its metadata first (`stat`
+/// does not open it, so a FIFO cannot block and a device is never read), then the file
+/// through a limit, in case it grew in between.
+fn read_bounded(path: &Path, file: &str) -> Result<String, ConfigError> {
+    let io = |source| ConfigError::Io {
+        file: file.to_string(),
+        source,
+    };
+    let meta = std::fs::metadata(path).map_err(io)?;
+    if !meta.is_file() {
+        return Err(ConfigError::NotAFile {
+            file: file.to_string(),
+            kind: file_kind(&meta.file_type()),
+        });
+    }
+    let limit = limits::MAX_FILE_BYTES;
+    let too_large = |size| ConfigError::TooLarge {
+        file: file.to_string(),
+        size,
+        limit,
+    };
+    if meta.len() > limit {
+        return Err(too_large(meta.len()));
+    }
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    std::fs::File::open(path)
+        .map_err(io)?
+        .take(limit + 1)
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
+    if bytes.len() as u64 > limit {
+        return Err(too_large(bytes.len() as u64));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        io(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
+        ))
+    })
+}
+
+/// What a path that is not a regular file is, for [`ConfigError::NotAFile`].
+fn file_kind(t: &std::fs::FileType) -> &'static str {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if t.is_fifo() {
+            return "a FIFO";
+        }
+        if t.is_char_device() {
+            return "a character device";
+        }
+        if t.is_block_device() {
+            return "a block device";
+        }
+        if t.is_socket() {
+            return "a socket";
+        }
+    }
+    if t.is_dir() {
+        "a directory"
+    } else {
+        "not a regular file"
+    }
 }
 
 /// Parses and validates scenario `text` with the built-in task sources; `origin` names it in
@@ -444,6 +558,13 @@ pub fn load_str_with(
     text: &str,
     origin: &str,
 ) -> Result<Scenario, ConfigError> {
+    if text.len() as u64 > limits::MAX_FILE_BYTES {
+        return Err(ConfigError::TooLarge {
+            file: origin.to_string(),
+            size: text.len() as u64,
+            limit: limits::MAX_FILE_BYTES,
+        });
+    }
     let raw: RawScenario = toml::from_str(text).map_err(|e| parse_error(&e, text, origin))?;
     let graph_key = match &raw.formation {
         Some(f) if f.links.is_some() => "formation.links",
@@ -465,6 +586,8 @@ pub fn load_str_with(
             source: Box::new(source),
         }
     };
+    check_counts(&raw).map_err(invalid)?;
+    check_ranges(&raw).map_err(invalid)?;
     let scenario = build(raw, registry).map_err(invalid)?;
     scenario.validate().map_err(invalid)?;
     Ok(scenario)
@@ -539,6 +662,190 @@ fn locate(text: &str, field: &str) -> usize {
         }
     }
     line_col(text, span.start).0
+}
+
+// ---------------------------------------------------------------------------------------------
+// Caps and ranges (config::limits), checked on the raw file before anything is built
+
+/// The counts of the file against the caps of [`limits`], before any graph is generated.
+fn check_counts(raw: &RawScenario) -> Result<(), SimError> {
+    let cap = |field: &str, what: &'static str, count: usize, limit: usize| {
+        if count > limit {
+            Err(SimError::TooMany {
+                field: field.to_string(),
+                what,
+                count,
+                limit,
+            })
+        } else {
+            Ok(())
+        }
+    };
+    let n = raw.vehicles.len();
+    cap("vehicles", "vehicles", n, limits::MAX_VEHICLES)?;
+    cap(
+        "obstacles",
+        "obstacles",
+        raw.obstacles.len(),
+        limits::MAX_OBSTACLES,
+    )?;
+    if let Some(f) = &raw.formation {
+        cap(
+            "formation.positions",
+            "formation positions",
+            f.positions.len(),
+            limits::MAX_VEHICLES,
+        )?;
+        if let Some(links) = &f.links {
+            cap(
+                "formation.links",
+                "formation links",
+                links.len(),
+                limits::MAX_LINKS,
+            )?;
+        }
+        if let Some(rows) = &f.incidence {
+            let columns = rows.iter().map(Vec::len).max().unwrap_or(0);
+            cap(
+                "formation.incidence",
+                "incidence columns (links)",
+                columns,
+                limits::MAX_LINKS,
+            )?;
+            cap(
+                "formation.incidence",
+                "incidence rows",
+                rows.len(),
+                limits::MAX_VEHICLES,
+            )?;
+        }
+        if matches!(f.graph, Some(Name(GraphKind::MinimallyRigid))) {
+            cap(
+                "formation.graph",
+                "vehicles for a generated minimally rigid graph",
+                n,
+                limits::MAX_MINIMALLY_RIGID_VEHICLES,
+            )?;
+        }
+        if matches!(f.graph, Some(Name(GraphKind::Complete))) {
+            cap(
+                "formation.graph",
+                "links in the complete graph on these vehicles (N(N-1)/2)",
+                n * n.saturating_sub(1) / 2,
+                limits::MAX_LINKS,
+            )?;
+        }
+    }
+    if let Some(levels) = &raw.stack {
+        cap(
+            "stack",
+            "stack levels",
+            levels.len(),
+            limits::MAX_STACK_ENTRIES,
+        )?;
+        for (l, level) in levels.iter().enumerate() {
+            cap(
+                &format!("stack[{l}].tasks"),
+                "tasks in one level",
+                level.tasks.len(),
+                limits::MAX_STACK_ENTRIES,
+            )?;
+        }
+    }
+    Ok(())
+}
+
+/// Every number of the file against its [`limits::Range`] (the upper ends, and both ends of
+/// the symmetric ranges; the lower ends ≥ 0 are the domain checks').
+fn check_ranges(raw: &RawScenario) -> Result<(), SimError> {
+    use limits::*;
+    let xy = |field: &str, v: &Option<Nums<2>>, range: &Range| -> Result<(), SimError> {
+        if let Some(v) = v {
+            for (c, x) in v.0.iter().enumerate() {
+                range.check(&format!("{field}[{c}]"), *x)?;
+            }
+        }
+        Ok(())
+    };
+    let s = &raw.simulation;
+    TIME_STEP.check_opt("simulation.dt", s.dt)?;
+    DURATION.check_opt("simulation.duration", s.duration)?;
+    RECORD_EVERY.check_opt("simulation.record_every", s.record_every.map(|k| k as f64))?;
+    DURATION.check_opt("simulation.stall_time", s.stall_time)?;
+    TOLERANCE.check_opt("simulation.stall_progress", s.stall_progress)?;
+    THREADS.check_opt("simulation.threads", s.threads.map(|k| k as f64))?;
+    let m = &raw.mission;
+    xy("mission.target", &m.target, &COORDINATE)?;
+    SPEED.check_opt("mission.speed", m.speed)?;
+    GAIN.check_opt("mission.target_gain", m.target_gain)?;
+    TOLERANCE.check_opt("mission.target_tolerance", m.target_tolerance)?;
+    TOLERANCE.check_opt("mission.formed_threshold", m.formed_threshold)?;
+    if let Some(f) = &raw.formation {
+        GAIN.check_opt("formation.gain", f.gain)?;
+        for (i, p) in f.positions.iter().enumerate() {
+            xy(&format!("formation.positions[{i}]"), &Some(*p), &COORDINATE)?;
+        }
+    }
+    let a = &raw.avoidance;
+    LENGTH.check_opt("avoidance.activation_band", a.activation_band)?;
+    GAIN.check_opt("avoidance.gain", a.gain)?;
+    LENGTH.check_opt("avoidance.separation", a.separation)?;
+    TIE_BREAK_RATIO.check_opt("avoidance.tie_break_ratio", a.tie_break_ratio)?;
+    if let Some(c) = &raw.current {
+        xy("current.velocity", &c.velocity, &CURRENT)?;
+        DURATION.check_opt("current.time_constant", c.time_constant)?;
+        CURRENT.check_opt("current.sigma", c.sigma)?;
+        CURRENT.check_opt("current.speed_max", c.speed_max)?;
+    }
+    for (i, v) in raw.vehicles.iter().enumerate() {
+        let field = |leaf: &str| format!("vehicles[{i}].{leaf}");
+        let p = &v.params;
+        for (key, value, range) in [
+            ("m11", p.m11, &MASS),
+            ("m22", p.m22, &MASS),
+            ("m33", p.m33, &INERTIA),
+            ("d11", p.d11, &DAMPING),
+            ("d22", p.d22, &DAMPING),
+            ("d33", p.d33, &YAW_DAMPING),
+            ("d_uu", p.d_uu, &QUADRATIC_DAMPING),
+            ("d_vv", p.d_vv, &QUADRATIC_DAMPING),
+            ("d_rr", p.d_rr, &QUADRATIC_DAMPING),
+            ("u_max", p.u_max, &SPEED),
+            ("v_max", p.v_max, &SPEED),
+            ("r_max", p.r_max, &YAW_RATE),
+            ("tau_u_max", p.tau_u_max, &FORCE),
+            ("tau_r_max", p.tau_r_max, &MOMENT),
+        ] {
+            range.check_opt(&field(&format!("params.{key}")), value)?;
+        }
+        SPEED.check_opt(&field("speed_max"), v.speed_max)?;
+        let [x, y, psi] = v.initial.0;
+        COORDINATE.check(&field("initial[0]"), x)?;
+        COORDINATE.check(&field("initial[1]"), y)?;
+        HEADING.check(&field("initial[2]"), psi)?;
+        if let Some(Nums([u, w, r])) = v.velocity {
+            VELOCITY.check(&field("velocity[0]"), u)?;
+            VELOCITY.check(&field("velocity[1]"), w)?;
+            YAW_RATE.check(&field("velocity[2]"), r)?;
+        }
+        LENGTH.check_opt(&field("radius"), v.radius)?;
+        xy(&field("target"), &v.target, &COORDINATE)?;
+        SPEED.check_opt(&field("speed"), v.speed)?;
+    }
+    for (k, o) in raw.obstacles.iter().enumerate() {
+        xy(
+            &format!("obstacles[{k}].centre"),
+            &Some(o.centre),
+            &COORDINATE,
+        )?;
+        LENGTH.check(&format!("obstacles[{k}].radius"), o.radius)?;
+        LENGTH.check_opt(
+            &format!("obstacles[{k}].safety_distance"),
+            o.safety_distance,
+        )?;
+        LENGTH.check_opt(&format!("obstacles[{k}].margin"), o.margin)?;
+    }
+    Ok(())
 }
 
 // ---------------------------------------------------------------------------------------------

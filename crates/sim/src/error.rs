@@ -18,6 +18,56 @@ pub enum SimError {
         /// What it must be.
         reason: &'static str,
     },
+    /// A number is outside the documented range of its field (`config::limits`).
+    #[error(
+        "{field} = {}: out of range, must be within [{}, {}] {unit}",
+        number(*.value),
+        number(*.min),
+        number(*.max)
+    )]
+    OutOfRange {
+        /// Field path, e.g. `avoidance.gain`.
+        field: String,
+        /// The offending value.
+        value: f64,
+        /// Smallest value of the range.
+        min: f64,
+        /// Largest value of the range.
+        max: f64,
+        /// Unit of the range (empty for a dimensionless number).
+        unit: &'static str,
+    },
+    /// A file describes more of something than a scenario may have (`config::limits`).
+    #[error("{count} {what}: more than the {limit} a scenario may have")]
+    TooMany {
+        /// Field path, e.g. `vehicles` or `formation.graph`.
+        field: String,
+        /// What is counted, e.g. `vehicles`.
+        what: &'static str,
+        /// How many the file gives (or would generate).
+        count: usize,
+        /// The cap.
+        limit: usize,
+    },
+    /// A target lies inside an obstacle's safety distance (plus the radius of the vehicle
+    /// going there): the barrier keeps the vehicle out, so it can never arrive.
+    #[error(
+        "target ({x}, {y}) is {distance:.3} m from obstacle {obstacle}'s centre, inside its safety distance {safety:.3} m (plus the vehicle's radius): it cannot be reached"
+    )]
+    TargetInsideObstacle {
+        /// The target's field, e.g. `mission.target` or `vehicles[2].target`.
+        field: String,
+        /// Target x (m).
+        x: f64,
+        /// Target y (m).
+        y: f64,
+        /// Obstacle index (0-based, scenario order).
+        obstacle: usize,
+        /// Distance from the target to the centre (m).
+        distance: f64,
+        /// Safety distance plus the vehicle's radius (m).
+        safety: f64,
+    },
     /// A vehicle's parameters were rejected by the vehicle layer.
     #[error("vehicle '{vehicle}': {source}")]
     Vehicle {
@@ -163,6 +213,9 @@ impl SimError {
     pub fn field(&self) -> Option<&str> {
         match self {
             SimError::InvalidValue { field, .. }
+            | SimError::OutOfRange { field, .. }
+            | SimError::TooMany { field, .. }
+            | SimError::TargetInsideObstacle { field, .. }
             | SimError::Vehicle { field, .. }
             | SimError::DuplicateVehicle { field, .. }
             | SimError::UnknownVehicle { field, .. }
@@ -184,5 +237,14 @@ impl SimError {
     /// workload name), false when it arose during a run (a non-finite state).
     pub fn is_input_error(&self) -> bool {
         !matches!(self, SimError::NonFiniteState { .. })
+    }
+}
+
+/// A number as a reader writes it: plain between 10⁻³ and 10⁶, else in e-notation (`1e308`).
+fn number(x: f64) -> String {
+    if x == 0.0 || (1e-3..=1e6).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
     }
 }

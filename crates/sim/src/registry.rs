@@ -137,6 +137,31 @@ impl<'a> TaskParams<'a> {
         }
     }
 
+    /// A number within `range` when given (> 0 if `positive`, else ≥ 0, and at most
+    /// `range.max`): the built-in tasks' gains and lengths, from [`crate::config::limits`].
+    pub fn within(
+        &self,
+        key: &str,
+        range: &crate::config::limits::Range,
+        positive: bool,
+    ) -> Result<Option<f64>, ParamError> {
+        let v = if positive {
+            self.positive(key)?
+        } else {
+            self.non_negative(key)?
+        };
+        match v {
+            Some(x) if x > range.max => Err(ParamError::new(
+                key,
+                format!(
+                    "{key} = {x:e}: out of range, must be at most {:e} {}",
+                    range.max, range.unit
+                ),
+            )),
+            other => Ok(other),
+        }
+    }
+
     /// A boolean; `None` when absent.
     pub fn bool(&self, key: &str) -> Result<Option<bool>, ParamError> {
         match self.get(key) {
@@ -226,38 +251,40 @@ impl Registry {
     /// [`crate::sources`]. Parameters left out take the scenario's `[avoidance]` and
     /// `[mission]` values.
     pub fn builtin() -> Self {
+        use crate::config::limits::{GAIN, LENGTH};
         let mut r = Self::new();
         r.register("obstacles", |p| {
             Ok(SourceBox::new(ObstacleSource::new(
-                p.positive("gain")?,
-                p.non_negative("band")?,
+                p.within("gain", &GAIN, true)?,
+                p.within("band", &LENGTH, false)?,
             )))
         });
         r.register("separation", |p| {
             let mut s = SeparationSource::new(
-                p.non_negative("distance")?,
-                p.positive("gain")?,
-                p.non_negative("band")?,
+                p.within("distance", &LENGTH, false)?,
+                p.within("gain", &GAIN, true)?,
+                p.within("band", &LENGTH, false)?,
             );
             s.reciprocal = p.bool("reciprocal")?;
             Ok(SourceBox::new(s))
         });
         r.register("target", |p| {
             Ok(SourceBox::new(TargetSource {
-                gain: p.positive("gain")?,
+                gain: p.within("gain", &GAIN, true)?,
             }))
         });
         r.register("formation", |_| Ok(SourceBox::new(FormationSource)));
         r.register("mission", |p| {
             Ok(SourceBox::new(MissionSource {
-                gain: p.positive("gain")?,
+                gain: p.within("gain", &GAIN, true)?,
             }))
         });
         r.register("comm-range", |p| {
             Ok(SourceBox::new(CommRangeSource::new(
-                p.positive("range")?.unwrap_or(DEFAULT_COMM_RANGE),
-                p.positive("gain")?,
-                p.non_negative("band")?,
+                p.within("range", &LENGTH, true)?
+                    .unwrap_or(DEFAULT_COMM_RANGE),
+                p.within("gain", &GAIN, true)?,
+                p.within("band", &LENGTH, false)?,
             )))
         });
         r

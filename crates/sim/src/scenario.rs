@@ -435,6 +435,7 @@ impl Scenario {
             }
         }
         self.validate_starts_outside_obstacles()?;
+        self.validate_targets_outside_obstacles()?;
         // Same-point check: sort by x so the scan is O(N log N) for large swarms.
         let mut order: Vec<usize> = (0..self.vehicles.len()).collect();
         order.sort_by(|&a, &b| {
@@ -597,7 +598,14 @@ impl Scenario {
         let mut out = Vec::new();
         if let Some(f) = &self.formation {
             for w in self.formation_report(f).warnings {
-                out.push(w.to_string());
+                out.push(match w {
+                    towfleet_graph::GraphWarning::ParallelLinks {
+                        first,
+                        second,
+                        reversed,
+                    } => self.parallel_links_warning(f, first, second, reversed),
+                    other => other.to_string(),
+                });
             }
             let parts = f.graph.components();
             if parts > 1 {
@@ -611,8 +619,245 @@ impl Scenario {
                 "mission.target is set but no vehicle has role 'leader': nobody goes there".into(),
             );
         }
+        out.extend(self.enclosure_warnings());
         out
     }
+
+    /// The doubled-link warning in the convention of the files and of the paper: links are
+    /// counted from 1, the k-th link being column k of `incidence` or entry k of `links`
+    /// (`configs/paper/case1.toml`: "columns 2 and 4 are the AUV1-AUV2 link in both
+    /// directions"), and the two vehicles are named.
+    fn parallel_links_warning(
+        &self,
+        f: &FormationSpec,
+        first: towfleet_graph::LinkId,
+        second: towfleet_graph::LinkId,
+        reversed: bool,
+    ) -> String {
+        let name = |k: towfleet_graph::LinkId| {
+            let (t, h) = f.graph.link(k);
+            let n = |i: usize| self.vehicles.get(i).map_or("?", |v| v.name.as_str());
+            format!("{} -> {}", n(t.0), n(h.0))
+        };
+        format!(
+            "formation links {} and {} (counted from 1: columns of `incidence`, entries of `links`) join the same vehicles{} ({} and {}): their gain in u = -(D (x) I) psi is doubled",
+            first.0 + 1,
+            second.0 + 1,
+            if reversed { ", reversed" } else { "" },
+            name(first),
+            name(second),
+        )
+    }
+
+    /// The targets and who goes there: `(field, target, start, radius)` for `mission.target`
+    /// (the leader of the first team without an own target; none if no vehicle leads) and
+    /// every vehicle's own `target`.
+    fn targets(&self) -> Vec<(String, Vector2<f64>, Vector2<f64>, f64)> {
+        let mut out = Vec::new();
+        if let Some(t) = self.mission.target {
+            let leader = self
+                .vehicles
+                .iter()
+                .find(|v| v.role == Role::Leader && v.target.is_none());
+            if let Some(v) = leader {
+                out.push(("mission.target".into(), t, v.initial.eta.xy(), v.radius));
+            }
+        }
+        for (i, v) in self.vehicles.iter().enumerate() {
+            if let Some(t) = v.target {
+                out.push((
+                    format!("vehicles[{i}].target"),
+                    t,
+                    v.initial.eta.xy(),
+                    v.radius,
+                ));
+            }
+        }
+        out
+    }
+
+    /// No target lies inside an obstacle's safety distance plus the radius of the vehicle
+    /// going there (the barrier would keep it out for the whole run). `O(targets · M)` on a
+    /// grid over the centres.
+    fn validate_targets_outside_obstacles(&self) -> Result<(), SimError> {
+        if self.obstacles.is_empty() {
+            return Ok(());
+        }
+        let targets = self.targets();
+        if targets.is_empty() {
+            return Ok(());
+        }
+        let centres: Vec<Vector2<f64>> = self.obstacles.iter().map(|o| o.centre).collect();
+        let reach = self
+            .obstacles
+            .iter()
+            .map(|o| o.safety_distance)
+            .fold(0.0, f64::max)
+            + targets.iter().map(|t| t.3).fold(0.0, f64::max);
+        let mut grid = crate::grid::Grid::new();
+        grid.rebuild(&centres, reach.max(1e-3));
+        for (field, t, _, r) in targets {
+            let mut first: Option<usize> = None;
+            grid.for_each_near(&t, reach, |k| {
+                let o = &self.obstacles[k];
+                if (t - o.centre).norm() < o.safety_distance + r {
+                    first = Some(first.map_or(k, |f| f.min(k)));
+                }
+            });
+            if let Some(k) = first {
+                let o = &self.obstacles[k];
+                return Err(SimError::TargetInsideObstacle {
+                    field,
+                    x: t.x,
+                    y: t.y,
+                    obstacle: k,
+                    distance: (t - o.centre).norm(),
+                    safety: o.safety_distance + r,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Targets walled off from their vehicle's start by obstacles: the union of the safety
+    /// discs (each widened by the vehicle's radius) separates the two points.
+    ///
+    /// Method: two discs whose widened safety discs overlap are joined by the segment between
+    /// their centres, which lies inside the union. A cycle of such segments walls a point in
+    /// exactly when it winds round it; a cycle separates the target from the start when its
+    /// winding numbers about the two differ. Winding numbers are additive over cycles, so it
+    /// is enough to test the fundamental cycles of a spanning forest of the overlap graph:
+    /// along every forest path the signed angle seen from the point is summed, and a non-tree
+    /// overlap closes a cycle whose winding number is (that sum + its own angle) / 2π.
+    /// Cost `O(M + E)` per target (E overlapping pairs, found on a grid); skipped with a
+    /// warning above `config::limits::MAX_ENCLOSURE_WORK`.
+    fn enclosure_warnings(&self) -> Vec<String> {
+        let targets = self.targets();
+        if targets.is_empty() || self.obstacles.len() < 2 {
+            return Vec::new();
+        }
+        let mut out = Vec::new();
+        let m = self.obstacles.len();
+        let centres: Vec<Vector2<f64>> = self.obstacles.iter().map(|o| o.centre).collect();
+        // Overlaps are judged with the largest radius of a vehicle going to a target (a
+        // slight over-estimate for the smaller ones, stated in docs/config.md).
+        let widen = targets.iter().map(|t| t.3).fold(0.0, f64::max);
+        let d_max = self
+            .obstacles
+            .iter()
+            .map(|o| o.safety_distance)
+            .fold(0.0, f64::max);
+        let mut grid = crate::grid::Grid::new();
+        grid.rebuild(&centres, (2.0 * (d_max + widen)).max(1e-3));
+        let mut adjacency: Vec<Vec<usize>> = vec![Vec::new(); m];
+        let mut edges = 0usize;
+        for (i, a) in self.obstacles.iter().enumerate() {
+            grid.for_each_near(&a.centre, 2.0 * (d_max + widen), |j| {
+                let b = &self.obstacles[j];
+                if j > i
+                    && (a.centre - b.centre).norm()
+                        < a.safety_distance + b.safety_distance + 2.0 * widen
+                {
+                    adjacency[i].push(j);
+                    adjacency[j].push(i);
+                    edges += 1;
+                }
+            });
+            if edges.saturating_mul(targets.len()) > crate::config::limits::MAX_ENCLOSURE_WORK {
+                return vec![format!(
+                    "obstacles: the check that no target is walled off by overlapping safety distances was skipped ({} targets, {m} obstacles, more than {} overlapping pairs x targets)",
+                    targets.len(),
+                    crate::config::limits::MAX_ENCLOSURE_WORK
+                )];
+            }
+        }
+        if edges == 0 {
+            return out;
+        }
+        for adj in &mut adjacency {
+            adj.sort_unstable();
+        }
+        for (field, target, start, _) in &targets {
+            if let Some(ring) = separating_cycle(&centres, &adjacency, *target, *start) {
+                out.push(format!(
+                    "{field}: the target ({}, {}) is walled off from its vehicle's start by obstacles whose safety distances overlap (obstacles {}, ...): it cannot be reached without crossing a safety distance",
+                    target.x,
+                    target.y,
+                    ring.iter()
+                        .take(6)
+                        .map(|k| k.to_string())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ));
+            }
+        }
+        out
+    }
+}
+
+/// A cycle of overlapping obstacles (centres joined where their widened safety discs overlap,
+/// `adjacency`) whose winding numbers about `a` and `b` differ, as obstacle indices along a
+/// spanning-forest path, or `None`. Neither point may lie inside a disc (the targets are
+/// checked first; the starts are validated), so no segment passes through either point.
+fn separating_cycle(
+    centres: &[Vector2<f64>],
+    adjacency: &[Vec<usize>],
+    a: Vector2<f64>,
+    b: Vector2<f64>,
+) -> Option<Vec<usize>> {
+    use std::f64::consts::TAU;
+    // The signed angle swept by the segment p → q as seen from o, in (−π, π).
+    let sweep = |o: Vector2<f64>, p: Vector2<f64>, q: Vector2<f64>| {
+        let (u, v) = (p - o, q - o);
+        (u.x * v.y - u.y * v.x).atan2(u.dot(&v))
+    };
+    let m = centres.len();
+    // Unwrapped angles of each centre about a and b along the forest, and the parent.
+    let mut phi: Vec<Option<(f64, f64)>> = vec![None; m];
+    let mut parent = vec![usize::MAX; m];
+    let mut queue = Vec::new();
+    for root in 0..m {
+        if phi[root].is_some() || adjacency[root].is_empty() {
+            continue;
+        }
+        phi[root] = Some((0.0, 0.0));
+        queue.clear();
+        queue.push(root);
+        let mut head = 0;
+        while let Some(&i) = queue.get(head) {
+            head += 1;
+            let (pa, pb) = phi[i].unwrap_or((0.0, 0.0));
+            for &j in &adjacency[i] {
+                let (sa, sb) = (
+                    sweep(a, centres[i], centres[j]),
+                    sweep(b, centres[i], centres[j]),
+                );
+                match phi[j] {
+                    None => {
+                        phi[j] = Some((pa + sa, pb + sb));
+                        parent[j] = i;
+                        queue.push(j);
+                    }
+                    Some((qa, qb)) if parent[j] != i && parent[i] != j => {
+                        // Non-tree overlap i–j: the cycle root → i → j → root.
+                        let wa = ((pa + sa - qa) / TAU).round();
+                        let wb = ((pb + sb - qb) / TAU).round();
+                        if wa != wb {
+                            let mut ring = vec![j, i];
+                            let mut k = i;
+                            while parent[k] != usize::MAX && ring.len() < m {
+                                k = parent[k];
+                                ring.push(k);
+                            }
+                            return Some(ring);
+                        }
+                    }
+                    Some(_) => {}
+                }
+            }
+        }
+    }
+    None
 }
 
 /// The field path of a vehicle-layer error: `vehicles[i].speed_max` for a kinematic vehicle,
