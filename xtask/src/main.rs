@@ -88,13 +88,15 @@ fn proptest(cases: Option<&str>) -> Result<()> {
         bail!("CASES must be a positive integer, got {cases:?}");
     }
     // The property suites: the task layer's algebra (null-space orthogonality, Moore–Penrose,
-    // priority), the graph layer's incidence algebra and potentials, the vehicle layer's energy.
+    // priority), the graph layer's incidence algebra and potentials, the vehicle layer's energy,
+    // and the config loader's mutation suite (a longer fuzzing session).
     for (package, test) in [
         ("towfleet-task", "properties"),
         ("towfleet-graph", "properties"),
         ("towfleet-graph", "potentials"),
         ("towfleet-dynamics", "model"),
         ("towfleet-dynamics", "guidance"),
+        ("towfleet-sim", "fuzz"),
     ] {
         cargo(
             &["test", "--release", "-p", package, "--test", test],
