@@ -422,3 +422,62 @@ fn nearest_k_matches_brute_force() {
     assert_eq!(Graph::nearest_k(&pts[..4], 10).link_count(), 6);
     assert_eq!(Graph::nearest_k::<2>(&[], 3).node_count(), 0);
 }
+
+// ---- bounded rigidity check -----------------------------------------------------------------
+
+fn circle(n: usize) -> Formation<2> {
+    Formation::new(
+        (0..n)
+            .map(|i| {
+                let a = std::f64::consts::TAU * i as f64 / n as f64;
+                v(10.0 * a.cos(), 10.0 * a.sin())
+            })
+            .collect(),
+    )
+}
+
+/// Above the SVD's size, too few distinct links are reported by counting, without the SVD
+/// (a ring of 5,000 took minutes with it); the count ignores parallel links.
+#[test]
+fn a_large_sparse_graph_is_not_rigid_by_counting() {
+    let n = 5000;
+    let g = Graph::ring(n);
+    assert!(!towfleet_graph::rigidity_svd_affordable(&g));
+    let report = validate_formation(&g, &circle(n), TargetKind::Distance);
+    assert_eq!(
+        report.warnings,
+        vec![GraphWarning::TooFewLinks {
+            links: n,
+            required: 2 * n - 3
+        }]
+    );
+    // The same ring with every link doubled: still n distinct pairs.
+    let mut links: Vec<(usize, usize)> = (0..n).map(|i| (i, (i + 1) % n)).collect();
+    links.extend((0..n).map(|i| ((i + 1) % n, i)));
+    let doubled = Graph::from_links(n, &links).expect("valid");
+    assert_eq!(towfleet_graph::distinct_pairs(&doubled), n);
+}
+
+/// Above the SVD's size with enough links to be rigid: skipped with a warning, not run.
+#[test]
+fn a_large_rigid_candidate_is_skipped_with_a_warning() {
+    let n = towfleet_graph::RIGIDITY_MAX_RANK;
+    let xf = circle(n);
+    let g = Graph::minimally_rigid(&xf.positions);
+    assert_eq!(g.link_count(), 2 * n - 3);
+    assert!(!towfleet_graph::rigidity_svd_affordable(&g));
+    let report = validate_formation(&g, &xf, TargetKind::Distance);
+    assert!(
+        report
+            .warnings
+            .iter()
+            .any(|w| matches!(w, GraphWarning::RigiditySkipped { nodes, .. } if *nodes == n)),
+        "{:?}",
+        report.warnings
+    );
+    // Within the limits the SVD runs: the same construction on fewer nodes is rigid.
+    let small = circle(40);
+    let g = Graph::minimally_rigid(&small.positions);
+    assert!(towfleet_graph::rigidity_svd_affordable(&g));
+    assert!(validate_formation(&g, &small, TargetKind::Distance).warnings.is_empty());
+}

@@ -81,6 +81,32 @@ impl Default for PinvOptions {
 }
 
 impl PinvOptions {
+    /// Validated options: the tolerances and damping factors are checked as by
+    /// [`PinvOptions::validate`] (finite and ≥ 0, ε > 0), so a negative or non-finite one is a
+    /// [`TaskError::InvalidOption`] naming it. Zero tolerances are valid: only the min(R, C)
+    /// true singular values are ever inverted, so the result stays finite.
+    ///
+    /// ```
+    /// use towfleet_task::pinv::{Damping, PinvOptions};
+    /// let exact = PinvOptions::new(0.0, 0.0, Damping::None).unwrap();
+    /// assert_eq!(exact.relative_tolerance, 0.0);
+    /// assert!(PinvOptions::new(-1e-9, 0.0, Damping::None).is_err());
+    /// assert!(PinvOptions::new(1e-9, f64::NAN, Damping::None).is_err());
+    /// ```
+    pub fn new(
+        relative_tolerance: f64,
+        absolute_tolerance: f64,
+        damping: Damping,
+    ) -> Result<Self, TaskError> {
+        let opts = Self {
+            relative_tolerance,
+            absolute_tolerance,
+            damping,
+        };
+        opts.validate()?;
+        Ok(opts)
+    }
+
     /// Options with the given damping and default tolerances.
     pub fn damped(damping: Damping) -> Self {
         Self {
