@@ -479,5 +479,9 @@ fn a_large_rigid_candidate_is_skipped_with_a_warning() {
     let small = circle(40);
     let g = Graph::minimally_rigid(&small.positions);
     assert!(towfleet_graph::rigidity_svd_affordable(&g));
-    assert!(validate_formation(&g, &small, TargetKind::Distance).warnings.is_empty());
+    assert!(
+        validate_formation(&g, &small, TargetKind::Distance)
+            .warnings
+            .is_empty()
+    );
 }

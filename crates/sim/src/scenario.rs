@@ -780,14 +780,16 @@ impl Scenario {
         for (field, target, start, _) in &targets {
             if let Some(ring) = separating_cycle(&centres, &adjacency, *target, *start) {
                 out.push(format!(
-                    "{field}: the target ({}, {}) is walled off from its vehicle's start by obstacles whose safety distances overlap (obstacles {}, ...): it cannot be reached without crossing a safety distance",
+                    "{field}: the target ({}, {}) is walled off from its vehicle's start by a ring of {} obstacles whose safety distances overlap (obstacles {}{}): it cannot be reached without crossing a safety distance",
                     target.x,
                     target.y,
+                    ring.len(),
                     ring.iter()
-                        .take(6)
+                        .take(8)
                         .map(|k| k.to_string())
                         .collect::<Vec<_>>()
-                        .join(", ")
+                        .join(", "),
+                    if ring.len() > 8 { ", ..." } else { "" }
                 ));
             }
         }
@@ -843,13 +845,7 @@ fn separating_cycle(
                         let wa = ((pa + sa - qa) / TAU).round();
                         let wb = ((pb + sb - qb) / TAU).round();
                         if wa != wb {
-                            let mut ring = vec![j, i];
-                            let mut k = i;
-                            while parent[k] != usize::MAX && ring.len() < m {
-                                k = parent[k];
-                                ring.push(k);
-                            }
-                            return Some(ring);
+                            return Some(tree_cycle(&parent, i, j));
                         }
                     }
                     Some(_) => {}
@@ -858,6 +854,29 @@ fn separating_cycle(
         }
     }
     None
+}
+
+/// The cycle closed by the non-tree edge `i`–`j` of a forest given by `parent` (`usize::MAX`
+/// at roots): from `i` up to the common ancestor, then down to `j`.
+fn tree_cycle(parent: &[usize], i: usize, j: usize) -> Vec<usize> {
+    let up = |mut k: usize| {
+        let mut path = vec![k];
+        while parent[k] != usize::MAX && path.len() <= parent.len() {
+            k = parent[k];
+            path.push(k);
+        }
+        path
+    };
+    let (a, b) = (up(i), up(j));
+    let on_b: std::collections::HashSet<usize> = b.iter().copied().collect();
+    let meet = a
+        .iter()
+        .position(|k| on_b.contains(k))
+        .unwrap_or(a.len() - 1);
+    let mut cycle: Vec<usize> = a[..=meet].to_vec();
+    let down = b.iter().position(|&k| k == a[meet]).unwrap_or(b.len());
+    cycle.extend(b[..down].iter().rev());
+    cycle
 }
 
 /// The field path of a vehicle-layer error: `vehicles[i].speed_max` for a kinematic vehicle,
