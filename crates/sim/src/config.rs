@@ -197,20 +197,19 @@ impl<'de, T: Named> Deserialize<'de> for Name<T> {
     }
 }
 
-/// Exactly N numbers: a shorter or longer array is an error naming the expected length
-/// (serde's fixed-size arrays ignore extra items). The length is checked before the items'
-/// types, so `[0, 0, 0, 99, "junk"]` for 3 numbers reports its length.
+/// Exactly N numbers. The length is kept, not judged, here: a shorter or longer array becomes
+/// a typed [`SimError::ArrayLength`] with its field path in [`check_shapes`] (serde's
+/// fixed-size arrays would ignore extra items, and its errors carry no path). The length is
+/// checked before the items, so `[0, 0, 0, 99, "junk"]` for 3 numbers is reported for its
+/// length; an item that is not a number in an array of the right length is a parse error.
 #[derive(Clone, Copy, Debug)]
-struct Nums<const N: usize>([f64; N]);
+struct Nums<const N: usize>([f64; N], usize);
 
 impl<'de, const N: usize> Deserialize<'de> for Nums<N> {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         let v = Vec::<toml::Value>::deserialize(d)?;
         if v.len() != N {
-            return Err(serde::de::Error::invalid_length(
-                v.len(),
-                &ExactLength(N, "numbers"),
-            ));
+            return Ok(Nums([f64::NAN; N], v.len()));
         }
         let mut out = [0.0; N];
         for (o, item) in out.iter_mut().zip(&v) {
@@ -225,22 +224,20 @@ impl<'de, const N: usize> Deserialize<'de> for Nums<N> {
                 }
             };
         }
-        Ok(Nums(out))
+        Ok(Nums(out, N))
     }
 }
 
-/// A link `[tail, head]`: exactly two names (length checked before the items' types).
+/// A link `[tail, head]`: exactly two names; the length is judged in [`check_shapes`] (as for
+/// [`Nums`]), before the items' types.
 #[derive(Clone, Debug)]
-struct LinkNames([String; 2]);
+struct LinkNames([String; 2], usize);
 
 impl<'de> Deserialize<'de> for LinkNames {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         let v = Vec::<toml::Value>::deserialize(d)?;
         if v.len() != 2 {
-            return Err(serde::de::Error::invalid_length(
-                v.len(),
-                &ExactLength(2, "vehicle names [tail, head]"),
-            ));
+            return Ok(LinkNames([String::new(), String::new()], v.len()));
         }
         let name = |item: &toml::Value| match item {
             toml::Value::String(s) => Ok(s.clone()),
@@ -249,15 +246,7 @@ impl<'de> Deserialize<'de> for LinkNames {
                 &"a vehicle name",
             )),
         };
-        Ok(LinkNames([name(&v[0])?, name(&v[1])?]))
-    }
-}
-
-struct ExactLength(usize, &'static str);
-
-impl serde::de::Expected for ExactLength {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        write!(f, "exactly {} {}", self.0, self.1)
+        Ok(LinkNames([name(&v[0])?, name(&v[1])?], 2))
     }
 }
 
@@ -587,6 +576,7 @@ pub fn load_str_with(
         }
     };
     check_counts(&raw).map_err(invalid)?;
+    check_shapes(&raw).map_err(invalid)?;
     check_ranges(&raw).map_err(invalid)?;
     let scenario = build(raw, registry).map_err(invalid)?;
     scenario.validate().map_err(invalid)?;
@@ -755,6 +745,54 @@ fn check_counts(raw: &RawScenario) -> Result<(), SimError> {
     Ok(())
 }
 
+/// Every array of the file has its exact length (before this, a wrong-length [`Nums`] holds
+/// NaNs, and nothing reads it).
+fn check_shapes(raw: &RawScenario) -> Result<(), SimError> {
+    fn exact<const N: usize>(field: String, v: &Nums<N>) -> Result<(), SimError> {
+        if v.1 == N {
+            Ok(())
+        } else {
+            Err(SimError::ArrayLength {
+                field,
+                expected: N,
+                found: v.1,
+                what: "numbers",
+            })
+        }
+    }
+    fn opt<const N: usize>(field: String, v: &Option<Nums<N>>) -> Result<(), SimError> {
+        v.as_ref().map_or(Ok(()), |v| exact(field, v))
+    }
+    opt("mission.target".into(), &raw.mission.target)?;
+    if let Some(f) = &raw.formation {
+        for (i, p) in f.positions.iter().enumerate() {
+            exact(format!("formation.positions[{i}]"), p)?;
+        }
+        for (k, l) in f.links.iter().flatten().enumerate() {
+            if l.1 != 2 {
+                return Err(SimError::ArrayLength {
+                    field: format!("formation.links[{k}]"),
+                    expected: 2,
+                    found: l.1,
+                    what: "vehicle names [tail, head]",
+                });
+            }
+        }
+    }
+    if let Some(c) = &raw.current {
+        opt("current.velocity".into(), &c.velocity)?;
+    }
+    for (i, v) in raw.vehicles.iter().enumerate() {
+        exact(format!("vehicles[{i}].initial"), &v.initial)?;
+        opt(format!("vehicles[{i}].velocity"), &v.velocity)?;
+        opt(format!("vehicles[{i}].target"), &v.target)?;
+    }
+    for (k, o) in raw.obstacles.iter().enumerate() {
+        exact(format!("obstacles[{k}].centre"), &o.centre)?;
+    }
+    Ok(())
+}
+
 /// Every number of the file against its [`limits::Range`] (the upper ends, and both ends of
 /// the symmetric ranges; the lower ends ≥ 0 are the domain checks').
 fn check_ranges(raw: &RawScenario) -> Result<(), SimError> {
@@ -823,7 +861,7 @@ fn check_ranges(raw: &RawScenario) -> Result<(), SimError> {
         COORDINATE.check(&field("initial[0]"), x)?;
         COORDINATE.check(&field("initial[1]"), y)?;
         HEADING.check(&field("initial[2]"), psi)?;
-        if let Some(Nums([u, w, r])) = v.velocity {
+        if let Some(Nums([u, w, r], _)) = v.velocity {
             VELOCITY.check(&field("velocity[0]"), u)?;
             VELOCITY.check(&field("velocity[1]"), w)?;
             YAW_RATE.check(&field("velocity[2]"), r)?;
@@ -1022,7 +1060,7 @@ fn formation(f: RawFormation, names: &[&str]) -> Result<FormationSpec, SimError>
     }
     let graph = if let Some(links) = &f.links {
         let mut idx = Vec::with_capacity(links.len());
-        for (k, LinkNames([a, b])) in links.iter().enumerate() {
+        for (k, LinkNames([a, b], _)) in links.iter().enumerate() {
             let find = |name: &str, end: usize| {
                 names
                     .iter()

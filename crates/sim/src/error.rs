@@ -37,6 +37,18 @@ pub enum SimError {
         /// Unit of the range (empty for a dimensionless number).
         unit: &'static str,
     },
+    /// An array of the file is shorter or longer than its field's fixed length.
+    #[error("invalid length {found}, expected exactly {expected} {what}")]
+    ArrayLength {
+        /// Field path, e.g. `vehicles[0].initial` or `formation.links[2]`.
+        field: String,
+        /// The field's length.
+        expected: usize,
+        /// The array's length.
+        found: usize,
+        /// What the items are, e.g. `numbers`.
+        what: &'static str,
+    },
     /// A file describes more of something than a scenario may have (`config::limits`).
     #[error("{count} {what}: more than the {limit} a scenario may have")]
     TooMany {
@@ -214,6 +226,7 @@ impl SimError {
         match self {
             SimError::InvalidValue { field, .. }
             | SimError::OutOfRange { field, .. }
+            | SimError::ArrayLength { field, .. }
             | SimError::TooMany { field, .. }
             | SimError::TargetInsideObstacle { field, .. }
             | SimError::Vehicle { field, .. }

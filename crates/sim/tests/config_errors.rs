@@ -302,9 +302,11 @@ fn wrong_type_string_for_number() {
 #[test]
 fn every_parse_error_names_the_key() {
     parse_at("dt = 0.01", "dt = \"fast\"", &["dt"]);
+    // A wrong item in an array (a wrong length is a typed error with the field's path, see
+    // `wrong_array_length`).
     parse_at(
         "initial = [0.0, 1.0, 0.0]",
-        "initial = [0.0, 1.0]",
+        "initial = [0.0, \"one\", 0.0]",
         &["initial"],
     );
     let text = with("dt = 0.01\n", "dt = 0.01\ndt = 0.02\n");
@@ -318,10 +320,22 @@ fn wrong_type_number_for_string() {
 
 #[test]
 fn wrong_array_length() {
-    parse_at(
+    let e = invalid_at(
         "initial = [0.0, 1.0, 0.0]",
         "initial = [0.0, 1.0]",
+        "vehicles[1].initial",
         &["invalid length 2", "3"],
+    );
+    assert!(
+        matches!(
+            e,
+            SimError::ArrayLength {
+                expected: 3,
+                found: 2,
+                ..
+            }
+        ),
+        "{e:?}"
     );
 }
 

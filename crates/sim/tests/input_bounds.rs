@@ -86,16 +86,20 @@ fn load_err(text: &str) -> ConfigError {
     }
 }
 
-/// A parse error at the line of `needle` whose message has every one of `words`.
-fn parse_err_at(text: &str, needle: &str, words: &[&str]) {
-    let e = load_err(text);
+/// A typed `ArrayLength` error for `field` at the line of `needle`, found vs expected.
+fn length_err_at(text: &str, needle: &str, field: &str, expected: usize, found: usize) {
+    let e = invalid_at(text, needle, field);
+    assert!(
+        matches!(e, SimError::ArrayLength { expected: x, found: f, .. } if x == expected && f == found),
+        "{field}: {e:?}"
+    );
     let shown = e.to_string();
-    assert!(matches!(e, ConfigError::Parse { .. }), "{e:?}");
-    assert_eq!(e.line(), Some(line_of(text, needle)), "{shown}");
-    assert!(shown.starts_with(FILE), "{shown}");
-    for w in words {
-        assert!(shown.contains(w), "{w:?} not in {shown:?}");
-    }
+    assert!(
+        shown.contains(&format!(
+            "invalid length {found}, expected exactly {expected}"
+        )),
+        "{shown}"
+    );
 }
 
 /// An `Invalid` error for `field` at the line of `needle`; returns the `SimError`.
@@ -128,82 +132,74 @@ fn base_is_valid() {
     load_str(BASE, FILE).expect("BASE loads");
 }
 
-/// Every array field, one item short and one too many: a parse error at its line naming the
-/// key and the expected length.
+/// Every array field, one item short and one too many: a typed `ArrayLength` error with the
+/// field's path, at its line, with the expected and the found length.
 #[test]
 fn every_array_field_has_its_exact_length() {
-    let t = r#"["towfish", "auv1"]"#;
-    let cases: Vec<(&str, String, String, &str, usize)> = vec![
+    let t = r#"["towfish", "auv2"]"#;
+    let cases: Vec<(&str, &str, &str, &str, usize)> = vec![
         (
             "target = [15.0, 0.0]",
-            "target = [15.0, 0.0, 1.0]".into(),
-            "target = [15.0]".into(),
-            "target",
+            "target = [15.0, 0.0, 1.0]",
+            "target = [15.0]",
+            "mission.target",
             2,
         ),
         (
             "initial = [3.0, 0.0, 0.0]",
-            "initial = [3.0, 0.0, 0.0, 1.0]".into(),
-            "initial = [3.0, 0.0]".into(),
-            "initial",
+            "initial = [3.0, 0.0, 0.0, 1.0]",
+            "initial = [3.0, 0.0]",
+            "vehicles[0].initial",
             3,
         ),
         (
             "velocity = [0.0, 0.0, 0.0]",
-            "velocity = [0.0, 0.0, 0.0, 0.0]".into(),
-            "velocity = [0.0, 0.0]".into(),
-            "velocity",
+            "velocity = [0.0, 0.0, 0.0, 0.0]",
+            "velocity = [0.0, 0.0]",
+            "vehicles[1].velocity",
             3,
         ),
         (
             "velocity = [0.1, 0.0]",
-            "velocity = [0.1, 0.0, 0.0]".into(),
-            "velocity = [0.1]".into(),
-            "velocity",
+            "velocity = [0.1, 0.0, 0.0]",
+            "velocity = [0.1]",
+            "current.velocity",
             2,
         ),
         (
             "centre = [6.0, 3.0]",
-            "centre = [6.0, 3.0, 0.0]".into(),
-            "centre = [6.0]".into(),
-            "centre",
+            "centre = [6.0, 3.0, 0.0]",
+            "centre = [6.0]",
+            "obstacles[0].centre",
             2,
         ),
         (
             "[1.0, 3.0], [1.0, -3.0]]",
-            "[1.0, 3.0, 0.0], [1.0, -3.0]]".into(),
-            "[1.0], [1.0, -3.0]]".into(),
-            "positions",
+            "[1.0, 3.0, 0.0], [1.0, -3.0]]",
+            "[1.0], [1.0, -3.0]]",
+            "formation.positions[1]",
             2,
         ),
         (
             t,
-            r#"["towfish", "auv1", "auv2"]"#.into(),
-            r#"["towfish"]"#.into(),
-            "links",
+            r#"["towfish", "auv2", "auv1"]"#,
+            r#"["towfish"]"#,
+            "formation.links[1]",
             2,
         ),
         (
             "preset = \"towfish\"",
-            "preset = \"towfish\"\ntarget = [1.0, 2.0, 3.0]".into(),
-            "preset = \"towfish\"\ntarget = [1.0]".into(),
-            "target",
+            "preset = \"towfish\"\ntarget = [1.0, 2.0, 3.0]",
+            "preset = \"towfish\"\ntarget = [1.0]",
+            "vehicles[0].target",
             2,
         ),
     ];
-    for (old, longer, shorter, key, n) in cases {
+    for (old, longer, shorter, field, n) in cases {
         for (new, found) in [(longer, n + 1), (shorter, n - 1)] {
-            let text = with(old, &new);
+            let text = with(old, new);
             let line = new.lines().last().expect("a line");
-            parse_err_at(
-                &text,
-                line,
-                &[
-                    &format!("invalid length {found}"),
-                    &format!("exactly {n}"),
-                    &format!("`{key}`"),
-                ],
-            );
+            length_err_at(&text, line, field, n, found);
         }
     }
 }
@@ -213,7 +209,14 @@ fn every_array_field_has_its_exact_length() {
 fn an_over_long_mixed_array_reports_its_length() {
     let bad = r#"initial = [0, 0, 0, 99, "junk", [1]]"#;
     let text = with("initial = [3.0, 0.0, 0.0]", bad);
-    parse_err_at(&text, bad, &["invalid length 6", "exactly 3", "initial"]);
+    length_err_at(&text, bad, "vehicles[0].initial", 3, 6);
+    // An item of the wrong type in an array of the right length is a parse error at its line.
+    let bad = r#"initial = [0, "junk", 0]"#;
+    let text = with("initial = [3.0, 0.0, 0.0]", bad);
+    let e = load_err(&text);
+    assert!(matches!(e, ConfigError::Parse { .. }), "{e:?}");
+    assert_eq!(e.line(), Some(line_of(&text, bad)), "{e}");
+    assert!(e.to_string().contains("expected a number"), "{e}");
 }
 
 #[test]
@@ -223,7 +226,7 @@ fn a_link_of_three_names_is_rejected() {
         r#"links = [["towfish", "auv1"], ["towfish", "auv2"], ["auv1", "auv2"]]"#,
         bad,
     );
-    parse_err_at(&text, bad, &["invalid length 3", "exactly 2 vehicle names"]);
+    length_err_at(&text, bad, "formation.links[0]", 2, 3);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -593,7 +596,7 @@ fn a_ten_thousand_item_array_is_rejected_for_its_length() {
     let items = vec!["0.5"; 10_000].join(", ");
     let bad = format!("initial = [{items}]");
     let text = with("initial = [3.0, 0.0, 0.0]", &bad);
-    parse_err_at(&text, &bad, &["invalid length 10000", "exactly 3"]);
+    length_err_at(&text, &bad, "vehicles[0].initial", 3, 10_000);
 }
 
 #[test]
