@@ -446,6 +446,28 @@ fn check_zero_tolerance<const R: usize, const C: usize>(
     prop_assert!((xa - xa.transpose()).amax() <= tol, "XA symmetric");
     // N = I − A†A: A N = 0 for a full-rank A.
     prop_assert!((a * n).amax() <= tol * (1.0 + a.amax()), "A N = 0");
+    // The run-time sized path (faer's thin SVD, min(R, C) values only) agrees, finite too.
+    let dm = towfleet_task::faer::Mat::from_fn(R, C, |i, j| a[(i, j)]);
+    let d = towfleet_task::pinv::pseudo_inverse_dyn(dm.as_ref(), &opts).expect("finite input");
+    prop_assert_eq!(d.rank, p.rank);
+    for i in 0..C {
+        for j in 0..R {
+            let (xd, xs) = (d.matrix[(i, j)], x[(i, j)]);
+            prop_assert!(xd.is_finite(), "dyn pinv not finite");
+            prop_assert!(
+                (xd - xs).abs() <= tol * (1.0 + x.amax()),
+                "dyn {xd} vs static {xs}"
+            );
+        }
+    }
+    let (nd, rank) =
+        towfleet_task::pinv::null_space_projector_dyn(dm.as_ref(), &opts).expect("finite input");
+    prop_assert_eq!(rank, p.rank);
+    for i in 0..C {
+        for j in 0..C {
+            prop_assert!((nd[(i, j)] - n[(i, j)]).abs() <= tol, "dyn N vs static N");
+        }
+    }
     Ok(())
 }
 
