@@ -320,8 +320,11 @@ impl Scenario {
         self.vehicles.iter().position(|v| v.role == Role::Leader)
     }
 
-    /// Checks everything that can be checked before running. Every error carries the field
-    /// path it concerns ([`SimError::field`]): the vehicle, link, obstacle or setting.
+    /// Checks everything that can be checked before running (values in their domains, no
+    /// start and no target inside an obstacle's safety distance, teams, the formation). Every
+    /// error carries the field path it concerns ([`SimError::field`]): the vehicle, link,
+    /// obstacle or setting. The upper ends of the file's ranges and the caps on its size are
+    /// the loader's (`config::limits`).
     pub fn validate(&self) -> Result<(), SimError> {
         let n = &self.numerics;
         positive("simulation.dt", n.dt)?;
@@ -650,16 +653,16 @@ impl Scenario {
     }
 
     /// The targets and who goes there: `(field, target, start, radius)` for `mission.target`
-    /// (the leader of the first team without an own target; none if no vehicle leads) and
-    /// every vehicle's own `target`.
+    /// with every leader that has no own target (none if no vehicle leads) and for every
+    /// vehicle's own `target`.
     fn targets(&self) -> Vec<(String, Vector2<f64>, Vector2<f64>, f64)> {
         let mut out = Vec::new();
         if let Some(t) = self.mission.target {
-            let leader = self
+            for v in self
                 .vehicles
                 .iter()
-                .find(|v| v.role == Role::Leader && v.target.is_none());
-            if let Some(v) = leader {
+                .filter(|v| v.role == Role::Leader && v.target.is_none())
+            {
                 out.push(("mission.target".into(), t, v.initial.eta.xy(), v.radius));
             }
         }
