@@ -136,7 +136,9 @@ pub enum GraphWarning {
     /// Two links join the same pair of nodes (in the same or in reverse direction).
     ///
     /// In `u = −(D ⊗ I_p) ψ` both links act, so the pair's gain is doubled (the paper's Case 1
-    /// matrix has this: its columns 2 and 4 are links 2→3 and 3→2).
+    /// matrix has this: its columns 2 and 4, counted from 1 as the paper does, are links 2→3
+    /// and 3→2, here `LinkId(1)` and `LinkId(3)`; the Display counts from 0, towfleet-sim's
+    /// scenario warning from 1).
     ParallelLinks {
         /// The earlier link.
         first: LinkId,
@@ -191,7 +193,7 @@ impl core::fmt::Display for GraphWarning {
                 reversed,
             } => write!(
                 f,
-                "links {} and {} join the same nodes{}: their gain in u = -(D (x) I) psi is doubled",
+                "links {} and {} (0-based link ids) join the same nodes{}: their gain in u = -(D (x) I) psi is doubled",
                 first.0,
                 second.0,
                 if *reversed { " (reversed)" } else { "" }
