@@ -732,8 +732,9 @@ impl Scenario {
     /// is enough to test the fundamental cycles of a spanning forest of the overlap graph:
     /// along every forest path the signed angle seen from the point is summed, and a non-tree
     /// overlap closes a cycle whose winding number is (that sum + its own angle) / 2π.
-    /// Cost `O(M + E)` per target (E overlapping pairs, found on a grid); skipped with a
-    /// warning above `config::limits::MAX_ENCLOSURE_WORK`.
+    /// Cost `O(M)` to find the E overlapping pairs on a grid, then `O(L + E)` per target over
+    /// the L obstacles that overlap another; skipped with a warning when targets · (L + E) is
+    /// above `config::limits::MAX_ENCLOSURE_WORK`.
     fn enclosure_warnings(&self) -> Vec<String> {
         let targets = self.targets();
         if targets.is_empty() || self.obstacles.len() < 2 {
@@ -766,22 +767,45 @@ impl Scenario {
                     edges += 1;
                 }
             });
-            if edges.saturating_mul(targets.len()) > crate::config::limits::MAX_ENCLOSURE_WORK {
+            if edges > crate::config::limits::MAX_ENCLOSURE_PAIRS {
                 return vec![format!(
-                    "obstacles: the check that no target is walled off by overlapping safety distances was skipped ({} targets, {m} obstacles, more than {} overlapping pairs x targets)",
-                    targets.len(),
-                    crate::config::limits::MAX_ENCLOSURE_WORK
+                    "obstacles: the check that no target is walled off by overlapping safety distances was skipped (more than {} overlapping pairs)",
+                    crate::config::limits::MAX_ENCLOSURE_PAIRS
                 )];
             }
         }
         if edges == 0 {
             return out;
         }
-        for adj in &mut adjacency {
-            adj.sort_unstable();
+        // Only obstacles that overlap another can be part of a wall: the graph on those,
+        // renumbered (`ids` maps back to obstacle indices).
+        let ids: Vec<usize> = (0..m).filter(|&k| !adjacency[k].is_empty()).collect();
+        let mut local = vec![usize::MAX; m];
+        for (l, &k) in ids.iter().enumerate() {
+            local[k] = l;
+        }
+        let compact: Vec<Vec<usize>> = ids
+            .iter()
+            .map(|&k| {
+                let mut adj: Vec<usize> = adjacency[k].iter().map(|&j| local[j]).collect();
+                adj.sort_unstable();
+                adj
+            })
+            .collect();
+        let compact_centres: Vec<Vector2<f64>> = ids.iter().map(|&k| centres[k]).collect();
+        let work = targets.len().saturating_mul(ids.len() + edges);
+        if work > crate::config::limits::MAX_ENCLOSURE_WORK {
+            return vec![format!(
+                "obstacles: the check that no target is walled off by overlapping safety distances was skipped ({} targets x ({} overlapping obstacles + {edges} overlapping pairs) is above {})",
+                targets.len(),
+                ids.len(),
+                crate::config::limits::MAX_ENCLOSURE_WORK
+            )];
         }
         for (field, target, start, _) in &targets {
-            if let Some(ring) = separating_cycle(&centres, &adjacency, *target, *start) {
+            if let Some(ring) = separating_cycle(&compact_centres, &compact, *target, *start)
+                .map(|ring| ring.into_iter().map(|l| ids[l]).collect::<Vec<_>>())
+            {
                 out.push(format!(
                     "{field}: the target ({}, {}) is walled off from its vehicle's start by a ring of {} obstacles whose safety distances overlap (obstacles {}{}): it cannot be reached without crossing a safety distance",
                     target.x,

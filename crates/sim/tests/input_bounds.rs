@@ -678,3 +678,28 @@ fn the_doubled_link_warning_counts_columns_as_the_config_comment_does() {
         "{w:?}"
     );
 }
+
+/// A dense field of overlapping obstacles: the walled-off check stops collecting pairs at its
+/// cap and says it was skipped, instead of building a quadratic overlap graph.
+#[test]
+fn the_walled_off_check_is_skipped_above_its_pair_cap() {
+    // n discs all overlapping one another: n(n-1)/2 pairs, just above the cap.
+    let n = (2..)
+        .find(|n: &usize| n * (n - 1) / 2 > limits::MAX_ENCLOSURE_PAIRS)
+        .expect("exists");
+    let mut text = BASE.to_string();
+    for k in 0..n {
+        text.push_str(&format!(
+            "[[obstacles]]\ncentre = [{}, -50.0]\nradius = 0.4\nsafety_distance = 0.5\n",
+            -50.0 - 1e-4 * k as f64
+        ));
+    }
+    let s = load_str(&text, FILE).expect("loads");
+    assert!(
+        s.warnings()
+            .iter()
+            .any(|w| w.contains("walled off") && w.contains("skipped")),
+        "{:?}",
+        s.warnings()
+    );
+}

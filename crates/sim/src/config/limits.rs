@@ -138,6 +138,10 @@ pub const MAX_MINIMALLY_RIGID_VEHICLES: usize = 1_000;
 /// Most `[[stack]]` levels (64) and most tasks in one level (64).
 pub const MAX_STACK_ENTRIES: usize = 64;
 
-/// Most target × (obstacle + overlapping obstacle pair) work of the enclosure check
-/// (10⁷): above it the check is skipped with a warning (see `docs/config.md`).
+/// Most work of the walled-off-target check, targets × (overlapping obstacles + overlapping
+/// pairs) (10⁷): above it the check is skipped with a warning (see `docs/config.md`).
 pub const MAX_ENCLOSURE_WORK: usize = 10_000_000;
+
+/// Most overlapping obstacle pairs the walled-off-target check collects (10⁶): above it the
+/// check is skipped with a warning.
+pub const MAX_ENCLOSURE_PAIRS: usize = 1_000_000;
