@@ -469,8 +469,10 @@ pub fn load_file_with(registry: &Registry, path: &Path) -> Result<Scenario, Conf
 }
 
 /// Reads a scenario file of at most [`limits::MAX_FILE_BYTES`]: its metadata first (`stat`
-/// does not open it, so a FIFO cannot block and a device is never read), then the file
-/// through a limit, in case it grew in between.
+/// does not open it, so a FIFO cannot block and a device is never read), then the opened
+/// handle's metadata again (the path may have been replaced in between; only a FIFO swapped in
+/// during that instant could still block the open), then the file through a limit, in case it
+/// grew meanwhile.
 fn read_bounded(path: &Path, file: &str) -> Result<String, ConfigError> {
     let io = |source| ConfigError::Io {
         file: file.to_string(),
@@ -492,9 +494,17 @@ fn read_bounded(path: &Path, file: &str) -> Result<String, ConfigError> {
     if meta.len() > limit {
         return Err(too_large(meta.len()));
     }
-    let mut bytes = Vec::with_capacity(meta.len() as usize);
-    std::fs::File::open(path)
-        .map_err(io)?
+    let file_handle = std::fs::File::open(path).map_err(io)?;
+    // The same check on the opened handle: the path may have been replaced in between.
+    let opened = file_handle.metadata().map_err(io)?;
+    if !opened.is_file() {
+        return Err(ConfigError::NotAFile {
+            file: file.to_string(),
+            kind: file_kind(&opened.file_type()),
+        });
+    }
+    let mut bytes = Vec::with_capacity(opened.len().min(limit) as usize);
+    file_handle
         .take(limit + 1)
         .read_to_end(&mut bytes)
         .map_err(io)?;
