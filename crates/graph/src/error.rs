@@ -136,7 +136,9 @@ pub enum GraphWarning {
     /// Two links join the same pair of nodes (in the same or in reverse direction).
     ///
     /// In `u = −(D ⊗ I_p) ψ` both links act, so the pair's gain is doubled (the paper's Case 1
-    /// matrix has this: its columns 2 and 4 are links 2→3 and 3→2).
+    /// matrix has this: its columns 2 and 4, counted from 1 as the paper does, are links 2→3
+    /// and 3→2, here `LinkId(1)` and `LinkId(3)`; the Display counts from 0, towfleet-sim's
+    /// scenario warning from 1).
     ParallelLinks {
         /// The earlier link.
         first: LinkId,
@@ -152,6 +154,22 @@ pub enum GraphWarning {
         rank: usize,
         /// Rank required for infinitesimal rigidity (`2N − 3`).
         required: usize,
+    },
+    /// A distance-based formation on a graph with fewer distinct links than the `2N − 3`
+    /// rows an infinitesimally rigid framework needs (found by counting, without an SVD).
+    TooFewLinks {
+        /// Distinct node pairs joined by a link.
+        links: usize,
+        /// `2N − 3`.
+        required: usize,
+    },
+    /// The rigidity SVD of a distance-based formation was skipped: it is above
+    /// [`crate::RIGIDITY_MAX_RANK`] or [`crate::RIGIDITY_MAX_ENTRIES`].
+    RigiditySkipped {
+        /// Nodes `N`.
+        nodes: usize,
+        /// Links `ℓ`.
+        links: usize,
     },
     /// Rigidity could only be checked for planar formations (`p = 2`).
     RigidityUnchecked {
@@ -175,7 +193,7 @@ impl core::fmt::Display for GraphWarning {
                 reversed,
             } => write!(
                 f,
-                "links {} and {} join the same nodes{}: their gain in u = -(D (x) I) psi is doubled",
+                "links {} and {} (0-based link ids) join the same nodes{}: their gain in u = -(D (x) I) psi is doubled",
                 first.0,
                 second.0,
                 if *reversed { " (reversed)" } else { "" }
@@ -184,6 +202,20 @@ impl core::fmt::Display for GraphWarning {
                 f,
                 "distance-based formation on a graph that is not infinitesimally rigid \
                  (rigidity rank {rank}, need {required}): the shape is not fixed"
+            ),
+            Self::TooFewLinks { links, required } => write!(
+                f,
+                "distance-based formation on a graph that is not infinitesimally rigid \
+                 ({links} distinct links, need at least 2N - 3 = {required}): the shape is not fixed"
+            ),
+            Self::RigiditySkipped { nodes, links } => write!(
+                f,
+                "rigidity of the distance-based formation not checked: the rigidity matrix \
+                 ({links} links x {} coordinates) is above the size the check runs \
+                 (rank {}, {} entries); the shape is fixed only if the graph is rigid",
+                2 * nodes,
+                crate::RIGIDITY_MAX_RANK,
+                crate::RIGIDITY_MAX_ENTRIES
             ),
             Self::RigidityUnchecked { dimension } => {
                 write!(

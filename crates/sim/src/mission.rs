@@ -77,6 +77,9 @@ pub struct Team {
     pub formed: bool,
     /// Whether it has ever formed.
     pub ever_formed: bool,
+    /// Whether its error was below `formed_threshold` at the last update (without the
+    /// hysteresis of `formed`).
+    pub within_threshold: bool,
 }
 
 /// What changed at one mission update, per team (indices into [`MissionState::teams`]).
@@ -142,6 +145,7 @@ impl MissionState {
                 phase: Phase::Forming,
                 formed: false,
                 ever_formed: false,
+                within_threshold: false,
             })
             .collect();
         for (i, &t) in labels.iter().enumerate() {
@@ -330,7 +334,8 @@ impl MissionState {
     }
 
     /// True when every vehicle with a target has reached it and every team with links is
-    /// formed (the `stop_at_target` condition); false when no vehicle has a target.
+    /// formed, its error below `formed_threshold` now (the `stop_at_target` condition); false
+    /// when no vehicle has a target.
     pub fn accomplished(&self) -> bool {
         let mut any = false;
         for (t, a) in self.targets.iter().zip(&self.arrival) {
@@ -341,7 +346,10 @@ impl MissionState {
                 }
             }
         }
-        any && self.teams.iter().all(|t| t.links.is_empty() || t.formed)
+        any && self
+            .teams
+            .iter()
+            .all(|t| t.links.is_empty() || (t.formed && t.within_threshold))
     }
 
     /// The leader's distance to its X^f slot while its team forms in the anchored reading
@@ -443,7 +451,8 @@ impl MissionState {
             .sqrt();
             let slot = self.leader_slot_error(t, positions);
             let team = &mut self.teams[t];
-            if !team.formed && error < thr && slot < thr {
+            team.within_threshold = error < thr && slot < thr;
+            if !team.formed && team.within_threshold {
                 team.formed = true;
                 team.phase = Phase::Moving;
                 if team.ever_formed {

@@ -123,6 +123,24 @@ fn case3_kinematic_reproduces_the_paper() {
 fn case3_with_dynamics_reproduces_the_paper() {
     let out = go("case3-dynamics");
     check_case3(&out);
+    // Fig. 13f with dynamics (issue 12): formed again before the towfish reaches the target,
+    // with a peak formation error after forming at most twice the kinematic run's.
+    let s = &out.summary;
+    let arrived = s.time_to_target_s.expect("target reached");
+    assert!(
+        s.reformed_times_s.iter().any(|&t| t < arrived),
+        "formed again at {:?}, target at {arrived} s",
+        s.reformed_times_s
+    );
+    let kinematic = go("case3")
+        .summary
+        .max_formation_error_after_formed_m
+        .expect("kinematic run formed");
+    let peak = s.max_formation_error_after_formed_m.expect("formed");
+    assert!(
+        peak <= 2.0 * kinematic,
+        "peak error {peak} m against the kinematic {kinematic} m"
+    );
     // Underactuated: the yaw rate stays within the preset's r_max = 1 rad/s.
     assert!(
         out.recording
