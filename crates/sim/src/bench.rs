@@ -74,9 +74,72 @@ impl Rng {
     }
 }
 
-/// The scenario of workload `name`; `large` and `medium` accept a vehicle count (the obstacle
-/// count scales with it, keeping the density).
+/// Most vehicles a workload accepts (default 100,000): `large` at this size takes about
+/// 250 MB and a few seconds; beyond, a typo (an extra zero or three) would exhaust memory.
+pub const MAX_VEHICLES: usize = 100_000;
+
+/// The vehicle count of workload `name` when none is given (`case3` has its paper's 3).
+fn default_vehicles(name: &str) -> Option<usize> {
+    match name {
+        "case3" => Some(3),
+        "medium" => Some(100),
+        "large" => Some(10_000),
+        "crowd" => Some(1_000),
+        _ => None,
+    }
+}
+
+/// The vehicle count workload `name` runs with `vehicles`, checked: `case3` takes none (it is
+/// the paper's scene), the swarms between 1 and [`MAX_VEHICLES`].
+///
+/// # Errors
+///
+/// [`SimError::UnknownWorkload`] for a name not in [`WORKLOADS`]; [`SimError::InvalidValue`]
+/// (field `vehicles`) for 0, more than [`MAX_VEHICLES`], or a count given to `case3`.
+///
+/// # Example
+///
+/// ```
+/// use towfleet_sim::bench;
+/// assert_eq!(bench::vehicle_count("large", None).unwrap(), 10_000);
+/// assert_eq!(bench::vehicle_count("medium", Some(4)).unwrap(), 4);
+/// assert!(bench::vehicle_count("medium", Some(0)).is_err());
+/// assert!(bench::vehicle_count("large", Some(bench::MAX_VEHICLES + 1)).is_err());
+/// assert!(bench::vehicle_count("case3", Some(5)).is_err());
+/// ```
+pub fn vehicle_count(name: &str, vehicles: Option<usize>) -> Result<usize, SimError> {
+    let default = default_vehicles(name).ok_or_else(|| SimError::UnknownWorkload {
+        name: name.to_string(),
+        known: WORKLOADS.join(", "),
+    })?;
+    let Some(n) = vehicles else {
+        return Ok(default);
+    };
+    let reason = if name == "case3" {
+        "case3 is the paper's scene of 3 vehicles: a vehicle count applies to medium, large and crowd only"
+    } else if n == 0 {
+        "a workload needs at least one vehicle"
+    } else if n > MAX_VEHICLES {
+        "at most bench::MAX_VEHICLES (100,000) vehicles"
+    } else {
+        return Ok(n);
+    };
+    Err(SimError::InvalidValue {
+        field: "vehicles".into(),
+        value: n as f64,
+        reason,
+    })
+}
+
+/// The scenario of workload `name`; `large`, `medium` and `crowd` accept a vehicle count (the
+/// obstacle count scales with it, keeping the density).
+///
+/// # Errors
+///
+/// Those of [`vehicle_count`]: an unknown name, or a vehicle count of 0, above
+/// [`MAX_VEHICLES`] or given to `case3`. No count panics.
 pub fn workload(name: &str, vehicles: Option<usize>) -> Result<Scenario, SimError> {
+    let n = vehicle_count(name, vehicles)?;
     match name {
         "case3" => {
             let mut sc = crate::config::load_str(
@@ -97,7 +160,7 @@ pub fn workload(name: &str, vehicles: Option<usize>) -> Result<Scenario, SimErro
         }
         "medium" => Ok(field(FieldSpec {
             name: "bench-medium",
-            vehicles: vehicles.unwrap_or(100),
+            vehicles: n,
             obstacles_per_vehicle: 1.0,
             spacing: 3.0,
             marine: true,
@@ -108,7 +171,7 @@ pub fn workload(name: &str, vehicles: Option<usize>) -> Result<Scenario, SimErro
         })),
         "large" => Ok(field(FieldSpec {
             name: "bench-large",
-            vehicles: vehicles.unwrap_or(10_000),
+            vehicles: n,
             obstacles_per_vehicle: 0.1,
             spacing: 2.0,
             marine: false,
@@ -117,7 +180,7 @@ pub fn workload(name: &str, vehicles: Option<usize>) -> Result<Scenario, SimErro
             separation: 0.5,
             seed: 0x5eed_1234,
         })),
-        "crowd" => Ok(crowd(vehicles.unwrap_or(1_000))),
+        "crowd" => Ok(crowd(n)),
         other => Err(SimError::UnknownWorkload {
             name: other.to_string(),
             known: WORKLOADS.join(", "),
@@ -310,7 +373,13 @@ fn crowd(n: usize) -> Scenario {
 }
 
 /// Builds and runs workload `name` (optionally with `vehicles` and `threads`), timing setup and
-/// the stepping loop separately.
+/// the stepping loop separately. The threads are capped as any scenario's
+/// ([`ThreadPlan`](crate::ThreadPlan):
+/// at the machine's parallelism and at one per 512 vehicles); the report gives those used.
+///
+/// # Errors
+///
+/// Those of [`workload`] (checked before anything is built) and of the simulation.
 pub fn run_workload(
     name: &str,
     vehicles: Option<usize>,
@@ -351,6 +420,10 @@ pub fn run_workload(
 /// [`Simulation`], and reports the run with the median stepping wall time, with the fastest
 /// and slowest end-to-end times beside it. Every run computes the same trajectory (runs are
 /// deterministic); repeating only filters the machine's timing noise.
+///
+/// # Errors
+///
+/// Those of [`run_workload`]; a `repeat` of 0 runs once.
 pub fn run_workload_repeated(
     name: &str,
     vehicles: Option<usize>,

@@ -34,7 +34,9 @@ use crate::scenario::Scenario;
 use crate::source::{Clearance, Exec, Motion, SourceBox, TaskOut, WorldView};
 
 /// Scenes with fewer vehicles than this are stepped on one thread (default 512): below, the
-/// cost of forking each step's work to the pool exceeds the work.
+/// cost of forking each step's work to the pool exceeds the work. [`ThreadPlan`] caps the
+/// threads further, at one per [`VEHICLES_PER_THREAD`] vehicles (so a scene runs on several
+/// threads from twice this), unless they are forced ([`Simulation::with_exact_threads`]).
 pub const PARALLEL_MIN_VEHICLES: usize = 512;
 
 /// The Verlet skin s of the candidate lists is the distance a vehicle covers in this many
@@ -60,20 +62,104 @@ const STACK_CAPACITY: usize = 32;
 /// Initial capacity of a vehicle's stack in levels (default 8).
 const LEVEL_CAPACITY: usize = 8;
 
-/// Number of stepping threads: `numerics.threads`, or the machine's parallelism when 0, and 1
-/// for small scenes.
-fn threads_for(scenario: &Scenario) -> usize {
-    let n = scenario.vehicles.len();
-    let wanted = match scenario.numerics.threads {
-        0 => std::thread::available_parallelism().map_or(1, |p| p.get()),
-        t => t,
-    };
-    if n < PARALLEL_MIN_VEHICLES {
-        1
-    } else {
-        wanted.clamp(1, n)
+/// Vehicles per stepping thread at least (default 512): a scene of N vehicles runs on at most
+/// max(1, N / 512) threads. Below that, forking each step's work costs more than it saves
+/// (600 vehicles on 600 threads ran 90 times slower than on 2).
+pub const VEHICLES_PER_THREAD: usize = 512;
+
+/// Why a [`ThreadPlan`] uses fewer threads than were asked for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum ThreadCap {
+    /// More threads were asked for than the machine runs in parallel
+    /// (`std::thread::available_parallelism`).
+    Parallelism,
+    /// More threads were asked for than the scene has vehicles for: one thread per
+    /// [`VEHICLES_PER_THREAD`] vehicles at most, and one for a scene of fewer than twice that.
+    Vehicles,
+}
+
+impl std::fmt::Display for ThreadCap {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ThreadCap::Parallelism => f.write_str("the machine's parallelism"),
+            ThreadCap::Vehicles => write!(f, "one thread per {VEHICLES_PER_THREAD} vehicles"),
+        }
     }
 }
+
+/// How many stepping threads a scenario runs on, and why: `numerics.threads` (0: the machine's
+/// parallelism) capped at the machine's parallelism and at max(1, N / [`VEHICLES_PER_THREAD`])
+/// for N vehicles. [`Simulation::new`] follows it; [`Simulation::with_exact_threads`] does not.
+///
+/// # Example
+///
+/// ```
+/// use towfleet_sim::{ThreadCap, ThreadPlan};
+/// // 600 vehicles asked to run on 600 threads of a 2-core machine: one thread.
+/// let plan = ThreadPlan::for_counts(600, 600, 2);
+/// assert_eq!((plan.requested, plan.used, plan.cap), (600, 1, Some(ThreadCap::Vehicles)));
+/// // 10,000 vehicles on 5,000 threads of the same machine: two.
+/// let plan = ThreadPlan::for_counts(5000, 10_000, 2);
+/// assert_eq!((plan.used, plan.cap), (2, Some(ThreadCap::Parallelism)));
+/// // 0 asks for the machine's parallelism, which is not a cap to warn about.
+/// assert_eq!(ThreadPlan::for_counts(0, 10_000, 2).cap, None);
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ThreadPlan {
+    /// Threads asked for (`numerics.threads`; 0: the machine's parallelism).
+    pub requested: usize,
+    /// Threads the simulation steps on (at least 1).
+    pub used: usize,
+    /// The cap that made `used` smaller than a non-zero `requested`, or `None` when nothing was
+    /// cut (`requested` 0 is not reported: the default follows the machine and the scene).
+    pub cap: Option<ThreadCap>,
+}
+
+impl ThreadPlan {
+    /// The plan of `scenario` on this machine.
+    pub fn new(scenario: &Scenario) -> Self {
+        let parallelism = std::thread::available_parallelism().map_or(1, |p| p.get());
+        Self::for_counts(scenario.numerics.threads, scenario.vehicles.len(), parallelism)
+    }
+
+    /// The plan for `requested` threads (0: `parallelism`) and `vehicles` vehicles on a machine
+    /// that runs `parallelism` threads at once.
+    pub fn for_counts(requested: usize, vehicles: usize, parallelism: usize) -> Self {
+        let parallelism = parallelism.max(1);
+        let by_vehicles = (vehicles / VEHICLES_PER_THREAD).max(1);
+        let wanted = if requested == 0 {
+            parallelism
+        } else {
+            requested
+        };
+        let used = wanted.min(parallelism).min(by_vehicles);
+        let cap = if by_vehicles < parallelism {
+            ThreadCap::Vehicles
+        } else {
+            ThreadCap::Parallelism
+        };
+        Self {
+            requested,
+            used,
+            cap: (requested != 0 && used < requested).then_some(cap),
+        }
+    }
+}
+
+impl std::fmt::Display for ThreadPlan {
+    /// `threads = 600 asked for, 1 used (capped at one thread per 512 vehicles)`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} threads asked for, {} used", self.requested, self.used)?;
+        if let Some(cap) = self.cap {
+            write!(f, " (capped at {cap})")?;
+        }
+        Ok(())
+    }
+}
+
+/// Most threads [`Simulation::with_exact_threads`] accepts (default 256).
+pub const MAX_EXACT_THREADS: usize = 256;
 
 /// Per-thread scratch of the planning pass, reused every step: one vehicle's stack and the
 /// composer's buffers. Aligned to 128 bytes so that two threads' planners never share a cache
@@ -304,8 +390,35 @@ pub struct Simulation {
 }
 
 impl Simulation {
-    /// Validates `scenario` and prepares a simulation at t = 0.
+    /// Validates `scenario` and prepares a simulation at t = 0, stepping on the threads of its
+    /// [`ThreadPlan`] (`numerics.threads` capped at the machine's parallelism and at one thread
+    /// per [`VEHICLES_PER_THREAD`] vehicles).
     pub fn new(scenario: &Scenario) -> Result<Self, SimError> {
+        Self::build(scenario, ThreadPlan::new(scenario).used)
+    }
+
+    /// As [`Simulation::new`], but stepping on exactly `threads` threads (at least 1) for a
+    /// scene of [`PARALLEL_MIN_VEHICLES`] or more vehicles, whatever the machine's parallelism
+    /// and the scene's size: for tests that the result does not depend on the thread count
+    /// (`tests/threads.rs`) and for measurements. A scene below [`PARALLEL_MIN_VEHICLES`]
+    /// still runs on one thread. More threads than cores only slow the run down.
+    ///
+    /// # Errors
+    ///
+    /// [`SimError::InvalidValue`] for `threads` 0 or above [`MAX_EXACT_THREADS`], and the
+    /// errors of [`Simulation::new`].
+    pub fn with_exact_threads(scenario: &Scenario, threads: usize) -> Result<Self, SimError> {
+        if threads == 0 || threads > MAX_EXACT_THREADS {
+            return Err(SimError::InvalidValue {
+                field: "numerics.threads".into(),
+                value: threads as f64,
+                reason: "an exact thread count must be between 1 and MAX_EXACT_THREADS (256)",
+            });
+        }
+        Self::build(scenario, threads)
+    }
+
+    fn build(scenario: &Scenario, threads: usize) -> Result<Self, SimError> {
         scenario.validate()?;
         let n = scenario.vehicles.len();
         let mut vehicles = Vec::with_capacity(n);
@@ -335,7 +448,11 @@ impl Simulation {
             Current::GaussMarkov(g) => g.speed_max(),
         };
         let skin = SKIN_STEPS * scenario.numerics.dt * (SPEED_BOUND_FACTOR * v_max + current_bound);
-        let threads = threads_for(scenario);
+        let threads = if n < PARALLEL_MIN_VEHICLES {
+            1
+        } else {
+            threads.clamp(1, n)
+        };
         let pool = if threads > 1 {
             rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)

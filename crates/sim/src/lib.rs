@@ -43,7 +43,10 @@ pub mod sources;
 pub mod stack;
 
 pub use config::ConfigError;
-pub use engine::{PARALLEL_MIN_VEHICLES, Simulation, run};
+pub use engine::{
+    MAX_EXACT_THREADS, PARALLEL_MIN_VEHICLES, Simulation, ThreadCap, ThreadPlan, VEHICLES_PER_THREAD,
+    run,
+};
 pub use error::SimError;
 pub use metrics::{CompositionStats, EXACT_METRIC_PAIRS, STALL_DISPLACEMENT};
 pub use mission::{Goal, MissionState, Phase};

@@ -209,8 +209,9 @@ pub struct Numerics {
     pub stall_time: f64,
     /// See `stall_time` (m, default 0.05).
     pub stall_progress: f64,
-    /// Stepping threads (default 0: the machine's parallelism). Scenes below
-    /// [`crate::PARALLEL_MIN_VEHICLES`] vehicles always run on one thread. Results are
+    /// Stepping threads (default 0: the machine's parallelism), capped at the machine's
+    /// parallelism and at one thread per [`crate::VEHICLES_PER_THREAD`] (512) vehicles
+    /// ([`crate::ThreadPlan`]; `towfleet run` warns when it cuts the count). Results are
     /// bit-identical whatever the count.
     pub threads: usize,
 }

@@ -18,11 +18,13 @@ fn allocations(
     warm_up: u64,
     steps: u64,
 ) -> usize {
-    let mut sc = bench::workload(name, vehicles).expect("workload builds");
-    if let Some(t) = threads {
-        sc.numerics.threads = t;
+    let sc = bench::workload(name, vehicles).expect("workload builds");
+    // Forced, not capped (`ThreadPlan`): `crowd`'s 1,000 vehicles would run on one thread.
+    let mut sim = match threads {
+        Some(t) => Simulation::with_exact_threads(&sc, t),
+        None => Simulation::new(&sc),
     }
-    let mut sim = Simulation::new(&sc).expect("workload is valid");
+    .expect("workload is valid");
     sim.step_n(warm_up).expect("steps");
     let builds = sim.list_builds();
     let (stepped, allocations) = count_allocations(|| sim.step_n(steps));

@@ -1,6 +1,6 @@
 //! Multi-core stepping is deterministic: the thread count changes no bit of the result.
 
-use towfleet_sim::{Simulation, bench};
+use towfleet_sim::{Simulation, ThreadPlan, bench};
 
 /// The thread count does not change a single bit of the result: each vehicle's plan reads only
 /// the state at the start of the step.
@@ -8,9 +8,11 @@ use towfleet_sim::{Simulation, bench};
 fn results_are_bit_identical_whatever_the_thread_count() {
     let run = |threads: usize| {
         let mut sc = bench::workload("large", Some(1_000)).expect("workload builds");
-        sc.numerics.threads = threads;
         sc.numerics.duration = 40.0 * sc.numerics.dt;
-        let mut sim = Simulation::new(&sc).expect("valid");
+        // 1,000 vehicles would run on one thread under the cap of one thread per 512
+        // vehicles (`ThreadPlan`); the thread count is forced so that the test compares 1, 2
+        // and 3 real threads on any machine.
+        let mut sim = Simulation::with_exact_threads(&sc, threads).expect("valid");
         sim.step_n(u64::MAX).expect("steps");
         assert_eq!(sim.threads(), threads);
         let states: Vec<u64> = sim
@@ -33,4 +35,34 @@ fn results_are_bit_identical_whatever_the_thread_count() {
     for threads in [2, 3] {
         assert!(run(threads) == one, "{threads} threads differ from one");
     }
+}
+
+/// The capped plan runs the same bits as any forced count, and `Simulation::new` follows it.
+#[test]
+fn the_thread_cap_follows_the_plan_and_changes_no_bit() {
+    let mut sc = bench::workload("large", Some(1_200)).expect("workload builds");
+    sc.numerics.duration = 10.0 * sc.numerics.dt;
+    sc.numerics.threads = 600;
+    let plan = ThreadPlan::new(&sc);
+    let parallelism = std::thread::available_parallelism().map_or(1, |p| p.get());
+    assert_eq!(plan.requested, 600);
+    assert_eq!(plan.used, parallelism.min(2), "1,200 vehicles: at most 2 threads");
+    assert!(plan.cap.is_some());
+    let bits = |mut sim: Simulation| {
+        sim.step_n(u64::MAX).expect("steps");
+        let threads = sim.threads();
+        let states: Vec<u64> = sim
+            .vehicles()
+            .iter()
+            .flat_map(|v| v.state.eta.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+            .collect();
+        (threads, states)
+    };
+    let (threads, capped) = bits(Simulation::new(&sc).expect("valid"));
+    assert_eq!(threads, plan.used);
+    let (forced_threads, forced) = bits(Simulation::with_exact_threads(&sc, 3).expect("valid"));
+    assert_eq!(forced_threads, 3);
+    assert!(capped == forced);
+    assert!(Simulation::with_exact_threads(&sc, 0).is_err());
+    assert!(Simulation::with_exact_threads(&sc, towfleet_sim::MAX_EXACT_THREADS + 1).is_err());
 }
