@@ -11,8 +11,16 @@
 //! ```
 //!
 //! `run` writes `trajectory.csv`, `summary.json` and the plots (SVG and PNG) into DIR (default
-//! `runs/<scenario name>/`), each file atomically, and prints a short summary on stdout. A
-//! progress bar is drawn on stderr for runs longer than a second when stderr is a terminal.
+//! `runs/<scenario name>/`) and prints a short summary on stdout. The files are written into a
+//! temporary folder beside DIR, which replaces DIR only once complete, so DIR always holds one
+//! whole run; a folder that is not a towfleet run folder is never replaced, and two runs into
+//! one DIR at once are refused ([`rundir`]). A progress bar covering the simulation and the
+//! writing of the files is drawn on stderr for runs longer than a second when stderr is a
+//! terminal. SIGINT and SIGTERM stop a run cleanly ([`interrupt`]).
+//!
+//! Stepping threads (`numerics.threads`, `bench --threads`) are capped at the machine's
+//! parallelism and at one per 512 vehicles ([`towfleet_sim::ThreadPlan`]), with a warning on
+//! stderr giving the requested and used counts.
 //!
 //! # Exit codes
 //!
@@ -20,7 +28,11 @@
 //! - 1: internal failure (for example a vehicle's state became non-finite during the run);
 //! - 2: bad input: a configuration that cannot be read, parsed or validated, bad arguments, an
 //!   unknown workload;
-//! - 3: output error: a result file or directory cannot be written.
+//! - 2 also: `--out` names an existing folder that is not a towfleet run folder;
+//! - 3: output error: a result file or directory cannot be written, or another run is writing
+//!   the same output folder;
+//! - 130, 143: the run was stopped by SIGINT (Ctrl-C) or SIGTERM; its temporary folder was
+//!   removed and the output folder left as it was.
 //!
 //! Errors are printed on stderr as `error: <message>`, followed by one `caused by:` line per
 //! underlying cause.
@@ -32,14 +44,20 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 
+pub mod interrupt;
 pub mod output;
 pub mod plot;
 pub mod progress;
+pub mod rundir;
 
-use output::{OutputError, create_run_dir, write_data};
-use plot::plot_run;
+use std::ops::ControlFlow;
+
+use interrupt::Interrupt;
+use output::{OutputError, TRAJECTORY_FILE};
+use plot::Figure;
 use progress::Progress;
-use towfleet_sim::{self as sim, RunOutput, SimError};
+use rundir::RunDir;
+use towfleet_sim::{self as sim, RunOutput, SimError, ThreadPlan};
 
 /// The paper's Case 3 scenario, run by `towfleet run` without a CONFIG.
 const DEFAULT_SCENARIO: &str = sim::scenarios::PAPER_CASE3;
@@ -50,8 +68,10 @@ const EXIT_CODES_HELP: &str = "\
 Exit codes:
   0  success
   1  internal failure (e.g. a vehicle's state became non-finite)
-  2  bad input (configuration cannot be read, parsed or validated; bad arguments; unknown workload)
-  3  output error (a result file or directory cannot be written)";
+  2  bad input (configuration cannot be read, parsed or validated; bad arguments; unknown workload;
+     --out is an existing folder that is not a towfleet run folder)
+  3  output error (a result file or directory cannot be written; another run writes the same --out)
+  130, 143  stopped by SIGINT or SIGTERM (the output folder is left as it was)";
 
 /// Formation control of a towfish and AUVs with null-space-based obstacle avoidance.
 #[derive(Debug, Parser)]
@@ -68,7 +88,8 @@ enum Command {
     Run {
         /// Scenario file (TOML); without it, the paper's Case 3 embedded in the binary.
         config: Option<PathBuf>,
-        /// Output directory [default: runs/<scenario name>/].
+        /// Output directory [default: runs/<scenario name>/]; replaced whole at the end of the
+        /// run if it holds an earlier run, refused if it holds anything else.
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
         /// Write only trajectory.csv and summary.json.
@@ -87,13 +108,14 @@ enum Command {
         /// Which workload.
         #[arg(long, value_enum)]
         workload: Workload,
-        /// Vehicle count for `medium`, `large` and `crowd` (default 100, 10,000 and 1,000;
-        /// obstacles scale).
-        #[arg(long)]
-        vehicles: Option<usize>,
-        /// Stepping threads (default: the machine's parallelism).
-        #[arg(long)]
-        threads: Option<usize>,
+        /// Vehicle count for `medium`, `large` and `crowd`, 1 to 100,000 (default 100, 10,000
+        /// and 1,000; obstacles scale).
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=sim::bench::MAX_VEHICLES as u64))]
+        vehicles: Option<u64>,
+        /// Stepping threads, 0 to 256 (default 0: the machine's parallelism); capped at the
+        /// machine's parallelism and at one per 512 vehicles, with a warning.
+        #[arg(long, value_parser = clap::value_parser!(u64).range(0..=sim::MAX_EXACT_THREADS as u64))]
+        threads: Option<u64>,
         /// Runs timed in this process; the run with the median wall time is reported, with
         /// the fastest and slowest end-to-end times (default 1).
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=10_000))]
@@ -119,26 +141,42 @@ enum Workload {
 enum Failure {
     /// Exit 2.
     BadInput(Box<dyn Error>),
-    /// Exit 3.
+    /// Exit 3 (2 for a folder that is not a run folder).
     Output(OutputError),
     /// Exit 1.
     Internal(Box<dyn Error>),
+    /// Exit 130 (SIGINT) or 143 (SIGTERM).
+    Interrupted(interrupt::Signal, Box<dyn Error>),
 }
 
 impl Failure {
     fn exit_code(&self) -> u8 {
         match self {
             Failure::Internal(_) => 1,
-            Failure::BadInput(_) => 2,
+            Failure::BadInput(_) | Failure::Output(OutputError::NotARunFolder { .. }) => 2,
             Failure::Output(_) => 3,
+            Failure::Interrupted(s, _) => s.exit_code,
         }
     }
 
     fn error(&self) -> &(dyn Error + 'static) {
         match self {
-            Failure::BadInput(e) | Failure::Internal(e) => e.as_ref(),
+            Failure::BadInput(e) | Failure::Internal(e) | Failure::Interrupted(_, e) => e.as_ref(),
             Failure::Output(e) => e,
         }
+    }
+
+    /// The failure of a run stopped by `signal` before writing `dir`.
+    fn interrupted(signal: interrupt::Signal, dir: &Path) -> Self {
+        Failure::Interrupted(
+            signal,
+            format!(
+                "interrupted by {}: nothing was written, {} is as it was",
+                signal.name,
+                dir.display()
+            )
+            .into(),
+        )
     }
 }
 
@@ -190,7 +228,12 @@ pub fn main() -> ExitCode {
             vehicles,
             threads,
             repeat,
-        } => bench(workload, vehicles, threads, repeat),
+        } => bench(
+            workload,
+            vehicles.map(|v| v as usize),
+            threads.map(|t| t as usize),
+            repeat,
+        ),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -234,25 +277,92 @@ fn default_out_dir(name: &str) -> PathBuf {
     Path::new("runs").join(safe)
 }
 
+/// `warning: ...` on stderr when `plan` uses fewer threads than `what` asked for.
+fn warn_threads(plan: ThreadPlan, what: &str, vehicles: usize) {
+    if let Some(cap) = plan.cap {
+        eprintln!(
+            "warning: {what} = {} asks for more threads than useful: {} used (capped at {cap}; \
+             {vehicles} vehicles, {} cores)",
+            plan.requested,
+            plan.used,
+            std::thread::available_parallelism().map_or(1, |p| p.get())
+        );
+    }
+}
+
 fn run(config: Option<&Path>, out: Option<PathBuf>, plots: bool) -> Result<(), Failure> {
     let scenario = load(config)?;
+    warn_threads(
+        ThreadPlan::new(&scenario),
+        "numerics.threads",
+        scenario.vehicles.len(),
+    );
     let dir = out.unwrap_or_else(|| default_out_dir(&scenario.name));
-    create_run_dir(&dir)?;
+    let interrupt = Interrupt::install().map_err(|e| Failure::Internal(Box::new(e)))?;
+    // The lock, the checks of an existing folder and the temporary folder, before any work.
+    let run_dir = RunDir::create(&dir)?;
     let mut progress = Progress::new(0, true);
-    let result = sim::run(&scenario, &mut |step, total, t| {
-        progress.update(step, total, t)
+    let result = sim::run_interruptible(&scenario, &mut |step, total, t| {
+        progress.update(step, total, t);
+        if interrupt.pending().is_some() {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
     });
-    progress.finish();
-    let output = result.map_err(sim_failure)?;
-    let mut written = write_data(&dir, &output)?;
-    if plots {
-        written.extend(plot_run(&dir, &output)?);
+    let stopped = |interrupt: &Interrupt| interrupt.pending().map(|s| Failure::interrupted(s, &dir));
+    let Some(output) = result.map_err(sim_failure)? else {
+        return Err(stopped(&interrupt).unwrap_or_else(|| {
+            Failure::Internal("the run stopped without a signal".into())
+        }));
+    };
+    let written = write_outputs(run_dir.path(), &output, plots, &mut progress, &interrupt);
+    if let Some(failure) = stopped(&interrupt) {
+        return Err(failure);
     }
+    let files = written?;
+    progress.finish();
+    run_dir.commit()?;
     print!(
         "{}",
-        human_summary(&output, &dir, written.len(), config.is_none())
+        human_summary(&output, &dir, files, config.is_none())
     );
     Ok(())
+}
+
+/// Writes the CSV, the summary and (if `plots`) the figures into `dir`, showing their progress
+/// and stopping on a signal. Returns the number of files written.
+fn write_outputs(
+    dir: &Path,
+    out: &RunOutput,
+    plots: bool,
+    progress: &mut Progress,
+    interrupt: &Interrupt,
+) -> Result<usize, OutputError> {
+    let label = format!("writing {TRAJECTORY_FILE}");
+    output::write_atomic(&dir.join(TRAJECTORY_FILE), |w| {
+        output::write_trajectory_csv_with(w, out, &mut |done, total| {
+            progress.phase(&label, done, total);
+            interrupt.check()
+        })
+    })?;
+    output::write_summary(dir, out)?;
+    let mut files = 2;
+    if plots {
+        let figures: Vec<Figure> = Figure::ALL
+            .into_iter()
+            .filter(|f| f.applies(out))
+            .collect();
+        for (i, &figure) in figures.iter().enumerate() {
+            if interrupt.pending().is_some() {
+                break;
+            }
+            let label = format!("plotting {} ({}/{})", figure.stem(), i + 1, figures.len());
+            progress.phase(&label, i as u64, figures.len() as u64);
+            files += plot::plot_figure(dir, figure, out)?.len();
+        }
+    }
+    Ok(files)
 }
 
 fn check(config: &Path) -> Result<(), Failure> {
@@ -280,6 +390,12 @@ fn bench(
         Workload::Large => "large",
         Workload::Crowd => "crowd",
     };
+    // Checked before anything is built: a vehicle count of 0, too many, or one given to case3.
+    let n = sim::bench::vehicle_count(name, vehicles).map_err(sim_failure)?;
+    if let Some(t) = threads {
+        let parallelism = std::thread::available_parallelism().map_or(1, |p| p.get());
+        warn_threads(ThreadPlan::for_counts(t, n, parallelism), "--threads", n);
+    }
     let report = sim::bench::run_workload_repeated(name, vehicles, threads, repeat as usize)
         .map_err(sim_failure)?;
     let mut json = serde_json::to_value(&report).map_err(|e| Failure::Internal(Box::new(e)))?;

@@ -44,6 +44,49 @@ pub enum OutputError {
         #[source]
         source: serde_json::Error,
     },
+    /// Preparing or committing an output folder failed at `at` (creating its parent, its lock
+    /// or its temporary folder; renaming; see [`crate::rundir`]).
+    #[error("cannot write {} ({action} {})", path.display(), at.display())]
+    Folder {
+        /// The output folder.
+        path: PathBuf,
+        /// What was being done: `creating`, `writing`, `renaming into place`, ...
+        action: &'static str,
+        /// The file or folder it was done to.
+        at: PathBuf,
+        /// The underlying error.
+        #[source]
+        source: io::Error,
+    },
+    /// The output folder exists and is not a towfleet run folder, so it is not replaced
+    /// ([`crate::rundir`]: only an empty folder, or one holding a `summary.json` and nothing but
+    /// the files a run writes, is).
+    #[error(
+        "refusing to replace {}: {reason}, so it is not a towfleet run folder (one holds \
+         summary.json and only the files a run writes); choose another --out",
+        path.display()
+    )]
+    NotARunFolder {
+        /// The output folder.
+        path: PathBuf,
+        /// What disqualifies it.
+        reason: String,
+    },
+    /// Another run is writing the same output folder: its lock file exists and is held.
+    #[error(
+        "another towfleet run{} is writing {} (lock file {}); wait for it or choose another --out",
+        pid.map_or_else(String::new, |p| format!(" (pid {p})")),
+        path.display(),
+        lock.display()
+    )]
+    Locked {
+        /// The output folder.
+        path: PathBuf,
+        /// The lock file.
+        lock: PathBuf,
+        /// The pid written in the lock file, if it could be read.
+        pid: Option<u32>,
+    },
     /// Drawing a plot failed (a backend, font or image-encoding error).
     #[error("cannot draw the plot {}", path.display())]
     Plot {
@@ -160,13 +203,30 @@ pub(crate) fn vehicle_name(out: &RunOutput, i: usize) -> Cow<'_, str> {
     )
 }
 
+/// Rows of `trajectory.csv` between two calls of the callback of
+/// [`write_trajectory_csv_with`] (default 8,192: a few milliseconds of writing).
+pub const CSV_PROGRESS_ROWS: u64 = 8192;
+
 /// Write the trajectory as CSV (header [`TRAJECTORY_HEADER`], one row per recorded time per
 /// vehicle, in time then scenario order) to `w`.
 pub fn write_trajectory_csv(w: &mut dyn Write, out: &RunOutput) -> io::Result<()> {
+    write_trajectory_csv_with(w, out, &mut |_, _| Ok(()))
+}
+
+/// As [`write_trajectory_csv`], calling `progress(rows_written, rows_total)` every
+/// [`CSV_PROGRESS_ROWS`] rows and after the last; an error it returns stops the writing and is
+/// returned (the command line stops so on SIGINT and SIGTERM). The bytes are the same.
+pub fn write_trajectory_csv_with(
+    w: &mut dyn Write,
+    out: &RunOutput,
+    progress: &mut dyn FnMut(u64, u64) -> io::Result<()>,
+) -> io::Result<()> {
     let rec = &out.recording;
     let names: Vec<String> = (0..rec.vehicles)
         .map(|i| csv_field(&vehicle_name(out, i)).into_owned())
         .collect();
+    let total = (rec.times.len() as u64).saturating_mul(names.len() as u64);
+    let mut rows = 0u64;
     writeln!(w, "{TRAJECTORY_HEADER}")?;
     for (k, t) in rec.times.iter().enumerate() {
         for (s, name) in rec.at(k).iter().zip(&names) {
@@ -175,9 +235,13 @@ pub fn write_trajectory_csv(w: &mut dyn Write, out: &RunOutput) -> io::Result<()
                 "{t},{name},{},{},{},{},{},{}",
                 s.x, s.y, s.psi, s.u, s.v, s.r
             )?;
+            rows += 1;
+            if rows % CSV_PROGRESS_ROWS == 0 {
+                progress(rows, total)?;
+            }
         }
     }
-    Ok(())
+    progress(rows, total)
 }
 
 /// Write the summary as pretty JSON with a trailing newline to `w`.
@@ -201,6 +265,12 @@ pub fn write_data(dir: &Path, out: &RunOutput) -> Result<Vec<PathBuf>, OutputErr
     create_run_dir(dir)?;
     let csv = dir.join(TRAJECTORY_FILE);
     write_atomic(&csv, |w| write_trajectory_csv(w, out))?;
+    let json = write_summary(dir, out)?;
+    Ok(vec![csv, json])
+}
+
+/// Write `summary.json` into the existing directory `dir` (atomically). Returns its path.
+pub fn write_summary(dir: &Path, out: &RunOutput) -> Result<PathBuf, OutputError> {
     let json = dir.join(SUMMARY_FILE);
     // Serialize first so that a serialization failure is reported as such, not as an io error.
     let mut bytes =
@@ -210,7 +280,7 @@ pub fn write_data(dir: &Path, out: &RunOutput) -> Result<Vec<PathBuf>, OutputErr
         })?;
     bytes.push(b'\n');
     write_atomic(&json, |w| w.write_all(&bytes))?;
-    Ok(vec![csv, json])
+    Ok(json)
 }
 
 /// Create `dir` if needed and write everything a run produces into it, each file atomically:

@@ -1,12 +1,20 @@
-//! A minimal progress bar on stderr, `[#####.....] 42% t = 12.3 s`, for runs long enough to
-//! need one.
+//! A minimal progress bar on stderr for runs long enough to need one, over the whole run: the
+//! simulation, `[#####.....] 42% t = 12.3 s`, then the output phase, one labelled bar per
+//! phase (`writing trajectory.csv [###.......] 31%`, `plotting paths (1/4)`), so a long CSV
+//! write is not a silent wait.
 //!
 //! It draws nothing when disabled, when stderr is not a terminal, or during the first second of
 //! the run (a run that finishes sooner never shows a bar); after that it redraws at most ten
-//! times a second, and [`Progress::finish`] (or dropping it) clears the line.
+//! times a second, and [`Progress::finish`] (or dropping it) clears the line. The environment
+//! variable [`PROGRESS_ENV`] (`TOWFLEET_PROGRESS`) overrides the terminal test: `always` draws
+//! on any stderr (a CI log, a test that watches a run), `never` draws nothing.
 
 use std::io::{IsTerminal, Write};
 use std::time::{Duration, Instant};
+
+/// The environment variable that overrides whether the bar is drawn: `always`, `never`, or
+/// (unset or anything else) only when stderr is a terminal.
+pub const PROGRESS_ENV: &str = "TOWFLEET_PROGRESS";
 
 /// Nothing is drawn before the run has taken this long.
 const DELAY: Duration = Duration::from_secs(1);
@@ -40,11 +48,17 @@ pub struct Progress {
 
 impl Progress {
     /// A progress bar for a run of `total_steps` steps (a later [`Progress::update`] with a
-    /// non-zero total replaces it). It draws only if `enabled` and stderr is a terminal.
+    /// non-zero total replaces it). It draws only if `enabled` and stderr is a terminal (or
+    /// [`PROGRESS_ENV`] says `always`; `never` turns it off).
     pub fn new(total_steps: u64, enabled: bool) -> Self {
+        let draw = match std::env::var(PROGRESS_ENV).as_deref() {
+            Ok("always") => true,
+            Ok("never") => false,
+            _ => std::io::stderr().is_terminal(),
+        };
         Progress {
             total: total_steps,
-            enabled: enabled && std::io::stderr().is_terminal(),
+            enabled: enabled && draw,
             start: Instant::now(),
             last_draw: None,
             drawn: 0,
@@ -60,6 +74,20 @@ impl Progress {
         if total > 0 {
             self.total = total;
         }
+        let total = self.total;
+        self.draw_if_due(|| render(step, total, t));
+    }
+
+    /// Report that `done` of `total` units (rows, figures) of the output phase `label` are
+    /// done; redraws the bar when it is due. Cheap enough to call often.
+    pub fn phase(&mut self, label: &str, done: u64, total: u64) {
+        if self.enabled {
+            self.draw_if_due(|| render_phase(label, done, total));
+        }
+    }
+
+    /// Draws `line()` if the delay has passed and the last draw is old enough.
+    fn draw_if_due(&mut self, line: impl FnOnce() -> String) {
         let now = Instant::now();
         if now.duration_since(self.start) < DELAY {
             return;
@@ -71,7 +99,7 @@ impl Progress {
             return;
         }
         self.last_draw = Some(now);
-        let line = render(step, self.total, t);
+        let line = line();
         let pad = self.drawn.saturating_sub(line.chars().count());
         let mut err = std::io::stderr().lock();
         // A progress bar that cannot be drawn is not worth failing a run for.
@@ -97,20 +125,35 @@ impl Drop for Progress {
     }
 }
 
+/// `[#####.....]` for the fraction `done / total` (clamped), and the floored percentage.
+fn bar(done: u64, total: u64) -> (String, u32) {
+    let frac = if total == 0 {
+        1.0
+    } else {
+        (done as f64 / total as f64).clamp(0.0, 1.0)
+    };
+    let filled = ((frac * BAR_WIDTH as f64).floor() as usize).min(BAR_WIDTH);
+    let percent = (frac * 100.0).floor() as u32;
+    (
+        format!("[{}{}]", "#".repeat(filled), ".".repeat(BAR_WIDTH - filled)),
+        percent,
+    )
+}
+
+/// An output phase's text: `writing trajectory.csv [###.......]  31%` (an empty phase is done).
+fn render_phase(label: &str, done: u64, total: u64) -> String {
+    let (bar, percent) = bar(done, total);
+    format!("{label} {bar} {percent:>3}%")
+}
+
 /// The bar's text: `[#####.....] 42% t = 12.3 s` (the percentage is of steps; an unknown total
 /// shows only the time).
 fn render(step: u64, total: u64, t: f64) -> String {
     if total == 0 {
         return format!("t = {t:.1} s");
     }
-    let frac = (step as f64 / total as f64).clamp(0.0, 1.0);
-    let filled = ((frac * BAR_WIDTH as f64).floor() as usize).min(BAR_WIDTH);
-    let percent = (frac * 100.0).floor() as u32;
-    format!(
-        "[{}{}] {percent:>3}% t = {t:.1} s",
-        "#".repeat(filled),
-        ".".repeat(BAR_WIDTH - filled)
-    )
+    let (bar, percent) = bar(step, total);
+    format!("{bar} {percent:>3}% t = {t:.1} s")
 }
 
 #[cfg(test)]
@@ -140,9 +183,30 @@ mod tests {
     }
 
     #[test]
+    fn renders_output_phases() {
+        assert_eq!(
+            render_phase("writing trajectory.csv", 31, 100),
+            format!(
+                "writing trajectory.csv [{}{}]  31%",
+                "#".repeat(9),
+                ".".repeat(21)
+            )
+        );
+        assert_eq!(
+            render_phase("plotting yaw (4/4)", 4, 4),
+            format!("plotting yaw (4/4) [{}] 100%", "#".repeat(30))
+        );
+        assert_eq!(
+            render_phase("writing trajectory.csv", 0, 0),
+            format!("writing trajectory.csv [{}] 100%", "#".repeat(30))
+        );
+    }
+
+    #[test]
     fn disabled_progress_draws_nothing() {
         let mut p = Progress::new(10, false);
         p.update(5, 10, 1.0);
+        p.phase("writing trajectory.csv", 5, 10);
         assert_eq!(p.drawn, 0);
         assert!(p.last_draw.is_none());
     }

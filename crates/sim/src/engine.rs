@@ -18,6 +18,7 @@
 //! allocator). The result is a pure function of the scenario: same scenario, bit-identical
 //! trajectory and metrics, whatever the thread count.
 
+use std::ops::ControlFlow;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -908,6 +909,26 @@ impl Simulation {
         Ok(self.finish(wall))
     }
 
+    /// As [`Simulation::run`], but `progress` can stop the run: when it returns
+    /// [`ControlFlow::Break`] (after at most a batch of 16 steps), the run ends at once with
+    /// `Ok(None)` and no output. The command line stops so on SIGINT and SIGTERM.
+    pub fn run_interruptible(
+        mut self,
+        progress: &mut dyn FnMut(u64, u64, f64) -> ControlFlow<()>,
+    ) -> Result<Option<RunOutput>, SimError> {
+        let total = (self.scenario.numerics.duration / self.scenario.numerics.dt).round() as u64;
+        let start = Instant::now();
+        while !self.finished() {
+            // Batches keep the callback (not `Send`) outside the worker pool.
+            self.step_n(PROGRESS_BATCH)?;
+            if progress(self.steps, total, self.time).is_break() {
+                return Ok(None);
+            }
+        }
+        let wall = start.elapsed().as_secs_f64();
+        Ok(Some(self.finish(wall)))
+    }
+
     /// Ends the run: the recording, scene and summary.
     pub fn finish(self, wall_time_s: f64) -> RunOutput {
         let sc = &self.scenario;
@@ -987,4 +1008,13 @@ pub fn run(
     progress: &mut dyn FnMut(u64, u64, f64),
 ) -> Result<RunOutput, SimError> {
     Simulation::new(scenario)?.run(progress)
+}
+
+/// Validates and runs `scenario` until its end or until `progress` returns
+/// [`ControlFlow::Break`] ([`Simulation::run_interruptible`]: `Ok(None)` then).
+pub fn run_interruptible(
+    scenario: &Scenario,
+    progress: &mut dyn FnMut(u64, u64, f64) -> ControlFlow<()>,
+) -> Result<Option<RunOutput>, SimError> {
+    Simulation::new(scenario)?.run_interruptible(progress)
 }
