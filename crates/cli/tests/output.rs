@@ -228,6 +228,41 @@ fn two_writes_of_the_same_run_are_byte_identical() {
     assert_eq!(fs::read(a.join("trajectory.csv")).expect("a"), before);
 }
 
+/// The CSV with a progress callback: the same bytes, the callback every `CSV_PROGRESS_ROWS` rows
+/// and at the end with the right totals, and an error from it stops the writing.
+#[test]
+fn csv_progress_reports_rows_and_can_stop_the_writing() {
+    let out = circling_run(7, 3000);
+    let mut plain = Vec::new();
+    output::write_trajectory_csv(&mut plain, &out).expect("write");
+    let mut calls = Vec::new();
+    let mut with = Vec::new();
+    output::write_trajectory_csv_with(&mut with, &out, &mut |done, total| {
+        calls.push((done, total));
+        Ok(())
+    })
+    .expect("write");
+    assert!(plain == with, "the callback changes no byte");
+    let rows = 7 * 3000;
+    let every = output::CSV_PROGRESS_ROWS;
+    assert_eq!(calls.len() as u64, rows / every + 1);
+    assert!(calls.iter().all(|&(_, total)| total == rows));
+    assert_eq!(calls.first(), Some(&(every, rows)));
+    assert_eq!(calls.last(), Some(&(rows, rows)));
+    let mut stopped = Vec::new();
+    let err = output::write_trajectory_csv_with(&mut stopped, &out, &mut |done, _| {
+        if done >= 2 * every {
+            Err(io::Error::new(io::ErrorKind::Interrupted, "stop"))
+        } else {
+            Ok(())
+        }
+    })
+    .expect_err("stopped");
+    assert_eq!(err.kind(), io::ErrorKind::Interrupted);
+    let lines = stopped.iter().filter(|&&b| b == b'\n').count() as u64;
+    assert_eq!(lines, 1 + 2 * every, "the header and the rows before the stop");
+}
+
 #[test]
 fn atomic_write_leaves_no_temp_file_on_success() {
     let dir = scratch("atomic-ok");

@@ -165,3 +165,32 @@ fn paths_at_their_edges() {
         );
     }
 }
+
+/// `numerics.threads` in the configuration is capped as `--threads` is, with the warning.
+#[test]
+fn configured_threads_are_capped_with_a_warning() {
+    let dir = std::env::temp_dir().join(format!("towfleet-cli-arguments-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("mkdir");
+    let case3 = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../configs/paper/case3.toml"
+    );
+    let text = std::fs::read_to_string(case3)
+        .expect("case3")
+        .replacen("integrator = \"rk4\"", "integrator = \"rk4\"\nthreads = 600", 1);
+    assert!(text.contains("threads = 600"));
+    let config = dir.join("threads.toml");
+    std::fs::write(&config, text).expect("write");
+    let out = dir.join("out").display().to_string();
+    let config = config.display().to_string();
+    let run = expect(&["run", &config, "--out", &out, "--no-plots"], 0, "");
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        stderr.contains(
+            "warning: numerics.threads = 600 asks for more threads than useful: 1 used \
+             (capped at one thread per 512 vehicles; 3 vehicles"
+        ),
+        "{stderr}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
