@@ -310,11 +310,11 @@ fn run(config: Option<&Path>, out: Option<PathBuf>, plots: bool) -> Result<(), F
             ControlFlow::Continue(())
         }
     });
-    let stopped = |interrupt: &Interrupt| interrupt.pending().map(|s| Failure::interrupted(s, &dir));
+    let stopped =
+        |interrupt: &Interrupt| interrupt.pending().map(|s| Failure::interrupted(s, &dir));
     let Some(output) = result.map_err(sim_failure)? else {
-        return Err(stopped(&interrupt).unwrap_or_else(|| {
-            Failure::Internal("the run stopped without a signal".into())
-        }));
+        return Err(stopped(&interrupt)
+            .unwrap_or_else(|| Failure::Internal("the run stopped without a signal".into())));
     };
     let written = write_outputs(run_dir.path(), &output, plots, &mut progress, &interrupt);
     if let Some(failure) = stopped(&interrupt) {
@@ -323,10 +323,7 @@ fn run(config: Option<&Path>, out: Option<PathBuf>, plots: bool) -> Result<(), F
     let files = written?;
     progress.finish();
     run_dir.commit()?;
-    print!(
-        "{}",
-        human_summary(&output, &dir, files, config.is_none())
-    );
+    print!("{}", human_summary(&output, &dir, files, config.is_none()));
     Ok(())
 }
 
@@ -349,10 +346,7 @@ fn write_outputs(
     output::write_summary(dir, out)?;
     let mut files = 2;
     if plots {
-        let figures: Vec<Figure> = Figure::ALL
-            .into_iter()
-            .filter(|f| f.applies(out))
-            .collect();
+        let figures: Vec<Figure> = Figure::ALL.into_iter().filter(|f| f.applies(out)).collect();
         for (i, &figure) in figures.iter().enumerate() {
             if interrupt.pending().is_some() {
                 break;

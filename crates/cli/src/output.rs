@@ -236,7 +236,7 @@ pub fn write_trajectory_csv_with(
                 s.x, s.y, s.psi, s.u, s.v, s.r
             )?;
             rows += 1;
-            if rows % CSV_PROGRESS_ROWS == 0 {
+            if rows.is_multiple_of(CSV_PROGRESS_ROWS) {
                 progress(rows, total)?;
             }
         }

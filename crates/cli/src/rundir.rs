@@ -251,8 +251,7 @@ fn split(target: &Path) -> Result<(PathBuf, String), OutputError> {
     let (Some(name), Some(parent)) = (target.file_name(), target.parent()) else {
         return Err(OutputError::NotARunFolder {
             path: target.to_path_buf(),
-            reason: "it names the current folder, a parent or the root (give a folder name)"
-                .into(),
+            reason: "it names the current folder, a parent or the root (give a folder name)".into(),
         });
     };
     let parent = if parent.as_os_str().is_empty() {
@@ -306,7 +305,8 @@ impl Lock {
         let pid = std::process::id();
         let mine = path.with_file_name(format!(
             "{}.{pid}",
-            path.file_name().map_or_else(String::new, |f| f.to_string_lossy().into_owned())
+            path.file_name()
+                .map_or_else(String::new, |f| f.to_string_lossy().into_owned())
         ));
         for _ in 0..LOCK_TRIES {
             // A complete lock of our own, locked, then linked into place: the lock file never

@@ -260,7 +260,11 @@ fn csv_progress_reports_rows_and_can_stop_the_writing() {
     .expect_err("stopped");
     assert_eq!(err.kind(), io::ErrorKind::Interrupted);
     let lines = stopped.iter().filter(|&&b| b == b'\n').count() as u64;
-    assert_eq!(lines, 1 + 2 * every, "the header and the rows before the stop");
+    assert_eq!(
+        lines,
+        1 + 2 * every,
+        "the header and the rows before the stop"
+    );
 }
 
 #[test]

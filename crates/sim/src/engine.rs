@@ -121,7 +121,11 @@ impl ThreadPlan {
     /// The plan of `scenario` on this machine.
     pub fn new(scenario: &Scenario) -> Self {
         let parallelism = std::thread::available_parallelism().map_or(1, |p| p.get());
-        Self::for_counts(scenario.numerics.threads, scenario.vehicles.len(), parallelism)
+        Self::for_counts(
+            scenario.numerics.threads,
+            scenario.vehicles.len(),
+            parallelism,
+        )
     }
 
     /// The plan for `requested` threads (0: `parallelism`) and `vehicles` vehicles on a machine
@@ -151,7 +155,11 @@ impl ThreadPlan {
 impl std::fmt::Display for ThreadPlan {
     /// `threads = 600 asked for, 1 used (capped at one thread per 512 vehicles)`.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{} threads asked for, {} used", self.requested, self.used)?;
+        write!(
+            f,
+            "{} threads asked for, {} used",
+            self.requested, self.used
+        )?;
         if let Some(cap) = self.cap {
             write!(f, " (capped at {cap})")?;
         }

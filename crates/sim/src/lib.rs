@@ -44,8 +44,8 @@ pub mod stack;
 
 pub use config::ConfigError;
 pub use engine::{
-    MAX_EXACT_THREADS, PARALLEL_MIN_VEHICLES, Simulation, ThreadCap, ThreadPlan, VEHICLES_PER_THREAD,
-    run, run_interruptible,
+    MAX_EXACT_THREADS, PARALLEL_MIN_VEHICLES, Simulation, ThreadCap, ThreadPlan,
+    VEHICLES_PER_THREAD, run, run_interruptible,
 };
 pub use error::SimError;
 pub use metrics::{CompositionStats, EXACT_METRIC_PAIRS, STALL_DISPLACEMENT};

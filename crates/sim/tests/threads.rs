@@ -46,7 +46,11 @@ fn the_thread_cap_follows_the_plan_and_changes_no_bit() {
     let plan = ThreadPlan::new(&sc);
     let parallelism = std::thread::available_parallelism().map_or(1, |p| p.get());
     assert_eq!(plan.requested, 600);
-    assert_eq!(plan.used, parallelism.min(2), "1,200 vehicles: at most 2 threads");
+    assert_eq!(
+        plan.used,
+        parallelism.min(2),
+        "1,200 vehicles: at most 2 threads"
+    );
     assert!(plan.cap.is_some());
     let bits = |mut sim: Simulation| {
         sim.step_n(u64::MAX).expect("steps");

@@ -108,13 +108,18 @@ fn threads_at_its_edges() {
             let stderr = String::from_utf8_lossy(&out.stderr);
             assert!(!stderr.contains("threads than useful"), "{stderr}");
             let line: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
-            assert_eq!(line["threads"], 1, "a scene of 2 or 3 vehicles runs on one thread");
+            assert_eq!(
+                line["threads"], 1,
+                "a scene of 2 or 3 vehicles runs on one thread"
+            );
         }
         for t in ["2", "256"] {
             let out = expect(&with(t), 0, "");
             let stderr = String::from_utf8_lossy(&out.stderr);
             assert!(
-                stderr.contains(&format!("--threads = {t} asks for more threads than useful: 1 used")),
+                stderr.contains(&format!(
+                    "--threads = {t} asks for more threads than useful: 1 used"
+                )),
                 "{workload} --threads {t}: {stderr}"
             );
             let line: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
@@ -175,9 +180,11 @@ fn configured_threads_are_capped_with_a_warning() {
         env!("CARGO_MANIFEST_DIR"),
         "/../../configs/paper/case3.toml"
     );
-    let text = std::fs::read_to_string(case3)
-        .expect("case3")
-        .replacen("integrator = \"rk4\"", "integrator = \"rk4\"\nthreads = 600", 1);
+    let text = std::fs::read_to_string(case3).expect("case3").replacen(
+        "integrator = \"rk4\"",
+        "integrator = \"rk4\"\nthreads = 600",
+        1,
+    );
     assert!(text.contains("threads = 600"));
     let config = dir.join("threads.toml");
     std::fs::write(&config, text).expect("write");

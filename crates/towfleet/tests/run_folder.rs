@@ -137,7 +137,10 @@ impl Watched {
         let start = Instant::now();
         while !shows_progress(&self.stderr()) {
             if let Some(status) = self.child.try_wait().expect("try_wait") {
-                panic!("the run ended ({status}) before any progress: {}", self.stderr());
+                panic!(
+                    "the run ended ({status}) before any progress: {}",
+                    self.stderr()
+                );
             }
             assert!(start.elapsed() < PATIENCE, "no progress: {}", self.stderr());
             std::thread::sleep(Duration::from_millis(20));
@@ -194,9 +197,11 @@ fn a_second_run_leaves_only_its_own_files() {
     assert_eq!(first.status.code(), Some(0));
     assert_eq!(entries(&out), RUN_FILES);
     // A shorter run without plots: only its CSV and summary remain, no plot of the first.
-    let text = fs::read_to_string(CASE3)
-        .expect("case3")
-        .replacen("duration = 60.0      # s", "duration = 5.0", 1);
+    let text = fs::read_to_string(CASE3).expect("case3").replacen(
+        "duration = 60.0      # s",
+        "duration = 5.0",
+        1,
+    );
     let short = dir.join("short.toml");
     fs::write(&short, text).expect("write");
     let second = towfleet(&["run", &s(&short), "--out", &s(&out), "--no-plots"]);
@@ -218,7 +223,10 @@ fn a_second_run_leaves_only_its_own_files() {
         .and_then(|l| l.split(',').next())
         .and_then(|t| t.parse().ok())
         .expect("last time");
-    assert!(last_t <= 5.0 + 1e-9, "the second run's trajectory: {last_t}");
+    assert!(
+        last_t <= 5.0 + 1e-9,
+        "the second run's trajectory: {last_t}"
+    );
     assert!(leftovers(&dir, "out").is_empty(), "{:?}", entries(&dir));
 }
 
