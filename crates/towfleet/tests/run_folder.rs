@@ -104,6 +104,7 @@ fn shows_progress(stderr: &str) -> bool {
 struct Watched {
     child: Child,
     stderr: Arc<Mutex<Vec<u8>>>,
+    reader: Option<std::thread::JoinHandle<()>>,
 }
 
 impl Watched {
@@ -116,7 +117,7 @@ impl Watched {
         let stderr = Arc::new(Mutex::new(Vec::new()));
         let mut pipe = child.stderr.take().expect("stderr");
         let sink = Arc::clone(&stderr);
-        std::thread::spawn(move || {
+        let reader = std::thread::spawn(move || {
             let mut buf = [0u8; 4096];
             while let Ok(n) = pipe.read(&mut buf) {
                 if n == 0 {
@@ -125,7 +126,11 @@ impl Watched {
                 sink.lock().expect("lock").extend_from_slice(&buf[..n]);
             }
         });
-        Watched { child, stderr }
+        Watched {
+            child,
+            stderr,
+            reader: Some(reader),
+        }
     }
 
     fn stderr(&self) -> String {
@@ -156,8 +161,13 @@ impl Watched {
         assert!(ok, "kill -s {name} failed");
     }
 
-    fn wait(mut self) -> Option<i32> {
-        self.child.wait().expect("wait").code()
+    /// Waits for the end of the run: its exit code and its whole stderr.
+    fn wait(mut self) -> (Option<i32>, String) {
+        let code = self.child.wait().expect("wait").code();
+        if let Some(reader) = self.reader.take() {
+            reader.join().expect("stderr reader");
+        }
+        (code, self.stderr())
     }
 }
 
@@ -311,7 +321,7 @@ fn a_concurrent_run_is_refused_while_the_lock_is_held() {
     );
     assert!(!shows_progress(&stderr), "the second run did not simulate");
     first.signal("TERM");
-    assert_eq!(first.wait(), Some(143));
+    assert_eq!(first.wait().0, Some(143));
     assert!(!out.exists(), "no run finished");
     assert!(leftovers(&dir, "out").is_empty(), "{:?}", entries(&dir));
     // Once the first is gone, the folder is free.
@@ -352,9 +362,8 @@ fn sigint_and_sigterm_remove_the_temporary_folder_and_keep_the_earlier_run() {
         let temp = dir.join(format!(".out.tmp-{}", run.child.id()));
         assert!(temp.is_dir(), "the run writes into {}", temp.display());
         run.signal(signal);
-        let stderr_of = run.stderr.clone();
-        assert_eq!(run.wait(), Some(code), "SIG{signal}");
-        let stderr = String::from_utf8_lossy(&stderr_of.lock().expect("lock")).into_owned();
+        let (exit, stderr) = run.wait();
+        assert_eq!(exit, Some(code), "SIG{signal}: {stderr}");
         assert!(
             stderr.contains(&format!("interrupted by SIG{signal}")),
             "{stderr}"
