@@ -104,6 +104,7 @@ fn default_vehicles(name: &str) -> Option<usize> {
 /// assert_eq!(bench::vehicle_count("large", None).unwrap(), 10_000);
 /// assert_eq!(bench::vehicle_count("medium", Some(4)).unwrap(), 4);
 /// assert!(bench::vehicle_count("medium", Some(0)).is_err());
+/// assert_eq!(bench::vehicle_count("crowd", Some(bench::MAX_VEHICLES)).unwrap(), 100_000);
 /// assert!(bench::vehicle_count("large", Some(bench::MAX_VEHICLES + 1)).is_err());
 /// assert!(bench::vehicle_count("case3", Some(5)).is_err());
 /// ```
@@ -446,4 +447,45 @@ pub fn run_workload_repeated(
     median.end_to_end_min_s = min;
     median.end_to_end_max_s = max;
     Ok(median)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every vehicle count from 1 to the cap builds a valid scene (0 once panicked on an index);
+    /// 0, the cap + 1 and a count for case3 are typed errors.
+    #[test]
+    fn workloads_build_at_every_edge_of_the_vehicle_count() {
+        for name in ["medium", "large", "crowd"] {
+            for n in [1, 2, 3, 4, 5, 7, MAX_VEHICLES] {
+                let sc = workload(name, Some(n)).expect("builds");
+                assert_eq!(sc.vehicles.len(), n, "{name} {n}");
+                if n < 10 {
+                    Simulation::new(&sc)
+                        .expect("valid")
+                        .step_n(3)
+                        .expect("steps");
+                }
+            }
+            for n in [0, MAX_VEHICLES + 1, usize::MAX] {
+                assert!(
+                    matches!(workload(name, Some(n)), Err(SimError::InvalidValue { .. })),
+                    "{name} {n}"
+                );
+            }
+        }
+        assert!(matches!(
+            workload("case3", Some(3)),
+            Err(SimError::InvalidValue { .. })
+        ));
+        assert!(matches!(
+            workload("huge", None),
+            Err(SimError::UnknownWorkload { .. })
+        ));
+        assert!(matches!(
+            run_workload("medium", Some(0), None),
+            Err(SimError::InvalidValue { .. })
+        ));
+    }
 }

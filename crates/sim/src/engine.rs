@@ -153,7 +153,7 @@ impl ThreadPlan {
 }
 
 impl std::fmt::Display for ThreadPlan {
-    /// `threads = 600 asked for, 1 used (capped at one thread per 512 vehicles)`.
+    /// `600 threads asked for, 1 used (capped at one thread per 512 vehicles)`.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
