@@ -333,8 +333,15 @@ fn a_concurrent_run_is_refused_while_the_lock_is_held() {
 fn a_stale_lock_is_taken_over() {
     let dir = scratch("stale");
     let out = dir.join("out");
-    // Left by a run that was killed: nobody holds its advisory lock.
+    // Left by a run that was killed: nobody holds its advisory lock. Its temporary folder is
+    // removed too; a folder of the same pattern with a foreign file in it is not.
     fs::write(dir.join(".out.lock"), "4194303\n").expect("write");
+    let killed = dir.join(".out.tmp-4194303");
+    fs::create_dir(&killed).expect("mkdir");
+    fs::write(killed.join(".trajectory.csv.tmp-4194303"), "t,vehicle").expect("write");
+    let foreign = dir.join(".out.tmp-4194302");
+    fs::create_dir(&foreign).expect("mkdir");
+    fs::write(foreign.join("notes.txt"), "keep me").expect("write");
     let run = towfleet(&["run", CASE3, "--out", &s(&out), "--no-plots"]);
     assert_eq!(
         run.status.code(),
@@ -343,6 +350,46 @@ fn a_stale_lock_is_taken_over() {
         String::from_utf8_lossy(&run.stderr)
     );
     assert_eq!(entries(&out), ["summary.json", "trajectory.csv"]);
+    assert!(
+        !killed.exists(),
+        "the killed run's temporary folder is removed"
+    );
+    assert_eq!(leftovers(&dir, "out"), [".out.tmp-4194302"]);
+    assert_eq!(entries(&foreign), ["notes.txt"]);
+}
+
+/// A signal during the output phase (the CSV of 3·10⁶ rows, then the plots) removes the
+/// temporary folder with what was written so far.
+#[test]
+fn a_signal_while_writing_the_files_removes_them() {
+    let dir = scratch("signal-writing");
+    let text = fs::read_to_string(CASE3)
+        .expect("case3")
+        .replacen("duration = 60.0      # s", "duration = 10000.0", 1)
+        .replacen(
+            "formed_threshold = 0.05  # m",
+            "formed_threshold = 0.05\nstop_at_target = false",
+            1,
+        );
+    let config = dir.join("big.toml");
+    fs::write(&config, text).expect("write");
+    let out = dir.join("out");
+    let mut run = Watched::start(&["run", &s(&config), "--out", &s(&out)]);
+    let start = Instant::now();
+    while !run.stderr().contains("writing trajectory.csv") {
+        if let Some(status) = run.child.try_wait().expect("try_wait") {
+            panic!("ended ({status}) before writing: {}", run.stderr());
+        }
+        assert!(start.elapsed() < PATIENCE, "never wrote: {}", run.stderr());
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let temp = dir.join(format!(".out.tmp-{}", run.child.id()));
+    assert!(temp.is_dir(), "the run writes into {}", temp.display());
+    run.signal("INT");
+    let (exit, stderr) = run.wait();
+    assert_eq!(exit, Some(130), "{stderr}");
+    assert!(stderr.contains("interrupted by SIGINT"), "{stderr}");
+    assert!(!temp.exists() && !out.exists());
     assert!(leftovers(&dir, "out").is_empty(), "{:?}", entries(&dir));
 }
 
