@@ -30,7 +30,8 @@
 //! power loss) is stale: nobody holds its advisory lock any more (the system releases it with
 //! the process, whatever happens to the pid), so the next run takes it over: it removes the
 //! stale file while holding its lock, after checking that the name still refers to that file,
-//! and creates its own. The same run also removes the killed run's `.x.tmp-<pid>` and
+//! and creates its own. On a file system without hard links (FAT) the lock is created in place
+//! with `create_new`, and locked a moment later. The same run also removes the killed run's `.x.tmp-<pid>` and
 //! `.x.old-<pid>` folders, but only those that hold nothing but run files.
 
 use std::fs::{self, File, OpenOptions};
@@ -328,10 +329,24 @@ impl Lock {
                         file,
                     });
                 }
-                Err(e) if e.kind() == io::ErrorKind::AlreadyExists => {}
+                Err(e) if e.kind() == io::ErrorKind::AlreadyExists => drop(file),
+                // The folder is writable (`mine` was written): no hard links here (FAT, some
+                // network mounts), so the lock is created in place.
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        io::ErrorKind::Unsupported | io::ErrorKind::PermissionDenied
+                    ) =>
+                {
+                    drop(file);
+                    match Lock::create_in_place(path) {
+                        Ok(lock) => return Ok(lock),
+                        Err(e) if e.kind() == io::ErrorKind::AlreadyExists => {}
+                        Err(source) => return Err(err("creating the lock", path, source)),
+                    }
+                }
                 Err(source) => return Err(err("creating the lock", path, source)),
             }
-            drop(file);
             // Someone's lock: held (a live run), or stale (its run was killed).
             let mut theirs = match File::open(path) {
                 Ok(f) => f,
@@ -364,6 +379,28 @@ impl Lock {
             path,
             io::Error::other("the lock kept changing hands"),
         ))
+    }
+}
+
+impl Lock {
+    /// The lock created in place with `create_new`, for file systems without hard links: the
+    /// pid is written and the advisory lock taken a moment after the file appears, a window in
+    /// which another run starting at that instant could take it for stale.
+    fn create_in_place(path: &Path) -> io::Result<Self> {
+        let mut file = OpenOptions::new()
+            .write(true)
+            .read(true)
+            .create_new(true)
+            .open(path)?;
+        let locked = lock_now(&file).and_then(|()| writeln!(file, "{}", std::process::id()));
+        if let Err(e) = locked {
+            let _ = fs::remove_file(path);
+            return Err(e);
+        }
+        Ok(Lock {
+            path: path.to_path_buf(),
+            file,
+        })
     }
 }
 
@@ -428,6 +465,32 @@ mod tests {
         ] {
             assert!(!is_run_file(name), "{name}");
         }
+    }
+
+    /// A lock created in place (no hard links) is held: another run is refused, naming the
+    /// pid; dropped, it is gone and the folder free again.
+    #[test]
+    fn a_lock_created_in_place_is_held_and_released() {
+        let dir = std::env::temp_dir().join(format!("towfleet-rundir-lock-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        fs::create_dir_all(&dir).expect("mkdir");
+        let path = dir.join(".out.lock");
+        let target = dir.join("out");
+        let held = Lock::create_in_place(&path).expect("create");
+        assert_eq!(
+            fs::read_to_string(&path).expect("read").trim(),
+            std::process::id().to_string()
+        );
+        match Lock::acquire(&target, &path) {
+            Err(OutputError::Locked { pid, .. }) => assert_eq!(pid, Some(std::process::id())),
+            other => panic!("not refused: {other:?}"),
+        }
+        drop(held);
+        assert!(!path.exists());
+        let again = Lock::acquire(&target, &path).expect("free again");
+        drop(again);
+        assert!(!path.exists());
+        let _ = fs::remove_dir_all(&dir);
     }
 
     #[test]
