@@ -19,7 +19,7 @@
 //! terminal. SIGINT and SIGTERM stop a run cleanly ([`interrupt`]).
 //!
 //! Stepping threads (`numerics.threads`, `bench --threads`) are capped at the machine's
-//! parallelism and at one per 512 vehicles ([`towfleet_sim::ThreadPlan`]), with a warning on
+//! parallelism and at ⌈vehicles / 512⌉ ([`towfleet_sim::ThreadPlan`]), with a warning on
 //! stderr giving the requested and used counts.
 //!
 //! # Exit codes
@@ -113,7 +113,7 @@ enum Command {
         #[arg(long, value_parser = clap::value_parser!(u64).range(1..=sim::bench::MAX_VEHICLES as u64))]
         vehicles: Option<u64>,
         /// Stepping threads, 0 to 256 (default 0: the machine's parallelism); capped at the
-        /// machine's parallelism and at one per 512 vehicles, with a warning.
+        /// machine's parallelism and at one per 512 vehicles (rounded up), with a warning.
         #[arg(long, value_parser = clap::value_parser!(u64).range(0..=sim::MAX_EXACT_THREADS as u64))]
         threads: Option<u64>,
         /// Runs timed in this process; the run with the median wall time is reported, with

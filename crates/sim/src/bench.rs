@@ -376,7 +376,7 @@ fn crowd(n: usize) -> Scenario {
 /// Builds and runs workload `name` (optionally with `vehicles` and `threads`), timing setup and
 /// the stepping loop separately. The threads are capped as any scenario's
 /// ([`ThreadPlan`](crate::ThreadPlan):
-/// at the machine's parallelism and at one per 512 vehicles); the report gives those used.
+/// at the machine's parallelism and at one per 512 vehicles, rounded up); the report gives those used.
 ///
 /// # Errors
 ///

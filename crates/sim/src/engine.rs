@@ -36,8 +36,8 @@ use crate::source::{Clearance, Exec, Motion, SourceBox, TaskOut, WorldView};
 
 /// Scenes with fewer vehicles than this are stepped on one thread (default 512): below, the
 /// cost of forking each step's work to the pool exceeds the work. [`ThreadPlan`] caps the
-/// threads further, at one per [`VEHICLES_PER_THREAD`] vehicles (so a scene runs on several
-/// threads from twice this), unless they are forced ([`Simulation::with_exact_threads`]).
+/// threads further, at one per [`VEHICLES_PER_THREAD`] vehicles rounded up, unless they are
+/// forced ([`Simulation::with_exact_threads`]).
 pub const PARALLEL_MIN_VEHICLES: usize = 512;
 
 /// The Verlet skin s of the candidate lists is the distance a vehicle covers in this many
@@ -63,9 +63,11 @@ const STACK_CAPACITY: usize = 32;
 /// Initial capacity of a vehicle's stack in levels (default 8).
 const LEVEL_CAPACITY: usize = 8;
 
-/// Vehicles per stepping thread at least (default 512): a scene of N vehicles runs on at most
-/// max(1, N / 512) threads. Below that, forking each step's work costs more than it saves
-/// (600 vehicles on 600 threads ran 90 times slower than on 2).
+/// Vehicles per stepping thread (default 512): a scene of N vehicles runs on at most
+/// ⌈N / 512⌉ threads (1 up to 512 vehicles, 2 up to 1,024, ...). More threads fork each step's
+/// work into pieces too small to pay for the fork (600 vehicles on 600 threads ran 90 times
+/// slower than on 2). Rounded up, not down: 1,000 crossing vehicles (`bench` `crowd`) step
+/// 1.75 times faster on 2 threads than on 1.
 pub const VEHICLES_PER_THREAD: usize = 512;
 
 /// Why a [`ThreadPlan`] uses fewer threads than were asked for.
@@ -76,7 +78,7 @@ pub enum ThreadCap {
     /// (`std::thread::available_parallelism`).
     Parallelism,
     /// More threads were asked for than the scene has vehicles for: one thread per
-    /// [`VEHICLES_PER_THREAD`] vehicles at most, and one for a scene of fewer than twice that.
+    /// [`VEHICLES_PER_THREAD`] vehicles at most, rounded up.
     Vehicles,
 }
 
@@ -84,22 +86,29 @@ impl std::fmt::Display for ThreadCap {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             ThreadCap::Parallelism => f.write_str("the machine's parallelism"),
-            ThreadCap::Vehicles => write!(f, "one thread per {VEHICLES_PER_THREAD} vehicles"),
+            ThreadCap::Vehicles => {
+                write!(
+                    f,
+                    "one thread per {VEHICLES_PER_THREAD} vehicles, rounded up"
+                )
+            }
         }
     }
 }
 
 /// How many stepping threads a scenario runs on, and why: `numerics.threads` (0: the machine's
-/// parallelism) capped at the machine's parallelism and at max(1, N / [`VEHICLES_PER_THREAD`])
-/// for N vehicles. [`Simulation::new`] follows it; [`Simulation::with_exact_threads`] does not.
+/// parallelism) capped at the machine's parallelism and at ⌈N / [`VEHICLES_PER_THREAD`]⌉ (at
+/// least 1) for N vehicles. [`Simulation::new`] follows it; [`Simulation::with_exact_threads`] does not.
 ///
 /// # Example
 ///
 /// ```
 /// use towfleet_sim::{ThreadCap, ThreadPlan};
-/// // 600 vehicles asked to run on 600 threads of a 2-core machine: one thread.
-/// let plan = ThreadPlan::for_counts(600, 600, 2);
-/// assert_eq!((plan.requested, plan.used, plan.cap), (600, 1, Some(ThreadCap::Vehicles)));
+/// // 600 vehicles asked to run on 600 threads of an 8-core machine: two threads.
+/// let plan = ThreadPlan::for_counts(600, 600, 8);
+/// assert_eq!((plan.requested, plan.used, plan.cap), (600, 2, Some(ThreadCap::Vehicles)));
+/// // 300 vehicles on 2 threads: one.
+/// assert_eq!(ThreadPlan::for_counts(2, 300, 8).used, 1);
 /// // 10,000 vehicles on 5,000 threads of the same machine: two.
 /// let plan = ThreadPlan::for_counts(5000, 10_000, 2);
 /// assert_eq!((plan.used, plan.cap), (2, Some(ThreadCap::Parallelism)));
@@ -132,7 +141,7 @@ impl ThreadPlan {
     /// that runs `parallelism` threads at once.
     pub fn for_counts(requested: usize, vehicles: usize, parallelism: usize) -> Self {
         let parallelism = parallelism.max(1);
-        let by_vehicles = (vehicles / VEHICLES_PER_THREAD).max(1);
+        let by_vehicles = vehicles.div_ceil(VEHICLES_PER_THREAD).max(1);
         let wanted = if requested == 0 {
             parallelism
         } else {
@@ -153,7 +162,7 @@ impl ThreadPlan {
 }
 
 impl std::fmt::Display for ThreadPlan {
-    /// `600 threads asked for, 1 used (capped at one thread per 512 vehicles)`.
+    /// `600 threads asked for, 2 used (capped at one thread per 512 vehicles)`.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,

@@ -210,7 +210,7 @@ pub struct Numerics {
     /// See `stall_time` (m, default 0.05).
     pub stall_progress: f64,
     /// Stepping threads (default 0: the machine's parallelism), capped at the machine's
-    /// parallelism and at one thread per [`crate::VEHICLES_PER_THREAD`] (512) vehicles
+    /// parallelism and at one thread per [`crate::VEHICLES_PER_THREAD`] (512) vehicles, rounded up
     /// ([`crate::ThreadPlan`]; `towfleet run` warns when it cuts the count). Results are
     /// bit-identical whatever the count.
     pub threads: usize,

@@ -19,7 +19,7 @@ fn allocations(
     steps: u64,
 ) -> usize {
     let sc = bench::workload(name, vehicles).expect("workload builds");
-    // Forced, not capped (`ThreadPlan`): `crowd`'s 1,000 vehicles would run on one thread.
+    // Forced, not capped (`ThreadPlan`): the counts asked for hold on a one-core machine too.
     let mut sim = match threads {
         Some(t) => Simulation::with_exact_threads(&sc, t),
         None => Simulation::new(&sc),

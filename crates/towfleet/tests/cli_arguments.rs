@@ -195,7 +195,7 @@ fn configured_threads_are_capped_with_a_warning() {
     assert!(
         stderr.contains(
             "warning: numerics.threads = 600 asks for more threads than useful: 1 used \
-             (capped at one thread per 512 vehicles; 3 vehicles"
+             (capped at one thread per 512 vehicles, rounded up; 3 vehicles"
         ),
         "{stderr}"
     );
