@@ -19,9 +19,10 @@
 //!
 //! **Run folders.** towfleet replaces only a folder that is empty, or that holds a
 //! `summary.json` and nothing but the files a run writes (`trajectory.csv`, `summary.json`,
-//! `<figure>.svg`, `<figure>.png`, and the hidden temporary files of those). Anything else
-//! (`--out .`, `--out ~`, a folder with a file of yours in it, a symbolic link, a file) is
-//! refused with exit 2 and left untouched.
+//! `<figure>.svg`, `<figure>.png`, and the hidden temporary files of those; a folder holding
+//! only such temporary files, left by an older towfleet killed while writing, is one too).
+//! Anything else (`--out .`, `--out ~`, a folder with a file of yours in it, a symbolic link,
+//! a file) is refused with exit 2 and left untouched.
 //!
 //! **The lock.** `.x.lock` holds the pid of the run that writes `x`, and that run holds an
 //! exclusive advisory lock (`flock`) on it while it runs. It is created complete (a private
@@ -81,8 +82,9 @@ fn is_run_file(name: &str) -> bool {
 }
 
 /// Why `dir` (an existing folder) is not a run folder, or `None` if it is one. `need_summary`:
-/// a non-empty run folder must hold `summary.json` (a finished run's always does; a killed
-/// run's temporary folder may not).
+/// a run folder with any visible file must hold `summary.json` (a finished run's always does;
+/// a killed run's temporary folder may not; a folder holding only the hidden temporary files
+/// of an older towfleet killed while writing is a run folder).
 fn not_run_folder(dir: &Path, need_summary: bool) -> io::Result<Option<String>> {
     let mut any = false;
     let mut summary = false;
@@ -98,7 +100,7 @@ fn not_run_folder(dir: &Path, need_summary: bool) -> io::Result<Option<String>> 
         if !entry.file_type()?.is_file() {
             return Ok(Some(format!("its {name} is not a regular file")));
         }
-        any = true;
+        any |= !name.starts_with('.');
         summary |= name == SUMMARY_FILE;
     }
     Ok((need_summary && any && !summary).then(|| format!("it holds no {SUMMARY_FILE}")))
@@ -491,6 +493,38 @@ mod tests {
         drop(again);
         assert!(!path.exists());
         let _ = fs::remove_dir_all(&dir);
+    }
+
+    /// What counts as a run folder: empty; a summary with run files; only hidden temporary
+    /// run files. Not: run files without a summary, a foreign file, a sub-folder.
+    #[test]
+    fn run_folders_are_recognised() {
+        let root =
+            std::env::temp_dir().join(format!("towfleet-rundir-kinds-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&root);
+        let case = |name: &str, files: &[&str]| {
+            let dir = root.join(name);
+            fs::create_dir_all(&dir).expect("mkdir");
+            for f in files {
+                fs::write(dir.join(f), "x").expect("write");
+            }
+            not_run_folder(&dir, true).expect("read")
+        };
+        assert_eq!(case("empty", &[]), None);
+        assert_eq!(
+            case("run", &["summary.json", "trajectory.csv", "paths.png"]),
+            None
+        );
+        assert_eq!(case("killed", &[".trajectory.csv.tmp-42"]), None);
+        assert!(case("no-summary", &["trajectory.csv"]).is_some());
+        assert!(case("foreign", &["summary.json", "notes.txt"]).is_some());
+        fs::create_dir_all(root.join("nested/summary.json")).expect("mkdir");
+        assert!(
+            not_run_folder(&root.join("nested"), true)
+                .expect("read")
+                .is_some()
+        );
+        let _ = fs::remove_dir_all(&root);
     }
 
     #[test]
