@@ -18,6 +18,7 @@
 //! allocator). The result is a pure function of the scenario: same scenario, bit-identical
 //! trajectory and metrics, whatever the thread count.
 
+use std::ops::ControlFlow;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -34,7 +35,9 @@ use crate::scenario::Scenario;
 use crate::source::{Clearance, Exec, Motion, SourceBox, TaskOut, WorldView};
 
 /// Scenes with fewer vehicles than this are stepped on one thread (default 512): below, the
-/// cost of forking each step's work to the pool exceeds the work.
+/// cost of forking each step's work to the pool exceeds the work. [`ThreadPlan`] caps the
+/// threads further, at one per [`VEHICLES_PER_THREAD`] vehicles rounded up, unless they are
+/// forced ([`Simulation::with_exact_threads`]).
 pub const PARALLEL_MIN_VEHICLES: usize = 512;
 
 /// The Verlet skin s of the candidate lists is the distance a vehicle covers in this many
@@ -60,20 +63,121 @@ const STACK_CAPACITY: usize = 32;
 /// Initial capacity of a vehicle's stack in levels (default 8).
 const LEVEL_CAPACITY: usize = 8;
 
-/// Number of stepping threads: `numerics.threads`, or the machine's parallelism when 0, and 1
-/// for small scenes.
-fn threads_for(scenario: &Scenario) -> usize {
-    let n = scenario.vehicles.len();
-    let wanted = match scenario.numerics.threads {
-        0 => std::thread::available_parallelism().map_or(1, |p| p.get()),
-        t => t,
-    };
-    if n < PARALLEL_MIN_VEHICLES {
-        1
-    } else {
-        wanted.clamp(1, n)
+/// Vehicles per stepping thread (default 512): a scene of N vehicles runs on at most
+/// ⌈N / 512⌉ threads (1 up to 512 vehicles, 2 up to 1,024, ...). More threads fork each step's
+/// work into pieces too small to pay for the fork (600 vehicles on 600 threads ran 90 times
+/// slower than on 2). Rounded up, not down: 1,000 crossing vehicles (`bench` `crowd`) step
+/// 1.75 times faster on 2 threads than on 1.
+pub const VEHICLES_PER_THREAD: usize = 512;
+
+/// Why a [`ThreadPlan`] uses fewer threads than were asked for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum ThreadCap {
+    /// More threads were asked for than the machine runs in parallel
+    /// (`std::thread::available_parallelism`).
+    Parallelism,
+    /// More threads were asked for than the scene has vehicles for: one thread per
+    /// [`VEHICLES_PER_THREAD`] vehicles at most, rounded up.
+    Vehicles,
+}
+
+impl std::fmt::Display for ThreadCap {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ThreadCap::Parallelism => f.write_str("the machine's parallelism"),
+            ThreadCap::Vehicles => {
+                write!(
+                    f,
+                    "one thread per {VEHICLES_PER_THREAD} vehicles, rounded up"
+                )
+            }
+        }
     }
 }
+
+/// How many stepping threads a scenario runs on, and why: `numerics.threads` (0: the machine's
+/// parallelism) capped at the machine's parallelism and at ⌈N / [`VEHICLES_PER_THREAD`]⌉ (at
+/// least 1) for N vehicles. [`Simulation::new`] follows it; [`Simulation::with_exact_threads`] does not.
+///
+/// # Example
+///
+/// ```
+/// use towfleet_sim::{ThreadCap, ThreadPlan};
+/// // 600 vehicles asked to run on 600 threads of an 8-core machine: two threads.
+/// let plan = ThreadPlan::for_counts(600, 600, 8);
+/// assert_eq!((plan.requested, plan.used, plan.cap), (600, 2, Some(ThreadCap::Vehicles)));
+/// // 300 vehicles on 2 threads: one.
+/// assert_eq!(ThreadPlan::for_counts(2, 300, 8).used, 1);
+/// // 10,000 vehicles on 5,000 threads of the same machine: two.
+/// let plan = ThreadPlan::for_counts(5000, 10_000, 2);
+/// assert_eq!((plan.used, plan.cap), (2, Some(ThreadCap::Parallelism)));
+/// // 0 asks for the machine's parallelism, which is not a cap to warn about.
+/// assert_eq!(ThreadPlan::for_counts(0, 10_000, 2).cap, None);
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ThreadPlan {
+    /// Threads asked for (`numerics.threads`; 0: the machine's parallelism).
+    pub requested: usize,
+    /// Threads the simulation steps on (at least 1).
+    pub used: usize,
+    /// The cap that made `used` smaller than a non-zero `requested`, or `None` when nothing was
+    /// cut (`requested` 0 is not reported: the default follows the machine and the scene).
+    pub cap: Option<ThreadCap>,
+}
+
+impl ThreadPlan {
+    /// The plan of `scenario` on this machine.
+    pub fn new(scenario: &Scenario) -> Self {
+        let parallelism = std::thread::available_parallelism().map_or(1, |p| p.get());
+        Self::for_counts(
+            scenario.numerics.threads,
+            scenario.vehicles.len(),
+            parallelism,
+        )
+    }
+
+    /// The plan for `requested` threads (0: `parallelism`) and `vehicles` vehicles on a machine
+    /// that runs `parallelism` threads at once.
+    pub fn for_counts(requested: usize, vehicles: usize, parallelism: usize) -> Self {
+        let parallelism = parallelism.max(1);
+        let by_vehicles = vehicles.div_ceil(VEHICLES_PER_THREAD).max(1);
+        let wanted = if requested == 0 {
+            parallelism
+        } else {
+            requested
+        };
+        let used = wanted.min(parallelism).min(by_vehicles);
+        let cap = if by_vehicles < parallelism {
+            ThreadCap::Vehicles
+        } else {
+            ThreadCap::Parallelism
+        };
+        Self {
+            requested,
+            used,
+            cap: (requested != 0 && used < requested).then_some(cap),
+        }
+    }
+}
+
+impl std::fmt::Display for ThreadPlan {
+    /// `600 threads asked for, 2 used (capped at one thread per 512 vehicles)`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} threads asked for, {} used",
+            self.requested, self.used
+        )?;
+        if let Some(cap) = self.cap {
+            write!(f, " (capped at {cap})")?;
+        }
+        Ok(())
+    }
+}
+
+/// Most threads [`Simulation::with_exact_threads`] accepts (default 256).
+pub const MAX_EXACT_THREADS: usize = 256;
 
 /// Per-thread scratch of the planning pass, reused every step: one vehicle's stack and the
 /// composer's buffers. Aligned to 128 bytes so that two threads' planners never share a cache
@@ -305,8 +409,35 @@ pub struct Simulation {
 }
 
 impl Simulation {
-    /// Validates `scenario` and prepares a simulation at t = 0.
+    /// Validates `scenario` and prepares a simulation at t = 0, stepping on the threads of its
+    /// [`ThreadPlan`] (`numerics.threads` capped at the machine's parallelism and at one thread
+    /// per [`VEHICLES_PER_THREAD`] vehicles).
     pub fn new(scenario: &Scenario) -> Result<Self, SimError> {
+        Self::build(scenario, ThreadPlan::new(scenario).used)
+    }
+
+    /// As [`Simulation::new`], but stepping on exactly `threads` threads (at least 1) for a
+    /// scene of [`PARALLEL_MIN_VEHICLES`] or more vehicles, whatever the machine's parallelism
+    /// and the scene's size: for tests that the result does not depend on the thread count
+    /// (`tests/threads.rs`) and for measurements. A scene below [`PARALLEL_MIN_VEHICLES`]
+    /// still runs on one thread. More threads than cores only slow the run down.
+    ///
+    /// # Errors
+    ///
+    /// [`SimError::InvalidValue`] for `threads` 0 or above [`MAX_EXACT_THREADS`], and the
+    /// errors of [`Simulation::new`].
+    pub fn with_exact_threads(scenario: &Scenario, threads: usize) -> Result<Self, SimError> {
+        if threads == 0 || threads > MAX_EXACT_THREADS {
+            return Err(SimError::InvalidValue {
+                field: "numerics.threads".into(),
+                value: threads as f64,
+                reason: "an exact thread count must be between 1 and MAX_EXACT_THREADS (256)",
+            });
+        }
+        Self::build(scenario, threads)
+    }
+
+    fn build(scenario: &Scenario, threads: usize) -> Result<Self, SimError> {
         scenario.validate()?;
         let n = scenario.vehicles.len();
         let mut vehicles = Vec::with_capacity(n);
@@ -336,7 +467,11 @@ impl Simulation {
             Current::GaussMarkov(g) => g.speed_max(),
         };
         let skin = SKIN_STEPS * scenario.numerics.dt * (SPEED_BOUND_FACTOR * v_max + current_bound);
-        let threads = threads_for(scenario);
+        let threads = if n < PARALLEL_MIN_VEHICLES {
+            1
+        } else {
+            threads.clamp(1, n)
+        };
         let pool = if threads > 1 {
             rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
@@ -792,6 +927,26 @@ impl Simulation {
         Ok(self.finish(wall))
     }
 
+    /// As [`Simulation::run`], but `progress` can stop the run: when it returns
+    /// [`ControlFlow::Break`] (after at most a batch of 16 steps), the run ends at once with
+    /// `Ok(None)` and no output. The command line stops so on SIGINT and SIGTERM.
+    pub fn run_interruptible(
+        mut self,
+        progress: &mut dyn FnMut(u64, u64, f64) -> ControlFlow<()>,
+    ) -> Result<Option<RunOutput>, SimError> {
+        let total = (self.scenario.numerics.duration / self.scenario.numerics.dt).round() as u64;
+        let start = Instant::now();
+        while !self.finished() {
+            // Batches keep the callback (not `Send`) outside the worker pool.
+            self.step_n(PROGRESS_BATCH)?;
+            if progress(self.steps, total, self.time).is_break() {
+                return Ok(None);
+            }
+        }
+        let wall = start.elapsed().as_secs_f64();
+        Ok(Some(self.finish(wall)))
+    }
+
     /// Ends the run: the recording, scene and summary.
     pub fn finish(self, wall_time_s: f64) -> RunOutput {
         let sc = &self.scenario;
@@ -871,4 +1026,13 @@ pub fn run(
     progress: &mut dyn FnMut(u64, u64, f64),
 ) -> Result<RunOutput, SimError> {
     Simulation::new(scenario)?.run(progress)
+}
+
+/// Validates and runs `scenario` until its end or until `progress` returns
+/// [`ControlFlow::Break`] ([`Simulation::run_interruptible`]: `Ok(None)` then).
+pub fn run_interruptible(
+    scenario: &Scenario,
+    progress: &mut dyn FnMut(u64, u64, f64) -> ControlFlow<()>,
+) -> Result<Option<RunOutput>, SimError> {
+    Simulation::new(scenario)?.run_interruptible(progress)
 }
