@@ -950,8 +950,16 @@ fn check_ranges(raw: &RawScenario) -> Result<(), SimError> {
             ("heading_slowdown", g.heading_slowdown, &EXPONENT),
             ("heading_gain", g.heading_gain, &GAIN),
             ("yaw_rate_gain", g.yaw_rate_gain, &GAIN),
-            ("heading_integral_gain", g.heading_integral_gain, &INTEGRAL_GAIN),
-            ("heading_integral_band", g.heading_integral_band, &ANGLE_BAND),
+            (
+                "heading_integral_gain",
+                g.heading_integral_gain,
+                &INTEGRAL_GAIN,
+            ),
+            (
+                "heading_integral_band",
+                g.heading_integral_band,
+                &ANGLE_BAND,
+            ),
             ("surge_gain", g.surge_gain, &GAIN),
             ("surge_integral_gain", g.surge_integral_gain, &INTEGRAL_GAIN),
             ("surge_integral_band", g.surge_integral_band, &SPEED),
