@@ -291,31 +291,29 @@ impl GuidanceController {
         // The observer's correction from this step's prediction error ẽ = ν − ν̂.
         let (sn, cs) = trig;
         let mut injection = Vector3::zeros();
-        if observe {
-            if let Some(p) = self.predicted {
-                let e = s.nu - p;
-                let w = g.current_observer;
-                let ur = s.nu.x - (cs * self.current.x + sn * self.current.y);
-                let vr = s.nu.y - (-sn * self.current.x + cs * self.current.y);
-                // Damping slopes per unit mass at the present water speed (1/s).
-                let a_u = (params.d11 + params.quadratic[0] * ur.abs()).max(0.0) / params.m11;
-                let a_v = (params.d22 + params.quadratic[1] * vr.abs()).max(0.0) / params.m22;
-                let gain = |a: f64| if a > 0.0 { w * w / a } else { 0.0 };
-                let (gu, gv) = (gain(a_u) * e.x, gain(a_v) * e.y);
-                let mut c = self.current + dt * Vector2::new(cs * gu - sn * gv, sn * gu + cs * gv);
-                let n = c.norm();
-                if !n.is_finite() {
-                    c = Vector2::zeros();
-                } else if n > lim.u_max {
-                    c *= lim.u_max / n;
-                }
-                self.current = c;
-                injection = Vector3::new(
-                    (2.0 * w - a_u).max(0.0) * e.x,
-                    (2.0 * w - a_v).max(0.0) * e.y,
-                    2.0 * w * e.z,
-                );
+        if observe && let Some(p) = self.predicted {
+            let e = s.nu - p;
+            let w = g.current_observer;
+            let ur = s.nu.x - (cs * self.current.x + sn * self.current.y);
+            let vr = s.nu.y - (-sn * self.current.x + cs * self.current.y);
+            // Damping slopes per unit mass at the present water speed (1/s).
+            let a_u = (params.d11 + params.quadratic[0] * ur.abs()).max(0.0) / params.m11;
+            let a_v = (params.d22 + params.quadratic[1] * vr.abs()).max(0.0) / params.m22;
+            let gain = |a: f64| if a > 0.0 { w * w / a } else { 0.0 };
+            let (gu, gv) = (gain(a_u) * e.x, gain(a_v) * e.y);
+            let mut c = self.current + dt * Vector2::new(cs * gu - sn * gv, sn * gu + cs * gv);
+            let n = c.norm();
+            if !n.is_finite() {
+                c = Vector2::zeros();
+            } else if n > lim.u_max {
+                c *= lim.u_max / n;
             }
+            self.current = c;
+            injection = Vector3::new(
+                (2.0 * w - a_u).max(0.0) * e.x,
+                (2.0 * w - a_v).max(0.0) * e.y,
+                2.0 * w * e.z,
+            );
         }
         // The motion through the water: v_d − V̂_c, and ν_r = ν − R(ψ)ᵀV̂_c.
         let c = self.current;
