@@ -108,6 +108,10 @@ pub struct MissionState {
     has_links: Vec<bool>,
     /// Each vehicle's team leader (cached from the teams: read per vehicle and step).
     lead: Vec<Option<usize>>,
+    /// Each vehicle's formation links to its team leader and to other vehicles (W_L, W_F; a
+    /// link given twice counts twice): fixed for a run, read per step by the turn-limited
+    /// formation feedback.
+    link_counts: Vec<(u32, u32)>,
     kind: Vec<Kind>,
     /// The vehicles with a target (the arrival check runs over these only).
     with_target: Vec<usize>,
@@ -236,6 +240,20 @@ impl MissionState {
             })
             .collect();
         let targets: Vec<Option<Vector2<f64>>> = targets;
+        let link_counts = (0..n)
+            .map(|i| {
+                graph.map_or((0, 0), |g| {
+                    g.neighbors(towfleet_graph::NodeId(i))
+                        .fold((0, 0), |(l, f), (_, j, _)| {
+                            if lead[i] == Some(j.0) {
+                                (l + 1, f)
+                            } else {
+                                (l, f + 1)
+                            }
+                        })
+                })
+            })
+            .collect();
         let with_target = (0..n).filter(|&i| targets[i].is_some()).collect();
         Self {
             kind,
@@ -247,6 +265,7 @@ impl MissionState {
                 .map(|v| matches!(v.model, towfleet_dynamics::VehicleModel::Marine { .. }))
                 .collect(),
             lead,
+            link_counts,
             team_of: labels,
             teams,
             targets,
@@ -283,6 +302,12 @@ impl MissionState {
     #[inline]
     pub fn leader_of(&self, i: usize) -> Option<usize> {
         self.lead[i]
+    }
+
+    /// Vehicle `i`'s formation links to its team leader and to other vehicles (W_L, W_F).
+    #[inline]
+    pub fn link_counts(&self, i: usize) -> (u32, u32) {
+        self.link_counts[i]
     }
 
     /// Whether vehicle `i`'s mission is over: it, or its team's leader, reached its target.

@@ -108,9 +108,15 @@ fn turn_limited_feedback(world: &WorldView<'_>, i: usize, cap: f64) -> nalgebra:
         return total;
     };
     let k = f.gain;
+    let (w_l, w_f) = world.mission.link_counts(i);
+    let (w_l, w_f) = (f64::from(w_l), f64::from(w_f));
+    let scale = |bound: f64| if bound > cap { cap / bound } else { 1.0 };
+    if w_l == 0.0 {
+        return total * scale(2.0 * k * w_f);
+    }
     let leader = world.mission.leader_of(i);
     let xi = world.positions[i];
-    let (mut to_leader, mut w_l, mut w_f) = (nalgebra::Vector2::zeros(), 0.0, 0.0);
+    let mut to_leader = nalgebra::Vector2::zeros();
     for (link, j, sign) in graph.neighbors(towfleet_graph::NodeId(i)) {
         if Some(j.0) == leader {
             let xj = world.positions[j.0];
@@ -120,17 +126,9 @@ fn turn_limited_feedback(world: &WorldView<'_>, i: usize, cap: f64) -> nalgebra:
             } else {
                 towfleet_graph::Potential::psi(potential, link, &(xj - xi))
             };
-            w_l += 1.0;
-        } else {
-            w_f += 1.0;
         }
     }
-    let scale = |bound: f64| if bound > cap { cap / bound } else { 1.0 };
-    if w_l > 0.0 {
-        to_leader * scale(2.0 * k * w_l) + (total - to_leader) * scale(4.0 * k * w_f)
-    } else {
-        total * scale(2.0 * k * w_f)
-    }
+    to_leader * scale(2.0 * k * w_l) + (total - to_leader) * scale(4.0 * k * w_f)
 }
 
 /// The mission of every vehicle: [`TargetSource`] and [`FormationSource`] in one (each vehicle
