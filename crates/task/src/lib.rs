@@ -25,7 +25,9 @@
 //!   a gating that keeps the composed velocity continuous (no chattering), and a
 //!   deterministic tie-break for a goal straight behind an obstacle centre;
 //! - [`Task`]: the extension point for downstream planners;
-//! - [`dynamic`]: the same composition on faer matrices for stacks sized at run time.
+//! - [`dynamic`]: the same composition on faer matrices for stacks sized at run time;
+//! - [`geometry`]: distance and gradient to polygons and polylines (obstacles that are not
+//!   discs).
 //!
 //! Per-vehicle evaluation and composition use nalgebra static types only and never allocate.
 //!
@@ -48,6 +50,7 @@
 pub mod compose;
 pub mod dynamic;
 mod error;
+pub mod geometry;
 pub mod pinv;
 pub mod planar;
 pub mod stack;
