@@ -3,7 +3,8 @@
 
 use std::fs;
 use std::io;
-use std::path::{Path, PathBuf};
+use std::path::Path;
+use towfleet_testkit::Scratch;
 
 use nalgebra::Vector2;
 use towfleet_cli::output::{self, OutputError, TRAJECTORY_HEADER};
@@ -110,29 +111,7 @@ fn circling_run(vehicles: usize, steps: usize) -> RunOutput {
 }
 
 fn scratch(name: &str) -> Scratch {
-    let dir = std::env::temp_dir().join(format!(
-        "towfleet-output-tests-{}-{name}",
-        std::process::id()
-    ));
-    let _ = fs::remove_dir_all(&dir);
-    fs::create_dir_all(&dir).expect("create scratch dir");
-    Scratch(dir)
-}
-
-/// A fresh, empty directory for one test, removed when dropped.
-struct Scratch(PathBuf);
-
-impl std::ops::Deref for Scratch {
-    type Target = Path;
-    fn deref(&self) -> &Path {
-        &self.0
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = fs::remove_dir_all(&self.0);
-    }
+    Scratch::new("output-tests", name)
 }
 
 fn entries(dir: &Path) -> Vec<String> {

@@ -1,6 +1,6 @@
 //! Test support shared by the towfleet crates' test suites (a dev-dependency only, never
 //! published): a counting global allocator, so that a test can prove that a hot path
-//! allocates nothing.
+//! allocates nothing, and [`Scratch`], a per-test temporary directory.
 //!
 //! ```no_run
 //! use towfleet_testkit::{CountingAllocator, count_allocations};
@@ -86,4 +86,39 @@ pub fn count_allocations<R>(f: impl FnOnce() -> R) -> (R, usize) {
         "CountingAllocator is not the global allocator of this test binary"
     );
     (result, ALLOCATIONS.load(Ordering::SeqCst))
+}
+
+/// A fresh, empty directory for one test, removed when dropped:
+/// `<temp>/towfleet-<suite>-<pid>-<name>` (the pid keeps concurrent test binaries apart).
+///
+/// # Panics
+/// If the directory cannot be created (a test panics on failure by design).
+pub struct Scratch(std::path::PathBuf);
+
+impl Scratch {
+    /// Creates (emptying it first) the scratch directory of test `name` in `suite`.
+    #[allow(
+        clippy::expect_used,
+        reason = "a test helper panics on failure by design"
+    )]
+    pub fn new(suite: &str, name: &str) -> Scratch {
+        let dir =
+            std::env::temp_dir().join(format!("towfleet-{suite}-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("create scratch dir");
+        Scratch(dir)
+    }
+}
+
+impl std::ops::Deref for Scratch {
+    type Target = std::path::Path;
+    fn deref(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
 }

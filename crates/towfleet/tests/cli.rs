@@ -1,8 +1,9 @@
 //! The command line at its boundary: exit codes, `error:` messages and the files `run` writes.
 
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
+use towfleet_testkit::Scratch;
 
 const CASE3: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
@@ -17,27 +18,7 @@ fn towfleet(args: &[&str]) -> Output {
 }
 
 fn scratch(name: &str) -> Scratch {
-    let dir =
-        std::env::temp_dir().join(format!("towfleet-cli-tests-{}-{name}", std::process::id()));
-    let _ = fs::remove_dir_all(&dir);
-    fs::create_dir_all(&dir).expect("create scratch dir");
-    Scratch(dir)
-}
-
-/// A fresh, empty directory for one test, removed when dropped.
-struct Scratch(PathBuf);
-
-impl std::ops::Deref for Scratch {
-    type Target = Path;
-    fn deref(&self) -> &Path {
-        &self.0
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = fs::remove_dir_all(&self.0);
-    }
+    Scratch::new("cli-tests", name)
 }
 
 /// Run with `args`, expect exit `code` and, for failures, an `error:` line containing `needle`.

@@ -11,10 +11,11 @@
 
 use std::fs;
 use std::io::Read;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
+use towfleet_testkit::Scratch;
 
 const CASE3: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
@@ -35,30 +36,8 @@ fn towfleet(args: &[&str]) -> Output {
     command(args).output().expect("run towfleet")
 }
 
-/// A fresh, empty directory for one test, removed when dropped.
-struct Scratch(PathBuf);
-
-impl std::ops::Deref for Scratch {
-    type Target = Path;
-    fn deref(&self) -> &Path {
-        &self.0
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = fs::remove_dir_all(&self.0);
-    }
-}
-
 fn scratch(name: &str) -> Scratch {
-    let dir = std::env::temp_dir().join(format!(
-        "towfleet-run-folder-tests-{}-{name}",
-        std::process::id()
-    ));
-    let _ = fs::remove_dir_all(&dir);
-    fs::create_dir_all(&dir).expect("create scratch dir");
-    Scratch(dir)
+    Scratch::new("run-folder-tests", name)
 }
 
 fn entries(dir: &Path) -> Vec<String> {
