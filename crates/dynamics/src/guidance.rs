@@ -351,11 +351,13 @@ impl GuidanceController {
         if observe {
             // Predict the next step's velocity over ground: ν̂ + dt·(f(ψ, ν̂, τ, V̂_c) + L ẽ).
             let p = self.predicted.unwrap_or(ground.nu);
-            let f = params.derivative(
+            // The heading is the state's own, so its (sin ψ, cos ψ) is `trig`.
+            let f = params.derivative_trig(
                 &VehicleState {
                     eta: ground.eta,
                     nu: p,
                 },
+                trig,
                 tau,
                 c,
             );

@@ -423,8 +423,19 @@ impl MarineParams {
         tau: Vector3<f64>,
         current: Vector2<f64>,
     ) -> VehicleState {
-        let psi = s.eta.z;
-        let (sn, cs) = psi.sin_cos();
+        self.derivative_trig(s, s.eta.z.sin_cos(), tau, current)
+    }
+
+    /// [`MarineParams::derivative`] with `trig` = (sin ψ, cos ψ) of `s` given: the same
+    /// arithmetic, bit for bit, when `trig` is `s.eta.z.sin_cos()`.
+    #[inline]
+    pub(crate) fn derivative_trig(
+        &self,
+        s: &VehicleState,
+        (sn, cs): (f64, f64),
+        tau: Vector3<f64>,
+        current: Vector2<f64>,
+    ) -> VehicleState {
         let nu = s.nu;
         let eta_dot = Vector3::new(cs * nu.x - sn * nu.y, sn * nu.x + cs * nu.y, nu.z);
         let uc = cs * current.x + sn * current.y;
