@@ -3,7 +3,8 @@
 //! - `paths`: x–y paths of every vehicle with the obstacles (filled disks of their radius), their
 //!   safety circles (dashed), the target and formation snapshots (the links drawn between the
 //!   vehicles at the first, the last and five evenly spaced recorded times), on equal axes (the
-//!   paper's Fig. 9, 12 and 13c-f);
+//!   paper's Fig. 9, 12 and 13c-f); a moving obstacle's track is dotted, with its disc and
+//!   safety circle (lighter) where it was at each snapshot time;
 //! - `distances`: the length of every formation link over time (Fig. 10, 13a), when there is a
 //!   formation;
 //! - `clearance`: over time, the smallest gap between any two vehicles' bodies and the smallest
@@ -31,7 +32,8 @@ use plotters::prelude::*;
 use plotters::style::{FontStyle, register_font};
 
 use crate::output::{OutputError, commit_temp, temp_path, vehicle_name, write_atomic};
-use towfleet_sim::{RunOutput, Sample};
+use nalgebra::Vector2;
+use towfleet_sim::{ObstacleMotion, RunOutput, Sample};
 
 /// Above this many vehicles (or links, for the distance plot) plots have no legend and thin lines.
 pub const MANY_VEHICLES: usize = 20;
@@ -380,8 +382,16 @@ fn path_bounds(out: &RunOutput) -> Bounds {
     }
     for o in &out.scene.obstacles {
         let r = o.radius.max(o.safety_distance);
-        b.add(o.centre.x - r, o.centre.y - r);
-        b.add(o.centre.x + r, o.centre.y + r);
+        let mut add = |c: Vector2<f64>| {
+            b.add(c.x - r, c.y - r);
+            b.add(c.x + r, c.y + r);
+        };
+        add(o.centre);
+        if o.motion != ObstacleMotion::Fixed {
+            for &k in &snapshot_indices(out.recording.len()) {
+                add(o.centre_at(out.recording.times[k]));
+            }
+        }
     }
     if let Some(t) = out.scene.target {
         b.add(t.x, t.y);
@@ -452,6 +462,36 @@ fn draw_paths<DB: DrawingBackend>(
     let vertices = if scene.obstacles.len() > 100 { 24 } else { 72 };
     let obstacle_fill = RGBColor(120, 120, 120).mix(0.6);
     let safety_line = RGBColor(200, 30, 30);
+    // A moving obstacle: its track over the run (dotted) and, at every snapshot, its disc and
+    // safety ring where it was (lighter); its disc at t = 0 as a fixed one's.
+    let moving_fill = RGBColor(120, 120, 120).mix(0.3);
+    let track_style = RGBColor(90, 90, 90).stroke_width(1);
+    for o in scene
+        .obstacles
+        .iter()
+        .filter(|o| o.motion != ObstacleMotion::Fixed)
+    {
+        let track: Vec<(f64, f64)> = decimated(rec.len(), MAX_POINTS_PER_LINE)
+            .map(|k| {
+                let c = o.centre_at(rec.times[k]);
+                (c.x, c.y)
+            })
+            .collect();
+        chart.draw_series(DashedLineSeries::new(track, 2, 4, track_style))?;
+        for k in snapshot_indices(rec.len()).into_iter().skip(1) {
+            let c = o.centre_at(rec.times[k]);
+            chart.draw_series(std::iter::once(Polygon::new(
+                circle(c.x, c.y, o.radius, vertices),
+                moving_fill.filled(),
+            )))?;
+            chart.draw_series(DashedLineSeries::new(
+                circle(c.x, c.y, o.safety_distance, vertices),
+                6,
+                4,
+                safety_line.mix(0.5).stroke_width(1),
+            ))?;
+        }
+    }
     for (j, o) in scene.obstacles.iter().enumerate() {
         let disk = chart.draw_series(std::iter::once(Polygon::new(
             circle(o.centre.x, o.centre.y, o.radius, vertices),
@@ -723,9 +763,27 @@ fn min_body_gap(s: &[Sample], radii: &[f64], order: &mut Vec<usize>) -> Option<f
     best.is_finite().then_some(best)
 }
 
+/// The smallest margin of any vehicle among `s` to any moving obstacle's safety distance at
+/// time `t` (s), m; `None` without moving obstacles. O(vehicles × moving obstacles).
+fn min_moving_margin(
+    s: &[Sample],
+    radii: &[f64],
+    moving: &[&towfleet_sim::ObstacleInfo],
+    t: f64,
+) -> Option<f64> {
+    let mut best = f64::INFINITY;
+    for o in moving {
+        let c = o.centre_at(t);
+        for (v, r) in s.iter().zip(radii) {
+            best = best.min((v.x - c.x).hypot(v.y - c.y) - o.safety_distance - r);
+        }
+    }
+    best.is_finite().then_some(best)
+}
+
 /// The smallest margin of any vehicle among `s` to any obstacle's safety distance (m):
 /// distance to the centre − safety distance − rᵢ; `None` without obstacles. `by_x` are the
-/// obstacles sorted by centre x.
+/// fixed obstacles sorted by centre x.
 fn min_obstacle_margin(
     s: &[Sample],
     radii: &[f64],
@@ -764,7 +822,11 @@ fn draw_clearance<DB: DrawingBackend>(
     let radii: Vec<f64> = (0..rec.vehicles)
         .map(|i| out.scene.vehicles.get(i).map_or(0.0, |v| v.radius))
         .collect();
-    let mut by_x: Vec<&towfleet_sim::ObstacleInfo> = out.scene.obstacles.iter().collect();
+    let (moving, mut by_x): (Vec<&towfleet_sim::ObstacleInfo>, Vec<_>) = out
+        .scene
+        .obstacles
+        .iter()
+        .partition(|o| o.motion != ObstacleMotion::Fixed);
     by_x.sort_by(|a, b| a.centre.x.total_cmp(&b.centre.x));
     // Both series at the decimated times only: a figure cannot show more.
     let times: Vec<usize> = decimated(rec.len(), MAX_POINTS_PER_LINE).collect();
@@ -775,7 +837,16 @@ fn draw_clearance<DB: DrawingBackend>(
         .collect();
     let margins: Vec<Option<f64>> = times
         .iter()
-        .map(|&k| min_obstacle_margin(rec.at(k), &radii, &by_x))
+        .map(|&k| {
+            let fixed = min_obstacle_margin(rec.at(k), &radii, &by_x);
+            match (
+                fixed,
+                min_moving_margin(rec.at(k), &radii, &moving, rec.times[k]),
+            ) {
+                (Some(a), Some(b)) => Some(a.min(b)),
+                (a, b) => a.or(b),
+            }
+        })
         .collect();
     let mut series: Vec<(&str, &[Option<f64>], RGBColor)> = Vec::new();
     if gaps.iter().any(Option::is_some) {
@@ -995,6 +1066,7 @@ mod tests {
                 centre: nalgebra::Vector2::new(20.0 * next(), 20.0 * next()),
                 radius: 0.3,
                 safety_distance: 0.5 + next(),
+                motion: towfleet_sim::ObstacleMotion::Fixed,
             })
             .collect();
         let mut brute_gap = f64::INFINITY;

@@ -64,11 +64,13 @@ fn circling_run(vehicles: usize, steps: usize) -> RunOutput {
                 centre: Vector2::new(6.0, 0.0),
                 radius: 0.4,
                 safety_distance: 0.5,
+                motion: towfleet_sim::ObstacleMotion::Fixed,
             },
             ObstacleInfo {
                 centre: Vector2::new(7.0, 3.0),
                 radius: 0.4,
                 safety_distance: 0.5,
+                motion: towfleet_sim::ObstacleMotion::Fixed,
             },
         ],
         target: Some(Vector2::new(15.0, 0.0)),

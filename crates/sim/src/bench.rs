@@ -22,8 +22,8 @@ use towfleet_graph::{Formation, Graph};
 
 use crate::record::Role;
 use crate::scenario::{
-    Anchoring, Avoidance, FormationSpec, Mission, Numerics, Obstacle, Scenario, TargetKind,
-    VehicleSpec,
+    Anchoring, Avoidance, FormationSpec, Mission, Numerics, Obstacle, ObstacleMotion, Scenario,
+    TargetKind, VehicleSpec,
 };
 use crate::{SimError, Simulation};
 
@@ -274,6 +274,7 @@ fn field(f: FieldSpec) -> Scenario {
                 ),
                 radius: 0.15 * f.spacing,
                 safety_distance: 0.25 * f.spacing,
+                motion: ObstacleMotion::Fixed,
             }
         })
         .collect();

@@ -28,7 +28,7 @@ use crate::record::Role;
 use crate::registry::{Registry, TaskParams};
 use crate::scenario::{
     Anchoring, Avoidance, DEFAULT_FORMATION_GAIN, DEFAULT_OBSTACLE_MARGIN, FormationSpec, Mission,
-    Numerics, Obstacle, Scenario, VehicleSpec,
+    Numerics, Obstacle, ObstacleMotion, ObstaclePath, PathError, Scenario, VehicleSpec,
 };
 use crate::stack::{LevelSpec, StackSpec};
 
@@ -492,6 +492,11 @@ struct RawObstacle {
     radius: f64,
     safety_distance: Option<f64>,
     margin: Option<f64>,
+    velocity: Option<Nums<2>>,
+    path: Option<Vec<Nums<2>>>,
+    speed: Option<f64>,
+    #[serde(rename = "loop")]
+    looping: Option<bool>,
 }
 
 /// `[[stack]]`: one level.
@@ -763,6 +768,15 @@ fn check_counts(raw: &RawScenario) -> Result<(), SimError> {
         raw.obstacles.len(),
         limits::MAX_OBSTACLES,
     )?;
+    cap(
+        "obstacles",
+        "path points of moving obstacles",
+        raw.obstacles
+            .iter()
+            .map(|o| o.path.as_ref().map_or(0, Vec::len))
+            .sum(),
+        limits::MAX_PATH_POINTS,
+    )?;
     if let Some(f) = &raw.formation {
         cap(
             "formation.positions",
@@ -873,6 +887,10 @@ fn check_shapes(raw: &RawScenario) -> Result<(), SimError> {
     }
     for (k, o) in raw.obstacles.iter().enumerate() {
         exact(format!("obstacles[{k}].centre"), &o.centre)?;
+        opt(format!("obstacles[{k}].velocity"), &o.velocity)?;
+        for (j, p) in o.path.iter().flatten().enumerate() {
+            exact(format!("obstacles[{k}].path[{j}]"), p)?;
+        }
     }
     Ok(())
 }
@@ -993,6 +1011,11 @@ fn check_ranges(raw: &RawScenario) -> Result<(), SimError> {
             o.safety_distance,
         )?;
         LENGTH.check_opt(&format!("obstacles[{k}].margin"), o.margin)?;
+        xy(&format!("obstacles[{k}].velocity"), &o.velocity, &VELOCITY)?;
+        for (j, p) in o.path.iter().flatten().enumerate() {
+            xy(&format!("obstacles[{k}].path[{j}]"), &Some(*p), &COORDINATE)?;
+        }
+        SPEED.check_opt(&format!("obstacles[{k}].speed"), o.speed)?;
     }
     Ok(())
 }
@@ -1239,10 +1262,79 @@ fn obstacle(k: usize, o: &RawObstacle) -> Result<Obstacle, SimError> {
             o.radius + m
         }
     };
+    let centre = xy(o.centre);
+    let field = |key: &str| format!("obstacles[{k}].{key}");
+    let motion = match (o.velocity, &o.path) {
+        (Some(_), Some(_)) => {
+            return Err(SimError::InvalidField {
+                field: field("path"),
+                reason: "give either velocity or path, not both",
+            });
+        }
+        (Some(v), None) => {
+            if let Some((key, _)) = [("speed", o.speed.is_some()), ("loop", o.looping.is_some())]
+                .into_iter()
+                .find(|(_, given)| *given)
+            {
+                return Err(SimError::InvalidField {
+                    field: field(key),
+                    reason: "speed and loop belong to a path, not to a constant velocity",
+                });
+            }
+            ObstacleMotion::Velocity(xy(v))
+        }
+        (None, Some(points)) => {
+            // The path starts at the centre.
+            let mut all = Vec::with_capacity(points.len() + 1);
+            all.push(centre);
+            all.extend(points.iter().map(|p| xy(*p)));
+            let speed = o.speed.ok_or_else(|| SimError::InvalidField {
+                field: field("path"),
+                reason: "a path needs a speed (m/s): add `speed`",
+            })?;
+            let last = points.len();
+            let path = ObstaclePath::new(all, speed, o.looping.unwrap_or(false)).map_err(|e| {
+                match e {
+                    PathError::TooFewPoints => SimError::InvalidField {
+                        field: field("path"),
+                        reason: "a path needs at least one point after the centre",
+                    },
+                    PathError::NonFinite(j) => SimError::InvalidField {
+                        field: field(&format!("path[{}]", j.saturating_sub(1))),
+                        reason: "must be finite",
+                    },
+                    // Segment j ends at path[j] (the centre is point 0), the closing one
+                    // of a loop at the centre: its last point repeats the centre.
+                    PathError::ZeroLength(j) => SimError::InvalidField {
+                        field: field(&format!("path[{}]", j.min(last.saturating_sub(1)))),
+                        reason: "repeats the point before it (a path segment of length 0; looping, the last point may not be the centre)",
+                    },
+                    PathError::Speed => SimError::InvalidField {
+                        field: field("speed"),
+                        reason: "must be a finite number > 0",
+                    },
+                }
+            })?;
+            ObstacleMotion::Path(path)
+        }
+        (None, None) => {
+            if let Some((key, _)) = [("speed", o.speed.is_some()), ("loop", o.looping.is_some())]
+                .into_iter()
+                .find(|(_, given)| *given)
+            {
+                return Err(SimError::InvalidField {
+                    field: field(key),
+                    reason: "speed and loop belong to a path; this obstacle has none",
+                });
+            }
+            ObstacleMotion::Fixed
+        }
+    };
     Ok(Obstacle {
-        centre: xy(o.centre),
+        centre,
         radius: o.radius,
         safety_distance: safety,
+        motion,
     })
 }
 

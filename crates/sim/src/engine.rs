@@ -223,6 +223,7 @@ impl Planner {
                 stack: &mut self.stack,
                 clearance: &mut clearance,
                 neighbours: 0,
+                demands_speed: false,
             };
             for level in levels {
                 for s in level {
@@ -232,9 +233,10 @@ impl Planner {
             }
             // Alone, no speed bound on the composition: the vehicle caps its speed itself,
             // scaling the velocity, which keeps every barrier that allows an approach (ρ ≤ 0).
-            // Among other vehicles a reciprocal barrier may demand a speed (ρ > 0), which
-            // scaling could break: the composition keeps within the vehicle's maximum speed.
-            let c = if sink.neighbours > 0 {
+            // Among other vehicles a reciprocal barrier may demand a speed (ρ > 0), and so may
+            // a moving obstacle closing in, which scaling could break: the composition then
+            // keeps within the vehicle's maximum speed.
+            let c = if sink.neighbours > 0 || sink.demands_speed {
                 self.stack.set_speed_bound(world.max_speeds[i]);
                 let c = self.composer.compose(&self.stack, &crowd);
                 self.stack.set_speed_bound(f64::INFINITY);
@@ -322,6 +324,22 @@ struct State {
     envelopes: Vec<ReactionEnvelope>,
     /// The formation feedback uᵢ of this step.
     feedback: Vec<Vector2<f64>>,
+    /// Every obstacle's centre (m) and velocity (m/s) now, scenario order.
+    obstacle_centres: Vec<Vector2<f64>>,
+    obstacle_velocities: Vec<Vector2<f64>>,
+    /// The moving obstacles' indices (the others keep their centre).
+    moving: Vec<usize>,
+}
+
+impl State {
+    /// The moving obstacles' centres and velocities at time `t` (s).
+    fn move_obstacles(&mut self, obstacles: &[crate::scenario::Obstacle], t: f64) {
+        for &k in &self.moving {
+            let (c, v) = obstacles[k].state_at(t);
+            self.obstacle_centres[k] = c;
+            self.obstacle_velocities[k] = v;
+        }
+    }
 }
 
 /// Each vehicle's reaction envelope: [`ReactionEnvelope::of`] its model (a table for the
@@ -360,6 +378,8 @@ macro_rules! world {
             max_speeds: &$s.state.max_speeds,
             radii: &$s.state.radii,
             envelopes: &$s.state.envelopes,
+            obstacle_centres: &$s.state.obstacle_centres,
+            obstacle_velocities: &$s.state.obstacle_velocities,
             graph: $s.graph.as_ref(),
             formation_feedback: &$s.state.feedback,
             potential: $s.potential.as_ref(),
@@ -500,6 +520,19 @@ impl Simulation {
             radii: scenario.vehicles.iter().map(|v| v.radius).collect(),
             envelopes: envelopes(scenario),
             feedback: vec![Vector2::zeros(); n],
+            obstacle_centres: scenario
+                .obstacles
+                .iter()
+                .map(|o| o.state_at(0.0).0)
+                .collect(),
+            obstacle_velocities: scenario
+                .obstacles
+                .iter()
+                .map(|o| o.state_at(0.0).1)
+                .collect(),
+            moving: (0..scenario.obstacles.len())
+                .filter(|&k| scenario.obstacles[k].is_moving())
+                .collect(),
         };
         let mut sim = Self {
             scenario: scenario.clone(),
@@ -820,6 +853,8 @@ impl Simulation {
 
     /// Stage 5: link errors, the mission's update and the metrics of the current state.
     fn observe(&mut self) {
+        self.state
+            .move_obstacles(&self.scenario.obstacles, self.time);
         let formation_error = self.update_link_errors();
         self.mission
             .update(self.time, &self.state.positions, &self.link_errors);
@@ -831,6 +866,7 @@ impl Simulation {
             self.time,
             &self.state.positions,
             &self.state.radii,
+            &self.state.obstacle_centres,
             &self.scenario,
             &self.mission,
             formation_error,
@@ -979,6 +1015,7 @@ impl Simulation {
                     centre: o.centre,
                     radius: o.radius,
                     safety_distance: o.safety_distance,
+                    motion: o.motion.clone(),
                 })
                 .collect(),
             target: sc.mission.target,

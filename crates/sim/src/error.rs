@@ -8,6 +8,15 @@ use towfleet_graph::GraphError;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum SimError {
+    /// A field cannot be used as given (a combination of fields that contradict each other, a
+    /// missing companion field, a degenerate path).
+    #[error("{field}: {reason}")]
+    InvalidField {
+        /// Field path, e.g. `obstacles[2].path[1]`.
+        field: String,
+        /// What is wrong.
+        reason: &'static str,
+    },
     /// A scalar setting is out of its domain.
     #[error("{field} = {value}: {reason}")]
     InvalidValue {
@@ -225,6 +234,7 @@ impl SimError {
     pub fn field(&self) -> Option<&str> {
         match self {
             SimError::InvalidValue { field, .. }
+            | SimError::InvalidField { field, .. }
             | SimError::OutOfRange { field, .. }
             | SimError::ArrayLength { field, .. }
             | SimError::TooMany { field, .. }

@@ -33,6 +33,15 @@ impl Grid {
         Self::default()
     }
 
+    /// Reserves room for rebuilds over up to `n` points, so that they never allocate (the
+    /// cell count is capped by [`MAX_CELLS_PER_POINT`]·n + 64).
+    pub fn reserve(&mut self, n: usize) {
+        let cells = MAX_CELLS_PER_POINT * n + 64;
+        self.start.reserve(cells + 1);
+        self.items.reserve(n);
+        self.cell_of.reserve(n);
+    }
+
     /// Rebuilds the grid over `points` with cells of side at least `cell` (m). A side that is
     /// not finite and positive (an unbounded reach) gives one cell holding every point, so that
     /// every query returns all points: slow, but never misses one.

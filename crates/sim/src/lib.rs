@@ -56,8 +56,8 @@ pub use record::{
 };
 pub use registry::Registry;
 pub use scenario::{
-    Anchoring, Avoidance, FormationSpec, Mission, Numerics, Obstacle, Scenario, TargetKind,
-    VehicleSpec,
+    Anchoring, Avoidance, FormationSpec, Mission, Numerics, Obstacle, ObstacleMotion, ObstaclePath,
+    PathError, Scenario, TargetKind, VehicleSpec,
 };
 pub use source::{SourceBox, TaskOut, TaskSource, WorldView};
 pub use stack::{LevelSpec, StackSpec};

@@ -253,6 +253,7 @@ impl Metrics {
         time: f64,
         positions: &[Vector2<f64>],
         radii: &[f64],
+        obstacle_centres: &[Vector2<f64>],
         scenario: &Scenario,
         mission: &MissionState,
         formation_error: f64,
@@ -266,10 +267,8 @@ impl Metrics {
         // barrier sources (pairs within the barriers' reach), see `clearance`.
         if self.exact_obstacles {
             for (p, r) in positions.iter().zip(radii) {
-                for o in &scenario.obstacles {
-                    self.min_margin = self
-                        .min_margin
-                        .min((p - o.centre).norm() - o.safety_distance - r);
+                for (o, c) in scenario.obstacles.iter().zip(obstacle_centres) {
+                    self.min_margin = self.min_margin.min((p - c).norm() - o.safety_distance - r);
                 }
             }
         }

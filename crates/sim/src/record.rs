@@ -1,6 +1,7 @@
 //! What a run produces: the scene description, the recorded trajectory and the summary metrics.
 //! These are plain data, shared with the command line's writers and plots.
 
+use crate::scenario::ObstacleMotion;
 use nalgebra::Vector2;
 use serde::Serialize;
 
@@ -52,14 +53,23 @@ pub struct VehicleInfo {
 }
 
 /// An obstacle as a report describes it.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct ObstacleInfo {
-    /// Centre (m).
+    /// Centre (m) at t = 0.
     pub centre: Vector2<f64>,
     /// Physical radius (m).
     pub radius: f64,
     /// Safety distance from the centre (m): the obstacle task keeps |η − P₀| ≥ this.
     pub safety_distance: f64,
+    /// How the centre moves.
+    pub motion: ObstacleMotion,
+}
+
+impl ObstacleInfo {
+    /// The centre at time `t` (s), m.
+    pub fn centre_at(&self, t: f64) -> Vector2<f64> {
+        self.motion.state_at(self.centre, t).0
+    }
 }
 
 /// The static description of a run's scene, for plots.

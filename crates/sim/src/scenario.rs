@@ -103,15 +103,167 @@ pub struct FormationSpec {
     pub gain: f64,
 }
 
-/// An obstacle: a disc with a safety distance measured from its centre.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// An obstacle: a disc with a safety distance measured from its centre, fixed or moving.
+#[derive(Clone, Debug, PartialEq)]
 pub struct Obstacle {
-    /// Centre (m).
+    /// Centre (m) at t = 0.
     pub centre: Vector2<f64>,
     /// Physical radius (m), for plots and the clearance report.
     pub radius: f64,
     /// Safety distance from the centre (m): the obstacle task keeps |η − P₀| ≥ this (≥ radius).
     pub safety_distance: f64,
+    /// How the centre moves (default fixed).
+    pub motion: ObstacleMotion,
+}
+
+impl Obstacle {
+    /// A fixed disc: centre (m), radius (m), safety distance from the centre (m).
+    pub fn fixed(centre: Vector2<f64>, radius: f64, safety_distance: f64) -> Self {
+        Self {
+            centre,
+            radius,
+            safety_distance,
+            motion: ObstacleMotion::Fixed,
+        }
+    }
+
+    /// Whether the obstacle moves.
+    pub fn is_moving(&self) -> bool {
+        !matches!(self.motion, ObstacleMotion::Fixed)
+    }
+
+    /// The centre (m) and its velocity (m/s) at time `t` (s).
+    pub fn state_at(&self, t: f64) -> (Vector2<f64>, Vector2<f64>) {
+        self.motion.state_at(self.centre, t)
+    }
+}
+
+/// How an obstacle's centre moves.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum ObstacleMotion {
+    /// It does not.
+    #[default]
+    Fixed,
+    /// At a constant velocity (m/s): P(t) = P(0) + t·v.
+    Velocity(Vector2<f64>),
+    /// Along a piecewise-linear path at a constant speed.
+    Path(ObstaclePath),
+}
+
+impl ObstacleMotion {
+    /// The centre (m) and its velocity (m/s) at time `t` (s) of an obstacle whose centre is
+    /// `start` (m) at t = 0 (a path starts at its own first point).
+    pub fn state_at(&self, start: Vector2<f64>, t: f64) -> (Vector2<f64>, Vector2<f64>) {
+        match self {
+            ObstacleMotion::Fixed => (start, Vector2::zeros()),
+            ObstacleMotion::Velocity(v) => (start + t * v, *v),
+            ObstacleMotion::Path(p) => p.state_at(t),
+        }
+    }
+
+    /// The fastest the centre moves (m/s).
+    pub fn max_speed(&self) -> f64 {
+        match self {
+            ObstacleMotion::Fixed => 0.0,
+            ObstacleMotion::Velocity(v) => v.norm(),
+            ObstacleMotion::Path(p) => p.speed,
+        }
+    }
+}
+
+/// A piecewise-linear path travelled at a constant speed: from its first point through the
+/// others in order, then either stopping at the last one or (looping) back to the first and
+/// round again.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ObstaclePath {
+    /// The points (m), the first one the obstacle's centre at t = 0.
+    points: Vec<Vector2<f64>>,
+    /// Arc length at each point (m), and, looping, the closed length as a last entry.
+    arc: Vec<f64>,
+    /// Speed along the path (m/s, > 0).
+    speed: f64,
+    looping: bool,
+}
+
+/// Why a path cannot be built.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PathError {
+    /// Fewer than two points.
+    TooFewPoints,
+    /// Point `k` is not finite.
+    NonFinite(usize),
+    /// Points `k` and `k + 1` (cyclically, looping) coincide.
+    ZeroLength(usize),
+    /// The speed is not a finite number > 0.
+    Speed,
+}
+
+impl ObstaclePath {
+    /// A path through `points` (m; the first is the start) at `speed` (m/s), looping or not.
+    pub fn new(points: Vec<Vector2<f64>>, speed: f64, looping: bool) -> Result<Self, PathError> {
+        if points.len() < 2 {
+            return Err(PathError::TooFewPoints);
+        }
+        if let Some(k) = points
+            .iter()
+            .position(|p| !(p.x.is_finite() && p.y.is_finite()))
+        {
+            return Err(PathError::NonFinite(k));
+        }
+        if !(speed.is_finite() && speed > 0.0) {
+            return Err(PathError::Speed);
+        }
+        let n = points.len();
+        let segments = if looping { n } else { n - 1 };
+        let mut arc = Vec::with_capacity(segments + 1);
+        arc.push(0.0);
+        for k in 0..segments {
+            let len = (points[(k + 1) % n] - points[k]).norm();
+            if !(len > 0.0) {
+                return Err(PathError::ZeroLength(k));
+            }
+            arc.push(arc[k] + len);
+        }
+        Ok(Self {
+            points,
+            arc,
+            speed,
+            looping,
+        })
+    }
+
+    /// The points (m).
+    pub fn points(&self) -> &[Vector2<f64>] {
+        &self.points
+    }
+
+    /// Speed along the path (m/s).
+    pub fn speed(&self) -> f64 {
+        self.speed
+    }
+
+    /// Whether it loops back to its first point.
+    pub fn looping(&self) -> bool {
+        self.looping
+    }
+
+    /// Position (m) and velocity (m/s) at time `t` (s; before 0, the start at rest). O(log n).
+    pub fn state_at(&self, t: f64) -> (Vector2<f64>, Vector2<f64>) {
+        let total = self.arc[self.arc.len() - 1];
+        let mut s = if t > 0.0 { self.speed * t } else { 0.0 };
+        if self.looping {
+            s = s.rem_euclid(total);
+        } else if !(s < total) {
+            return (self.points[self.points.len() - 1], Vector2::zeros());
+        }
+        // The segment k with arc[k] ≤ s < arc[k + 1].
+        let k = self.arc.partition_point(|&a| a <= s).saturating_sub(1);
+        let k = k.min(self.arc.len() - 2);
+        let (a, b) = (self.points[k], self.points[(k + 1) % self.points.len()]);
+        let len = self.arc[k + 1] - self.arc[k];
+        let dir = (b - a) / len;
+        (a + (s - self.arc[k]) * dir, self.speed * dir)
+    }
 }
 
 /// The leader's mission and the phases of Fig. 6.
@@ -456,6 +608,10 @@ impl Scenario {
                     reason: "must be at least the obstacle's radius",
                 });
             }
+            if let ObstacleMotion::Velocity(v) = o.motion {
+                finite(&format!("obstacles[{k}].velocity[0]"), v.x)?;
+                finite(&format!("obstacles[{k}].velocity[1]"), v.y)?;
+            }
         }
         self.validate_starts_outside_obstacles()?;
         self.validate_targets_outside_obstacles()?;
@@ -723,7 +879,8 @@ impl Scenario {
             let mut first: Option<usize> = None;
             grid.for_each_near(&t, reach, |k| {
                 let o = &self.obstacles[k];
-                if (t - o.centre).norm() < o.safety_distance + r {
+                // A moving obstacle only passes over a target: not an error.
+                if !o.is_moving() && (t - o.centre).norm() < o.safety_distance + r {
                     first = Some(first.map_or(k, |f| f.min(k)));
                 }
             });
@@ -778,7 +935,10 @@ impl Scenario {
         for (i, a) in self.obstacles.iter().enumerate() {
             grid.for_each_near(&a.centre, 2.0 * (d_max + widen), |j| {
                 let b = &self.obstacles[j];
+                // Moving obstacles wall nothing off for good.
                 if j > i
+                    && !a.is_moving()
+                    && !b.is_moving()
                     && (a.centre - b.centre).norm()
                         < a.safety_distance + b.safety_distance + 2.0 * widen
                 {

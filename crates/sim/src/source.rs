@@ -175,6 +175,11 @@ pub struct WorldView<'a> {
     /// Every vehicle's reaction envelope: how far it may overshoot a barrier at a given speed
     /// (see [`reaction_margin`](Self::reaction_margin)).
     pub envelopes: &'a [ReactionEnvelope],
+    /// Every obstacle's centre now (m), scenario order: [`Obstacle::centre`] for a fixed one,
+    /// where its motion has taken it for a moving one.
+    pub obstacle_centres: &'a [Vector2<f64>],
+    /// Every obstacle's velocity now (m/s; zero for a fixed one).
+    pub obstacle_velocities: &'a [Vector2<f64>],
     /// The formation graph, if any.
     pub graph: Option<&'a Graph>,
     /// The graph layer's feedback uᵢ = −Σₖ dᵢₖψₖ(zₖ) of every vehicle (m/s; zero without a
@@ -199,7 +204,8 @@ impl WorldView<'_> {
         self.positions.len()
     }
 
-    /// The obstacles.
+    /// The obstacles as the scenario gives them (radius, safety distance, motion; their centres
+    /// now are [`obstacle_centres`](Self::obstacle_centres)).
     pub fn obstacles(&self) -> &[Obstacle] {
         &self.scenario.obstacles
     }
@@ -221,6 +227,30 @@ impl WorldView<'_> {
             (self.velocities[i].dot(&to) / n).max(0.0)
         } else {
             self.velocities[i].norm()
+        };
+        e.at(approach, self.dt)
+    }
+
+    /// As [`reaction_margin`](Self::reaction_margin), towards a point at `centre` (m) moving at
+    /// `velocity` (m/s): the envelope at the speed at which the two close in.
+    #[inline]
+    pub fn reaction_margin_moving(
+        &self,
+        i: usize,
+        centre: Vector2<f64>,
+        velocity: Vector2<f64>,
+    ) -> f64 {
+        let e = &self.envelopes[i];
+        if e.u_max <= 0.0 {
+            return 0.0;
+        }
+        let to = centre - self.positions[i];
+        let n = to.norm();
+        let relative = self.velocities[i] - velocity;
+        let approach = if n > 0.0 {
+            (relative.dot(&to) / n).max(0.0)
+        } else {
+            relative.norm()
         };
         e.at(approach, self.dt)
     }
@@ -315,6 +345,10 @@ pub struct TaskOut<'a> {
     /// Other vehicles reported within reach of this one (see
     /// [`report_vehicle_distance`](Self::report_vehicle_distance)).
     pub(crate) neighbours: u32,
+    /// A task of this vehicle asks for a speed (a barrier with a positive reference, e.g. a
+    /// moving obstacle closing in): the composition is then bounded by the vehicle's maximum
+    /// speed, as among other vehicles.
+    pub demands_speed: bool,
 }
 
 impl TaskOut<'_> {

@@ -779,6 +779,100 @@ fn both_safety_distance_and_margin() {
 }
 
 #[test]
+fn moving_obstacle_with_both_velocity_and_path() {
+    invalid_at(
+        "safety_distance = 0.5",
+        "safety_distance = 0.5\nvelocity = [0.1, 0.0]\npath = [[9.0, 0.0]]",
+        "obstacles[0].path",
+        &["either velocity or path"],
+    );
+}
+
+#[test]
+fn moving_obstacle_path_without_speed() {
+    invalid_at(
+        "safety_distance = 0.5",
+        "safety_distance = 0.5\npath = [[9.0, 0.0]]",
+        "obstacles[0].path",
+        &["needs a speed"],
+    );
+}
+
+#[test]
+fn moving_obstacle_speed_without_path() {
+    invalid_at(
+        "safety_distance = 0.5",
+        "safety_distance = 0.5\nspeed = 0.3",
+        "obstacles[0].speed",
+        &["belong to a path"],
+    );
+    invalid_at(
+        "safety_distance = 0.5",
+        "safety_distance = 0.5\nvelocity = [0.2, 0.0]\nloop = true",
+        "obstacles[0].loop",
+        &["not to a constant velocity"],
+    );
+}
+
+#[test]
+fn moving_obstacle_path_repeating_a_point() {
+    // The second point repeats the first: a segment of length 0.
+    invalid_at(
+        "safety_distance = 0.5",
+        "safety_distance = 0.5\nspeed = 0.3\npath = [[9.0, 0.0], [9.0, 0.0]]",
+        "obstacles[0].path[1]",
+        &["length 0"],
+    );
+    // Looping back onto the centre from a last point equal to it.
+    invalid_at(
+        "safety_distance = 0.5",
+        "safety_distance = 0.5\nspeed = 0.3\nloop = true\npath = [[9.0, 0.0], [6.0, 0.0]]",
+        "obstacles[0].path[1]",
+        &["length 0"],
+    );
+}
+
+#[test]
+fn moving_obstacle_values_out_of_range() {
+    let e = load_err(&with(
+        "safety_distance = 0.5",
+        "safety_distance = 0.5\nvelocity = [80.0, 0.0]",
+    ));
+    assert!(e.to_string().contains("obstacles[0].velocity[0]"), "{e}");
+    let e = load_err(&with(
+        "safety_distance = 0.5",
+        "safety_distance = 0.5\nspeed = 0.0\npath = [[9.0, 0.0]]",
+    ));
+    assert!(e.to_string().contains("obstacles[0].speed"), "{e}");
+    let e = load_err(&with(
+        "safety_distance = 0.5",
+        "safety_distance = 0.5\nspeed = 0.3\npath = [[9.0, 0.0, 1.0]]",
+    ));
+    assert!(e.to_string().contains("obstacles[0].path[0]"), "{e}");
+}
+
+#[test]
+fn moving_obstacles_load_with_their_motion() {
+    let s = load_str(
+        &with(
+            "safety_distance = 0.5",
+            "safety_distance = 0.5\nspeed = 0.5\nloop = true\npath = [[9.0, 0.0], [9.0, 4.0]]",
+        ),
+        FILE,
+    )
+    .expect("loads");
+    let o = &s.obstacles[0];
+    assert!(o.is_moving());
+    // Along (6, 0) → (9, 0) → (9, 4) → back, at 0.5 m/s: at t = 8 s, 4 m along: (9, 1).
+    let (c, v) = o.state_at(8.0);
+    assert!((c - nalgebra::Vector2::new(9.0, 1.0)).norm() < 1e-12, "{c}");
+    assert!((v - nalgebra::Vector2::new(0.0, 0.5)).norm() < 1e-12, "{v}");
+    // The closed loop is 3 + 4 + 5 = 12 m long: at t = 24 + 2 s it is 1 m along again.
+    let (c, _) = o.state_at(26.0);
+    assert!((c - nalgebra::Vector2::new(7.0, 0.0)).norm() < 1e-9, "{c}");
+}
+
+#[test]
 fn negative_current_sigma() {
     let text = format!("{BASE}\n[current]\nkind = \"gauss-markov\"\nsigma = -0.1\n");
     invalid(

@@ -91,11 +91,7 @@ fn head_on_encounters_keep_the_safety_distance_for_every_preset() {
             let length = rng.uniform(20.0, 60.0).max(4.0 * d + 10.0);
             let offset = rng.uniform(-0.5, 0.5) * d;
             let speed = rng.uniform(0.3, 1.0) * u_max;
-            let obstacle = Obstacle {
-                centre: Vector2::new(length / 2.0, offset),
-                radius: rho,
-                safety_distance: d,
-            };
+            let obstacle = Obstacle::fixed(Vector2::new(length / 2.0, offset), rho, d);
             let o = run(&scene(preset, length, speed, vec![obstacle]));
             let what = format!(
                 "{preset:?} case {case}: obstacle radius {rho:.2} m, offset {offset:.2} m, \
@@ -129,11 +125,7 @@ fn traps_keep_the_safety_distance_and_are_reported() {
                 .map(|k| {
                     let a = -std::f64::consts::FRAC_PI_2
                         + std::f64::consts::PI * k as f64 / (n - 1) as f64;
-                    Obstacle {
-                        centre: Vector2::new(20.0 + cup * a.cos(), cup * a.sin()),
-                        radius: rho,
-                        safety_distance: d,
-                    }
+                    Obstacle::fixed(Vector2::new(20.0 + cup * a.cos(), cup * a.sin()), rho, d)
                 })
                 .collect();
             let speed = rng.uniform(0.5, 1.0) * u_max;
@@ -158,11 +150,7 @@ fn traps_keep_the_safety_distance_and_are_reported() {
 /// safety distance: the margin is what keeps it (and this test shows the case is real).
 #[test]
 fn without_the_reaction_margin_a_marine_vehicle_cuts_in() {
-    let obstacle = Obstacle {
-        centre: Vector2::new(22.46, 1.95),
-        radius: 6.09,
-        safety_distance: 6.59,
-    };
+    let obstacle = Obstacle::fixed(Vector2::new(22.46, 1.95), 6.09, 6.59);
     let mut sc = scene(Preset::PaperDefault, 44.9, 0.96, vec![obstacle]);
     let with = run(&sc);
     sc.avoidance.reaction_margin = false;

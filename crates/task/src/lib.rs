@@ -71,4 +71,6 @@ pub use pinv::{
 };
 pub use stack::Stack;
 pub use task::{Task, TaskContext, TaskEval, TaskJacobian, TaskKind, TaskVector};
-pub use tasks::{BarrierParams, FormationTask, ObstacleTask, SeparationTask, TargetTask};
+pub use tasks::{
+    BarrierParams, FormationTask, MovingObstacleTask, ObstacleTask, SeparationTask, TargetTask,
+};

@@ -166,6 +166,73 @@ macro_rules! barrier_task {
 barrier_task!(ObstacleTask, centre, "obstacle");
 barrier_task!(SeparationTask, neighbour, "separation");
 
+/// A moving obstacle: a disc whose centre P(t) moves at velocity v_o (m/s). σ = |η − P(t)|
+/// depends on time, σ̇ = J(η̇ − v_o) with J = r̂ᵀ, so the barrier σ̇ ≥ Λ(d − σ) of eq. 41
+/// becomes J η̇ ≥ Λ(d − σ) + J v_o: the reference gains the term −∂σ/∂t = r̂·v_o. An obstacle
+/// approaching faster than Λ(σ − d) gives a positive reference (the vehicle must move away);
+/// one moving away relaxes it. With v_o = 0 it is [`ObstacleTask`] exactly.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MovingObstacleTask {
+    /// Obstacle centre P(t) now (m).
+    pub centre: Vector2<f64>,
+    /// Its velocity Ṗ (m/s).
+    pub velocity: Vector2<f64>,
+    /// Safety distance, band and gain.
+    pub params: BarrierParams,
+}
+
+impl Task for MovingObstacleTask {
+    fn name(&self) -> &str {
+        "moving obstacle"
+    }
+    fn dim(&self) -> usize {
+        1
+    }
+    fn value(&self, ctx: &TaskContext) -> TaskVector {
+        Vector2::new(
+            barrier_normal(&ctx.position, &self.centre, ctx.heading).1,
+            0.0,
+        )
+    }
+    fn jacobian(&self, ctx: &TaskContext) -> TaskJacobian {
+        barrier_jacobian(&barrier_normal(&ctx.position, &self.centre, ctx.heading).0)
+    }
+    fn desired(&self, _ctx: &TaskContext) -> TaskVector {
+        Vector2::new(self.params.safety_distance, 0.0)
+    }
+    /// σ̇_d = −∂σ/∂t = r̂·v_o (m/s).
+    fn desired_rate(&self, ctx: &TaskContext) -> TaskVector {
+        let (n, _) = barrier_normal(&ctx.position, &self.centre, ctx.heading);
+        Vector2::new(n.dot(&self.velocity), 0.0)
+    }
+    fn gain(&self) -> f64 {
+        self.params.gain
+    }
+    fn kind(&self) -> TaskKind {
+        TaskKind::SetBased
+    }
+    fn activation(&self, ctx: &TaskContext) -> f64 {
+        let (_, dist) = barrier_normal(&ctx.position, &self.centre, ctx.heading);
+        barrier_activation(dist, &self.params)
+    }
+    /// Same as the default, with r̂ and σ computed once.
+    #[inline]
+    fn evaluate(&self, ctx: &TaskContext) -> TaskEval {
+        let (n, dist) = barrier_normal(&ctx.position, &self.centre, ctx.heading);
+        TaskEval {
+            jacobian: barrier_jacobian(&n),
+            rate: Vector2::new(
+                self.params.gain * (self.params.safety_distance - dist) + n.dot(&self.velocity),
+                0.0,
+            ),
+            activation: barrier_activation(dist, &self.params),
+            kind: TaskKind::SetBased,
+            speed_limit: f64::INFINITY,
+            weight: 1.0,
+        }
+    }
+}
+
 /// Go to target (eq. 43-47): σ₂ = η, σ₂,d = P_target, J₂ = I, v₂ = Λ₂(P_target − η), N₂ = 0,
 /// with |v₂| saturated at `speed_max`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -265,6 +332,35 @@ mod tests {
         let ctx = TaskContext::at(Vector2::new(3.0, 4.0));
         assert_eq!(t.value(&ctx), Vector2::new(5.0, 0.0));
         assert_eq!(t.jacobian(&ctx), Matrix2::new(0.6, 0.8, 0.0, 0.0));
+    }
+
+    #[test]
+    fn moving_obstacle_reference_gains_the_approach_speed() {
+        // η = (3, 4), P = (0, 0) moving at v_o = (1, 2): r̂ = (0.6, 0.8), σ = 5, d = 0.5, Λ = 1.
+        // Eq. 41 with −∂σ/∂t: ρ = Λ(d − σ) + r̂·v_o = −4.5 + 2.2 = −2.3.
+        let params = BarrierParams::default();
+        let t = MovingObstacleTask {
+            centre: Vector2::zeros(),
+            velocity: Vector2::new(1.0, 2.0),
+            params,
+        };
+        let ctx = TaskContext::at(Vector2::new(3.0, 4.0));
+        let e = t.evaluate(&ctx);
+        assert_eq!(e.jacobian, Matrix2::new(0.6, 0.8, 0.0, 0.0));
+        assert!((e.rate.x + 2.3).abs() < 1e-12, "{}", e.rate.x);
+        // The trait's parts (σ̇_d + Λσ̃, eq. 33) agree with the fused evaluation.
+        let parts = t.desired_rate(&ctx).x + t.gain() * (t.desired(&ctx).x - t.value(&ctx).x);
+        assert!((parts - e.rate.x).abs() < 1e-12);
+        // At rest it is the fixed obstacle task, bit for bit.
+        let still = MovingObstacleTask {
+            velocity: Vector2::zeros(),
+            ..t
+        };
+        let fixed = ObstacleTask {
+            centre: Vector2::zeros(),
+            params,
+        };
+        assert_eq!(still.evaluate(&ctx), fixed.evaluate(&ctx));
     }
 
     #[test]

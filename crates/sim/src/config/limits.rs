@@ -149,6 +149,9 @@ pub const MAX_LINKS: usize = 100_000;
 /// construction is quadratic in N (about 1 s at this size in a debug build).
 pub const MAX_MINIMALLY_RIGID_VEHICLES: usize = 1_000;
 
+/// Most points of all moving obstacles' `path`s together (100,000).
+pub const MAX_PATH_POINTS: usize = 100_000;
+
 /// Most `[[stack]]` levels (64) and most tasks in one level (64).
 pub const MAX_STACK_ENTRIES: usize = 64;
 

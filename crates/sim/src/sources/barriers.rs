@@ -8,7 +8,9 @@
 //! the skin (`tests/verlet.rs`); per step a vehicle only filters its few candidates.
 
 use nalgebra::Vector2;
-use towfleet_task::{BarrierParams, ObstacleTask, SeparationTask, Task, TaskContext};
+use towfleet_task::{
+    BarrierParams, MovingObstacleTask, ObstacleTask, SeparationTask, Task, TaskContext,
+};
 
 use super::lists::{ChunkedLists, LIST_RADIUS_SLACK};
 use crate::SimError;
@@ -44,8 +46,14 @@ fn resolve(world: &WorldView<'_>, gain: Option<f64>, band: Option<f64>) -> Barri
 
 /// Obstacle barriers: for each obstacle within reach, σ = |η − P₀| ≥ d + rᵢ + mᵢ (the
 /// obstacle's safety distance, the vehicle's radius and its reaction margin at its speed,
-/// [`WorldView::reaction_margin`]), in obstacle order. The margin reported is to d + rᵢ.
-/// Built-in name `obstacles`.
+/// [`WorldView::reaction_margin`]): the fixed ones in obstacle order, then the moving ones.
+/// The margin reported is to d + rᵢ. Built-in name `obstacles`.
+///
+/// A moving obstacle's barrier is [`MovingObstacleTask`]: its reference gains r̂·v_o, so the
+/// vehicle keeps σ̇ ≥ −Λ(σ − d) relative to the obstacle, and its band is widened to
+/// [`BAND_SPEED_FACTOR`]·(v_max + |v_o|max)/Λ (the closing speed can be the sum of both). Moving
+/// obstacles are found on a grid of their current centres rebuilt every step (O(moving
+/// obstacles)); the fixed ones through the Verlet lists.
 #[derive(Clone, Debug, Default)]
 pub struct ObstacleSource {
     /// Barrier gain Λ (1/s; default: `avoidance.gain`).
@@ -54,8 +62,22 @@ pub struct ObstacleSource {
     pub band: Option<f64>,
     params: BarrierParams,
     reach: f64,
+    /// The fixed obstacles' indices; the grid and the lists hold positions in this list.
+    fixed: Vec<u32>,
     grid: Grid,
     lists: ChunkedLists,
+    moving: MovingDiscs,
+}
+
+/// The moving obstacles of an [`ObstacleSource`]: their indices, a grid of their centres now,
+/// and their barriers' parameters.
+#[derive(Clone, Debug, Default)]
+struct MovingDiscs {
+    index: Vec<u32>,
+    centres: Vec<Vector2<f64>>,
+    params: BarrierParams,
+    reach: f64,
+    grid: Grid,
 }
 
 impl ObstacleSource {
@@ -78,21 +100,60 @@ impl TaskSource for ObstacleSource {
     fn init(&mut self, world: &WorldView<'_>) -> Result<(), SimError> {
         self.params = resolve(world, self.gain, self.band);
         let obstacles = world.obstacles();
-        let max_safety = obstacles
-            .iter()
-            .map(|o| o.safety_distance)
-            .fold(0.0, f64::max);
         let max_radius = world.radii.iter().copied().fold(0.0, f64::max);
-        self.reach =
-            max_safety + max_radius + world.max_reaction_margin() + self.params.activation_band;
-        let centres: Vec<Vector2<f64>> = obstacles.iter().map(|o| o.centre).collect();
+        let max_margin = world.max_reaction_margin();
+        let is_fixed = |k: &usize| !obstacles[*k].is_moving();
+        self.fixed = (0..obstacles.len())
+            .filter(is_fixed)
+            .map(|k| k as u32)
+            .collect();
+        let max_safety = self
+            .fixed
+            .iter()
+            .map(|&k| obstacles[k as usize].safety_distance)
+            .fold(0.0, f64::max);
+        self.reach = max_safety + max_radius + max_margin + self.params.activation_band;
+        let centres: Vec<Vector2<f64>> = self
+            .fixed
+            .iter()
+            .map(|&k| obstacles[k as usize].centre)
+            .collect();
         self.grid.rebuild(&centres, self.reach.max(1e-3));
         self.lists.init(world);
+        // Moving obstacles: the band allows for the closing speed v_max + |v_o|, the margin
+        // for the relative approach.
+        let m = &mut self.moving;
+        m.index = (0..obstacles.len())
+            .filter(|k| !is_fixed(k))
+            .map(|k| k as u32)
+            .collect();
+        m.centres = vec![Vector2::zeros(); m.index.len()];
+        m.grid.reserve(m.index.len());
+        let moving = || m.index.iter().map(|&k| &obstacles[k as usize]);
+        let vo_max = moving().map(|o| o.motion.max_speed()).fold(0.0, f64::max);
+        let v_max = world.max_speeds.iter().copied().fold(0.0, f64::max);
+        let band = self
+            .params
+            .activation_band
+            .max(BAND_SPEED_FACTOR * (v_max + vo_max) / self.params.gain);
+        m.params = BarrierParams {
+            activation_band: band,
+            ..self.params
+        };
+        let safety = moving().map(|o| o.safety_distance).fold(0.0, f64::max);
+        m.reach = safety + max_radius + max_margin + vo_max * world.dt + band;
         Ok(())
     }
 
     fn prepare(&mut self, world: &WorldView<'_>) {
-        if world.obstacles().is_empty() {
+        let m = &mut self.moving;
+        if !m.index.is_empty() {
+            for (c, &k) in m.centres.iter_mut().zip(&m.index) {
+                *c = world.obstacle_centres[k as usize];
+            }
+            m.grid.rebuild(&m.centres, m.reach.max(1e-3));
+        }
+        if self.fixed.is_empty() {
             return;
         }
         let skin = OBSTACLE_SKIN_FACTOR * world.skin;
@@ -102,13 +163,14 @@ impl TaskSource for ObstacleSource {
         }
         let reach = (self.reach + skin) * (1.0 + LIST_RADIUS_SLACK);
         let obstacles = world.obstacles();
-        let grid = &self.grid;
+        let (grid, fixed) = (&self.grid, &self.fixed);
         let positions = world.positions;
         self.lists.rebuild(world, skin, |i, near| {
             let p = positions[i];
-            grid.for_each_near(&p, reach, |k| {
-                if (obstacles[k].centre - p).norm_squared() <= reach * reach {
-                    near.push(k as u32);
+            grid.for_each_near(&p, reach, |j| {
+                let k = fixed[j];
+                if (obstacles[k as usize].centre - p).norm_squared() <= reach * reach {
+                    near.push(k);
                 }
             });
         });
@@ -145,10 +207,54 @@ impl TaskSource for ObstacleSource {
                 .evaluate(ctx),
             );
         }
+        if !self.moving.index.is_empty() {
+            self.push_moving(world, i, ctx, out);
+        }
     }
 
     fn rebuilds(&self) -> u64 {
         self.lists.builds
+    }
+}
+
+impl ObstacleSource {
+    /// The moving obstacles' barriers for vehicle `i`, in the grid's order (deterministic).
+    #[inline(never)]
+    fn push_moving(
+        &self,
+        world: &WorldView<'_>,
+        i: usize,
+        ctx: &TaskContext,
+        out: &mut TaskOut<'_>,
+    ) {
+        let m = &self.moving;
+        let p = ctx.position;
+        let radius = world.radii[i];
+        let obstacles = world.obstacles();
+        m.grid.for_each_near(&p, m.reach, |j| {
+            let k = m.index[j] as usize;
+            let (c, v) = (m.centres[j], world.obstacle_velocities[k]);
+            let d = obstacles[k].safety_distance + radius;
+            let dist = (p - c).norm();
+            out.report_obstacle_margin(dist - d);
+            let margin = world.reaction_margin_moving(i, c, v);
+            if dist >= d + margin + m.params.activation_band {
+                return;
+            }
+            let e = MovingObstacleTask {
+                centre: c,
+                velocity: v,
+                params: BarrierParams {
+                    safety_distance: d + margin,
+                    ..m.params
+                },
+            }
+            .evaluate(ctx);
+            // A reference above zero asks for a speed away from the obstacle: plan within the
+            // vehicle's maximum speed rather than scaling the result down afterwards.
+            out.demands_speed |= e.rate.x > 0.0;
+            out.push(e);
+        });
     }
 }
 

@@ -1,0 +1,296 @@
+//! Moving obstacles (issue 14): discs crossing, meeting head-on and patrolling a waypoint path
+//! across a vehicle's way to its target, of random (seeded) geometry. The distance of the
+//! vehicle to every obstacle's centre *where the obstacle is at that time*, measured here after
+//! every step, stays at or above the safety distance (tolerance 5 mm) whenever the obstacle is
+//! slower than the vehicle; the vehicle reaches its target or is reported stalled; the
+//! summary's clearance is the one measured here. A stack whose barrier ignores the obstacle's
+//! velocity (the fixed-obstacle task at the moving centre) is shown to cut in on the same
+//! geometry, so the velocity term of the barrier's reference is what keeps the distance.
+
+use nalgebra::{Vector2, Vector3};
+use towfleet_dynamics::{
+    GuidanceParams, KinematicParams, MarineParams, Preset, VehicleModel, VehicleState,
+};
+use towfleet_sim::config;
+use towfleet_sim::sources::MissionSource;
+use towfleet_sim::{
+    Obstacle, ObstacleMotion, ObstaclePath, Role, Scenario, Simulation, SourceBox, StackSpec,
+    TaskOut, TaskSource, VehicleSpec, WorldView,
+};
+use towfleet_task::{BarrierParams, ObstacleTask, Task, TaskContext};
+
+/// How far a vehicle may come inside a safety distance (m): the issue's tolerance of 5 mm.
+const SAFETY_TOLERANCE_M: f64 = 5e-3;
+
+/// A small seeded generator (xorshift64*), so the geometries are the same on every run.
+struct Rng(u64);
+
+impl Rng {
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        let u = (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64;
+        lo + (hi - lo) * u
+    }
+}
+
+struct Outcome {
+    /// Smallest distance to any obstacle's centre now minus its safety distance and the
+    /// vehicle's radius, over every step (m).
+    margin: f64,
+    reached: bool,
+    stalled: bool,
+    summary_margin: Option<f64>,
+}
+
+fn run(sc: &Scenario) -> Outcome {
+    let mut sim = Simulation::new(sc).expect("valid scenario");
+    let r = sc.vehicles[0].radius;
+    let mut margin = f64::INFINITY;
+    while !sim.finished() {
+        sim.step().expect("step");
+        let p = sim.vehicles()[0].position();
+        for o in &sc.obstacles {
+            let (c, _) = o.state_at(sim.time());
+            margin = margin.min((p - c).norm() - o.safety_distance - r);
+        }
+    }
+    let out = sim.finish(0.0);
+    Outcome {
+        margin,
+        reached: out.summary.reached_target,
+        stalled: !out.summary.stalled.is_empty(),
+        summary_margin: out.summary.min_safety_margin_m,
+    }
+}
+
+/// One vehicle from the origin to (L, 0) at `speed` (m/s), with `obstacles`.
+fn scene(model: VehicleModel, length: f64, speed: f64, obstacles: Vec<Obstacle>) -> Scenario {
+    let mut sc = Scenario::new(
+        "moving",
+        vec![VehicleSpec::new(
+            "v",
+            Role::Leader,
+            model,
+            VehicleState {
+                eta: Vector3::zeros(),
+                nu: Vector3::zeros(),
+            },
+        )],
+    );
+    sc.obstacles = obstacles;
+    sc.mission.target = Some(Vector2::new(length, 0.0));
+    sc.mission.speed = speed;
+    sc.numerics.dt = 0.02;
+    sc.numerics.duration = 3.0 * length / speed + 60.0;
+    sc.numerics.record_every = usize::MAX;
+    sc
+}
+
+fn kinematic() -> VehicleModel {
+    VehicleModel::Kinematic(KinematicParams { speed_max: 1.0 })
+}
+
+/// An obstacle of radius ρ (m) that reaches the point (x, y) of the path at time `t` (s),
+/// moving at `speed` (m/s) on a heading `angle` (rad) to the path's direction.
+fn crossing(rho: f64, x: f64, y: f64, t: f64, speed: f64, angle: f64) -> Obstacle {
+    let v = speed * Vector2::new(angle.cos(), angle.sin());
+    Obstacle {
+        motion: ObstacleMotion::Velocity(v),
+        ..Obstacle::fixed(Vector2::new(x, y) - t * v, rho, rho + 0.5)
+    }
+}
+
+/// A random crossing that meets the vehicle where it would be, from any side and direction
+/// but straight behind, at up to `fraction` of the vehicle's speed `u` (m/s), and does not
+/// start on the vehicle.
+fn random_crossing(rng: &mut Rng, length: f64, u: f64, fraction: f64) -> Obstacle {
+    loop {
+        let o = try_crossing(rng, length, u, fraction);
+        if o.centre.norm() > o.safety_distance + 2.0 {
+            return o;
+        }
+    }
+}
+
+fn try_crossing(rng: &mut Rng, length: f64, u: f64, fraction: f64) -> Obstacle {
+    let rho = rng.uniform(0.2, 3.0);
+    let x = rng.uniform(0.35, 0.65) * length;
+    let y = rng.uniform(-0.5, 0.5) * (rho + 0.5);
+    let speed = rng.uniform(0.25, 1.0) * fraction * u;
+    let side = if rng.uniform(0.0, 1.0) < 0.5 {
+        1.0
+    } else {
+        -1.0
+    };
+    let angle = side * rng.uniform(30f64.to_radians(), 180f64.to_radians());
+    crossing(rho, x, y, x / u + rng.uniform(-1.0, 1.0), speed, angle)
+}
+
+fn check(what: &str, o: &Outcome) {
+    assert!(
+        o.margin >= -SAFETY_TOLERANCE_M,
+        "{what}: came {:.4} m inside the safety distance",
+        -o.margin
+    );
+    assert!(
+        o.reached || o.stalled,
+        "{what}: neither reached the target nor reported a stall"
+    );
+    let s = o.summary_margin.expect("a margin with obstacles");
+    assert!(
+        s <= o.margin + 1e-12,
+        "{what}: the summary's margin {s} is above the one measured after every step {}",
+        o.margin
+    );
+}
+
+#[test]
+fn kinematic_vehicles_keep_the_safety_distance_from_crossing_and_oncoming_obstacles() {
+    let mut rng = Rng(0x000c_0551_4e57);
+    let mut reached = 0;
+    for case in 0..24 {
+        let length = rng.uniform(20.0, 40.0);
+        let obstacles = vec![random_crossing(&mut rng, length, 1.0, 0.8)];
+        let o = run(&scene(kinematic(), length, 1.0, obstacles.clone()));
+        check(&format!("case {case} {obstacles:?}"), &o);
+        reached += usize::from(o.reached);
+    }
+    // Slower obstacles than the vehicle leave the way free once they have passed.
+    assert_eq!(reached, 24, "every vehicle arrives");
+}
+
+#[test]
+fn two_obstacles_converging_on_a_vehicle_are_both_kept_off() {
+    // One from each side, meeting the vehicle at the same point and time at 0.6 m/s.
+    let obstacles = vec![
+        crossing(1.0, 12.0, 0.0, 12.0, 0.6, 100f64.to_radians()),
+        crossing(1.0, 12.0, 0.0, 12.0, 0.6, -100f64.to_radians()),
+    ];
+    let o = run(&scene(kinematic(), 25.0, 1.0, obstacles));
+    check("converging pair", &o);
+    assert!(o.reached);
+}
+
+#[test]
+fn a_patrol_along_a_looping_path_is_avoided() {
+    // A square patrol of side 6 m across the path, at 0.5 m/s, looping.
+    let points = vec![
+        Vector2::new(8.0, -3.0),
+        Vector2::new(14.0, -3.0),
+        Vector2::new(14.0, 3.0),
+        Vector2::new(8.0, 3.0),
+    ];
+    let path = ObstaclePath::new(points, 0.5, true).expect("a valid path");
+    let patrol = Obstacle {
+        motion: ObstacleMotion::Path(path),
+        ..Obstacle::fixed(Vector2::new(8.0, -3.0), 0.8, 1.3)
+    };
+    let o = run(&scene(kinematic(), 25.0, 1.0, vec![patrol]));
+    check("patrol", &o);
+    assert!(o.reached);
+}
+
+/// The obstacle barrier as if the obstacle stood still where it is now: no velocity term.
+#[derive(Clone, Debug, Default)]
+struct Frozen;
+
+impl TaskSource for Frozen {
+    fn name(&self) -> &str {
+        "frozen obstacles"
+    }
+
+    fn push(&self, world: &WorldView<'_>, i: usize, ctx: &TaskContext, out: &mut TaskOut<'_>) {
+        let p = ctx.position;
+        for (k, o) in world.obstacles().iter().enumerate() {
+            let c = world.obstacle_centres[k];
+            let d = o.safety_distance + world.radii[i];
+            out.report_obstacle_margin((p - c).norm() - d);
+            out.push(
+                ObstacleTask {
+                    centre: c,
+                    params: BarrierParams {
+                        safety_distance: d,
+                        activation_band: 3.0,
+                        gain: world.scenario.avoidance.barrier.gain,
+                    },
+                }
+                .evaluate(ctx),
+            );
+        }
+    }
+}
+
+#[test]
+fn without_the_velocity_term_an_oncoming_obstacle_cuts_in() {
+    // Head-on at 0.8 m/s against a vehicle at 1 m/s.
+    let obstacles = vec![crossing(1.0, 12.0, 0.3, 12.0, 0.8, std::f64::consts::PI)];
+    let mut sc = scene(kinematic(), 25.0, 1.0, obstacles);
+    let with = run(&sc);
+    check("head-on with the velocity term", &with);
+    sc.stack = StackSpec::new()
+        .level("safety", vec![SourceBox::new(Frozen)])
+        .level("mission", vec![SourceBox::new(MissionSource::default())]);
+    let without = run(&sc);
+    assert!(
+        without.margin < -0.05,
+        "the frozen barrier should cut in by more than 5 cm, came within {:.4} m",
+        without.margin
+    );
+}
+
+#[test]
+fn marine_vehicles_keep_the_safety_distance_from_slower_crossing_obstacles() {
+    for preset in Preset::ALL {
+        let params = MarineParams::preset(preset);
+        let u = params.limits.u_max;
+        let model = VehicleModel::Marine {
+            params,
+            guidance: GuidanceParams::default(),
+        };
+        let mut rng = Rng(0x0005_ea00 ^ preset as u64);
+        for case in 0..6 {
+            let length = rng.uniform(20.0, 40.0);
+            // At most half the vehicle's speed: an underactuated vehicle turns away slowly.
+            let o = random_crossing(&mut rng, length, u, 0.5);
+            let out = run(&scene(model, length, u, vec![o.clone()]));
+            check(&format!("{preset:?} case {case} {o:?}"), &out);
+        }
+    }
+}
+
+#[test]
+fn the_crossing_vessel_scenario_keeps_every_vehicle_clear_and_reforms() {
+    let path = format!(
+        "{}/../../configs/world/crossing-vessel.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let sc = config::load_file(std::path::Path::new(&path)).expect("the config loads");
+    assert!(sc.obstacles[0].is_moving());
+    let mut sim = Simulation::new(&sc).expect("valid scenario");
+    let mut margin = f64::INFINITY;
+    while !sim.finished() {
+        sim.step().expect("step");
+        for (v, spec) in sim.vehicles().iter().zip(&sc.vehicles) {
+            for o in &sc.obstacles {
+                let (c, _) = o.state_at(sim.time());
+                margin = margin.min((v.position() - c).norm() - o.safety_distance - spec.radius);
+            }
+        }
+    }
+    let out = sim.finish(0.0);
+    let s = &out.summary;
+    assert!(margin >= -SAFETY_TOLERANCE_M, "margin {margin}");
+    // The barrier binds: the vessel passes within a band of the formation.
+    assert!(
+        margin < 0.5,
+        "the vessel should come close, margin {margin}"
+    );
+    assert!(s.reached_target, "the leader arrives");
+    assert!(
+        !s.reformed_times_s.is_empty(),
+        "the formation breaks for the vessel and forms again"
+    );
+    assert!(s.min_safety_margin_m.expect("obstacles") <= margin + 1e-12);
+}
