@@ -12,6 +12,10 @@ use crate::record::{StallReport, Summary, TeamSummary, VehicleSummary};
 use crate::scenario::Scenario;
 use crate::source::{Clearance, Exec};
 
+/// Room kept for each team's re-formation times (16), so that the first re-formations of a
+/// run record without allocating inside a step.
+const REFORMED_CAPACITY: usize = 16;
+
 /// Scenes with at most this many vehicle–obstacle pairs (or vehicle pairs) compute clearance
 /// metrics exactly over all pairs; larger scenes take them from what the barrier sources
 /// measured (default 4096).
@@ -210,7 +214,10 @@ impl Metrics {
             min_gap: f64::INFINITY,
             main_team,
             formation_time: vec![None; teams],
-            reformed: vec![Vec::new(); teams],
+            // Not `vec![…; teams]`: clones of a Vec do not keep its capacity.
+            reformed: (0..teams)
+                .map(|_| Vec::with_capacity(REFORMED_CAPACITY))
+                .collect(),
             max_error_after: None,
             max_comm: None,
             leader_when_formed: None,

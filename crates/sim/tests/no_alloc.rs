@@ -1,5 +1,5 @@
 //! A simulation step allocates nothing after warm-up, on the bench workloads (`case3`,
-//! `medium`, `large`, `crowd`), proven with a counting global allocator. Warm-up lets the reusable
+//! `medium`, `large`, `crowd`) and a scene of moving obstacles, proven with a counting global allocator. Warm-up lets the reusable
 //! buffers (task stacks, grid cells, candidate lists, rayon's queues) reach their working
 //! size; the counted window then covers nearly all of each run (a short window once hid a
 //! candidate list outgrowing its headroom in a later, denser part of `large`).
@@ -12,7 +12,8 @@
 //! another workload is counted. The process then runs only this file's code and the
 //! simulations' own worker threads.
 
-use towfleet_sim::{Simulation, bench};
+use nalgebra::Vector2;
+use towfleet_sim::{Obstacle, ObstacleMotion, ObstaclePath, Scenario, Simulation, bench, config};
 use towfleet_testkit::{CountingAllocator, count_allocations};
 
 #[global_allocator]
@@ -28,10 +29,49 @@ fn allocations(
     steps: u64,
 ) -> (usize, Simulation) {
     let sc = bench::workload(name, vehicles).expect("workload builds");
+    allocations_of(name, &sc, threads, warm_up, steps)
+}
+
+/// The crossing-vessel scenario (a moving obstacle) with twelve more vessels patrolling
+/// looping paths across the way and a fixed buoy on each side of it.
+fn moving_scene() -> Scenario {
+    let path = format!(
+        "{}/../../configs/world/crossing-vessel.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let mut sc = config::load_file(std::path::Path::new(&path)).expect("the config loads");
+    for k in 0..12 {
+        let x = 6.0 + 2.0 * k as f64;
+        let y = if k % 2 == 0 { -12.0 } else { 12.0 };
+        let points = vec![
+            Vector2::new(x, y),
+            Vector2::new(x + 1.0, -y),
+            Vector2::new(x + 2.0, y),
+        ];
+        let path = ObstaclePath::new(points, 0.3 + 0.02 * k as f64, true).expect("a path");
+        sc.obstacles.push(Obstacle {
+            motion: ObstacleMotion::Path(path),
+            ..Obstacle::fixed(Vector2::new(x, y), 0.3, 0.6)
+        });
+    }
+    for y in [-8.0, 8.0] {
+        sc.obstacles
+            .push(Obstacle::fixed(Vector2::new(20.0, y), 0.5, 1.0));
+    }
+    sc
+}
+
+fn allocations_of(
+    name: &str,
+    sc: &Scenario,
+    threads: Option<usize>,
+    warm_up: u64,
+    steps: u64,
+) -> (usize, Simulation) {
     // Forced, not capped (`ThreadPlan`): the counts asked for hold on a one-core machine too.
     let mut sim = match threads {
-        Some(t) => Simulation::with_exact_threads(&sc, t),
-        None => Simulation::new(&sc),
+        Some(t) => Simulation::with_exact_threads(sc, t),
+        None => Simulation::new(sc),
     }
     .expect("workload is valid");
     sim.step_n(warm_up).expect("steps");
@@ -70,6 +110,11 @@ fn main() {
         "crowd, two threads",
         allocations("crowd", None, Some(2), 20, 560),
     );
+    // Moving obstacles: a grid of their centres rebuilt every step.
+    check(
+        "moving obstacles",
+        allocations_of("moving obstacles", &moving_scene(), None, 20, 3000),
+    );
     drop(alive);
-    println!("no_alloc: 5 workloads, 0 allocations after warm-up");
+    println!("no_alloc: 5 workloads and a scene of moving obstacles, 0 allocations after warm-up");
 }
