@@ -70,6 +70,7 @@
 
 #![deny(missing_docs)]
 
+mod cable;
 mod current;
 mod envelope;
 mod error;
@@ -79,6 +80,10 @@ mod maneuver;
 mod model;
 mod vehicle;
 
+pub use cable::{
+    CableParams, EndBody, EndState, GRAVITY, LowerEnd, LumpedCable, MAX_ACTIVE_SET_PASSES,
+    MIN_SEGMENT, SEA_WATER_DENSITY,
+};
 pub use current::{Current, GaussMarkovCurrent, GaussMarkovDefaults};
 pub use envelope::{
     ENVELOPE_DT, ENVELOPE_SAMPLES, PRESET_ENVELOPES, REACTION_CREEP, REACTION_HORIZON,
