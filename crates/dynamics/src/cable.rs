@@ -29,6 +29,17 @@
 //! torsion or seabed contact. An optional body at the lower end ([`EndBody`]: the depressor)
 //! adds its mass, wet weight and a quadratic drag ½ρ C_d A |v_r| v_r.
 //!
+//! ## Checked against
+//!
+//! `tests/cable.rs`: the static shape converges to the analytic catenary at second order in the
+//! segment count (1.4·10⁻² m, 5.7·10⁻⁴ m and 3.8·10⁻⁵ m largest node error at 10, 50 and 200
+//! segments for a 10 m cable over an 8 m span); a towed free cable settles at the critical angle
+//! of the normal drag balance w·cos φ = ½ρC_n d U² sin²φ; a heavy end body swings at the
+//! pendulum period; and the flexible jumper of Lowe and Langley (OMAE 2006), set up as in
+//! MoorDyn's test suite, hangs with end forces within 0.1 kN of the published ones and, its top
+//! moved 10 m to and fro over 27 s, follows the published tension curve to within 0.52 kN
+//! (rms 0.14 kN, on about 47 kN), although bending stiffness is left out here.
+//!
 //! ## Integration
 //!
 //! The axial stiffness makes the cable stiff: a steel tow cable (EA ≈ 2·10⁷ N, μ ≈ 0.6 kg/m)
@@ -199,6 +210,8 @@ pub struct LumpedCable {
     node_force: Vec<Vector3<f64>>,
     dv: Vec<Vector3<f64>>,
     engaged: Vec<bool>,
+    /// The water current of the last step (m/s).
+    current: Vector3<f64>,
 }
 
 /// The prescribed ends' motion over a step.
@@ -290,6 +303,7 @@ impl LumpedCable {
             node_force: vec![Vector3::zeros(); n + 1],
             dv: vec![Vector3::zeros(); n + 1],
             engaged: vec![false; n],
+            current: Vector3::zeros(),
         })
     }
 
@@ -328,16 +342,40 @@ impl LumpedCable {
         self.tension[self.tension.len() - 1]
     }
 
-    /// The force the cable exerts on what holds its upper end (N): along the first segment,
-    /// towards the cable.
+    /// The force the cable exerts on what holds its upper end (N): the first segment's tension
+    /// (towards the cable) and the loads on the end node itself, which the attachment carries
+    /// (the wet weight and drag of its half segment, in the current `current`; its inertia is
+    /// left out), as MoorDyn reports a fairlead force.
     pub fn top_force(&self) -> Vector3<f64> {
-        self.segment_force(0)
+        self.segment_force(0) + self.end_load(0)
     }
 
-    /// The force the cable exerts on what holds its lower end (N): along the last segment,
-    /// towards the cable.
+    /// The force the cable exerts on what holds its lower end (N): the last segment's tension
+    /// (towards the cable) and the end node's own loads, as for [`top_force`](Self::top_force).
+    /// For a free lower end, the last segment's pull on the end body.
     pub fn bottom_force(&self) -> Vector3<f64> {
-        -self.segment_force(self.tension.len() - 1)
+        let n = self.tension.len();
+        let pull = -self.segment_force(n - 1);
+        match self.lower {
+            LowerEnd::Held => pull + self.end_load(n),
+            LowerEnd::Free(_) => pull,
+        }
+    }
+
+    /// Wet weight and drag of end node `i`'s half segment (N), in the last step's current.
+    fn end_load(&self, i: usize) -> Vector3<f64> {
+        let p = self.params;
+        let lam = 0.5 * self.seg_len;
+        let q = self.tangent(i);
+        let vr = self.current - self.vel[i];
+        let vt = q * vr.dot(&q);
+        let vn = vr - vt;
+        let kn = 0.5 * p.water_density * p.normal_drag * p.diameter * lam;
+        let kt =
+            0.5 * p.water_density * p.tangential_drag * std::f64::consts::PI * p.diameter * lam;
+        Vector3::new(0.0, 0.0, p.wet_weight_per_length() * lam)
+            + vn * (kn * vn.norm())
+            + vt * (kt * vt.norm())
     }
 
     /// T_j e_j of segment j (N), e_j from node j to node j + 1.
@@ -394,6 +432,7 @@ impl LumpedCable {
                 bottom.velocity - self.vel[n]
             },
         };
+        self.current = current;
         self.node_terms(current, load);
         // Engaged segments: taut now, or taut at the end of the step if the nodes kept their
         // velocities; then every segment that the solved step leaves taut (an active set that

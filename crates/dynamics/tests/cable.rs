@@ -235,3 +235,117 @@ fn the_step_is_stable_at_the_simulation_step_for_a_stiff_cable() {
     let end = cable.nodes()[40];
     assert!(end.z > 10.0 && end.x < 1.5 * 5_000.0 * h, "{end}");
 }
+
+/// The flexible jumper of Lowe and Langley (OMAE 2006), as MoorDyn's test suite sets it up
+/// (tests/Mooring/lowe_and_langley_2006/line.txt: 170 m in 68 segments, d = 0.396 m,
+/// 165 kg/m, EA = 500 MN, C_n = 1.0, C_t = 0, C_a = 1.0, internal damping ratio 0.5, water
+/// 1000 kg/m³, g = 9.807 m/s²; bending stiffness, which this model leaves out, 120.8 kN·m²),
+/// hung from (0, 0, 5) m to (−100, 0, 55) m (z down) and settled.
+fn lowe_langley_jumper() -> (LumpedCable, Vector3<f64>, Vector3<f64>) {
+    let (length, segments, mu, ea) = (170.0, 68, 165.0, 500.0e6);
+    let l = length / segments as f64;
+    let params = CableParams {
+        length,
+        axial_stiffness: ea,
+        mass_per_length: mu,
+        diameter: 0.396,
+        normal_drag: 1.0,
+        tangential_drag: 0.0,
+        added_mass: 1.0,
+        // MoorDyn's damping ratio ζ: c = ζ·l·√(EA·μ).
+        axial_damping: 0.5 * l * (ea * mu).sqrt(),
+        water_density: 1000.0,
+        gravity: 9.807,
+    };
+    let top = Vector3::new(0.0, 0.0, 5.0);
+    let bottom = Vector3::new(-100.0, 0.0, 55.0);
+    let mut cable =
+        LumpedCable::new(params, segments, top, bottom, LowerEnd::Held).expect("a valid cable");
+    // Start from the chord sagged by a parabola of 60 m, and relax with large steps (the
+    // implicit step damps what it cannot resolve).
+    let mut nodes = cable.nodes().to_vec();
+    for (i, p) in nodes.iter_mut().enumerate() {
+        let s = i as f64 / segments as f64;
+        p.z += 240.0 * s * (1.0 - s);
+    }
+    assert!(cable.set_state(&nodes, &vec![Vector3::zeros(); segments + 1]));
+    for _ in 0..20_000 {
+        cable.step(
+            0.1,
+            held(top),
+            held(bottom),
+            Vector3::zeros(),
+            Vector3::zeros(),
+        );
+    }
+    (cable, top, bottom)
+}
+
+#[test]
+fn the_lowe_and_langley_jumper_hangs_with_the_published_end_forces() {
+    // MoorDyn's reference (its test "Stationary", tolerance 0.2 kN): top (11.40, 0, 45.71) kN,
+    // bottom (−11.40, 0, 24.04) kN, z up; the forces on the ends here are their negatives,
+    // with z down.
+    let (cable, _, _) = lowe_langley_jumper();
+    let top = cable.top_force() / 1e3;
+    let bottom = cable.bottom_force() / 1e3;
+    println!("jumper: top force {top:.3?} kN, bottom force {bottom:.3?} kN");
+    let close = |a: f64, b: f64| (a - b).abs() < 0.2;
+    assert!(
+        close(top.x, -11.40) && close(top.y, 0.0) && close(top.z, 45.71),
+        "{top}"
+    );
+    assert!(
+        close(bottom.x, 11.40) && close(bottom.y, 0.0) && close(bottom.z, 24.04),
+        "{bottom}"
+    );
+}
+
+#[test]
+fn the_lowe_and_langley_jumper_follows_the_published_tension_when_its_top_moves() {
+    // Case 1: the top end moves along x, x = f(t)·A·sin(2πt/T), A = 10 m, T = 27 s, f a
+    // smoothstep ramp over the first period; the top tension against the digitised published
+    // curve over the next 80 s (MoorDyn's own test allows 1 kN).
+    let reference: Vec<(f64, f64)> = include_str!("data/lowe_langley_2006_case1.csv")
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+        .map(|l| {
+            let mut it = l
+                .split(',')
+                .map(|x| x.trim().parse::<f64>().expect("a number"));
+            (it.next().expect("t"), it.next().expect("tension"))
+        })
+        .collect();
+    assert!(reference.len() > 700);
+    let (mut cable, _, bottom) = lowe_langley_jumper();
+    let (a, period, h) = (10.0, 27.0, 0.005);
+    let steps = ((80.0 + period) / h) as usize;
+    let mut worst: f64 = 0.0;
+    let mut sum2 = 0.0;
+    let mut k = 0;
+    for step in 1..=steps {
+        let t = step as f64 * h;
+        let ramp = (t / period).min(1.0);
+        let f = ramp * ramp * ramp * (6.0 * ramp * ramp - 15.0 * ramp + 10.0);
+        let x = f * a * (std::f64::consts::TAU / period * t).sin();
+        let top = EndState {
+            position: Vector3::new(x, 0.0, 5.0),
+            velocity: Vector3::new((x - cable.nodes()[0].x) / h, 0.0, 0.0),
+        };
+        cable.step(h, top, held(bottom), Vector3::zeros(), Vector3::zeros());
+        // Compare at the reference's times (0.1 s apart; the step is 0.005 s).
+        let since = t - period;
+        if k < reference.len() && since >= reference[k].0 - 1e-9 {
+            let tension = cable.top_force().norm() / 1e3;
+            let err = tension - reference[k].1;
+            worst = worst.max(err.abs());
+            sum2 += err * err;
+            k += 1;
+        }
+    }
+    assert_eq!(k, reference.len());
+    let rms = (sum2 / k as f64).sqrt();
+    println!("Lowe & Langley Case 1: largest difference {worst:.3} kN, rms {rms:.3} kN");
+    assert!(worst < 1.0, "largest difference {worst} kN");
+    assert!(rms < 0.4, "rms difference {rms} kN");
+}
