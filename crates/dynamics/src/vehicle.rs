@@ -85,6 +85,9 @@ pub struct Vehicle {
     /// (bitwise), so a user's edit of `state` can never read a stale value.
     trig: (f64, f64),
     trig_psi: f64,
+    /// An external force on a marine vehicle (N, earth frame, at its centre of gravity), e.g. a
+    /// tow cable's pull; see [`Vehicle::set_external_force`].
+    external: Vector2<f64>,
 }
 
 impl PartialEq for Vehicle {
@@ -93,6 +96,7 @@ impl PartialEq for Vehicle {
             && self.state == other.state
             && self.controller == other.controller
             && self.last_force == other.last_force
+            && self.external == other.external
     }
 }
 
@@ -136,7 +140,22 @@ impl Vehicle {
             last_force: Vector3::zeros(),
             trig: state.eta.z.sin_cos(),
             trig_psi: state.eta.z,
+            external: Vector2::zeros(),
         })
+    }
+
+    /// Sets an external planar force (N, earth frame, acting at the centre of gravity: no yaw
+    /// moment) that acts on a marine vehicle from its next [`step`](Self::step) on, until set
+    /// again: eq. 2 becomes M ν̇ = … + τ + [R(ψ)ᵀ F; 0], with R(ψ) at the start of the step and
+    /// held over it, as τ is. The guidance does not know the force (to it, a disturbance).
+    /// Ignored by a kinematic vehicle, which has no mass. Non-finite components count as 0.
+    pub fn set_external_force(&mut self, force: Vector2<f64>) {
+        self.external = finite_or_zero(force);
+    }
+
+    /// The external force set by [`set_external_force`](Self::set_external_force) (N).
+    pub fn external_force(&self) -> Vector2<f64> {
+        self.external
     }
 
     /// (sin ψ, cos ψ) of the current heading, to rounding: the value cached by the last step,
@@ -212,9 +231,16 @@ impl Vehicle {
             VehicleModel::Marine { params, guidance } => {
                 self.controller.set_params(*guidance);
                 let trig = self.heading_sin_cos();
-                let tau = self
+                let mut tau = self
                     .controller
                     .force_trig(params, &self.state, trig, v_desired, dt);
+                let guidance_force = tau;
+                if self.external != Vector2::zeros() {
+                    let (s, c) = trig;
+                    let f = self.external;
+                    tau.x += c * f.x + s * f.y;
+                    tau.y += -s * f.x + c * f.y;
+                }
                 let mut next = match integrator {
                     Integrator::Rk4 => params.rk4_step_trig(&self.state, trig, tau, current, dt),
                     Integrator::Euler => {
@@ -223,7 +249,7 @@ impl Vehicle {
                 };
                 next.eta.z = wrap_angle(next.eta.z);
                 self.state = next;
-                self.last_force = tau;
+                self.last_force = guidance_force;
                 self.trig = next.eta.z.sin_cos();
                 self.trig_psi = next.eta.z;
             }

@@ -324,3 +324,62 @@ fn saturation_clips_and_zeroes_sway() {
     );
     assert_eq!(l.velocity_excess(&Vector3::new(0.5, 0.1, 0.0), 0.0), None);
 }
+
+#[test]
+fn an_external_force_accelerates_the_vehicle_by_f_over_m_in_its_body_axes() {
+    // At rest, asked to stay (the guidance gives τ = 0 at rest), a 10 N earth-frame force:
+    // after one short step ν ≈ dt·R(ψ)ᵀF/M (eq. 2 with the force added to τ).
+    let params = MarineParams::preset(Preset::PaperDefault);
+    let model = VehicleModel::Marine {
+        params,
+        guidance: GuidanceParams::default(),
+    };
+    let dt = 1e-4;
+    for (psi, force, expected) in [
+        (0.0, Vector2::new(10.0, 0.0), (10.0 / params.m11, 0.0)),
+        (0.0, Vector2::new(0.0, 10.0), (0.0, 10.0 / params.m22)),
+        // Heading north (y): an eastward (x) force points to the vehicle's right, −y body
+        // in this x-east, y-north frame with ψ counter-clockwise: v̇ = −F/m22.
+        (
+            std::f64::consts::FRAC_PI_2,
+            Vector2::new(10.0, 0.0),
+            (0.0, -10.0 / params.m22),
+        ),
+    ] {
+        let mut v = Vehicle::new(model, VehicleState::at_rest(0.0, 0.0, psi)).unwrap();
+        v.set_external_force(force);
+        v.step(Vector2::zeros(), Vector2::zeros(), dt, Integrator::Rk4);
+        let (u, w) = (v.state.nu.x / dt, v.state.nu.y / dt);
+        assert!(
+            (u - expected.0).abs() < 1e-6,
+            "psi {psi}: u̇ {u} against {}",
+            expected.0
+        );
+        assert!(
+            (w - expected.1).abs() < 1e-6,
+            "psi {psi}: v̇ {w} against {}",
+            expected.1
+        );
+        // The control force reported is the guidance's own, not the cable's.
+        assert_eq!(v.last_force().x, 0.0);
+    }
+    // Without a force the step is the one it always was, bit for bit.
+    let mut a = Vehicle::new(model, VehicleState::at_rest(0.0, 0.0, 0.3)).unwrap();
+    let mut b = a;
+    b.set_external_force(Vector2::zeros());
+    for _ in 0..100 {
+        a.step(
+            Vector2::new(0.5, 0.2),
+            Vector2::zeros(),
+            0.02,
+            Integrator::Rk4,
+        );
+        b.step(
+            Vector2::new(0.5, 0.2),
+            Vector2::zeros(),
+            0.02,
+            Integrator::Rk4,
+        );
+    }
+    assert_eq!(a, b);
+}
