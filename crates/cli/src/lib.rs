@@ -344,7 +344,7 @@ fn write_outputs(
         })
     })?;
     output::write_summary(dir, out)?;
-    let mut files = 2;
+    let mut files = 2 + output::write_tow(dir, out)?.len();
     if plots {
         let figures: Vec<Figure> = Figure::ALL.into_iter().filter(|f| f.applies(out)).collect();
         for (i, &figure) in figures.iter().enumerate() {

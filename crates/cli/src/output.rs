@@ -22,6 +22,21 @@ pub const TRAJECTORY_FILE: &str = "trajectory.csv";
 /// File name of the summary inside a run directory.
 pub const SUMMARY_FILE: &str = "summary.json";
 
+/// The tow's time series, with a `[tow]`: `tow.csv`.
+pub const TOW_FILE: &str = "tow.csv";
+
+/// The tow cables' node positions at the recorded steps, with a `[tow]`: `cable.csv`.
+pub const CABLE_FILE: &str = "cable.csv";
+
+/// Header of `tow.csv`: time (s); ship x, y (m); depressor x, y, z (m, z down); tensions (N)
+/// of the primary cable at the ship and at the depressor and of the secondary cable at the
+/// depressor and at the towfish; the cable's horizontal force on the towfish (N).
+pub const TOW_HEADER: &str = "t,ship_x,ship_y,depressor_x,depressor_y,depressor_z,primary_ship_tension,primary_depressor_tension,secondary_depressor_tension,secondary_towfish_tension,towfish_force_x,towfish_force_y";
+
+/// Header of `cable.csv`: time (s), cable (`primary` or `secondary`), node (0 at the upper
+/// end), x, y, z (m, z down).
+pub const CABLE_HEADER: &str = "t,cable,node,x,y,z";
+
 /// Writing a run's output failed. Every variant names the file (or directory) concerned.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -266,7 +281,47 @@ pub fn write_data(dir: &Path, out: &RunOutput) -> Result<Vec<PathBuf>, OutputErr
     let csv = dir.join(TRAJECTORY_FILE);
     write_atomic(&csv, |w| write_trajectory_csv(w, out))?;
     let json = write_summary(dir, out)?;
-    Ok(vec![csv, json])
+    let mut written = vec![csv, json];
+    written.extend(write_tow(dir, out)?);
+    Ok(written)
+}
+
+/// With a tow, write `tow.csv` and `cable.csv` into the existing directory `dir`
+/// (atomically). Returns their paths (none without a tow).
+pub fn write_tow(dir: &Path, out: &RunOutput) -> Result<Vec<PathBuf>, OutputError> {
+    let Some(tow) = &out.tow else {
+        return Ok(Vec::new());
+    };
+    let series = dir.join(TOW_FILE);
+    write_atomic(&series, |w| {
+        writeln!(w, "{TOW_HEADER}")?;
+        for k in 0..tow.times.len() {
+            let (s, d, t, f) = (tow.ship[k], tow.depressor[k], tow.tensions[k], tow.force[k]);
+            writeln!(
+                w,
+                "{},{},{},{},{},{},{},{},{},{},{},{}",
+                tow.times[k], s.x, s.y, d.x, d.y, d.z, t[0], t[1], t[2], t[3], f.x, f.y
+            )?;
+        }
+        Ok(())
+    })?;
+    let shape = dir.join(CABLE_FILE);
+    write_atomic(&shape, |w| {
+        writeln!(w, "{CABLE_HEADER}")?;
+        for (k, t) in tow.times.iter().enumerate() {
+            let row = &tow.nodes[k * tow.nodes_per_record..(k + 1) * tow.nodes_per_record];
+            for (j, p) in row.iter().enumerate() {
+                let (cable, node) = if j < tow.primary_nodes {
+                    ("primary", j)
+                } else {
+                    ("secondary", j - tow.primary_nodes)
+                };
+                writeln!(w, "{t},{cable},{node},{},{},{}", p.x, p.y, p.z)?;
+            }
+        }
+        Ok(())
+    })?;
+    Ok(vec![series, shape])
 }
 
 /// Write `summary.json` into the existing directory `dir` (atomically). Returns its path.
@@ -299,6 +354,7 @@ pub fn write_summary(dir: &Path, out: &RunOutput) -> Result<PathBuf, OutputError
 /// #         samples: vec![Sample::default(), Sample { x: 0.1, u: 1.0, ..Sample::default() }] },
 /// #     summary: Summary { scenario: "doc".into(), method: "nsb", path_length_m: vec![0.1],
 /// #         steps: 1, simulated_time_s: 0.1, ..Summary::default() },
+/// #     tow: None,
 /// # };
 /// let dir = std::env::temp_dir().join(format!("towfleet-doc-run-{}", std::process::id()));
 /// let written = towfleet_cli::output::write_run(&dir, &out).unwrap();

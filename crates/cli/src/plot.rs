@@ -11,7 +11,10 @@
 //!   margin of any vehicle to any obstacle's safety distance (both 0 at contact, drawn as a
 //!   dashed line), when there are two vehicles or an obstacle;
 //! - `yaw`: every vehicle's heading ψ in degrees over time (Fig. 13b), the line broken where ψ
-//!   wraps around ±180°.
+//!   wraps around ±180°;
+//! - with a `[tow]`, `cable`: the cable's shape at the snapshot times from above (with the
+//!   ship's and the depressor's tracks) and from the side (depth against the horizontal
+//!   distance from the ship), and `tension`: the tension at both ends of both cables.
 //!
 //! Text is drawn with DejaVu Sans, embedded in the binary and registered with plotters' pure-Rust
 //! `ab_glyph` renderer, so plots render on a machine without system fonts or font libraries.
@@ -32,6 +35,8 @@ use plotters::prelude::*;
 use plotters::style::{FontStyle, register_font};
 
 use crate::output::{OutputError, commit_temp, temp_path, vehicle_name, write_atomic};
+
+mod tow;
 use nalgebra::Vector2;
 use towfleet_sim::{ObstacleMotion, RunOutput, Sample};
 
@@ -71,34 +76,43 @@ pub enum Figure {
     Clearance,
     /// Heading ψ of each vehicle over time.
     Yaw,
+    /// The tow cable's shape from above and from the side at the snapshot times.
+    Cable,
+    /// Tensions at both ends of both tow cables over time.
+    Tension,
 }
 
 impl Figure {
     /// Every figure, in the order [`plot_run`] writes them.
-    pub const ALL: [Figure; 4] = [
+    pub const ALL: [Figure; 6] = [
         Figure::Paths,
         Figure::Distances,
         Figure::Clearance,
         Figure::Yaw,
+        Figure::Cable,
+        Figure::Tension,
     ];
 
-    /// The file stem: `paths`, `distances`, `clearance` or `yaw`.
+    /// The file stem: `paths`, `distances`, `clearance`, `yaw`, `cable` or `tension`.
     pub fn stem(self) -> &'static str {
         match self {
             Figure::Paths => "paths",
             Figure::Distances => "distances",
             Figure::Clearance => "clearance",
             Figure::Yaw => "yaw",
+            Figure::Cable => "cable",
+            Figure::Tension => "tension",
         }
     }
 
     /// Whether the figure has something to show for `out`: `distances` needs a formation
-    /// link, `clearance` two vehicles or an obstacle.
+    /// link, `clearance` two vehicles or an obstacle, `cable` and `tension` a tow.
     pub fn applies(self, out: &RunOutput) -> bool {
         match self {
             Figure::Paths | Figure::Yaw => true,
             Figure::Distances => !out.scene.links.is_empty(),
             Figure::Clearance => out.recording.vehicles >= 2 || !out.scene.obstacles.is_empty(),
+            Figure::Cable | Figure::Tension => out.tow.is_some(),
         }
     }
 }
@@ -173,6 +187,8 @@ fn draw<DB: DrawingBackend>(
         Figure::Distances => draw_distances(root, out)?,
         Figure::Clearance => draw_clearance(root, out)?,
         Figure::Yaw => draw_yaw(root, out)?,
+        Figure::Cable => tow::draw_cable(root, out)?,
+        Figure::Tension => tow::draw_tension(root, out)?,
     }
     root.present()
 }
@@ -198,6 +214,8 @@ fn figure_size(figure: Figure, out: &RunOutput) -> (u32, u32) {
             (WIDTH, h.clamp(500.0, 1000.0).round() as u32)
         }
         Figure::Distances | Figure::Clearance | Figure::Yaw => (WIDTH, 600),
+        Figure::Tension => (WIDTH, 900),
+        Figure::Cable => (1400, 650),
     }
 }
 
@@ -396,6 +414,11 @@ fn path_bounds(out: &RunOutput) -> Bounds {
     if let Some(t) = out.scene.target {
         b.add(t.x, t.y);
     }
+    if let Some(tow) = &out.tow {
+        for p in &tow.ship {
+            b.add(p.x, p.y);
+        }
+    }
     b.padded(0.05, 0.5)
 }
 
@@ -510,6 +533,32 @@ fn draw_paths<DB: DrawingBackend>(
         if legend && j == 0 {
             ring.label("safety distance").legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 20, y)], safety_line.stroke_width(1))
+            });
+        }
+    }
+
+    // With a tow: the ship's track (dark) and the depressor's (brown).
+    if let Some(tow) = &out.tow {
+        let ship = RGBColor(40, 40, 40);
+        let depressor = RGBColor(140, 86, 75);
+        let ship_line = chart.draw_series(DashedLineSeries::new(
+            tow.ship.iter().map(|p| (p.x, p.y)),
+            8,
+            4,
+            ship.stroke_width(2),
+        ))?;
+        if legend {
+            ship_line.label("ship").legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], ship.stroke_width(2))
+            });
+        }
+        let dep_line = chart.draw_series(LineSeries::new(
+            tow.depressor.iter().map(|p| (p.x, p.y)),
+            depressor.stroke_width(1),
+        ))?;
+        if legend {
+            dep_line.label("depressor").legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], depressor.stroke_width(1))
             });
         }
     }
@@ -950,6 +999,7 @@ mod tests {
             },
             recording: towfleet_sim::Recording::default(),
             summary: summary(),
+            tow: None,
         };
         assert_eq!(distinct_links(&out), vec![(0, 1), (1, 2), (0, 2)]);
         out.scene.links.clear();

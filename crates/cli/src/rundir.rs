@@ -39,7 +39,7 @@ use std::fs::{self, File, OpenOptions};
 use std::io::{self, Read, Write};
 use std::path::{Path, PathBuf};
 
-use crate::output::{OutputError, SUMMARY_FILE, TRAJECTORY_FILE};
+use crate::output::{CABLE_FILE, OutputError, SUMMARY_FILE, TOW_FILE, TRAJECTORY_FILE};
 use crate::plot::Figure;
 
 /// How many times [`RunDir::create`] tries to take a lock that keeps being released or found
@@ -63,6 +63,8 @@ fn is_run_file(name: &str) -> bool {
     let known = |file: &str| {
         file == TRAJECTORY_FILE
             || file == SUMMARY_FILE
+            || file == TOW_FILE
+            || file == CABLE_FILE
             || Figure::ALL.iter().any(|f| {
                 file.strip_prefix(f.stem())
                     .is_some_and(|ext| ext == ".svg" || ext == ".png")

@@ -109,6 +109,7 @@ fn circling_run(vehicles: usize, steps: usize) -> RunOutput {
             samples,
         },
         summary,
+        tow: None,
     }
 }
 
@@ -193,7 +194,7 @@ fn two_writes_of_the_same_run_are_byte_identical() {
     // The plots are deterministic too.
     plot::plot_run(&a, &out).expect("plot a");
     plot::plot_run(&b, &out).expect("plot b");
-    for figure in plot::Figure::ALL {
+    for figure in plot::Figure::ALL.into_iter().filter(|f| f.applies(&out)) {
         for ext in ["svg", "png"] {
             let file = format!("{}.{ext}", figure.stem());
             let (x, y) = (
@@ -326,7 +327,9 @@ fn write_run_writes_data_and_every_plot_as_svg_and_png() {
     let dir = scratch("plots");
     let written = output::write_run(&dir, &out).expect("write run");
     let mut expected = vec!["summary.json".to_string(), "trajectory.csv".to_string()];
-    for figure in plot::Figure::ALL {
+    // Every figure but the tow's (no tow here).
+    assert!(!plot::Figure::Cable.applies(&out) && !plot::Figure::Tension.applies(&out));
+    for figure in plot::Figure::ALL.into_iter().filter(|f| f.applies(&out)) {
         expected.push(format!("{}.png", figure.stem()));
         expected.push(format!("{}.svg", figure.stem()));
         assert_svg(&dir.join(format!("{}.svg", figure.stem())));
@@ -396,4 +399,49 @@ fn an_empty_recording_still_plots() {
     assert_eq!(written.len(), 10);
     let csv = fs::read_to_string(dir.join("trajectory.csv")).expect("csv");
     assert_eq!(csv, "t,vehicle,x,y,psi,u,v,r\n");
+}
+
+#[test]
+fn a_tow_run_writes_its_series_its_cable_shape_and_its_figures() {
+    let path = format!(
+        "{}/../../configs/tow/ship-turn.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let sc = towfleet_sim::config::load_file(Path::new(&path)).expect("the config loads");
+    let out = towfleet_sim::run(&sc, &mut |_, _, _| {}).expect("runs");
+    let tow = out.tow.as_ref().expect("a tow recording");
+    let dir = scratch("tow");
+    let written = output::write_run(&dir, &out).expect("write run");
+    for file in [
+        "tow.csv",
+        "cable.csv",
+        "cable.svg",
+        "cable.png",
+        "tension.svg",
+        "tension.png",
+    ] {
+        assert!(
+            written.iter().any(|p| p.ends_with(file)),
+            "{file} not written: {written:?}"
+        );
+    }
+    let series = fs::read_to_string(dir.join("tow.csv")).expect("tow.csv");
+    let mut lines = series.lines();
+    assert_eq!(lines.next(), Some(output::TOW_HEADER));
+    assert_eq!(lines.count(), tow.times.len());
+    let shape = fs::read_to_string(dir.join("cable.csv")).expect("cable.csv");
+    let mut lines = shape.lines();
+    assert_eq!(lines.next(), Some(output::CABLE_HEADER));
+    assert_eq!(lines.count(), tow.times.len() * tow.nodes_per_record);
+    // summary.json carries the tow's block; a run without a tow does not.
+    let json = fs::read_to_string(dir.join("summary.json")).expect("summary");
+    assert!(
+        json.contains("\"tow\"") && json.contains("ship_tension_max_n"),
+        "{json}"
+    );
+    let plain = circling_run(3, 3);
+    let text = serde_json::to_string(&plain.summary).expect("json");
+    assert!(!text.contains("\"tow\""), "{text}");
+    assert_svg(&dir.join("cable.svg"));
+    assert_png(&dir.join("tension.png"));
 }

@@ -1,4 +1,5 @@
-//! Criterion benches: one RK4 step of one marine vehicle, and 10 000 vehicles stepped once.
+//! Criterion benches: one RK4 step of one marine vehicle, and 10 000 vehicles stepped once;
+//! one step of a lumped-mass tow cable of 20 and 200 segments (throughput in nodes).
 //!
 //! Inputs are seeded and built outside the timed closures. Run with
 //! `cargo bench -p towfleet-dynamics -- --warm-up-time 1 --measurement-time 3`.
@@ -82,5 +83,50 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+/// A steel cable hanging from a ship towing at 1.5 m/s with a depressor, settled: one
+/// semi-implicit step at the simulation's 0.02 s.
+fn cable(c: &mut Criterion) {
+    let mut g = c.benchmark_group("cable");
+    for segments in [20usize, 200] {
+        let params = CableParams {
+            length: 100.0,
+            ..CableParams::default()
+        };
+        let mut cable = LumpedCable::new(
+            params,
+            segments,
+            nalgebra::Vector3::zeros(),
+            nalgebra::Vector3::new(0.0, 0.0, 100.0),
+            LowerEnd::Free(EndBody {
+                mass: 500.0,
+                wet_weight: 3000.0,
+                drag_area: 0.3,
+            }),
+        )
+        .expect("valid");
+        let top = EndState {
+            position: nalgebra::Vector3::zeros(),
+            velocity: nalgebra::Vector3::zeros(),
+        };
+        let water = nalgebra::Vector3::new(1.5, 0.0, 0.0);
+        for _ in 0..2_000 {
+            cable.step(0.02, top, top, water, nalgebra::Vector3::zeros());
+        }
+        g.throughput(Throughput::Elements(segments as u64 + 1));
+        g.bench_function(format!("lumped_step_{segments}"), |b| {
+            b.iter(|| {
+                cable.step(
+                    black_box(0.02),
+                    top,
+                    top,
+                    black_box(water),
+                    nalgebra::Vector3::zeros(),
+                )
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench, cable);
 criterion_main!(benches);

@@ -316,6 +316,7 @@ fn field(f: FieldSpec) -> Scenario {
         },
         current: towfleet_dynamics::Current::None,
         stack: crate::StackSpec::default(),
+        tow: None,
     }
 }
 
@@ -371,6 +372,7 @@ fn crowd(n: usize) -> Scenario {
         },
         current: towfleet_dynamics::Current::None,
         stack: crate::StackSpec::default(),
+        tow: None,
     }
 }
 

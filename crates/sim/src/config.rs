@@ -31,6 +31,7 @@ use crate::scenario::{
     Numerics, Obstacle, ObstacleMotion, ObstaclePath, PathError, Scenario, VehicleSpec,
 };
 use crate::stack::{LevelSpec, StackSpec};
+use crate::tow::TowSpec;
 
 pub mod limits;
 
@@ -161,6 +162,26 @@ impl Named for GraphKind {
             "minimally-rigid" => Some(GraphKind::MinimallyRigid),
             _ => None,
         }
+    }
+}
+
+/// The secondary cable models by name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum SecondaryKind {
+    Lumped,
+    Spring,
+    Inextensible,
+}
+
+impl Named for SecondaryKind {
+    const NAMES: &'static [&'static str] = crate::tow::SecondaryCable::NAMES;
+    fn from_name(name: &str) -> Option<Self> {
+        let all = [
+            SecondaryKind::Lumped,
+            SecondaryKind::Spring,
+            SecondaryKind::Inextensible,
+        ];
+        Self::NAMES.iter().position(|n| *n == name).map(|k| all[k])
     }
 }
 
@@ -318,6 +339,59 @@ struct RawCurrent {
     sigma: Option<f64>,
     speed_max: Option<f64>,
     seed: Option<u64>,
+}
+
+/// `[tow]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawTow {
+    towfish: Option<String>,
+    depth: f64,
+    settle: Option<f64>,
+    reach_fraction: Option<f64>,
+    water_density: Option<f64>,
+    ship: RawShip,
+    primary: RawCable,
+    #[serde(default)]
+    depressor: RawDepressor,
+    secondary: RawCable,
+}
+
+/// `[tow.ship]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawShip {
+    route: Vec<Nums<2>>,
+    speed: f64,
+    turn_radius: Option<f64>,
+}
+
+/// `[tow.depressor]`.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawDepressor {
+    mass: Option<f64>,
+    wet_weight: Option<f64>,
+    drag_area: Option<f64>,
+    initial: Option<Nums<3>>,
+}
+
+/// `[tow.primary]`, `[tow.secondary]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCable {
+    model: Option<Name<SecondaryKind>>,
+    length: f64,
+    segments: Option<usize>,
+    axial_stiffness: Option<f64>,
+    mass_per_length: Option<f64>,
+    diameter: Option<f64>,
+    normal_drag: Option<f64>,
+    tangential_drag: Option<f64>,
+    added_mass: Option<f64>,
+    axial_damping: Option<f64>,
+    stiffness: Option<f64>,
+    damping: Option<f64>,
 }
 
 /// Overrides of a preset's parameters (`params = { m11 = 30.0 }`).
@@ -530,6 +604,7 @@ struct RawScenario {
     #[serde(default)]
     obstacles: Vec<RawObstacle>,
     stack: Option<Vec<RawLevel>>,
+    tow: Option<RawTow>,
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -768,6 +843,14 @@ fn check_counts(raw: &RawScenario) -> Result<(), SimError> {
         raw.obstacles.len(),
         limits::MAX_OBSTACLES,
     )?;
+    if let Some(t) = &raw.tow {
+        cap(
+            "tow.ship.route",
+            "route points",
+            t.ship.route.len(),
+            limits::MAX_PATH_POINTS,
+        )?;
+    }
     cap(
         "obstacles",
         "path points of moving obstacles",
@@ -884,6 +967,12 @@ fn check_shapes(raw: &RawScenario) -> Result<(), SimError> {
         exact(format!("vehicles[{i}].initial"), &v.initial)?;
         opt(format!("vehicles[{i}].velocity"), &v.velocity)?;
         opt(format!("vehicles[{i}].target"), &v.target)?;
+    }
+    if let Some(t) = &raw.tow {
+        for (j, p) in t.ship.route.iter().enumerate() {
+            exact(format!("tow.ship.route[{j}]"), p)?;
+        }
+        opt("tow.depressor.initial".into(), &t.depressor.initial)?;
     }
     for (k, o) in raw.obstacles.iter().enumerate() {
         exact(format!("obstacles[{k}].centre"), &o.centre)?;
@@ -1017,6 +1106,39 @@ fn check_ranges(raw: &RawScenario) -> Result<(), SimError> {
         }
         SPEED.check_opt(&format!("obstacles[{k}].speed"), o.speed)?;
     }
+    if let Some(t) = &raw.tow {
+        LENGTH.check("tow.depth", t.depth)?;
+        DURATION.check_opt("tow.settle", t.settle)?;
+        FRACTION.check_opt("tow.reach_fraction", t.reach_fraction)?;
+        DENSITY.check_opt("tow.water_density", t.water_density)?;
+        for (j, p) in t.ship.route.iter().enumerate() {
+            xy(&format!("tow.ship.route[{j}]"), &Some(*p), &COORDINATE)?;
+        }
+        SPEED.check("tow.ship.speed", t.ship.speed)?;
+        LENGTH.check_opt("tow.ship.turn_radius", t.ship.turn_radius)?;
+        let d = &t.depressor;
+        MASS.check_opt("tow.depressor.mass", d.mass)?;
+        WEIGHT.check_opt("tow.depressor.wet_weight", d.wet_weight)?;
+        AREA.check_opt("tow.depressor.drag_area", d.drag_area)?;
+        if let Some(Nums(p, _)) = d.initial {
+            COORDINATE.check("tow.depressor.initial[0]", p[0])?;
+            COORDINATE.check("tow.depressor.initial[1]", p[1])?;
+            LENGTH.check("tow.depressor.initial[2]", p[2])?;
+        }
+        for (section, c) in [("primary", &t.primary), ("secondary", &t.secondary)] {
+            let f = |key: &str| format!("tow.{section}.{key}");
+            LENGTH.check(&f("length"), c.length)?;
+            STIFFNESS.check_opt(&f("axial_stiffness"), c.axial_stiffness)?;
+            LINE_MASS.check_opt(&f("mass_per_length"), c.mass_per_length)?;
+            LENGTH.check_opt(&f("diameter"), c.diameter)?;
+            COEFFICIENT.check_opt(&f("normal_drag"), c.normal_drag)?;
+            COEFFICIENT.check_opt(&f("tangential_drag"), c.tangential_drag)?;
+            COEFFICIENT.check_opt(&f("added_mass"), c.added_mass)?;
+            LINE_DAMPING.check_opt(&f("axial_damping"), c.axial_damping)?;
+            STIFFNESS.check_opt(&f("stiffness"), c.stiffness)?;
+            LINE_DAMPING.check_opt(&f("damping"), c.damping)?;
+        }
+    }
     Ok(())
 }
 
@@ -1064,7 +1186,19 @@ fn build(raw: RawScenario, registry: &Registry) -> Result<Scenario, SimError> {
         None => Current::None,
         Some(c) => current(c)?,
     };
+    let tow = match raw.tow {
+        None => None,
+        Some(t) => Some(tow(t, &names, &vehicles)?),
+    };
     let stack = match raw.stack {
+        // With a tow, the default stack has the tether in its safety level.
+        None if tow.is_some() => {
+            let mut s = StackSpec::default();
+            s.levels[0].sources.push(crate::SourceBox::new(
+                crate::sources::TetherSource::default(),
+            ));
+            s
+        }
         None => StackSpec::default(),
         Some(levels) => stack(levels, registry)?,
     };
@@ -1115,6 +1249,7 @@ fn build(raw: RawScenario, registry: &Registry) -> Result<Scenario, SimError> {
         },
         current,
         stack,
+        tow,
     })
 }
 
@@ -1337,6 +1472,249 @@ fn obstacle(k: usize, o: &RawObstacle) -> Result<Obstacle, SimError> {
         motion,
     })
 }
+
+/// `[tow]`: the towfish by name (default: the leader), the route, the cables, the depressor.
+fn tow(t: RawTow, names: &[&str], vehicles: &[VehicleSpec]) -> Result<TowSpec, SimError> {
+    use crate::tow::{Route, RouteError, SecondaryCable};
+    use towfleet_dynamics::{CableParams, EndBody};
+    let towfish = match &t.towfish {
+        Some(n) => names
+            .iter()
+            .position(|m| m == n)
+            .ok_or_else(|| SimError::UnknownVehicle {
+                field: "tow.towfish".into(),
+                name: n.clone(),
+            })?,
+        None => {
+            vehicles
+                .iter()
+                .position(|v| v.role == Role::Leader)
+                .ok_or(SimError::InvalidField {
+                    field: "tow.towfish".into(),
+                    reason: "no vehicle has role 'leader': name the towfish",
+                })?
+        }
+    };
+    let rho = t
+        .water_density
+        .unwrap_or(towfleet_dynamics::SEA_WATER_DENSITY);
+    let route = Route::new(
+        t.ship.route.iter().map(|p| xy(*p)).collect(),
+        t.ship.speed,
+        t.ship.turn_radius.unwrap_or(0.0),
+    )
+    .map_err(|e| match e {
+        RouteError::TooFewPoints => SimError::InvalidField {
+            field: "tow.ship.route".into(),
+            reason: "a route needs at least two points",
+        },
+        RouteError::NonFinite(k) => SimError::InvalidField {
+            field: format!("tow.ship.route[{k}]"),
+            reason: "must be finite",
+        },
+        RouteError::ZeroLength(k) => SimError::InvalidField {
+            field: format!("tow.ship.route[{}]", k + 1),
+            reason: "repeats the point before it",
+        },
+        RouteError::Speed => invalid_value(
+            "tow.ship.speed".into(),
+            t.ship.speed,
+            "must be a finite number > 0",
+        ),
+        RouteError::TurnRadius => invalid_value(
+            "tow.ship.turn_radius".into(),
+            t.ship.turn_radius.unwrap_or(f64::NAN),
+            "must be a finite number ≥ 0",
+        ),
+    })?;
+    let d = CableParams::default();
+    let params = |c: &RawCable| CableParams {
+        length: c.length,
+        axial_stiffness: c.axial_stiffness.unwrap_or(d.axial_stiffness),
+        mass_per_length: c.mass_per_length.unwrap_or(d.mass_per_length),
+        diameter: c.diameter.unwrap_or(d.diameter),
+        normal_drag: c.normal_drag.unwrap_or(d.normal_drag),
+        tangential_drag: c.tangential_drag.unwrap_or(d.tangential_drag),
+        added_mass: c.added_mass.unwrap_or(d.added_mass),
+        axial_damping: c.axial_damping.unwrap_or(d.axial_damping),
+        water_density: rho,
+        gravity: d.gravity,
+    };
+    let checked = |section: &str, c: &RawCable| -> Result<CableParams, SimError> {
+        let p = params(c);
+        p.validate().map_err(|source| SimError::Vehicle {
+            vehicle: "tow".into(),
+            field: format!("tow.{section}"),
+            source,
+        })?;
+        Ok(p)
+    };
+    let segments = |section: &str, c: &RawCable| -> Result<usize, SimError> {
+        let n = c.segments.unwrap_or(DEFAULT_CABLE_SEGMENTS);
+        if n == 0 || n > limits::MAX_CABLE_SEGMENTS {
+            return Err(invalid_value(
+                format!("tow.{section}.segments"),
+                n as f64,
+                "must be between 1 and MAX_CABLE_SEGMENTS (10000)",
+            ));
+        }
+        Ok(n)
+    };
+    let only = |section: &str, c: &RawCable, keys: &[(&str, bool)]| -> Result<(), SimError> {
+        match keys.iter().find(|(_, given)| *given) {
+            Some((key, _)) => Err(SimError::InvalidField {
+                field: format!("tow.{section}.{key}"),
+                reason: "not a field of this cable model",
+            }),
+            None => {
+                let _ = c;
+                Ok(())
+            }
+        }
+    };
+    if let Some(m) = &t.primary.model
+        && m.0 != SecondaryKind::Lumped
+    {
+        return Err(SimError::InvalidField {
+            field: "tow.primary.model".into(),
+            reason: "the primary cable is a lumped-mass cable (model = \"lumped\")",
+        });
+    }
+    only(
+        "primary",
+        &t.primary,
+        &[
+            ("stiffness", t.primary.stiffness.is_some()),
+            ("damping", t.primary.damping.is_some()),
+        ],
+    )?;
+    let primary = checked("primary", &t.primary)?;
+    let primary_segments = segments("primary", &t.primary)?;
+    let sc = &t.secondary;
+    let secondary = match sc.model.as_ref().map_or(SecondaryKind::Lumped, |m| m.0) {
+        SecondaryKind::Lumped => {
+            only(
+                "secondary",
+                sc,
+                &[
+                    ("stiffness", sc.stiffness.is_some()),
+                    ("damping", sc.damping.is_some()),
+                ],
+            )?;
+            SecondaryCable::Lumped {
+                params: checked("secondary", sc)?,
+                segments: segments("secondary", sc)?,
+            }
+        }
+        SecondaryKind::Spring => {
+            only(
+                "secondary",
+                sc,
+                &[
+                    ("segments", sc.segments.is_some()),
+                    ("axial_stiffness", sc.axial_stiffness.is_some()),
+                    ("mass_per_length", sc.mass_per_length.is_some()),
+                    ("diameter", sc.diameter.is_some()),
+                    ("normal_drag", sc.normal_drag.is_some()),
+                    ("tangential_drag", sc.tangential_drag.is_some()),
+                    ("added_mass", sc.added_mass.is_some()),
+                    ("axial_damping", sc.axial_damping.is_some()),
+                ],
+            )?;
+            let stiffness = sc.stiffness.ok_or(SimError::InvalidField {
+                field: "tow.secondary".into(),
+                reason: "a spring cable needs `stiffness` (N/m)",
+            })?;
+            let damping = sc.damping.unwrap_or(0.0);
+            if !(stiffness.is_finite() && stiffness > 0.0) {
+                return Err(invalid_value(
+                    "tow.secondary.stiffness".into(),
+                    stiffness,
+                    "must be a finite number > 0",
+                ));
+            }
+            if !(damping.is_finite() && damping >= 0.0) {
+                return Err(invalid_value(
+                    "tow.secondary.damping".into(),
+                    damping,
+                    "must be a finite number ≥ 0",
+                ));
+            }
+            SecondaryCable::SpringDamper {
+                length: sc.length,
+                stiffness,
+                damping,
+            }
+        }
+        SecondaryKind::Inextensible => {
+            only(
+                "secondary",
+                sc,
+                &[
+                    ("segments", sc.segments.is_some()),
+                    ("axial_stiffness", sc.axial_stiffness.is_some()),
+                    ("mass_per_length", sc.mass_per_length.is_some()),
+                    ("tangential_drag", sc.tangential_drag.is_some()),
+                    ("added_mass", sc.added_mass.is_some()),
+                    ("axial_damping", sc.axial_damping.is_some()),
+                    ("stiffness", sc.stiffness.is_some()),
+                    ("damping", sc.damping.is_some()),
+                ],
+            )?;
+            let p = params(sc);
+            SecondaryCable::Inextensible {
+                length: sc.length,
+                diameter: p.diameter,
+                normal_drag: p.normal_drag,
+                water_density: rho,
+            }
+        }
+    };
+    if !(sc.length.is_finite() && sc.length > 0.0) {
+        return Err(invalid_value(
+            "tow.secondary.length".into(),
+            sc.length,
+            "must be a finite number > 0",
+        ));
+    }
+    let dep = &t.depressor;
+    let depressor = EndBody {
+        mass: dep.mass.unwrap_or(DEFAULT_DEPRESSOR_MASS),
+        wet_weight: dep.wet_weight.unwrap_or(DEFAULT_DEPRESSOR_WET_WEIGHT),
+        drag_area: dep.drag_area.unwrap_or(DEFAULT_DEPRESSOR_DRAG_AREA),
+    };
+    let (ship0, _) = route.state_at(0.0);
+    let depressor_start = match dep.initial {
+        Some(Nums(p, _)) => nalgebra::Vector3::new(p[0], p[1], p[2]),
+        // Hanging below the ship at 0.9 of the primary cable's length.
+        None => nalgebra::Vector3::new(ship0.x, ship0.y, 0.9 * primary.length),
+    };
+    Ok(TowSpec {
+        towfish,
+        depth: t.depth,
+        route,
+        primary,
+        primary_segments,
+        depressor,
+        depressor_start,
+        secondary,
+        settle: t.settle.unwrap_or(DEFAULT_TOW_SETTLE),
+        reach_fraction: t.reach_fraction.unwrap_or(DEFAULT_REACH_FRACTION),
+    })
+}
+
+/// Segments of a lumped-mass cable when `segments` is left out (20).
+pub const DEFAULT_CABLE_SEGMENTS: usize = 20;
+/// The depressor's mass with added mass when left out (500 kg).
+pub const DEFAULT_DEPRESSOR_MASS: f64 = 500.0;
+/// The depressor's wet weight when left out (3000 N).
+pub const DEFAULT_DEPRESSOR_WET_WEIGHT: f64 = 3000.0;
+/// The depressor's drag area C_d·A when left out (0.3 m²).
+pub const DEFAULT_DEPRESSOR_DRAG_AREA: f64 = 0.3;
+/// The cables' settling time before the run when left out (60 s).
+pub const DEFAULT_TOW_SETTLE: f64 = 60.0;
+/// The fraction of the secondary cable's horizontal reach the tether keeps when left out (0.95).
+pub const DEFAULT_REACH_FRACTION: f64 = 0.95;
 
 fn current(c: RawCurrent) -> Result<Current, SimError> {
     let velocity = c.velocity.map_or([0.0; 2], |v| v.0);

@@ -33,6 +33,7 @@ use crate::mission::{MissionState, Phase};
 use crate::record::{ObstacleInfo, Recording, RunOutput, Sample, SceneInfo, VehicleInfo};
 use crate::scenario::Scenario;
 use crate::source::{Clearance, Exec, Motion, SourceBox, TaskOut, WorldView};
+use crate::tow::Tow;
 
 /// Scenes with fewer vehicles than this are stepped on one thread (default 512): below, the
 /// cost of forking each step's work to the pool exceeds the work. [`ThreadPlan`] caps the
@@ -380,6 +381,7 @@ macro_rules! world {
             envelopes: &$s.state.envelopes,
             obstacle_centres: &$s.state.obstacle_centres,
             obstacle_velocities: &$s.state.obstacle_velocities,
+            tether: $s.tow.as_ref().map(|t| t.tether(t.spec().towfish)),
             graph: $s.graph.as_ref(),
             formation_feedback: &$s.state.feedback,
             potential: $s.potential.as_ref(),
@@ -422,6 +424,10 @@ pub struct Simulation {
     /// The worker pool for scenes of [`PARALLEL_MIN_VEHICLES`] or more vehicles, built once.
     pool: Option<Arc<rayon::ThreadPool>>,
     current: Current,
+    /// The current sampled for the last step (m/s).
+    current_now: Vector2<f64>,
+    /// The two-part tow, with a `[tow]`.
+    tow: Option<Tow>,
     time: f64,
     steps: u64,
     metrics: Metrics,
@@ -563,6 +569,14 @@ impl Simulation {
                 .collect(),
             pool,
             current: scenario.current,
+            current_now: Vector2::zeros(),
+            tow: match &scenario.tow {
+                Some(spec) => {
+                    let fish = scenario.vehicles[spec.towfish].initial.eta.xy();
+                    Some(Tow::new(spec, fish, scenario.numerics.dt, records)?)
+                }
+                None => None,
+            },
             time: 0.0,
             steps: 0,
             metrics,
@@ -674,6 +688,7 @@ impl Simulation {
         let clearance = self.plan();
         self.metrics.clearance(clearance);
         self.integrate()?;
+        self.tow()?;
         self.observe();
         if self
             .steps
@@ -761,6 +776,7 @@ impl Simulation {
     fn integrate(&mut self) -> Result<(), SimError> {
         let dt = self.scenario.numerics.dt;
         let current = self.current.sample(dt);
+        self.current_now = current;
         let integrator = self.scenario.numerics.integrator;
         // Steps a chunk of vehicles and refreshes their state; returns the first vehicle whose
         // state became non-finite and how the chunk moved (largest displacement, displacement
@@ -851,6 +867,52 @@ impl Simulation {
         Ok(())
     }
 
+    /// Stage 4½, with a `[tow]`: the ship and the cables follow the step the vehicles took,
+    /// and the secondary cable's pull becomes the towfish's external force for the next step
+    /// (an inextensible cable instead holds the towfish within its length). See
+    /// [`crate::tow`].
+    fn tow(&mut self) -> Result<(), SimError> {
+        let Some(tow) = &mut self.tow else {
+            return Ok(());
+        };
+        let dt = self.scenario.numerics.dt;
+        let i = tow.spec().towfish;
+        let v = &mut self.vehicles[i];
+        let (dx, dv) = tow.step(
+            self.time,
+            dt,
+            v.position(),
+            v.ground_velocity(),
+            self.current_now,
+        );
+        if dx != Vector2::zeros() || dv != Vector2::zeros() {
+            // Held by the cable: moved back within its length, the outward velocity removed
+            // (ψ unchanged, so the cached trigonometry stays valid).
+            v.state.eta.x += dx.x;
+            v.state.eta.y += dx.y;
+            let ground = v.ground_velocity() + dv;
+            let (s, c) = v.heading_sin_cos();
+            v.state.nu.x = c * ground.x + s * ground.y;
+            v.state.nu.y = -s * ground.x + c * ground.y;
+            self.state.positions[i] = v.position();
+            self.state.velocities[i] = ground;
+            let mass = match &v.model {
+                VehicleModel::Marine { params, .. } => params.m11,
+                VehicleModel::Kinematic(_) => 0.0,
+            };
+            tow.set_constraint_tension(mass * dv.norm() / dt);
+        }
+        v.set_external_force(tow.force());
+        tow.track((self.desired[i] - self.state.velocities[i]).norm());
+        if !tow.is_finite() {
+            return Err(SimError::NonFiniteState {
+                vehicle: "tow (a cable)".into(),
+                time: self.time,
+            });
+        }
+        Ok(())
+    }
+
     /// Stage 5: link errors, the mission's update and the metrics of the current state.
     fn observe(&mut self) {
         self.state
@@ -916,6 +978,10 @@ impl Simulation {
     }
 
     fn record(&mut self) {
+        if let Some(tow) = &mut self.tow {
+            tow.record(self.time);
+            tow.record_towfish(self.state.positions[tow.spec().towfish]);
+        }
         let rec = &mut self.recording;
         rec.times.push(self.time);
         for v in &self.vehicles {
@@ -1021,7 +1087,7 @@ impl Simulation {
             target: sc.mission.target,
         };
         let final_error = self.link_errors.iter().copied().fold(0.0, f64::max).sqrt();
-        let summary = self.metrics.summary(
+        let mut summary = self.metrics.summary(
             sc,
             &self.mission,
             &self.stats,
@@ -1031,10 +1097,16 @@ impl Simulation {
             final_error,
             sc.stack.describe(),
         );
+        let tow = self.tow.map(|t| {
+            let (recording, tow_summary) = t.finish();
+            summary.tow = Some(tow_summary);
+            recording
+        });
         RunOutput {
             scene,
             recording: self.recording,
             summary,
+            tow,
         }
     }
 }

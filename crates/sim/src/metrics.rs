@@ -454,6 +454,7 @@ impl Metrics {
             steps,
             simulated_time_s: time,
             wall_time_s: wall,
+            tow: None,
         }
     }
 }

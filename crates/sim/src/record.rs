@@ -248,6 +248,9 @@ pub struct Summary {
     pub simulated_time_s: f64,
     /// Wall-clock time of the stepping loop (s), excluding file output.
     pub wall_time_s: f64,
+    /// The tow (cable tensions, the towfish's tracking), with a `[tow]`; absent otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tow: Option<crate::tow::TowSummary>,
 }
 
 /// Everything a run returns.
@@ -259,4 +262,6 @@ pub struct RunOutput {
     pub recording: Recording,
     /// The metrics.
     pub summary: Summary,
+    /// The tow's recording (ship, depressor, tensions, cable shapes), with a `[tow]`.
+    pub tow: Option<crate::tow::TowRecording>,
 }

@@ -48,7 +48,7 @@ use nalgebra::Vector2;
 use crate::source::SourceBox;
 use crate::sources::{
     CommRangeSource, DEFAULT_COMM_RANGE, FormationSource, MissionSource, ObstacleSource,
-    SeparationSource, TargetSource,
+    SeparationSource, TargetSource, TetherSource,
 };
 
 /// Why a task's parameters were rejected: the key (relative to the task's table) and what is
@@ -247,7 +247,7 @@ impl Registry {
 
     /// The built-in sources: `obstacles` (`gain`, `band`), `separation` (`distance`, `gain`,
     /// `band`, `reciprocal`), `mission` (`gain`), `target` (`gain`), `formation`, `comm-range` (`range`,
-    /// `gain`, `band`); see
+    /// `gain`, `band`), `tether` (`margin`, `gain`, `band`); see
     /// [`crate::sources`]. Parameters left out take the scenario's `[avoidance]` and
     /// `[mission]` values.
     pub fn builtin() -> Self {
@@ -283,6 +283,13 @@ impl Registry {
             Ok(SourceBox::new(CommRangeSource::new(
                 p.within("range", &LENGTH, true)?
                     .unwrap_or(DEFAULT_COMM_RANGE),
+                p.within("gain", &GAIN, true)?,
+                p.within("band", &LENGTH, false)?,
+            )))
+        });
+        r.register("tether", |p| {
+            Ok(SourceBox::new(TetherSource::new(
+                p.within("margin", &LENGTH, false)?,
                 p.within("gain", &GAIN, true)?,
                 p.within("band", &LENGTH, false)?,
             )))

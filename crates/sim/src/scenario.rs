@@ -219,7 +219,7 @@ impl ObstaclePath {
         arc.push(0.0);
         for k in 0..segments {
             let len = (points[(k + 1) % n] - points[k]).norm();
-            if !(len > 0.0) {
+            if len <= 0.0 || len.is_nan() {
                 return Err(PathError::ZeroLength(k));
             }
             arc.push(arc[k] + len);
@@ -253,7 +253,7 @@ impl ObstaclePath {
         let mut s = if t > 0.0 { self.speed * t } else { 0.0 };
         if self.looping {
             s = s.rem_euclid(total);
-        } else if !(s < total) {
+        } else if s >= total || s.is_nan() {
             return (self.points[self.points.len() - 1], Vector2::zeros());
         }
         // The segment k with arc[k] ≤ s < arc[k + 1].
@@ -416,6 +416,8 @@ pub struct Scenario {
     /// The task stack, levels of task sources (default: [`StackSpec::default`],
     /// `(obstacles + separation) / (target + formation)`).
     pub stack: StackSpec,
+    /// The two-part tow of the towfish (default none): see [`crate::tow`].
+    pub tow: Option<crate::tow::TowSpec>,
 }
 
 /// Most steps a run may take (default 10⁹): duration / dt above this is rejected.
@@ -477,6 +479,7 @@ impl Scenario {
             numerics: Numerics::default(),
             current: Current::None,
             stack: StackSpec::default(),
+            tow: None,
         }
     }
 
@@ -611,6 +614,37 @@ impl Scenario {
             if let ObstacleMotion::Velocity(v) = o.motion {
                 finite(&format!("obstacles[{k}].velocity[0]"), v.x)?;
                 finite(&format!("obstacles[{k}].velocity[1]"), v.y)?;
+            }
+        }
+        if let Some(t) = &self.tow {
+            let Some(v) = self.vehicles.get(t.towfish) else {
+                return Err(SimError::InvalidValue {
+                    field: "tow.towfish".into(),
+                    value: t.towfish as f64,
+                    reason: "names no vehicle",
+                });
+            };
+            if !matches!(v.model, VehicleModel::Marine { .. }) {
+                return Err(SimError::InvalidValue {
+                    field: "tow.towfish".into(),
+                    value: t.towfish as f64,
+                    reason: "the towfish must be a marine vehicle (a cable's pull needs a mass)",
+                });
+            }
+            positive("tow.depth", t.depth)?;
+            non_negative("tow.settle", t.settle)?;
+            non_negative("tow.depressor.mass", t.depressor.mass)?;
+            non_negative("tow.depressor.drag_area", t.depressor.drag_area)?;
+            finite("tow.depressor.wet_weight", t.depressor.wet_weight)?;
+            for (k, x) in t.depressor_start.iter().enumerate() {
+                finite(&format!("tow.depressor.initial[{k}]"), *x)?;
+            }
+            if !(t.reach_fraction > 0.0 && t.reach_fraction <= 1.0) {
+                return Err(SimError::InvalidValue {
+                    field: "tow.reach_fraction".into(),
+                    value: t.reach_fraction,
+                    reason: "must be in (0, 1]",
+                });
             }
         }
         self.validate_starts_outside_obstacles()?;

@@ -180,6 +180,8 @@ pub struct WorldView<'a> {
     pub obstacle_centres: &'a [Vector2<f64>],
     /// Every obstacle's velocity now (m/s; zero for a fixed one).
     pub obstacle_velocities: &'a [Vector2<f64>],
+    /// The towfish's tether, with a `[tow]`: the depressor it must stay within reach of.
+    pub tether: Option<crate::tow::Tether>,
     /// The formation graph, if any.
     pub graph: Option<&'a Graph>,
     /// The graph layer's feedback uᵢ = −Σₖ dᵢₖψₖ(zₖ) of every vehicle (m/s; zero without a

@@ -1,5 +1,5 @@
 //! A simulation step allocates nothing after warm-up, on the bench workloads (`case3`,
-//! `medium`, `large`, `crowd`) and a scene of moving obstacles, proven with a counting global allocator. Warm-up lets the reusable
+//! `medium`, `large`, `crowd`), a scene of moving obstacles and a tow, proven with a counting global allocator. Warm-up lets the reusable
 //! buffers (task stacks, grid cells, candidate lists, rayon's queues) reach their working
 //! size; the counted window then covers nearly all of each run (a short window once hid a
 //! candidate list outgrowing its headroom in a later, denser part of `large`).
@@ -61,6 +61,17 @@ fn moving_scene() -> Scenario {
     sc
 }
 
+/// `configs/tow/ship-turn.toml`, recording every step.
+fn tow_scene() -> Scenario {
+    let path = format!(
+        "{}/../../configs/tow/ship-turn.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let mut sc = config::load_file(std::path::Path::new(&path)).expect("the config loads");
+    sc.numerics.record_every = 1;
+    sc
+}
+
 fn allocations_of(
     name: &str,
     sc: &Scenario,
@@ -115,6 +126,10 @@ fn main() {
         "moving obstacles",
         allocations_of("moving obstacles", &moving_scene(), None, 20, 3000),
     );
+    // The two-part tow: two lumped-mass cables stepped and recorded every step.
+    check("tow", allocations_of("tow", &tow_scene(), None, 20, 3000));
     drop(alive);
-    println!("no_alloc: 5 workloads and a scene of moving obstacles, 0 allocations after warm-up");
+    println!(
+        "no_alloc: 5 workloads, a scene of moving obstacles and a tow, 0 allocations after warm-up"
+    );
 }

@@ -233,6 +233,72 @@ impl Task for MovingObstacleTask {
     }
 }
 
+/// A tether: stay within `reach` of a moving anchor (a towfish on its cable, within reach of
+/// the depressor). σ = reach − |η − A(t)| ≥ d (the params' safety distance, a margin kept from
+/// the full reach), J = −r̂ᵀ with r̂ = (η − A)/|η − A|, σ̇ = J η̇ + r̂·v_A, so the barrier
+/// σ̇ ≥ Λ(d − σ) (eq. 41 turned inside out) is J η̇ ≥ Λ(d − σ) − r̂·v_A. Active within the band
+/// (σ < d + δ). At the anchor itself (|η − A| below [`CENTRE_EPSILON`]) the task is inactive:
+/// the vehicle is as far from the edge as it can be.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TetherTask {
+    /// The anchor A(t) now (m).
+    pub anchor: Vector2<f64>,
+    /// Its velocity (m/s).
+    pub velocity: Vector2<f64>,
+    /// The distance allowed (m).
+    pub reach: f64,
+    /// Margin d kept from the reach (m), band δ (m) and gain Λ (1/s).
+    pub params: BarrierParams,
+}
+
+impl TetherTask {
+    fn geometry(&self, ctx: &TaskContext) -> (Vector2<f64>, f64) {
+        let r = ctx.position - self.anchor;
+        let dist = r.norm();
+        if dist.is_finite() && dist >= CENTRE_EPSILON {
+            (r / dist, self.reach - dist)
+        } else {
+            (Vector2::zeros(), self.reach)
+        }
+    }
+}
+
+impl Task for TetherTask {
+    fn name(&self) -> &str {
+        "tether"
+    }
+    fn dim(&self) -> usize {
+        1
+    }
+    fn value(&self, ctx: &TaskContext) -> TaskVector {
+        Vector2::new(self.geometry(ctx).1, 0.0)
+    }
+    fn jacobian(&self, ctx: &TaskContext) -> TaskJacobian {
+        barrier_jacobian(&-self.geometry(ctx).0)
+    }
+    fn desired(&self, _ctx: &TaskContext) -> TaskVector {
+        Vector2::new(self.params.safety_distance, 0.0)
+    }
+    /// σ̇_d = −∂σ/∂t = −r̂·v_A (m/s).
+    fn desired_rate(&self, ctx: &TaskContext) -> TaskVector {
+        Vector2::new(-self.geometry(ctx).0.dot(&self.velocity), 0.0)
+    }
+    fn gain(&self) -> f64 {
+        self.params.gain
+    }
+    fn kind(&self) -> TaskKind {
+        TaskKind::SetBased
+    }
+    fn activation(&self, ctx: &TaskContext) -> f64 {
+        let (n, sigma) = self.geometry(ctx);
+        if n == Vector2::zeros() {
+            0.0
+        } else {
+            barrier_activation(sigma, &self.params)
+        }
+    }
+}
+
 /// Go to target (eq. 43-47): σ₂ = η, σ₂,d = P_target, J₂ = I, v₂ = Λ₂(P_target − η), N₂ = 0,
 /// with |v₂| saturated at `speed_max`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -361,6 +427,31 @@ mod tests {
             params,
         };
         assert_eq!(still.evaluate(&ctx), fixed.evaluate(&ctx));
+    }
+
+    #[test]
+    fn tether_reference_keeps_the_vehicle_inside_a_moving_reach() {
+        // η = (3, 4) from an anchor at the origin moving at (1, 0): r̂ = (0.6, 0.8), σ =
+        // 6 − 5 = 1, d = 0.5, Λ = 1: ρ = Λ(d − σ) − r̂·v_A = −0.5 − 0.6 = −1.1, J = −r̂ᵀ.
+        let t = TetherTask {
+            anchor: Vector2::zeros(),
+            velocity: Vector2::new(1.0, 0.0),
+            reach: 6.0,
+            params: BarrierParams {
+                safety_distance: 0.5,
+                activation_band: 1.0,
+                gain: 1.0,
+            },
+        };
+        let ctx = TaskContext::at(Vector2::new(3.0, 4.0));
+        let e = t.evaluate(&ctx);
+        assert_eq!(e.jacobian, Matrix2::new(-0.6, -0.8, 0.0, 0.0));
+        assert!((e.rate.x + 1.1).abs() < 1e-12, "{}", e.rate.x);
+        assert_eq!(e.activation, 1.0);
+        assert_eq!(e.kind, TaskKind::SetBased);
+        // Deep inside (σ ≥ d + δ) or at the anchor: inactive.
+        assert_eq!(t.activation(&TaskContext::at(Vector2::new(1.0, 0.0))), 0.0);
+        assert_eq!(t.activation(&TaskContext::at(Vector2::zeros())), 0.0);
     }
 
     #[test]

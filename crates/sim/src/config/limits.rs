@@ -124,6 +124,22 @@ pub const INTEGRAL_GAIN: Range = Range::new(0.0, 1e3, "1/s²");
 pub const ANGLE_BAND: Range = Range::new(0.0, std::f64::consts::PI, "rad");
 /// Guidance `current_observer` bandwidth ω (rad/s): at most 100.
 pub const BANDWIDTH: Range = Range::new(0.0, 100.0, "rad/s");
+/// Tow cables' axial stiffness EA and a spring cable's stiffness (N, N/m): at most 10¹².
+pub const STIFFNESS: Range = Range::new(0.0, 1e12, "N or N/m");
+/// Tow cables' mass per length (kg/m): at most 10⁴ kg/m.
+pub const LINE_MASS: Range = Range::new(0.0, 1e4, "kg/m");
+/// Tow cables' drag and added-mass coefficients (dimensionless): at most 10.
+pub const COEFFICIENT: Range = Range::new(0.0, 10.0, "");
+/// Tow cables' axial and a spring cable's damping (N·s, N·s/m): at most 10¹².
+pub const LINE_DAMPING: Range = Range::new(0.0, 1e12, "N·s or N·s/m");
+/// The depressor's wet weight (N): within ±10⁹ N (a buoyant body has a negative one).
+pub const WEIGHT: Range = Range::new(-1e9, 1e9, "N");
+/// The depressor's drag area C_d·A (m²): at most 10⁴ m².
+pub const AREA: Range = Range::new(0.0, 1e4, "m²");
+/// Water density (kg/m³): at most 2·10³ kg/m³.
+pub const DENSITY: Range = Range::new(0.0, 2e3, "kg/m³");
+/// The tether's `reach_fraction`: at most 1.
+pub const FRACTION: Range = Range::new(0.0, 1.0, "");
 
 // ---------------------------------------------------------------------------------------------
 // Caps
@@ -148,6 +164,9 @@ pub const MAX_LINKS: usize = 100_000;
 /// Most vehicles of a generated `graph = "minimally-rigid"` (1,000): its Henneberg
 /// construction is quadratic in N (about 1 s at this size in a debug build).
 pub const MAX_MINIMALLY_RIGID_VEHICLES: usize = 1_000;
+
+/// Most segments of one tow cable (10,000).
+pub const MAX_CABLE_SEGMENTS: usize = 10_000;
 
 /// Most points of all moving obstacles' `path`s together (100,000).
 pub const MAX_PATH_POINTS: usize = 100_000;

@@ -8,13 +8,16 @@
 //! | `target` | [`TargetSource`]: go to the goal point (or stop) | (part of `mission`) |
 //! | `formation` | [`FormationSource`]: the formation velocity uᵢ + v(t) | (part of `mission`) |
 //! | `comm-range` | [`CommRangeSource`]: keep within range of the leader | (not in the default) |
+//! | `tether` | [`TetherSource`]: the towfish within its cable's reach of the depressor | safety, with a `[tow]` |
 
 mod barriers;
 pub(crate) mod lists;
 mod mission;
 mod range;
+mod tether;
 
 pub use barriers::{BAND_SPEED_FACTOR, OBSTACLE_SKIN_FACTOR, ObstacleSource, SeparationSource};
 pub use lists::{LIST_HEADROOM_ITEMS, LIST_HEADROOM_PER_VEHICLE, LIST_RADIUS_SLACK};
 pub use mission::{FormationSource, MissionSource, TargetSource};
 pub use range::{CommRangeSource, DEFAULT_COMM_RANGE};
+pub use tether::TetherSource;
