@@ -58,6 +58,12 @@ pub(crate) fn run(quick: bool) -> Result<()> {
     if let Some(section) = crate::instructions::section(&old) {
         md = crate::instructions::splice(&md, section);
     }
+    // And the sections measured by other commands (between KEEP_BEGIN and KEEP_END lines).
+    for section in kept_sections(&old) {
+        md.push('\n');
+        md.push_str(section);
+        md.push('\n');
+    }
     write_atomic(path, &md)?;
     eprintln!("wrote docs/benchmarks.md");
     Ok(())
@@ -328,9 +334,49 @@ fn human(ns: f64) -> String {
 }
 
 /// Writes `text` to `path` through a temporary file and a rename.
+/// Start of a section of docs/benchmarks.md that `cargo xtask bench` keeps as it is: measured
+/// by another command (stated in the section), e.g. a tow cable's cost per node.
+pub(crate) const KEEP_BEGIN: &str = "<!-- keep:begin";
+/// End of a kept section.
+pub(crate) const KEEP_END: &str = "<!-- keep:end -->";
+
+/// The kept sections of `text`, each from its `KEEP_BEGIN` line through its `KEEP_END` line, in
+/// order; an unterminated one is dropped.
+fn kept_sections(text: &str) -> Vec<&str> {
+    let mut out = Vec::new();
+    let mut rest = text;
+    while let Some(start) = rest.find(KEEP_BEGIN) {
+        let Some(len) = rest[start..].find(KEEP_END) else {
+            break;
+        };
+        let end = start + len + KEEP_END.len();
+        out.push(&rest[start..end]);
+        rest = &rest[end..];
+    }
+    out
+}
+
 pub(crate) fn write_atomic(path: &Path, text: &str) -> Result<()> {
     let tmp = path.with_extension("md.tmp");
     std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
     std::fs::rename(&tmp, path).with_context(|| format!("renaming onto {}", path.display()))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kept_sections_are_found_in_order_and_an_open_one_is_dropped() {
+        let text = "a\n<!-- keep:begin x -->\nX\n<!-- keep:end -->\nb\n<!-- keep:begin y -->\nY\n<!-- keep:end -->\n<!-- keep:begin z -->\nZ";
+        assert_eq!(
+            kept_sections(text),
+            vec![
+                "<!-- keep:begin x -->\nX\n<!-- keep:end -->",
+                "<!-- keep:begin y -->\nY\n<!-- keep:end -->"
+            ]
+        );
+        assert!(kept_sections("no sections").is_empty());
+    }
 }

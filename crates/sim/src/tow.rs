@@ -389,6 +389,10 @@ pub struct TowSummary {
     pub max_reach_ratio: f64,
 }
 
+/// Most steps of the cables' settling before a run (100,000): a longer `settle` is cut there
+/// (at the largest settling step, 0.1 s, that is 10,000 s).
+pub const MAX_SETTLE_STEPS: usize = 100_000;
+
 /// The tow at run time.
 #[derive(Clone, Debug)]
 pub struct Tow {
@@ -524,7 +528,7 @@ impl Tow {
         // Settle: ship and towfish held, the cables find their hanging shape. Larger steps
         // than the run's (the implicit step damps what it does not resolve), at most 0.1 s.
         let h = (4.0 * dt).min(0.1).max(dt);
-        let settle_steps = (spec.settle / h).ceil() as usize;
+        let settle_steps = ((spec.settle / h).ceil() as usize).min(MAX_SETTLE_STEPS);
         for _ in 0..settle_steps {
             tow.cables(h, towfish, Vector2::zeros(), Vector2::zeros());
         }
