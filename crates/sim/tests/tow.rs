@@ -225,3 +225,29 @@ fn a_kinematic_towfish_is_refused() {
     assert_eq!(field_of(&e), "tow.towfish", "{e}");
     assert!(e.to_string().contains("marine"), "{e}");
 }
+
+#[test]
+fn the_tether_goes_where_the_stack_puts_it() {
+    // A level of its own above the obstacles: the towfish's reach first, then safety.
+    let t = format!(
+        "{}\n[[stack]]\nname = \"tether\"\ntasks = [{{ type = \"tether\", margin = 0.5 }}]\n\n[[stack]]\nname = \"safety\"\ntasks = [\"obstacles\", \"separation\"]\n\n[[stack]]\nname = \"mission\"\ntasks = [\"mission\"]\n",
+        text()
+    );
+    let sc = load(&t);
+    assert_eq!(
+        sc.stack.describe(),
+        "tether / (obstacles + separation) / mission"
+    );
+    let o = run(&sc);
+    check_formation("tether on top", &o);
+    // The margin keeps the towfish 0.5 m further inside than the default stack does.
+    let spec = sc.tow.as_ref().unwrap();
+    let default = run(&load(&text()));
+    assert!(
+        o.stretch < default.stretch,
+        "{} against {}",
+        o.stretch,
+        default.stretch
+    );
+    assert!(spec.reach_fraction > 0.0);
+}
