@@ -394,6 +394,51 @@ struct RawCable {
     damping: Option<f64>,
 }
 
+/// The optional fields of a lumped-mass cable (`[tow.primary]`, a lumped `[tow.secondary]`).
+const LUMPED_FIELDS: &[&str] = &[
+    "segments",
+    "axial_stiffness",
+    "mass_per_length",
+    "diameter",
+    "normal_drag",
+    "tangential_drag",
+    "added_mass",
+    "axial_damping",
+];
+
+impl RawCable {
+    /// Whether each optional field is given, by name.
+    fn given(&self) -> [(&'static str, bool); 10] {
+        [
+            ("segments", self.segments.is_some()),
+            ("axial_stiffness", self.axial_stiffness.is_some()),
+            ("mass_per_length", self.mass_per_length.is_some()),
+            ("diameter", self.diameter.is_some()),
+            ("normal_drag", self.normal_drag.is_some()),
+            ("tangential_drag", self.tangential_drag.is_some()),
+            ("added_mass", self.added_mass.is_some()),
+            ("axial_damping", self.axial_damping.is_some()),
+            ("stiffness", self.stiffness.is_some()),
+            ("damping", self.damping.is_some()),
+        ]
+    }
+
+    /// An error naming the first given field that the model (its fields `allowed`) lacks.
+    fn refuse_others(&self, section: &str, allowed: &[&str]) -> Result<(), SimError> {
+        match self
+            .given()
+            .into_iter()
+            .find(|(key, given)| *given && !allowed.contains(key))
+        {
+            Some((key, _)) => Err(SimError::InvalidField {
+                field: format!("tow.{section}.{key}"),
+                reason: "not a field of this cable model",
+            }),
+            None => Ok(()),
+        }
+    }
+}
+
 /// Overrides of a preset's parameters (`params = { m11 = 30.0 }`).
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -1560,18 +1605,6 @@ fn tow(t: RawTow, names: &[&str], vehicles: &[VehicleSpec]) -> Result<TowSpec, S
         }
         Ok(n)
     };
-    let only = |section: &str, c: &RawCable, keys: &[(&str, bool)]| -> Result<(), SimError> {
-        match keys.iter().find(|(_, given)| *given) {
-            Some((key, _)) => Err(SimError::InvalidField {
-                field: format!("tow.{section}.{key}"),
-                reason: "not a field of this cable model",
-            }),
-            None => {
-                let _ = c;
-                Ok(())
-            }
-        }
-    };
     if let Some(m) = &t.primary.model
         && m.0 != SecondaryKind::Lumped
     {
@@ -1580,47 +1613,20 @@ fn tow(t: RawTow, names: &[&str], vehicles: &[VehicleSpec]) -> Result<TowSpec, S
             reason: "the primary cable is a lumped-mass cable (model = \"lumped\")",
         });
     }
-    only(
-        "primary",
-        &t.primary,
-        &[
-            ("stiffness", t.primary.stiffness.is_some()),
-            ("damping", t.primary.damping.is_some()),
-        ],
-    )?;
+    t.primary.refuse_others("primary", LUMPED_FIELDS)?;
     let primary = checked("primary", &t.primary)?;
     let primary_segments = segments("primary", &t.primary)?;
     let sc = &t.secondary;
     let secondary = match sc.model.as_ref().map_or(SecondaryKind::Lumped, |m| m.0) {
         SecondaryKind::Lumped => {
-            only(
-                "secondary",
-                sc,
-                &[
-                    ("stiffness", sc.stiffness.is_some()),
-                    ("damping", sc.damping.is_some()),
-                ],
-            )?;
+            sc.refuse_others("secondary", LUMPED_FIELDS)?;
             SecondaryCable::Lumped {
                 params: checked("secondary", sc)?,
                 segments: segments("secondary", sc)?,
             }
         }
         SecondaryKind::Spring => {
-            only(
-                "secondary",
-                sc,
-                &[
-                    ("segments", sc.segments.is_some()),
-                    ("axial_stiffness", sc.axial_stiffness.is_some()),
-                    ("mass_per_length", sc.mass_per_length.is_some()),
-                    ("diameter", sc.diameter.is_some()),
-                    ("normal_drag", sc.normal_drag.is_some()),
-                    ("tangential_drag", sc.tangential_drag.is_some()),
-                    ("added_mass", sc.added_mass.is_some()),
-                    ("axial_damping", sc.axial_damping.is_some()),
-                ],
-            )?;
+            sc.refuse_others("secondary", &["stiffness", "damping"])?;
             let stiffness = sc.stiffness.ok_or(SimError::InvalidField {
                 field: "tow.secondary".into(),
                 reason: "a spring cable needs `stiffness` (N/m)",
@@ -1647,20 +1653,7 @@ fn tow(t: RawTow, names: &[&str], vehicles: &[VehicleSpec]) -> Result<TowSpec, S
             }
         }
         SecondaryKind::Inextensible => {
-            only(
-                "secondary",
-                sc,
-                &[
-                    ("segments", sc.segments.is_some()),
-                    ("axial_stiffness", sc.axial_stiffness.is_some()),
-                    ("mass_per_length", sc.mass_per_length.is_some()),
-                    ("tangential_drag", sc.tangential_drag.is_some()),
-                    ("added_mass", sc.added_mass.is_some()),
-                    ("axial_damping", sc.axial_damping.is_some()),
-                    ("stiffness", sc.stiffness.is_some()),
-                    ("damping", sc.damping.is_some()),
-                ],
-            )?;
+            sc.refuse_others("secondary", &["diameter", "normal_drag"])?;
             let p = params(sc);
             SecondaryCable::Inextensible {
                 length: sc.length,

@@ -18,22 +18,10 @@ use towfleet_sim::{
     TaskOut, TaskSource, VehicleSpec, WorldView,
 };
 use towfleet_task::{BarrierParams, ObstacleTask, Task, TaskContext};
+use towfleet_testkit::Rng;
 
 /// How far a vehicle may come inside a safety distance (m): the tolerance of 5 mm.
 const SAFETY_TOLERANCE_M: f64 = 5e-3;
-
-/// A small seeded generator (xorshift64*), so the geometries are the same on every run.
-struct Rng(u64);
-
-impl Rng {
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        let u = (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64;
-        lo + (hi - lo) * u
-    }
-}
 
 struct Outcome {
     /// Smallest distance to any obstacle's centre now minus its safety distance and the

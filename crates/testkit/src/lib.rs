@@ -1,6 +1,7 @@
 //! Test support shared by the towfleet crates' test suites (a dev-dependency only, never
 //! published): a counting global allocator, so that a test can prove that a hot path
-//! allocates nothing, and [`Scratch`], a per-test temporary directory.
+//! allocates nothing, [`Scratch`], a per-test temporary directory, and [`Rng`], a seeded
+//! generator for random test geometries.
 //!
 //! ```no_run
 //! use towfleet_testkit::{CountingAllocator, count_allocations};
@@ -120,5 +121,21 @@ impl std::ops::Deref for Scratch {
 impl Drop for Scratch {
     fn drop(&mut self) {
         let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// A small seeded generator (xorshift64* of Vigna 2016), so that a test's random geometries
+/// are the same on every run and every machine, without an RNG crate.
+#[derive(Clone, Debug)]
+pub struct Rng(pub u64);
+
+impl Rng {
+    /// The next number, uniform in [lo, hi).
+    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        let u = (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64;
+        lo + (hi - lo) * u
     }
 }

@@ -28,8 +28,13 @@ pub const BAND_SPEED_FACTOR: f64 = 1.1;
 pub const OBSTACLE_SKIN_FACTOR: f64 = 2.0;
 
 /// Barrier gain and influence band, each from the source's own parameter or the scenario's
-/// `[avoidance]`, the band raised to [`BAND_SPEED_FACTOR`]·v_max/Λ.
-fn resolve(world: &WorldView<'_>, gain: Option<f64>, band: Option<f64>) -> BarrierParams {
+/// `[avoidance]`, the band raised to [`BAND_SPEED_FACTOR`]·v_max/Λ (the safety distance 0, set
+/// per task). Shared by every barrier-like source (obstacles, separation, comm-range, tether).
+pub(crate) fn resolve(
+    world: &WorldView<'_>,
+    gain: Option<f64>,
+    band: Option<f64>,
+) -> BarrierParams {
     let a = &world.scenario.avoidance.barrier;
     let gain = gain.unwrap_or(a.gain);
     let v_max = world.max_speeds.iter().copied().fold(0.0, f64::max);

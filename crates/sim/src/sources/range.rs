@@ -63,14 +63,8 @@ impl TaskSource for CommRangeSource {
                 reason: "must be a finite number > 0",
             });
         }
-        let a = &world.scenario.avoidance.barrier;
-        let gain = self.gain.unwrap_or(a.gain);
-        let v_max = world.max_speeds.iter().copied().fold(0.0, f64::max);
-        let band = self
-            .band
-            .unwrap_or(a.activation_band)
-            .max(super::barriers::BAND_SPEED_FACTOR * v_max / gain);
-        self.resolved = (gain, band);
+        let p = super::barriers::resolve(world, self.gain, self.band);
+        self.resolved = (p.gain, p.activation_band);
         Ok(())
     }
 

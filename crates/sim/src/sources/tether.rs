@@ -42,17 +42,9 @@ impl TaskSource for TetherSource {
     }
 
     fn init(&mut self, world: &WorldView<'_>) -> Result<(), SimError> {
-        let a = &world.scenario.avoidance.barrier;
-        let gain = self.gain.unwrap_or(a.gain);
-        let v_max = world.max_speeds.iter().copied().fold(0.0, f64::max);
-        let band = self
-            .band
-            .unwrap_or(a.activation_band)
-            .max(super::barriers::BAND_SPEED_FACTOR * v_max / gain);
         self.params = BarrierParams {
             safety_distance: self.margin.unwrap_or(0.0),
-            activation_band: band,
-            gain,
+            ..super::barriers::resolve(world, self.gain, self.band)
         };
         Ok(())
     }
