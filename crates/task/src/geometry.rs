@@ -16,7 +16,9 @@
 //! open (a pier, a coastline, a bank) and has no inside.
 //!
 //! The queries are O(edges) and allocate nothing; an index over the edges' bounding boxes for
-//! large coastlines belongs to the simulation layer's candidate lists.
+//! large coastlines belongs to the simulation layer's candidate lists, which evaluate the
+//! edges near a vehicle one by one with [`segment_nearest`]. [`Polygon::self_intersection`]
+//! finds the polygons that are not simple (their inside is ambiguous).
 
 use nalgebra::Vector2;
 
@@ -88,6 +90,17 @@ pub enum ShapeError {
         /// The next point's index.
         next: usize,
     },
+    /// Two edges of a polygon cross, touch or overlap (edge k runs from point k to k + 1): the
+    /// polygon is not simple ([`Polygon::self_intersection`]).
+    #[error(
+        "edges {edge} and {other} (edge k runs from point k to point k + 1) cross or touch: the polygon is not simple"
+    )]
+    SelfIntersecting {
+        /// The first edge.
+        edge: usize,
+        /// The other edge.
+        other: usize,
+    },
 }
 
 fn check(points: &[Vector2<f64>], closed: bool) -> Result<(), ShapeError> {
@@ -123,13 +136,69 @@ fn check(points: &[Vector2<f64>], closed: bool) -> Result<(), ShapeError> {
     Ok(())
 }
 
+/// The nearest point of a segment [a, b] to a point p ([`segment_nearest`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SegmentNearest {
+    /// |p − q|² (m²).
+    pub distance_squared: f64,
+    /// The nearest point q (m): exactly `a` where t = 0 and exactly `b` where t = 1, so that
+    /// two edges sharing a vertex give the same point, bit for bit, when it is nearest.
+    pub point: Vector2<f64>,
+    /// Where q lies along the segment (dimensionless, t ∈ [0, 1]: 0 at a, 1 at b); the nearest
+    /// feature is the edge's interior for 0 < t < 1, else the vertex.
+    pub t: f64,
+}
+
+/// The nearest point of the segment [a, b] (m) to p (m): t = clamp((p − a)·(b − a)/|b − a|², 0, 1),
+/// q = a + t(b − a). O(1), no allocation; `a ≠ b` (a zero-length segment gives t = NaN → q = a).
+#[inline]
+pub fn segment_nearest(p: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>) -> SegmentNearest {
+    let ab = b - a;
+    let s = (p - a).dot(&ab) / ab.norm_squared();
+    let (t, q) = if s >= 1.0 {
+        (1.0, b)
+    } else if s > 0.0 {
+        (s, a + ab * s)
+    } else {
+        (0.0, a)
+    };
+    SegmentNearest {
+        distance_squared: (p - q).norm_squared(),
+        point: q,
+        t,
+    }
+}
+
 /// The nearest point of segment [a, b] to p: (squared distance, point, t ∈ [0, 1]).
 #[inline]
 fn segment(p: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>) -> (f64, Vector2<f64>, f64) {
-    let ab = b - a;
-    let t = ((p - a).dot(&ab) / ab.norm_squared()).clamp(0.0, 1.0);
-    let q = a + ab * t;
-    ((p - q).norm_squared(), q, t)
+    let s = segment_nearest(p, a, b);
+    (s.distance_squared, s.point, s.t)
+}
+
+/// (b − a) × (c − a): positive when a → b → c turns counter-clockwise (m²).
+#[inline]
+fn orient(a: Vector2<f64>, b: Vector2<f64>, c: Vector2<f64>) -> f64 {
+    let (u, v) = (b - a, c - a);
+    u.x * v.y - u.y * v.x
+}
+
+/// Whether the closed segments [a, b] and [c, d] have a point in common (orientation tests in
+/// f64: a proper crossing, or an end of one on the other, which covers collinear overlaps).
+fn segments_meet(a: Vector2<f64>, b: Vector2<f64>, c: Vector2<f64>, d: Vector2<f64>) -> bool {
+    let (o1, o2) = (orient(a, b, c), orient(a, b, d));
+    let (o3, o4) = (orient(c, d, a), orient(c, d, b));
+    let opposite = |x: f64, y: f64| (x > 0.0 && y < 0.0) || (x < 0.0 && y > 0.0);
+    if opposite(o1, o2) && opposite(o3, o4) {
+        return true;
+    }
+    let within = |p: Vector2<f64>, q: Vector2<f64>, r: Vector2<f64>| {
+        r.x >= p.x.min(q.x) && r.x <= p.x.max(q.x) && r.y >= p.y.min(q.y) && r.y <= p.y.max(q.y)
+    };
+    (o1 == 0.0 && within(a, b, c))
+        || (o2 == 0.0 && within(a, b, d))
+        || (o3 == 0.0 && within(c, d, a))
+        || (o4 == 0.0 && within(c, d, b))
 }
 
 /// Least distance over the edges `(k, k + 1)` for k in `0..edges` (indices mod n).
@@ -221,6 +290,81 @@ impl Polygon {
         inside
     }
 
+    /// The signed area (m²): positive when the vertices run counter-clockwise, negative
+    /// clockwise (shoelace formula). For a simple polygon its sign gives the side of every
+    /// edge that is outside: the right of the edge's direction when counter-clockwise.
+    pub fn signed_area(&self) -> f64 {
+        let n = self.points.len();
+        let o = self.points[0];
+        let mut twice = 0.0;
+        for k in 1..n - 1 {
+            twice += orient(o, self.points[k], self.points[k + 1]);
+        }
+        0.5 * twice
+    }
+
+    /// The first pair of edges `(i, j)`, i < j, that meet other than at the vertex two
+    /// consecutive edges share (or, consecutive, that fold back onto each other), or `None` for
+    /// a simple polygon. A polygon that is not simple has no unambiguous inside (even–odd and
+    /// winding disagree where it overlaps itself), and the nearest feature no longer tells on
+    /// which side a point lies.
+    ///
+    /// A sweep over the edges sorted by their least x: each edge is tested against the edges
+    /// whose x-extent overlaps its own, so O(n log n + k) for the k pairs of overlapping
+    /// x-extents (a coastline: a few per edge; O(n²) only for shapes whose edges all overlap
+    /// in x). Allocates O(n) (a one-off check, not for a hot loop).
+    pub fn self_intersection(&self) -> Option<(usize, usize)> {
+        let n = self.points.len();
+        let edge = |k: usize| (self.points[k], self.points[(k + 1) % n]);
+        let mut order: Vec<usize> = (0..n).collect();
+        let lo = |k: usize| {
+            let (a, b) = edge(k);
+            a.x.min(b.x)
+        };
+        order.sort_by(|&i, &j| lo(i).total_cmp(&lo(j)).then(i.cmp(&j)));
+        let mut active: Vec<usize> = Vec::new();
+        let mut found: Option<(usize, usize)> = None;
+        for &k in &order {
+            let (a, b) = edge(k);
+            let x0 = a.x.min(b.x);
+            active.retain(|&j| {
+                let (c, d) = edge(j);
+                c.x.max(d.x) >= x0
+            });
+            for &j in &active {
+                let (c, d) = edge(j);
+                if a.y.max(b.y) < c.y.min(d.y) || c.y.max(d.y) < a.y.min(b.y) {
+                    continue;
+                }
+                let (i, m) = (j.min(k), j.max(k));
+                let meets = if m == i + 1 || (i == 0 && m == n - 1) {
+                    // Consecutive: they share a vertex; they must not fold back onto each
+                    // other (collinear, turning by π). A triangle's edges are all consecutive.
+                    let (first, second) = if m == i + 1 { (i, m) } else { (m, i) };
+                    let (u, v) = edge(first);
+                    let (_, w) = edge(second);
+                    orient(u, v, w) == 0.0 && (v - u).dot(&(w - v)) < 0.0
+                } else {
+                    segments_meet(a, b, c, d)
+                };
+                if meets && found.is_none_or(|f| (i, m) < f) {
+                    found = Some((i, m));
+                }
+            }
+            active.push(k);
+        }
+        found
+    }
+
+    /// [`Polygon::self_intersection`] as an error: `Err(ShapeError::SelfIntersecting)` for a
+    /// polygon that is not simple.
+    pub fn check_simple(&self) -> Result<(), ShapeError> {
+        match self.self_intersection() {
+            None => Ok(()),
+            Some((edge, other)) => Err(ShapeError::SelfIntersecting { edge, other }),
+        }
+    }
+
     /// The nearest boundary point to `p` (m), the signed distance (negative inside) and its
     /// gradient (towards the outside). O(edges), no allocation.
     pub fn nearest(&self, p: Vector2<f64>) -> Nearest {
@@ -268,6 +412,63 @@ mod tests {
         assert_eq!((n.distance, n.feature), (2.0, Feature::Edge(0)));
         let n = pier.nearest(v(-3.0, 4.0));
         assert_eq!((n.distance, n.feature), (5.0, Feature::Vertex(0)));
+    }
+
+    #[test]
+    fn segment_ends_are_exact() {
+        let (a, b) = (v(0.1, 0.7), v(1.3, -0.2));
+        let s = segment_nearest(v(5.0, -3.0), a, b);
+        assert_eq!((s.t, s.point), (1.0, b));
+        let s = segment_nearest(v(-5.0, 3.0), a, b);
+        assert_eq!((s.t, s.point), (0.0, a));
+        let s = segment_nearest(v(0.7, 0.25), a, b);
+        assert!(s.t > 0.0 && s.t < 1.0);
+    }
+
+    #[test]
+    fn simple_and_self_intersecting_polygons() {
+        let sq = Polygon::new(vec![v(0.0, 0.0), v(1.0, 0.0), v(1.0, 1.0), v(0.0, 1.0)]).unwrap();
+        assert_eq!(sq.self_intersection(), None);
+        assert!((sq.signed_area() - 1.0).abs() < 1e-15);
+        // A bow tie: edges 0 and 2 cross.
+        let bow = Polygon::new(vec![v(0.0, 0.0), v(1.0, 1.0), v(1.0, 0.0), v(0.0, 1.0)]).unwrap();
+        assert_eq!(bow.self_intersection(), Some((0, 2)));
+        assert!(matches!(
+            bow.check_simple(),
+            Err(ShapeError::SelfIntersecting { edge: 0, other: 2 })
+        ));
+        // Clockwise: negative area, still simple.
+        let cw = Polygon::new(vec![v(0.0, 0.0), v(0.0, 1.0), v(1.0, 1.0), v(1.0, 0.0)]).unwrap();
+        assert!(cw.signed_area() < 0.0 && cw.self_intersection().is_none());
+        // A vertex touching a non-adjacent edge.
+        let touch = Polygon::new(vec![
+            v(0.0, 0.0),
+            v(4.0, 0.0),
+            v(4.0, 2.0),
+            v(2.0, 0.0),
+            v(0.0, 2.0),
+        ])
+        .unwrap();
+        assert!(touch.self_intersection().is_some());
+        // A spike folding back onto its own edge (consecutive, collinear, reversed).
+        let fold = Polygon::new(vec![v(0.0, 0.0), v(2.0, 0.0), v(1.0, 0.0), v(1.0, 1.0)]).unwrap();
+        assert!(fold.self_intersection().is_some());
+        // A degenerate (collinear) triangle.
+        let flat = Polygon::new(vec![v(0.0, 0.0), v(2.0, 0.0), v(1.0, 0.0)]).unwrap();
+        assert!(flat.self_intersection().is_some());
+        // A concave but simple U.
+        let u = Polygon::new(vec![
+            v(0.0, 0.0),
+            v(3.0, 0.0),
+            v(3.0, 3.0),
+            v(2.0, 3.0),
+            v(2.0, 1.0),
+            v(1.0, 1.0),
+            v(1.0, 3.0),
+            v(0.0, 3.0),
+        ])
+        .unwrap();
+        assert_eq!(u.self_intersection(), None);
     }
 
     #[test]

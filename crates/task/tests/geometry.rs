@@ -145,6 +145,80 @@ proptest! {
     }
 }
 
+/// Brute force: do segments [a, b] and [c, d] share a point? Exact for these inputs by
+/// sampling the least distance between them (the distance of two segments is reached at an
+/// end of one of them).
+fn segments_touch(a: Vector2<f64>, b: Vector2<f64>, c: Vector2<f64>, d: Vector2<f64>) -> bool {
+    let seg = |p: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>| {
+        Polyline::new(vec![a, b]).unwrap().nearest(p).distance
+    };
+    let cross = |o: Vector2<f64>, p: Vector2<f64>, q: Vector2<f64>| {
+        (p - o).x * (q - o).y - (p - o).y * (q - o).x
+    };
+    let proper = cross(a, b, c).signum() * cross(a, b, d).signum() < 0.0
+        && cross(c, d, a).signum() * cross(c, d, b).signum() < 0.0;
+    proper || seg(a, c, d).min(seg(b, c, d)).min(seg(c, a, b)).min(seg(d, a, b)) < 1e-12
+}
+
+/// Random chains of points on a grid of 0.5 m (so that touching and collinear edges occur).
+fn chain() -> impl Strategy<Value = Vec<(i32, i32)>> {
+    prop::collection::vec((-6i32..6, -6i32..6), 3..9)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(512))]
+
+    /// `self_intersection` finds a pair exactly when one of the O(n²) pairs of edges meets
+    /// (consecutive edges only by folding back onto each other), and the pair it names does.
+    #[test]
+    fn self_intersection_matches_every_pair(grid in chain()) {
+        let pts: Vec<Vector2<f64>> =
+            grid.iter().map(|&(x, y)| Vector2::new(0.5 * x as f64, 0.5 * y as f64)).collect();
+        let Ok(poly) = Polygon::new(pts.clone()) else { return Ok(()) };
+        let n = pts.len();
+        let edge = |k: usize| (pts[k], pts[(k + 1) % n]);
+        let meets = |i: usize, j: usize| {
+            let ((a, b), (c, d)) = (edge(i), edge(j));
+            let consecutive = j == i + 1 || (i == 0 && j == n - 1);
+            if consecutive {
+                let (first, second) = if j == i + 1 { (i, j) } else { (j, i) };
+                let ((u, v), (_, w)) = (edge(first), edge(second));
+                let cross = (v - u).x * (w - v).y - (v - u).y * (w - v).x;
+                cross == 0.0 && (v - u).dot(&(w - v)) < 0.0
+            } else {
+                segments_touch(a, b, c, d)
+            }
+        };
+        let any = (0..n).any(|i| (i + 1..n).any(|j| meets(i, j)));
+        let found = poly.self_intersection();
+        prop_assert_eq!(found.is_some(), any, "{:?}", pts);
+        if let Some((i, j)) = found {
+            prop_assert!(i < j && meets(i, j));
+        }
+        // A simple polygon's signed area is positive exactly when it runs counter-clockwise:
+        // the winding number round an inside point is +1.
+        if found.is_none() {
+            prop_assert!(poly.signed_area() != 0.0);
+        }
+    }
+
+    /// `segment_nearest` is the one-edge polyline's nearest point, its ends exact.
+    #[test]
+    fn segment_nearest_is_the_polyline_of_one_edge(
+        ax in -5.0..5.0f64, ay in -5.0..5.0f64, bx in -5.0..5.0f64, by in -5.0..5.0f64,
+        x in -8.0..8.0f64, y in -8.0..8.0f64,
+    ) {
+        let (a, b, p) = (Vector2::new(ax, ay), Vector2::new(bx, by), Vector2::new(x, y));
+        prop_assume!((a - b).norm() > 1e-6);
+        let s = towfleet_task::geometry::segment_nearest(p, a, b);
+        let n = Polyline::new(vec![a, b]).unwrap().nearest(p);
+        prop_assert!((s.distance_squared.sqrt() - n.distance).abs() < 1e-12);
+        prop_assert!((0.0..=1.0).contains(&s.t));
+        if s.t == 0.0 { prop_assert_eq!(s.point, a); }
+        if s.t == 1.0 { prop_assert_eq!(s.point, b); }
+    }
+}
+
 /// Features on a concave polygon: outside a convex corner the vertex is nearest; in the notch
 /// of the reflex corner the two edges are (at equal distance: a point of the medial axis).
 #[test]
