@@ -288,6 +288,7 @@ fn field(f: FieldSpec) -> Scenario {
             gain: 0.5,
         }),
         obstacles,
+        shapes: Vec::new(),
         mission: Mission {
             target: Some(Vector2::new(1e4, positions[leader].y)),
             speed: 1.0,
@@ -353,6 +354,7 @@ fn crowd(n: usize) -> Scenario {
         vehicles,
         formation: None,
         obstacles: Vec::new(),
+        shapes: Vec::new(),
         mission: Mission {
             stop_at_target: false,
             ..Mission::default()

@@ -21,6 +21,7 @@ use towfleet_dynamics::{
     VehicleModel, VehicleState,
 };
 use towfleet_graph::{Graph, TargetKind};
+use towfleet_task::geometry::{Polygon, Polyline, ShapeError};
 use towfleet_task::{Method, PassingSide};
 
 use crate::SimError;
@@ -28,7 +29,7 @@ use crate::record::Role;
 use crate::registry::{Registry, TaskParams};
 use crate::scenario::{
     Anchoring, Avoidance, DEFAULT_FORMATION_GAIN, DEFAULT_OBSTACLE_MARGIN, FormationSpec, Mission,
-    Numerics, Obstacle, Scenario, VehicleSpec,
+    Numerics, Obstacle, Scenario, Shape, ShapeObstacle, VehicleSpec,
 };
 use crate::stack::{LevelSpec, StackSpec};
 
@@ -494,6 +495,16 @@ struct RawObstacle {
     margin: Option<f64>,
 }
 
+/// `[[polygons]]` and `[[polylines]]`: the points inline or in a CSV file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawShape {
+    name: Option<String>,
+    points: Option<Vec<Nums<2>>>,
+    points_file: Option<String>,
+    margin: Option<f64>,
+}
+
 /// `[[stack]]`: one level.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -524,6 +535,10 @@ struct RawScenario {
     vehicles: Vec<RawVehicle>,
     #[serde(default)]
     obstacles: Vec<RawObstacle>,
+    #[serde(default)]
+    polygons: Vec<RawShape>,
+    #[serde(default)]
+    polylines: Vec<RawShape>,
     stack: Option<Vec<RawLevel>>,
 }
 
@@ -539,7 +554,8 @@ pub fn load_file(path: &Path) -> Result<Scenario, ConfigError> {
 pub fn load_file_with(registry: &Registry, path: &Path) -> Result<Scenario, ConfigError> {
     let file = path.display().to_string();
     let text = read_bounded(path, &file)?;
-    load_str_with(registry, &text, &file)
+    let dir = path.parent().unwrap_or(Path::new(""));
+    load_str_in(registry, &text, &file, dir)
 }
 
 /// Reads a scenario file of at most [`limits::MAX_FILE_BYTES`]: its metadata first (`stat`
@@ -625,11 +641,24 @@ pub fn load_str(text: &str, origin: &str) -> Result<Scenario, ConfigError> {
 }
 
 /// Parses and validates scenario `text`, whose `[[stack]]` may name the sources of
-/// `registry` (see [`crate::registry`] for an example); `origin` names it in errors.
+/// `registry` (see [`crate::registry`] for an example); `origin` names it in errors. A
+/// relative `points_file` is read from the current directory (see [`load_str_in`]).
 pub fn load_str_with(
     registry: &Registry,
     text: &str,
     origin: &str,
+) -> Result<Scenario, ConfigError> {
+    load_str_in(registry, text, origin, Path::new(""))
+}
+
+/// As [`load_str_with`], reading a relative `points_file` of a `[[polygons]]` or
+/// `[[polylines]]` table from the folder `dir` (what [`load_file`] passes: the scenario file's
+/// own folder; an absolute path is read as it is).
+pub fn load_str_in(
+    registry: &Registry,
+    text: &str,
+    origin: &str,
+    dir: &Path,
 ) -> Result<Scenario, ConfigError> {
     if text.len() as u64 > limits::MAX_FILE_BYTES {
         return Err(ConfigError::TooLarge {
@@ -662,7 +691,7 @@ pub fn load_str_with(
     check_counts(&raw).map_err(invalid)?;
     check_shapes(&raw).map_err(invalid)?;
     check_ranges(&raw).map_err(invalid)?;
-    let scenario = build(raw, registry).map_err(invalid)?;
+    let scenario = build(raw, registry, dir).map_err(invalid)?;
     scenario.validate().map_err(invalid)?;
     Ok(scenario)
 }
@@ -763,6 +792,29 @@ fn check_counts(raw: &RawScenario) -> Result<(), SimError> {
         raw.obstacles.len(),
         limits::MAX_OBSTACLES,
     )?;
+    // Counted together, reported at the table that goes over (the later one, if both).
+    cap(
+        if raw.polylines.is_empty() {
+            "polygons"
+        } else {
+            "polylines"
+        },
+        "polygons and polylines",
+        raw.polygons.len() + raw.polylines.len(),
+        limits::MAX_SHAPES,
+    )?;
+    let mut points = 0usize;
+    for (table, list) in [("polygons", &raw.polygons), ("polylines", &raw.polylines)] {
+        for (k, r) in list.iter().enumerate() {
+            points += r.points.as_ref().map_or(0, Vec::len);
+            cap(
+                &format!("{table}[{k}].points"),
+                "points in polygons and polylines",
+                points,
+                limits::MAX_SHAPE_POINTS,
+            )?;
+        }
+    }
     if let Some(f) = &raw.formation {
         cap(
             "formation.positions",
@@ -873,6 +925,13 @@ fn check_shapes(raw: &RawScenario) -> Result<(), SimError> {
     }
     for (k, o) in raw.obstacles.iter().enumerate() {
         exact(format!("obstacles[{k}].centre"), &o.centre)?;
+    }
+    for (table, list) in [("polygons", &raw.polygons), ("polylines", &raw.polylines)] {
+        for (k, r) in list.iter().enumerate() {
+            for (i, p) in r.points.iter().flatten().enumerate() {
+                exact(format!("{table}[{k}].points[{i}]"), p)?;
+            }
+        }
     }
     Ok(())
 }
@@ -994,6 +1053,14 @@ fn check_ranges(raw: &RawScenario) -> Result<(), SimError> {
         )?;
         LENGTH.check_opt(&format!("obstacles[{k}].margin"), o.margin)?;
     }
+    for (table, list) in [("polygons", &raw.polygons), ("polylines", &raw.polylines)] {
+        for (k, r) in list.iter().enumerate() {
+            for (i, p) in r.points.iter().flatten().enumerate() {
+                xy(&format!("{table}[{k}].points[{i}]"), &Some(*p), &COORDINATE)?;
+            }
+            LENGTH.check_opt(&format!("{table}[{k}].margin"), r.margin)?;
+        }
+    }
     Ok(())
 }
 
@@ -1012,7 +1079,9 @@ fn xy(v: Nums<2>) -> Vector2<f64> {
     Vector2::new(v.0[0], v.0[1])
 }
 
-fn build(raw: RawScenario, registry: &Registry) -> Result<Scenario, SimError> {
+fn build(raw: RawScenario, registry: &Registry, dir: &Path) -> Result<Scenario, SimError> {
+    // Points from files count against the cap with the inline ones (`check_counts`).
+    let mut points = inline_points(&raw);
     let names: Vec<&str> = raw.vehicles.iter().map(|v| v.name.as_str()).collect();
     // Duplicates first: a copy-pasted [[vehicles]] block would otherwise surface as a link to a
     // "missing" vehicle.
@@ -1037,6 +1106,15 @@ fn build(raw: RawScenario, registry: &Registry) -> Result<Scenario, SimError> {
     for (k, o) in raw.obstacles.iter().enumerate() {
         obstacles.push(obstacle(k, o)?);
     }
+    let mut shapes = Vec::with_capacity(raw.polygons.len() + raw.polylines.len());
+    for (kind, table) in [
+        (ShapeKind::Polygon, &raw.polygons),
+        (ShapeKind::Polyline, &raw.polylines),
+    ] {
+        for (k, r) in table.iter().enumerate() {
+            shapes.push(shape(kind, k, r, dir, &mut points)?);
+        }
+    }
     let current = match raw.current {
         None => Current::None,
         Some(c) => current(c)?,
@@ -1054,6 +1132,7 @@ fn build(raw: RawScenario, registry: &Registry) -> Result<Scenario, SimError> {
         vehicles,
         formation,
         obstacles,
+        shapes,
         mission: Mission {
             target: m.target.map(xy),
             speed: m.speed.unwrap_or(md.speed),
@@ -1244,6 +1323,195 @@ fn obstacle(k: usize, o: &RawObstacle) -> Result<Obstacle, SimError> {
         radius: o.radius,
         safety_distance: safety,
     })
+}
+
+/// Which table a raw shape comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum ShapeKind {
+    Polygon,
+    Polyline,
+}
+
+impl ShapeKind {
+    fn table(self) -> &'static str {
+        match self {
+            ShapeKind::Polygon => "polygons",
+            ShapeKind::Polyline => "polylines",
+        }
+    }
+}
+
+/// The inline points of every polygon and polyline (already capped by `check_counts`).
+fn inline_points(raw: &RawScenario) -> usize {
+    raw.polygons
+        .iter()
+        .chain(&raw.polylines)
+        .map(|r| r.points.as_ref().map_or(0, Vec::len))
+        .sum()
+}
+
+/// The points of a `points_file` (m) and the 1-based line of each: rows `x,y`, blank lines
+/// skipped, and a first non-blank line that is not two numbers taken as a header.
+fn read_points(path: &Path, field: &str) -> Result<(Vec<Vector2<f64>>, Vec<usize>), SimError> {
+    let shown = path.display().to_string();
+    let failed = |line: Option<usize>, reason: String| SimError::PointsFile {
+        field: field.to_string(),
+        path: shown.clone(),
+        line,
+        reason,
+    };
+    let text = read_bounded(path, &shown).map_err(|e| {
+        failed(
+            None,
+            match e {
+                ConfigError::Io { source, .. } => format!("cannot read: {source}"),
+                ConfigError::NotAFile { kind, .. } => {
+                    format!("cannot read: not a regular file ({kind})")
+                }
+                ConfigError::TooLarge { size, limit, .. } => format!(
+                    "cannot read: {size} bytes or more, above the {limit}-byte limit of a points file"
+                ),
+                other => other.to_string(),
+            },
+        )
+    })?;
+    let mut points = Vec::new();
+    let mut lines = Vec::new();
+    let mut header_allowed = true;
+    for (l, raw_line) in text.lines().enumerate() {
+        let line = raw_line.trim_start_matches('\u{feff}').trim();
+        if line.is_empty() {
+            continue;
+        }
+        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        let parsed = match fields.as_slice() {
+            [x, y] => x.parse::<f64>().ok().zip(y.parse::<f64>().ok()),
+            _ => None,
+        };
+        let Some((x, y)) = parsed else {
+            if header_allowed {
+                header_allowed = false;
+                continue;
+            }
+            return Err(failed(
+                Some(l + 1),
+                format!("`{line}` is not a point: expected two numbers `x,y` (m)"),
+            ));
+        };
+        header_allowed = false;
+        for (axis, v) in [("x", x), ("y", y)] {
+            limits::COORDINATE
+                .check(axis, v)
+                .map_err(|e| failed(Some(l + 1), e.to_string()))?;
+        }
+        points.push(Vector2::new(x, y));
+        lines.push(l + 1);
+    }
+    Ok((points, lines))
+}
+
+/// A `[[polygons]]` or `[[polylines]]` table as a shape; `points` counts the points read so
+/// far against [`limits::MAX_SHAPE_POINTS`].
+fn shape(
+    kind: ShapeKind,
+    k: usize,
+    r: &RawShape,
+    dir: &Path,
+    points: &mut usize,
+) -> Result<ShapeObstacle, SimError> {
+    let base = format!("{}[{k}]", kind.table());
+    let (list, file) = match (&r.points, &r.points_file) {
+        (Some(_), Some(_)) => {
+            return Err(invalid_value(
+                format!("{base}.points_file"),
+                f64::NAN,
+                "give either points or points_file, not both",
+            ));
+        }
+        (None, None) => {
+            return Err(invalid_value(
+                base,
+                f64::NAN,
+                "needs its points: `points = [[x, y], ...]` (m) or `points_file` (a CSV of x,y rows, m)",
+            ));
+        }
+        (Some(p), None) => (p.iter().map(|v| xy(*v)).collect::<Vec<_>>(), None),
+        (None, Some(f)) => {
+            let path = dir.join(f);
+            let field = format!("{base}.points_file");
+            let (list, lines) = read_points(&path, &field)?;
+            *points += list.len();
+            if *points > limits::MAX_SHAPE_POINTS {
+                return Err(SimError::TooMany {
+                    field,
+                    what: "points in polygons and polylines",
+                    count: *points,
+                    limit: limits::MAX_SHAPE_POINTS,
+                });
+            }
+            (list, Some((path.display().to_string(), lines)))
+        }
+    };
+    let margin = r.margin.unwrap_or(DEFAULT_OBSTACLE_MARGIN);
+    if !(margin.is_finite() && margin >= 0.0) {
+        return Err(invalid_value(
+            format!("{base}.margin"),
+            margin,
+            "must be a finite number ≥ 0",
+        ));
+    }
+    let built = match kind {
+        ShapeKind::Polygon => Polygon::new(list).map(Shape::Polygon),
+        ShapeKind::Polyline => Polyline::new(list).map(Shape::Polyline),
+    };
+    let label = match &r.name {
+        Some(n) => format!("{} '{n}'", kind_name(kind)),
+        None => kind_name(kind).to_string(),
+    };
+    let shape = built.map_err(|source| {
+        // The point the error is about: a non-finite one, or the second of two equal ones (the
+        // last, when it repeats the first of a polygon).
+        let point = match source {
+            ShapeError::NonFinite { index } => Some(index),
+            ShapeError::ZeroLengthEdge { index, next } => Some(if next == 0 { index } else { next }),
+            _ => None,
+        };
+        match (&file, point) {
+            (None, Some(i)) => SimError::Shape {
+                field: format!("{base}.points[{i}]"),
+                shape: label.clone(),
+                source,
+                at: None,
+            },
+            (None, None) => SimError::Shape {
+                field: format!("{base}.points"),
+                shape: label.clone(),
+                source,
+                at: None,
+            },
+            (Some((path, lines)), point) => SimError::Shape {
+                field: format!("{base}.points_file"),
+                shape: label.clone(),
+                source,
+                at: Some(match point.and_then(|i| lines.get(i).map(|l| (i, l))) {
+                    Some((i, l)) => format!("point {i} is line {l} of {path}"),
+                    None => path.clone(),
+                }),
+            },
+        }
+    })?;
+    Ok(ShapeObstacle {
+        name: r.name.clone(),
+        shape,
+        margin,
+    })
+}
+
+fn kind_name(kind: ShapeKind) -> &'static str {
+    match kind {
+        ShapeKind::Polygon => "polygon",
+        ShapeKind::Polyline => "polyline",
+    }
 }
 
 fn current(c: RawCurrent) -> Result<Current, SimError> {

@@ -2,6 +2,7 @@
 
 use towfleet_dynamics::DynamicsError;
 use towfleet_graph::GraphError;
+use towfleet_task::geometry::ShapeError;
 
 /// Why a scenario cannot be run, or why a run stopped. Every variant names the vehicle, link,
 /// obstacle or field concerned.
@@ -78,6 +79,73 @@ pub enum SimError {
         /// Distance from the target to the centre (m).
         distance: f64,
         /// Safety distance plus the vehicle's radius (m).
+        safety: f64,
+    },
+    /// A polygon or polyline is degenerate (too few points, a non-finite point, two
+    /// consecutive points equal) or, a polygon, not simple: the task layer's [`ShapeError`].
+    #[error("{shape}: {source}{}", at.as_ref().map_or(String::new(), |a| format!(" ({a})")))]
+    Shape {
+        /// The points, e.g. `polygons[2].points[5]` (or `polygons[2].points_file`).
+        field: String,
+        /// The shape, e.g. `polygon 'breakwater'`.
+        shape: String,
+        /// What is wrong.
+        source: ShapeError,
+        /// Where in a `points_file`, e.g. `row 6, line 7 of coast.csv`.
+        at: Option<String>,
+    },
+    /// A shape's `points_file` cannot be read or holds a row that is not a point.
+    #[error("{path}{}: {reason}", line.map_or(String::new(), |l| format!(":{l}")))]
+    PointsFile {
+        /// The field, e.g. `polylines[0].points_file`.
+        field: String,
+        /// The file, as resolved (relative to the scenario file's folder).
+        path: String,
+        /// 1-based line of the file, if the error is on one.
+        line: Option<usize>,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A vehicle starts inside a polygon, or closer to a shape's boundary than its margin plus
+    /// the vehicle's radius.
+    #[error(
+        "vehicle '{vehicle}' starts {} {shape} ({shape_field}): a vehicle must start outside it, at least {safety:.3} m (its margin plus the vehicle's radius) from its boundary",
+        place(*distance)
+    )]
+    StartsInsideShape {
+        /// The vehicle's `initial`, e.g. `vehicles[1].initial`.
+        field: String,
+        /// Vehicle name.
+        vehicle: String,
+        /// The shape, e.g. `polygon 'breakwater'`.
+        shape: String,
+        /// The shape's field, e.g. `polygons[0]`.
+        shape_field: String,
+        /// Signed distance to the boundary (m; negative inside a polygon).
+        distance: f64,
+        /// The shape's margin plus the vehicle's radius (m).
+        safety: f64,
+    },
+    /// A target lies inside a polygon, or closer to a shape's boundary than its margin plus
+    /// the radius of the vehicle going there: the barriers keep the vehicle out.
+    #[error(
+        "target ({x}, {y}) lies {} {shape} ({shape_field}), inside its margin plus the vehicle's radius ({safety:.3} m): it cannot be reached",
+        place(*distance)
+    )]
+    TargetInsideShape {
+        /// The target's field, e.g. `mission.target` or `vehicles[2].target`.
+        field: String,
+        /// Target x (m).
+        x: f64,
+        /// Target y (m).
+        y: f64,
+        /// The shape, e.g. `polyline 'pier'`.
+        shape: String,
+        /// The shape's field, e.g. `polylines[1]`.
+        shape_field: String,
+        /// Signed distance to the boundary (m; negative inside a polygon).
+        distance: f64,
+        /// The shape's margin plus the vehicle's radius (m).
         safety: f64,
     },
     /// A vehicle's parameters were rejected by the vehicle layer.
@@ -239,7 +307,11 @@ impl SimError {
             | SimError::TaskParameter { field, .. }
             | SimError::EmptyLevel { field, .. }
             | SimError::FollowerWithTarget { field, .. }
-            | SimError::Formation { field, .. } => Some(field),
+            | SimError::Formation { field, .. }
+            | SimError::Shape { field, .. }
+            | SimError::PointsFile { field, .. }
+            | SimError::StartsInsideShape { field, .. }
+            | SimError::TargetInsideShape { field, .. } => Some(field),
             SimError::Graph(_) => Some("formation"),
             SimError::FormationSize { .. } => Some("formation.positions"),
             SimError::NonFiniteState { .. } | SimError::UnknownWorkload { .. } => None,
@@ -259,5 +331,15 @@ fn number(x: f64) -> String {
         format!("{x}")
     } else {
         format!("{x:e}")
+    }
+}
+
+/// Where a point lies relative to a shape's boundary, for the messages: `0.120 m from the
+/// boundary of` or `inside, 1.500 m from the boundary of`.
+fn place(distance: f64) -> String {
+    if distance < 0.0 {
+        format!("inside, {:.3} m from the boundary of", -distance)
+    } else {
+        format!("{distance:.3} m from the boundary of")
     }
 }

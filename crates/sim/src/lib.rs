@@ -38,6 +38,7 @@ pub mod record;
 pub mod registry;
 pub mod scenario;
 pub mod scenarios;
+pub mod shape_index;
 pub mod source;
 pub mod sources;
 pub mod stack;
@@ -51,14 +52,15 @@ pub use error::SimError;
 pub use metrics::{CompositionStats, EXACT_METRIC_PAIRS, STALL_DISPLACEMENT};
 pub use mission::{Goal, MissionState, Phase};
 pub use record::{
-    ObstacleInfo, Recording, Role, RunOutput, Sample, SceneInfo, StallReport, Summary, TeamSummary,
-    VehicleInfo, VehicleSummary,
+    ObstacleInfo, Recording, Role, RunOutput, Sample, SceneInfo, StallReport, Summary,
+    TeamSummary, VehicleInfo, VehicleSummary,
 };
 pub use registry::Registry;
 pub use scenario::{
-    Anchoring, Avoidance, FormationSpec, Mission, Numerics, Obstacle, Scenario, TargetKind,
-    VehicleSpec,
+    Anchoring, Avoidance, FormationSpec, Mission, Numerics, Obstacle, Scenario, Shape,
+    ShapeObstacle, TargetKind, VehicleSpec,
 };
+pub use shape_index::{ShapeClearance, ShapeIndex};
 pub use source::{SourceBox, TaskOut, TaskSource, WorldView};
 pub use stack::{LevelSpec, StackSpec};
 

@@ -6,10 +6,12 @@ use nalgebra::Vector2;
 use towfleet_dynamics::{Current, DynamicsError, Integrator, VehicleModel, VehicleState};
 use towfleet_graph::Graph;
 pub use towfleet_graph::TargetKind;
+use towfleet_task::geometry::{Polygon, Polyline, ShapeError};
 use towfleet_task::{BarrierParams, ComposeOptions};
 
 use crate::SimError;
 use crate::record::Role;
+use crate::shape_index::ShapeIndex;
 use crate::stack::StackSpec;
 
 /// One vehicle of a scenario.
@@ -112,6 +114,81 @@ pub struct Obstacle {
     pub radius: f64,
     /// Safety distance from the centre (m): the obstacle task keeps |η − P₀| ≥ this (≥ radius).
     pub safety_distance: f64,
+}
+
+/// The geometry of a [`ShapeObstacle`] (the task layer's [`towfleet_task::geometry`] types,
+/// already checked for too few points, non-finite points and zero-length edges).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Shape {
+    /// A closed polygon, convex or not (a breakwater, an island): vehicles keep out of it and
+    /// its margin. It must be simple (no two edges cross or touch), checked by
+    /// [`Scenario::validate`].
+    Polygon(Polygon),
+    /// An open polyline (a pier, a coastline, the bank of a channel): vehicles keep its margin
+    /// on both sides and round its ends. It may cross itself.
+    Polyline(Polyline),
+}
+
+impl Shape {
+    /// `"polygon"` or `"polyline"`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Shape::Polygon(_) => "polygon",
+            Shape::Polyline(_) => "polyline",
+        }
+    }
+
+    /// The points (m): a polygon's vertices (the last joined to the first), a polyline's points
+    /// in order.
+    pub fn points(&self) -> &[Vector2<f64>] {
+        match self {
+            Shape::Polygon(p) => p.points(),
+            Shape::Polyline(p) => p.points(),
+        }
+    }
+
+    /// Number of edges (a polygon's vertices; a polyline's points − 1).
+    pub fn edge_count(&self) -> usize {
+        match self {
+            Shape::Polygon(p) => p.edge_count(),
+            Shape::Polyline(p) => p.edge_count(),
+        }
+    }
+}
+
+/// An obstacle that is not a disc: a polygon or a polyline, with the margin a vehicle's body
+/// keeps from its boundary. The obstacle barriers (built-in source `obstacles`) keep the
+/// distance from a vehicle's centre to the boundary (its nearest edge or vertex) at least
+/// `margin` + the vehicle's radius + its reaction margin.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShapeObstacle {
+    /// A name for reports and errors (default none).
+    pub name: Option<String>,
+    /// The polygon or polyline.
+    pub shape: Shape,
+    /// Distance the vehicle's body keeps from the boundary (m, default
+    /// [`DEFAULT_OBSTACLE_MARGIN`] = 0.1, as a disc's `margin`).
+    pub margin: f64,
+}
+
+impl ShapeObstacle {
+    /// A polygon obstacle through `points` (m) with the default margin (0.1 m), unnamed.
+    pub fn polygon(points: Vec<Vector2<f64>>) -> Result<Self, ShapeError> {
+        Ok(Self {
+            name: None,
+            shape: Shape::Polygon(Polygon::new(points)?),
+            margin: DEFAULT_OBSTACLE_MARGIN,
+        })
+    }
+
+    /// A polyline obstacle through `points` (m) with the default margin (0.1 m), unnamed.
+    pub fn polyline(points: Vec<Vector2<f64>>) -> Result<Self, ShapeError> {
+        Ok(Self {
+            name: None,
+            shape: Shape::Polyline(Polyline::new(points)?),
+            margin: DEFAULT_OBSTACLE_MARGIN,
+        })
+    }
 }
 
 /// The leader's mission and the phases of Fig. 6.
@@ -253,6 +330,9 @@ pub struct Scenario {
     pub formation: Option<FormationSpec>,
     /// Obstacles.
     pub obstacles: Vec<Obstacle>,
+    /// Polygon and polyline obstacles (default none): in the file, `[[polygons]]` then
+    /// `[[polylines]]` (see [`Scenario::shape_field`]).
+    pub shapes: Vec<ShapeObstacle>,
     /// Mission and phases.
     pub mission: Mission,
     /// Avoidance settings.
@@ -320,12 +400,25 @@ impl Scenario {
             vehicles,
             formation: None,
             obstacles: Vec::new(),
+            shapes: Vec::new(),
             mission: Mission::default(),
             avoidance: Avoidance::default(),
             numerics: Numerics::default(),
             current: Current::None,
             stack: StackSpec::default(),
         }
+    }
+
+    /// The field path of shape `k` of [`Scenario::shapes`]: `polygons[j]` for the j-th polygon,
+    /// `polylines[j]` for the j-th polyline (0-based, the order of the file).
+    pub fn shape_field(&self, k: usize) -> String {
+        let kind = |s: &ShapeObstacle| matches!(s.shape, Shape::Polygon(_));
+        let polygon = self.shapes.get(k).is_some_and(kind);
+        let j = self.shapes[..k.min(self.shapes.len())]
+            .iter()
+            .filter(|s| kind(s) == polygon)
+            .count();
+        format!("{}[{j}]", if polygon { "polygons" } else { "polylines" })
     }
 
     /// Index of the first leader, if any.
@@ -459,6 +552,7 @@ impl Scenario {
         }
         self.validate_starts_outside_obstacles()?;
         self.validate_targets_outside_obstacles()?;
+        self.validate_shapes()?;
         // Same-point check: sort by x so the scan is O(N log N) for large swarms.
         let mut order: Vec<usize> = (0..self.vehicles.len()).collect();
         order.sort_by(|&a, &b| {
@@ -550,6 +644,60 @@ impl Scenario {
                     obstacle: k,
                     distance: (p - o.centre).norm(),
                     safety: o.safety_distance + v.radius,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// The polygon and polyline obstacles: margins in their domain, every polygon simple, and
+    /// no vehicle starting, and no target lying, inside a polygon or within a shape's margin
+    /// plus the vehicle's radius (the barriers would hold it out, or in). The distances are
+    /// queried on a [`ShapeIndex`] over the edges: O(edges + (vehicles + targets) · nearby
+    /// edges), not O(vehicles · edges).
+    fn validate_shapes(&self) -> Result<(), SimError> {
+        if self.shapes.is_empty() {
+            return Ok(());
+        }
+        for (k, s) in self.shapes.iter().enumerate() {
+            let field = self.shape_field(k);
+            non_negative(&format!("{field}.margin"), s.margin)?;
+            if let Shape::Polygon(p) = &s.shape {
+                p.check_simple().map_err(|source| SimError::Shape {
+                    field: format!("{field}.points"),
+                    shape: shape_label(s),
+                    source,
+                    at: None,
+                })?;
+            }
+        }
+        let max_margin = self.shapes.iter().map(|s| s.margin).fold(0.0, f64::max);
+        let max_radius = self.vehicles.iter().map(|v| v.radius).fold(0.0, f64::max);
+        let index = ShapeIndex::new(&self.shapes, max_margin + max_radius);
+        for (i, v) in self.vehicles.iter().enumerate() {
+            if let Some(c) = index.violation(v.initial.eta.xy(), v.radius) {
+                let s = &self.shapes[c.shape];
+                return Err(SimError::StartsInsideShape {
+                    field: format!("vehicles[{i}].initial"),
+                    vehicle: v.name.clone(),
+                    shape: shape_label(s),
+                    shape_field: self.shape_field(c.shape),
+                    distance: c.distance,
+                    safety: s.margin + v.radius,
+                });
+            }
+        }
+        for (field, t, _, r) in self.targets() {
+            if let Some(c) = index.violation(t, r) {
+                let s = &self.shapes[c.shape];
+                return Err(SimError::TargetInsideShape {
+                    field,
+                    x: t.x,
+                    y: t.y,
+                    shape: shape_label(s),
+                    shape_field: self.shape_field(c.shape),
+                    distance: c.distance,
+                    safety: s.margin + r,
                 });
             }
         }
@@ -924,6 +1072,14 @@ fn tree_cycle(parent: &[usize], i: usize, j: usize) -> Vec<usize> {
     let down = b.iter().position(|&k| k == a[meet]).unwrap_or(b.len());
     cycle.extend(b[..down].iter().rev());
     cycle
+}
+
+/// How an error names a shape: `polygon 'breakwater'` or `polyline` (without a name).
+pub(crate) fn shape_label(s: &ShapeObstacle) -> String {
+    match &s.name {
+        Some(n) => format!("{} '{n}'", s.shape.kind()),
+        None => s.shape.kind().to_string(),
+    }
 }
 
 /// The field path of a vehicle-layer error: `vehicles[i].speed_max` for a kinematic vehicle,

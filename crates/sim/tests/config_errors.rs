@@ -1229,3 +1229,287 @@ fn truncations_and_deletions_never_panic() {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// Polygons and polylines (issue 14)
+
+/// A polygon (the breakwater, a C open towards −x round (20, 5)) and a pier, clear of every
+/// start and target, each point of the polygon on its own line.
+const SHAPES: &str = r#"
+[[polygons]]
+name = "breakwater"
+margin = 0.2
+points = [
+  [20.0, 4.0],
+  [24.0, 4.0],
+  [24.0, 8.0],
+  [20.0, 8.0],
+  [20.0, 7.0],
+  [23.0, 7.0],
+  [23.0, 5.0],
+  [20.0, 5.0],
+]
+
+[[polylines]]
+name = "pier"
+points = [[10.0, -6.0], [10.0, -3.0], [11.0, -2.5]]
+"#;
+
+fn with_shapes(old: &str, new: &str) -> String {
+    let text = format!("{BASE}{SHAPES}");
+    replace_in(&text, old, new)
+}
+
+/// `invalid` for a mutation of BASE + SHAPES, at the line holding the last line of `new`.
+fn shape_invalid_at(old: &str, new: &str, field: &str, words: &[&str]) -> SimError {
+    let text = with_shapes(old, new);
+    let line = line_of(&text, last_line(new));
+    invalid(&text, field, line, words)
+}
+
+#[test]
+fn base_with_shapes_is_valid() {
+    let s = load_str(&format!("{BASE}{SHAPES}"), FILE).expect("loads");
+    assert_eq!(s.shapes.len(), 2);
+    assert_eq!(s.shapes[0].name.as_deref(), Some("breakwater"));
+    assert_eq!(s.shapes[0].margin, 0.2);
+    // The default margin is the discs' default.
+    assert_eq!(s.shapes[1].margin, towfleet_sim::scenario::DEFAULT_OBSTACLE_MARGIN);
+    assert_eq!(s.shape_field(1), "polylines[0]");
+}
+
+#[test]
+fn too_few_points_name_the_points() {
+    let e = shape_invalid_at(
+        "points = [[10.0, -6.0], [10.0, -3.0], [11.0, -2.5]]",
+        "points = [[10.0, -6.0]]",
+        "polylines[0].points",
+        &["polyline 'pier'", "1 points: a polyline needs at least 2"],
+    );
+    assert!(matches!(e, SimError::Shape { .. }), "{e:?}");
+}
+
+#[test]
+fn a_repeated_point_names_the_second() {
+    let e = shape_invalid_at(
+        "  [24.0, 8.0],\n",
+        "  [24.0, 8.0],\n  [24, 8],\n",
+        "polygons[0].points[3]",
+        &["points 2 and 3 coincide"],
+    );
+    assert!(matches!(e, SimError::Shape { .. }), "{e:?}");
+}
+
+/// A polygon is closed implicitly: repeating its first point at the end is a zero-length edge,
+/// reported at that last point.
+#[test]
+fn a_polygon_that_repeats_its_first_point_is_refused_there() {
+    shape_invalid_at(
+        "  [20.0, 5.0],\n]",
+        "  [20.0, 5.0],\n  [20, 4]]",
+        "polygons[0].points[8]",
+        &["points 8 and 0 coincide"],
+    );
+}
+
+#[test]
+fn a_non_finite_point_is_named() {
+    shape_invalid_at(
+        "  [23.0, 7.0],\n",
+        "  [23.0, nan],\n",
+        "polygons[0].points[5]",
+        &["point 5 is not finite"],
+    );
+}
+
+#[test]
+fn a_point_of_three_numbers_is_a_length_error() {
+    let e = shape_invalid_at(
+        "  [23.0, 7.0],\n",
+        "  [23.0, 7.0, 1.0],\n",
+        "polygons[0].points[5]",
+        &["invalid length 3, expected exactly 2 numbers"],
+    );
+    assert!(matches!(e, SimError::ArrayLength { .. }), "{e:?}");
+}
+
+/// A self-intersecting polygon is refused: its inside would be ambiguous.
+#[test]
+fn a_self_intersecting_polygon_is_refused() {
+    let text = with_shapes(
+        "  [20.0, 8.0],\n  [20.0, 7.0],\n",
+        "  [20.0, 8.0],\n  [25.0, 6.0],\n",
+    );
+    let line = 1 + text.lines().position(|l| l == "points = [").expect("the polygon's points");
+    let e = invalid(
+        &text,
+        "polygons[0].points",
+        line,
+        &["polygon 'breakwater'", "cross or touch", "not simple"],
+    );
+    assert!(
+        matches!(
+            e,
+            SimError::Shape {
+                source: towfleet_task::geometry::ShapeError::SelfIntersecting { .. },
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+}
+
+#[test]
+fn points_and_points_file_are_exclusive_and_one_is_needed() {
+    shape_invalid_at(
+        "name = \"pier\"\n",
+        "name = \"pier\"\npoints_file = \"pier.csv\"\n",
+        "polylines[0].points_file",
+        &["either points or points_file"],
+    );
+    let text = with_shapes(
+        "points = [[10.0, -6.0], [10.0, -3.0], [11.0, -2.5]]\n",
+        "margin = 0.1\n",
+    );
+    let header = nth_header(&text, "[[polylines]]", 0);
+    let e = load_err(&text);
+    let ConfigError::Invalid { field, line, .. } = &e else {
+        panic!("{e:?}");
+    };
+    assert_eq!(field, "polylines[0]");
+    assert!(block(&text, header).contains(line), "{e}");
+    assert!(e.to_string().contains("points_file"), "{e}");
+}
+
+#[test]
+fn a_negative_shape_margin_is_refused() {
+    shape_invalid_at(
+        "margin = 0.2\n",
+        "margin = -0.2\n",
+        "polygons[0].margin",
+        &["must be a finite number ≥ 0"],
+    );
+}
+
+#[test]
+fn an_unknown_shape_field_lists_the_fields() {
+    let text = with_shapes("margin = 0.2\n", "margin = 0.2\nradius = 1.0\n");
+    parse_err(
+        &text,
+        line_of(&text, "radius = 1.0"),
+        &["radius", "points", "points_file", "margin", "name"],
+    );
+}
+
+#[test]
+fn a_start_inside_a_polygon_or_its_margin_is_refused() {
+    // auv1 inside the breakwater's solid part (x 23..24, y 5..7).
+    let e = shape_invalid_at(
+        "initial = [0.0, 1.0, 0.0]",
+        "initial = [23.5, 6.0, 0.0]",
+        "vehicles[1].initial",
+        &["vehicle 'auv1' starts inside, 0.500 m from the boundary of polygon 'breakwater' (polygons[0])"],
+    );
+    assert!(matches!(e, SimError::StartsInsideShape { .. }), "{e:?}");
+    // Outside, but 0.15 m from its inner wall y = 7 (margin 0.2).
+    shape_invalid_at(
+        "initial = [0.0, 1.0, 0.0]",
+        "initial = [21.0, 6.85, 0.0]",
+        "vehicles[1].initial",
+        &["starts 0.150 m from the boundary of polygon 'breakwater'", "0.200 m"],
+    );
+    // Inside the bay, clear of the margin: fine.
+    load_str(&with_shapes("initial = [0.0, 1.0, 0.0]", "initial = [21.0, 6.0, 0.0]"), FILE)
+        .expect("a start in the bay is valid");
+}
+
+#[test]
+fn a_start_within_a_polyline_margin_is_refused() {
+    shape_invalid_at(
+        "initial = [0.0, -1.0, 0.0]",
+        "initial = [10.05, -4.0, 0.0]",
+        "vehicles[2].initial",
+        &["vehicle 'auv2' starts 0.050 m from the boundary of polyline 'pier' (polylines[0])"],
+    );
+}
+
+#[test]
+fn a_target_inside_a_polygon_is_refused() {
+    let e = shape_invalid_at(
+        "target = [15.0, 0.0]",
+        "target = [21.0, 4.5]",
+        "mission.target",
+        &[
+            "target (21, 4.5) lies inside, 0.500 m from the boundary of polygon 'breakwater' (polygons[0])",
+            "cannot be reached",
+        ],
+    );
+    assert!(matches!(e, SimError::TargetInsideShape { .. }), "{e:?}");
+}
+
+/// The scratch folder of one test, with `files` written into it.
+fn folder(name: &str, files: &[(&str, &str)]) -> towfleet_testkit::Scratch {
+    let dir = towfleet_testkit::Scratch::new("config-errors", name);
+    for (file, text) in files {
+        std::fs::write(dir.join(file), text).expect("write");
+    }
+    dir
+}
+
+/// `points_file` is read relative to the scenario file: a header, blank lines and rows `x,y`.
+#[test]
+fn points_files_are_read_beside_the_scenario() {
+    let text = with_shapes(
+        "points = [[10.0, -6.0], [10.0, -3.0], [11.0, -2.5]]",
+        "points_file = \"piers/pier.csv\"",
+    );
+    let dir = folder("points-file", &[("case.toml", &text)]);
+    std::fs::create_dir_all(dir.join("piers")).expect("mkdir");
+    std::fs::write(dir.join("piers/pier.csv"), "x,y\n10,-6\n\n10.0, -3.0\n11,-2.5\n")
+        .expect("write");
+    let s = towfleet_sim::config::load_file(&dir.join("case.toml")).expect("loads");
+    assert_eq!(s.shapes[1].shape.points().len(), 3);
+    assert_eq!(s.shapes[1].shape.points()[2], nalgebra::Vector2::new(11.0, -2.5));
+}
+
+/// Errors in a `points_file` name the scenario's field and line, and the CSV file and line.
+#[test]
+fn points_file_errors_name_both_files() {
+    let text = with_shapes(
+        "points = [[10.0, -6.0], [10.0, -3.0], [11.0, -2.5]]",
+        "points_file = \"pier.csv\"",
+    );
+    let line = line_of(&text, "points_file = \"pier.csv\"");
+    let check = |csv: Option<&str>, words: &[&str]| -> SimError {
+        let files: Vec<(&str, &str)> = csv.iter().map(|c| ("pier.csv", *c)).collect();
+        let dir = folder("points-file-errors", &files);
+        let path = dir.join("case.toml");
+        std::fs::write(&path, &text).expect("write");
+        let e = towfleet_sim::config::load_file(&path).expect_err("refused");
+        let shown = e.to_string();
+        let ConfigError::Invalid {
+            field,
+            line: got,
+            source,
+            ..
+        } = e
+        else {
+            panic!("{shown}");
+        };
+        assert_eq!((field.as_str(), got), ("polylines[0].points_file", line), "{shown}");
+        assert!(shown.contains("pier.csv"), "{shown}");
+        for w in words {
+            assert!(shown.contains(w), "{w:?} not in {shown:?}");
+        }
+        *source
+    };
+    let e = check(None, &["cannot read"]);
+    assert!(matches!(e, SimError::PointsFile { line: None, .. }), "{e:?}");
+    let e = check(Some("x,y\n10,-6\n10,oops\n"), &["pier.csv:3", "`10,oops` is not a point"]);
+    assert!(matches!(e, SimError::PointsFile { line: Some(3), .. }), "{e:?}");
+    check(Some("10,-6\n10,-3,0\n"), &["pier.csv:2", "two numbers"]);
+    check(Some("10,-6\n2e6,-3\n"), &["pier.csv:2", "out of range"]);
+    let e = check(Some("x,y\n10,-6\n\n10,-6\n"), &["points 0 and 1 coincide", "point 1 is line 4"]);
+    assert!(matches!(e, SimError::Shape { .. }), "{e:?}");
+    check(Some("x,y\n10,-6\n"), &["1 points: a polyline needs at least 2"]);
+}

@@ -727,3 +727,91 @@ fn the_walled_off_check_is_skipped_above_its_pair_cap() {
         s.warnings()
     );
 }
+
+// ---------------------------------------------------------------------------------------------
+// Polygons and polylines (issue 14)
+
+/// A pier beside the base's path, its points inline.
+const PIER: &str = "\n[[polylines]]\nname = \"pier\"\nmargin = 0.2\npoints = [[10.0, 5.0], [10.0, 2.0]]\n";
+
+#[test]
+fn shape_numbers_beyond_their_range_are_rejected() {
+    let base = format!("{BASE}{PIER}");
+    for (old, new, field, unit) in [
+        ("[10.0, 2.0]", "[10.0, 2e6]", "polylines[0].points[1][1]", "m"),
+        ("[10.0, 5.0]", "[-1e7, 5.0]", "polylines[0].points[0][0]", "m"),
+        ("margin = 0.2", "margin = 1e6", "polylines[0].margin", "m"),
+    ] {
+        assert_eq!(base.matches(old).count(), 1);
+        let text = base.replacen(old, new, 1);
+        let e = invalid_at(&text, new, field);
+        assert!(matches!(e, SimError::OutOfRange { .. }), "{field}: {e:?}");
+        assert!(e.to_string().contains(unit), "{e}");
+    }
+}
+
+#[test]
+fn too_many_shapes_or_points() {
+    let mut text = BASE.to_string();
+    for k in 0..=limits::MAX_SHAPES {
+        text.push_str(&format!(
+            "[[polylines]]\npoints = [[{k}, 100.0], [{k}, 100.5]]\n"
+        ));
+    }
+    let e = load_err(&text);
+    assert!(
+        matches!(&e, ConfigError::Invalid { field, source, .. } if field == "polylines" && matches!(**source, SimError::TooMany { limit, .. } if limit == limits::MAX_SHAPES)),
+        "{e:?}"
+    );
+    // One polyline of MAX_SHAPE_POINTS + 1 points inline: refused before any is built.
+    let points: Vec<String> = (0..=limits::MAX_SHAPE_POINTS)
+        .map(|k| format!("[{k}, 100]"))
+        .collect();
+    let text = format!("{BASE}\n[[polylines]]\npoints = [{}]\n", points.join(", "));
+    let e = load_err(&text);
+    assert!(
+        matches!(&e, ConfigError::Invalid { field, source, .. } if field == "polylines[0].points" && matches!(**source, SimError::TooMany { .. })),
+        "{e:?}"
+    );
+}
+
+/// A `points_file` counts against the same cap, as it is read.
+#[test]
+fn a_points_file_above_the_point_cap_is_refused() {
+    let dir = towfleet_testkit::Scratch::new("bounds", "points-cap");
+    let rows: String = (0..=limits::MAX_SHAPE_POINTS)
+        .map(|k| format!("{k},100\n"))
+        .collect();
+    std::fs::write(dir.join("coast.csv"), rows).expect("write");
+    let text = format!("{BASE}\n[[polylines]]\npoints_file = \"coast.csv\"\n");
+    std::fs::write(dir.join("case.toml"), &text).expect("write");
+    let e = load_file(&dir.join("case.toml")).expect_err("refused");
+    assert!(
+        matches!(&e, ConfigError::Invalid { field, line, source, .. } if field == "polylines[0].points_file" && *line == line_of(&text, "coast.csv") && matches!(**source, SimError::TooMany { .. })),
+        "{e:?}"
+    );
+}
+
+#[cfg(unix)]
+#[test]
+fn a_points_file_that_is_not_a_file_is_not_read() {
+    let text = format!("{BASE}\n[[polylines]]\npoints_file = \"/dev/zero\"\n");
+    let e = invalid_at(&text, "/dev/zero", "polylines[0].points_file");
+    assert!(e.to_string().contains("not a regular file"), "{e}");
+}
+
+/// A 10,000-edge coastline from a file loads, is indexed and validated quickly.
+#[test]
+fn a_ten_thousand_edge_coastline_loads() {
+    let dir = towfleet_testkit::Scratch::new("bounds", "coastline");
+    let rows: String = (0..=10_000)
+        .map(|k| format!("{},{}\n", k as f64 - 5000.0, -20.0 + (k as f64 * 0.1).sin()))
+        .collect();
+    std::fs::write(dir.join("coast.csv"), format!("x,y\n{rows}")).expect("write");
+    let text = format!("{BASE}\n[[polylines]]\nname = \"coast\"\npoints_file = \"coast.csv\"\n");
+    std::fs::write(dir.join("case.toml"), &text).expect("write");
+    let t = std::time::Instant::now();
+    let s = load_file(&dir.join("case.toml")).expect("loads");
+    assert_eq!(s.shapes[0].shape.edge_count(), 10_000);
+    assert!(t.elapsed().as_secs_f64() < 5.0, "{:?}", t.elapsed());
+}

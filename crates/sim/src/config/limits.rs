@@ -9,8 +9,10 @@
 //! [`SimError::OutOfRange`] naming the field.
 //!
 //! The caps bound what a file can make the loader do: how much it reads
-//! ([`MAX_FILE_BYTES`]), and how many vehicles, obstacles, links and stack entries it may
-//! describe, checked right after parsing and before any graph, grid or simulation is built.
+//! ([`MAX_FILE_BYTES`], for the scenario and each `points_file`), and how many vehicles,
+//! obstacles, shapes and their points, links and stack entries it may describe, checked right
+//! after parsing (a `points_file`'s points as it is read) and before any graph, grid or
+//! simulation is built.
 
 use crate::SimError;
 
@@ -57,14 +59,14 @@ impl Range {
 // ---------------------------------------------------------------------------------------------
 // Ranges, by quantity
 
-/// Earth-frame coordinates: `initial` x and y, targets, obstacle centres, formation positions
-/// (m): |x| ≤ 10⁶ m (1,000 km). Beyond it the clearance of a 0.1 m safety distance is below
+/// Earth-frame coordinates: `initial` x and y, targets, obstacle centres, formation positions,
+/// the points of polygons and polylines (m): |x| ≤ 10⁶ m (1,000 km). Beyond it the clearance of a 0.1 m safety distance is below
 /// the resolution of an f64 coordinate's last digits.
 pub const COORDINATE: Range = Range::new(-1e6, 1e6, "m");
 /// Initial heading ψ (rad): within ±2π (it is wrapped to (−π, π] at the start).
 pub const HEADING: Range = Range::new(-std::f64::consts::TAU, std::f64::consts::TAU, "rad");
-/// Lengths: obstacle radius, safety distance, margin, separation, activation band, vehicle
-/// radius, comm range (m): at most 10⁵ m.
+/// Lengths: obstacle radius, safety distance, margin (of discs, polygons and polylines),
+/// separation, activation band, vehicle radius, comm range (m): at most 10⁵ m.
 pub const LENGTH: Range = Range::new(0.0, 1e5, "m");
 /// Tolerances and thresholds measured in metres: `target_tolerance`, `formed_threshold`,
 /// `stall_progress` (m): at most 10³ m.
@@ -139,6 +141,14 @@ pub const MAX_VEHICLES: usize = 10_000;
 
 /// Most obstacles in a file (10,000).
 pub const MAX_OBSTACLES: usize = 10_000;
+
+/// Most polygons and polylines in a file, together (10,000).
+pub const MAX_SHAPES: usize = 10_000;
+
+/// Most points of all polygons and polylines together, inline or from `points_file`s
+/// (100,000, so at most 100,000 edges): ten 10,000-edge coastlines. Building their index and
+/// checking that every polygon is simple take a few milliseconds per 10,000 edges.
+pub const MAX_SHAPE_POINTS: usize = 100_000;
 
 /// Most formation links (100,000): given as `links`, as `incidence` columns, or generated.
 /// The complete graph on N vehicles has N(N−1)/2 links, so `graph = "complete"` is accepted
