@@ -7,7 +7,7 @@
 //! ```text
 //! towfleet run [CONFIG] [--out DIR] [--no-plots]   run a scenario (default: the paper's Case 3)
 //! towfleet check CONFIG                            validate a scenario without running it
-//! towfleet bench --workload {case3,medium,large,crowd}   time a built-in workload
+//! towfleet bench --workload {case3,medium,large,crowd,coast}   time a built-in workload
 //! ```
 //!
 //! `run` writes `trajectory.csv`, `summary.json` and the plots (SVG and PNG) into DIR (default
@@ -134,6 +134,8 @@ enum Workload {
     Large,
     /// 1,000 independent vehicles crossing each other.
     Crowd,
+    /// 100 vehicles along a 10,000-edge coastline, past polygon islands.
+    Coast,
 }
 
 /// Why a command failed, and so which exit code it gets.
@@ -383,6 +385,7 @@ fn bench(
         Workload::Medium => "medium",
         Workload::Large => "large",
         Workload::Crowd => "crowd",
+        Workload::Coast => "coast",
     };
     // Checked before anything is built: a vehicle count of 0, too many, or one given to case3.
     let n = sim::bench::vehicle_count(name, vehicles).map_err(sim_failure)?;

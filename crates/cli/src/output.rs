@@ -292,7 +292,7 @@ pub fn write_summary(dir: &Path, out: &RunOutput) -> Result<PathBuf, OutputError
 /// ```
 /// # use towfleet_sim::*;
 /// # let out = RunOutput {
-/// #     scene: SceneInfo { name: "doc".into(), links: vec![], obstacles: vec![], target: None,
+/// #     scene: SceneInfo { name: "doc".into(), links: vec![], obstacles: vec![], shapes: vec![], target: None,
 /// #         vehicles: vec![VehicleInfo { name: "A".into(), role: Role::Leader, kind: "kinematic",
 /// #             ..VehicleInfo::default() }] },
 /// #     recording: Recording { vehicles: 1, times: vec![0.0, 0.1],

@@ -875,6 +875,7 @@ mod tests {
                 vehicles: Vec::new(),
                 links: vec![(0, 1), (1, 2), (0, 2), (2, 1), (1, 2)],
                 obstacles: Vec::new(),
+                shapes: Vec::new(),
                 target: None,
             },
             recording: towfleet_sim::Recording::default(),

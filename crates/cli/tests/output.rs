@@ -71,6 +71,7 @@ fn circling_run(vehicles: usize, steps: usize) -> RunOutput {
                 safety_distance: 0.5,
             },
         ],
+        shapes: Vec::new(),
         target: Some(Vector2::new(15.0, 0.0)),
     };
     let summary = Summary {

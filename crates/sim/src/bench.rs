@@ -8,7 +8,12 @@
 //!   links per vehicle) among 1,000 obstacles, with vehicle–vehicle separation enforced;
 //! - `crowd`: 1,000 independent kinematic vehicles (body radius 0.5 m) on a 2 m grid, each
 //!   going to its point reflection through the grid's centre, so every vehicle crosses the
-//!   crowd: separation barriers bind everywhere from the first step.
+//!   crowd: separation barriers bind everywhere from the first step;
+//! - `coast`: 100 independent kinematic vehicles spread along a procedurally generated
+//!   coastline of 10,000 edges (a 10 km polyline), each travelling 100 m along it in its own
+//!   lane: a third across the coast's bulges (their shape barriers bind and push them over),
+//!   a third just clear of them, a third out at sea past star-shaped, non-convex islands
+//!   (polygons). It measures that a vehicle pays only for the edges near it.
 //!
 //! Nothing is recorded but the first and last states, so the figures measure the stepping loop.
 
@@ -28,7 +33,7 @@ use crate::scenario::{
 use crate::{SimError, Simulation};
 
 /// Workload names.
-pub const WORKLOADS: [&str; 4] = ["case3", "medium", "large", "crowd"];
+pub const WORKLOADS: [&str; 5] = ["case3", "medium", "large", "crowd", "coast"];
 
 /// What a workload run measured.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -85,6 +90,7 @@ fn default_vehicles(name: &str) -> Option<usize> {
         "medium" => Some(100),
         "large" => Some(10_000),
         "crowd" => Some(1_000),
+        "coast" => Some(COAST_VEHICLES),
         _ => None,
     }
 }
@@ -118,6 +124,8 @@ pub fn vehicle_count(name: &str, vehicles: Option<usize>) -> Result<usize, SimEr
     };
     let reason = if name == "case3" {
         "case3 is the paper's scene of 3 vehicles: a vehicle count applies to medium, large and crowd only"
+    } else if name == "coast" {
+        "coast is a fixed scene of 100 vehicles along its coastline: a vehicle count applies to medium, large and crowd only"
     } else if n == 0 {
         "a workload needs at least one vehicle"
     } else if n > MAX_VEHICLES {
@@ -182,6 +190,7 @@ pub fn workload(name: &str, vehicles: Option<usize>) -> Result<Scenario, SimErro
             seed: 0x5eed_1234,
         })),
         "crowd" => Ok(crowd(n)),
+        "coast" => coast(),
         other => Err(SimError::UnknownWorkload {
             name: other.to_string(),
             known: WORKLOADS.join(", "),
@@ -373,6 +382,134 @@ fn crowd(n: usize) -> Scenario {
         current: towfleet_dynamics::Current::None,
         stack: crate::StackSpec::default(),
     }
+}
+
+/// Vehicles of the `coast` workload (100).
+pub const COAST_VEHICLES: usize = 100;
+
+/// Edges of the `coast` workload's coastline (10,000).
+pub const COAST_EDGES: usize = 10_000;
+
+/// The coastline's height (m) at x (m): three sines (periods 173, 41 and 11 m) and a seeded
+/// roughness of ±0.15 m per point.
+fn coast_height(x: f64, rough: f64) -> f64 {
+    use std::f64::consts::TAU;
+    4.0 * (TAU * x / 173.0).sin()
+        + 2.0 * (TAU * x / 41.0 + 1.3).sin()
+        + 0.8 * (TAU * x / 11.0 + 0.4).sin()
+        + 0.3 * (rough - 0.5)
+}
+
+/// The `coast` scene: a 10,000-edge polyline along x (1 m edges, land to the south, margin
+/// 0.2 m), 100 kinematic vehicles (1 m/s, radius 0.25 m) at stations 97 m apart, each with its
+/// own target 200 m ahead, in three kinds of lane by turns: 3 m above the coast's mean height
+/// (the coast's bulges, up to 7 m high, push the vehicle over them: its shape barriers bind),
+/// 0.5–2 m above the highest point of the coast over its stretch (within the barriers' reach of
+/// that point), and 5–12 m out at sea with a star island (10 vertices, radius 1.4–2.6 m, margin
+/// 0.3 m) 50 m ahead. 0.05 s steps for 100 s: every vehicle travels about 100 m.
+fn coast() -> Result<Scenario, SimError> {
+    let built = |what: &str, source| SimError::Shape {
+        field: "coast".into(),
+        shape: what.to_string(),
+        source,
+        at: None,
+    };
+    let mut rng = Rng(0x00c0_a575);
+    let coastline: Vec<Vector2<f64>> = (0..=COAST_EDGES)
+        .map(|k| {
+            let x = k as f64;
+            Vector2::new(x, coast_height(x, rng.next()))
+        })
+        .collect();
+    let highest = |x0: f64, x1: f64| {
+        coastline
+            .iter()
+            .filter(|p| p.x >= x0 && p.x <= x1)
+            .map(|p| p.y)
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    let model = VehicleModel::Kinematic(KinematicParams { speed_max: 1.0 });
+    let mut vehicles = Vec::with_capacity(COAST_VEHICLES);
+    let mut shapes = Vec::new();
+    let mut coast = crate::scenario::ShapeObstacle::polyline(coastline.clone())
+        .map_err(|e| built("the coastline", e))?;
+    coast.name = Some("coast".into());
+    coast.margin = 0.2;
+    shapes.push(coast);
+    for i in 0..COAST_VEHICLES {
+        let x = 50.0 + 97.0 * i as f64;
+        let (lane, start_y, target_y, island) = match i % 3 {
+            // Across the bulges: 3 m above the coast's mean, so the barriers push the vehicle
+            // over every bulge higher than that (starting and ending clear of the coast).
+            0 => {
+                let lane: f64 = 3.0;
+                (
+                    lane,
+                    lane.max(highest(x - 2.0, x + 2.0) + 1.0),
+                    lane.max(highest(x + 198.0, x + 202.0) + 1.0),
+                    false,
+                )
+            }
+            // Just clear of the highest point ahead: within reach of it as it passes.
+            1 => {
+                let lane = highest(x - 10.0, x + 210.0) + 0.5 + 1.5 * rng.next();
+                (lane, lane, lane, false)
+            }
+            // Out at sea, past an island.
+            _ => {
+                let lane = highest(x - 10.0, x + 210.0) + 5.0 + 7.0 * rng.next();
+                (lane, lane, lane, true)
+            }
+        };
+        let mut v = VehicleSpec::new(
+            &format!("v{i}"),
+            Role::Follower,
+            model,
+            VehicleState {
+                eta: Vector3::new(x, start_y, 0.0),
+                nu: Vector3::zeros(),
+            },
+        );
+        v.radius = 0.25;
+        v.target = Some(Vector2::new(x + 200.0, target_y));
+        vehicles.push(v);
+        if island {
+            let centre = Vector2::new(x + 50.0, lane + 2.0 * (rng.next() - 0.5));
+            let points = (0..10)
+                .map(|k| {
+                    let a = std::f64::consts::TAU * k as f64 / 10.0;
+                    let r = 1.4 + 1.2 * rng.next();
+                    centre + Vector2::new(r * a.cos(), r * a.sin())
+                })
+                .collect();
+            let mut island = crate::scenario::ShapeObstacle::polygon(points)
+                .map_err(|e| built("an island", e))?;
+            island.name = Some(format!("island {}", shapes.len()));
+            island.margin = 0.3;
+            shapes.push(island);
+        }
+    }
+    Ok(Scenario {
+        name: "bench-coast".into(),
+        vehicles,
+        formation: None,
+        obstacles: Vec::new(),
+        shapes,
+        mission: Mission {
+            stop_at_target: false,
+            ..Mission::default()
+        },
+        avoidance: Avoidance::default(),
+        numerics: Numerics {
+            dt: 0.05,
+            duration: 100.0,
+            integrator: Integrator::Rk4,
+            record_every: usize::MAX,
+            ..Numerics::default()
+        },
+        current: towfleet_dynamics::Current::None,
+        stack: crate::StackSpec::default(),
+    })
 }
 
 /// Builds and runs workload `name` (optionally with `vehicles` and `threads`), timing setup and

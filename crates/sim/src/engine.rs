@@ -30,7 +30,9 @@ use towfleet_task::{ComposeOptions, Composer, Stack};
 use crate::SimError;
 use crate::metrics::{CompositionStats, Metrics};
 use crate::mission::{MissionState, Phase};
-use crate::record::{ObstacleInfo, Recording, RunOutput, Sample, SceneInfo, VehicleInfo};
+use crate::record::{
+    ObstacleInfo, Recording, RunOutput, Sample, SceneInfo, ShapeInfo, VehicleInfo,
+};
 use crate::scenario::Scenario;
 use crate::source::{Clearance, Exec, Motion, SourceBox, TaskOut, WorldView};
 
@@ -572,6 +574,12 @@ impl Simulation {
             .sum()
     }
 
+    /// The stack's sources, level by level (for the crate's tests).
+    #[cfg(test)]
+    pub(crate) fn sources(&self) -> impl Iterator<Item = &SourceBox> {
+        self.levels.iter().flatten()
+    }
+
     /// Simulation time (s).
     pub fn time(&self) -> f64 {
         self.time
@@ -979,6 +987,16 @@ impl Simulation {
                     centre: o.centre,
                     radius: o.radius,
                     safety_distance: o.safety_distance,
+                })
+                .collect(),
+            shapes: sc
+                .shapes
+                .iter()
+                .map(|s| ShapeInfo {
+                    kind: s.shape.kind(),
+                    name: s.name.clone(),
+                    points: s.shape.points().to_vec(),
+                    margin: s.margin,
                 })
                 .collect(),
             target: sc.mission.target,

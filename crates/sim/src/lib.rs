@@ -52,7 +52,7 @@ pub use error::SimError;
 pub use metrics::{CompositionStats, EXACT_METRIC_PAIRS, STALL_DISPLACEMENT};
 pub use mission::{Goal, MissionState, Phase};
 pub use record::{
-    ObstacleInfo, Recording, Role, RunOutput, Sample, SceneInfo, StallReport, Summary,
+    ObstacleInfo, Recording, Role, RunOutput, Sample, SceneInfo, ShapeInfo, StallReport, Summary,
     TeamSummary, VehicleInfo, VehicleSummary,
 };
 pub use registry::Registry;

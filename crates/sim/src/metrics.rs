@@ -181,6 +181,9 @@ impl Track {
 #[derive(Clone, Debug)]
 pub(crate) struct Metrics {
     exact_obstacles: bool,
+    /// The scene has polygon or polyline obstacles, whose margins always come from the
+    /// barrier sources' reports (an exact all-pairs check would cost every edge).
+    shapes: bool,
     exact_pairs: bool,
     min_margin: f64,
     min_separation: f64,
@@ -204,6 +207,7 @@ impl Metrics {
         let teams = mission.teams().len();
         Self {
             exact_obstacles: n.saturating_mul(m) <= EXACT_METRIC_PAIRS,
+            shapes: !scenario.shapes.is_empty(),
             exact_pairs: n.saturating_mul(n.saturating_sub(1)) / 2 <= EXACT_METRIC_PAIRS,
             min_margin: f64::INFINITY,
             min_separation: f64::INFINITY,
@@ -232,9 +236,9 @@ impl Metrics {
     }
 
     /// Folds in the clearances the barrier sources measured (used where exact all-pairs
-    /// checks would be too costly).
+    /// checks would be too costly, and always for the shapes).
     pub(crate) fn clearance(&mut self, c: Clearance) {
-        if !self.exact_obstacles {
+        if !self.exact_obstacles || self.shapes {
             self.min_margin = self.min_margin.min(c.obstacle_margin);
         }
         if !self.exact_pairs {
@@ -369,7 +373,7 @@ impl Metrics {
         stack: String,
     ) -> Summary {
         let band = scenario.avoidance.barrier.activation_band.max(0.0);
-        let min_margin = if scenario.obstacles.is_empty() {
+        let min_margin = if scenario.obstacles.is_empty() && scenario.shapes.is_empty() {
             None
         } else if self.min_margin.is_finite() {
             Some(self.min_margin)

@@ -62,6 +62,19 @@ pub struct ObstacleInfo {
     pub safety_distance: f64,
 }
 
+/// A polygon or polyline obstacle as a report describes it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShapeInfo {
+    /// `"polygon"` (closed, the last point joined to the first) or `"polyline"` (open).
+    pub kind: &'static str,
+    /// Its name in the scenario, if any.
+    pub name: Option<String>,
+    /// The points (m).
+    pub points: Vec<Vector2<f64>>,
+    /// The distance a vehicle's body keeps from the boundary (m).
+    pub margin: f64,
+}
+
 /// The static description of a run's scene, for plots.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SceneInfo {
@@ -73,6 +86,8 @@ pub struct SceneInfo {
     pub links: Vec<(usize, usize)>,
     /// Obstacles.
     pub obstacles: Vec<ObstacleInfo>,
+    /// Polygon and polyline obstacles.
+    pub shapes: Vec<ShapeInfo>,
     /// Target of the leader (m), if any.
     pub target: Option<Vector2<f64>>,
 }
@@ -195,11 +210,12 @@ pub struct Summary {
     /// Times at which the leader's team formed again after being broken (s).
     pub reformed_times_s: Vec<f64>,
     /// Smallest (distance to an obstacle centre − that obstacle's safety distance − the
-    /// vehicle's body radius) over the run and all vehicles (m); negative means the safety
-    /// distance was violated. Null without obstacles. Exact over all pairs in scenes of at most
-    /// `EXACT_METRIC_PAIRS` vehicle–obstacle pairs; larger scenes check the pairs within the
-    /// obstacle barriers' reach (where the margin can be small), and report the band width if
-    /// no vehicle ever came that close.
+    /// vehicle's body radius), or (signed distance to a polygon's or polyline's boundary − its
+    /// margin − the body radius), over the run and all vehicles (m); negative means a safety
+    /// distance or margin was violated. Null without obstacles of any kind. For discs, exact
+    /// over all pairs in scenes of at most `EXACT_METRIC_PAIRS` vehicle–obstacle pairs; larger
+    /// scenes, and every shape, check the pairs within the obstacle barriers' reach (where the
+    /// margin can be small), and report the band width if no vehicle ever came that close.
     pub min_safety_margin_m: Option<f64>,
     /// Smallest centre-to-centre distance between two vehicles over the run (m); null with one
     /// vehicle. Exact in scenes of at most `EXACT_METRIC_PAIRS` vehicle pairs; larger scenes

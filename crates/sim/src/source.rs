@@ -45,7 +45,7 @@ use towfleet_task::{Stack, TaskContext, TaskEval};
 
 use crate::SimError;
 use crate::mission::{Goal, MissionState, Phase};
-use crate::scenario::{Obstacle, Scenario};
+use crate::scenario::{Obstacle, Scenario, ShapeObstacle};
 
 /// Where a simulation runs its parallel passes: the worker pool (if any) and the chunks the
 /// vehicles are split into.
@@ -204,6 +204,11 @@ impl WorldView<'_> {
         &self.scenario.obstacles
     }
 
+    /// The polygon and polyline obstacles.
+    pub fn shapes(&self) -> &[ShapeObstacle] {
+        &self.scenario.shapes
+    }
+
     /// Vehicle `i`'s reaction margin now towards a point at `centre` (m): its
     /// [`ReactionEnvelope`] at its speed of approach to that point (the component of its
     /// velocity over ground towards it), for this scenario's step. The built-in barriers keep
@@ -276,8 +281,9 @@ impl WorldView<'_> {
 /// (large scenes take their clearance metrics from these: see `Summary`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Clearance {
-    /// Smallest (distance to an obstacle centre − its safety distance − the vehicle's radius)
-    /// (m).
+    /// Smallest (distance to an obstacle centre − its safety distance − the vehicle's radius),
+    /// or (signed distance to a polygon's or polyline's boundary − its margin − the vehicle's
+    /// radius) (m).
     pub obstacle_margin: f64,
     /// Smallest centre-to-centre distance between two vehicles (m).
     pub separation: f64,
@@ -324,7 +330,8 @@ impl TaskOut<'_> {
         self.stack.push(eval);
     }
 
-    /// Reports a clearance to an obstacle (m; negative inside the safety distance).
+    /// Reports a clearance to an obstacle, disc or shape (m; negative inside the safety
+    /// distance or margin).
     #[inline]
     pub fn report_obstacle_margin(&mut self, margin: f64) {
         self.clearance.obstacle_margin = self.clearance.obstacle_margin.min(margin);
@@ -484,6 +491,15 @@ impl SourceBox {
             Inner::Mission(s) => s,
             Inner::CommRange(s) => s,
             Inner::Custom(s) => &mut **s,
+        }
+    }
+
+    /// The built-in obstacle source, if this is one (for the crate's tests).
+    #[cfg(test)]
+    pub(crate) fn as_obstacles(&self) -> Option<&crate::sources::ObstacleSource> {
+        match &self.0 {
+            Inner::Obstacles(s) => Some(s),
+            _ => None,
         }
     }
 

@@ -1,5 +1,5 @@
 //! A simulation step allocates nothing after warm-up, on the bench workloads (`case3`,
-//! `medium`, `large`, `crowd`), proven with a counting global allocator. Warm-up lets the reusable
+//! `medium`, `large`, `crowd`, and `coast` with its polygons and 10,000-edge polyline), proven with a counting global allocator. Warm-up lets the reusable
 //! buffers (task stacks, grid cells, candidate lists, rayon's queues) reach their working
 //! size; the counted window then covers nearly all of each run (a short window once hid a
 //! candidate list outgrowing its headroom in a later, denser part of `large`).
@@ -70,6 +70,8 @@ fn main() {
         "crowd, two threads",
         allocations("crowd", None, Some(2), 20, 560),
     );
+    // Polygons and a 10,000-edge polyline: shape barriers, their grid and lists.
+    check("coast", allocations("coast", None, None, 20, 1900));
     drop(alive);
-    println!("no_alloc: 5 workloads, 0 allocations after warm-up");
+    println!("no_alloc: 6 workloads, 0 allocations after warm-up");
 }

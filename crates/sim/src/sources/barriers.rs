@@ -11,6 +11,7 @@ use nalgebra::Vector2;
 use towfleet_task::{BarrierParams, ObstacleTask, SeparationTask, Task, TaskContext};
 
 use super::lists::{ChunkedLists, LIST_RADIUS_SLACK};
+use super::shapes::ShapeBarriers;
 use crate::SimError;
 use crate::grid::Grid;
 use crate::source::{TaskOut, TaskSource, WorldView};
@@ -45,7 +46,8 @@ fn resolve(world: &WorldView<'_>, gain: Option<f64>, band: Option<f64>) -> Barri
 /// Obstacle barriers: for each obstacle within reach, σ = |η − P₀| ≥ d + rᵢ + mᵢ (the
 /// obstacle's safety distance, the vehicle's radius and its reaction margin at its speed,
 /// [`WorldView::reaction_margin`]), in obstacle order. The margin reported is to d + rᵢ.
-/// Built-in name `obstacles`.
+/// Then the barriers of the polygon and polyline obstacles, one per edge within reach (see
+/// `sources::shapes`). Built-in name `obstacles`.
 #[derive(Clone, Debug, Default)]
 pub struct ObstacleSource {
     /// Barrier gain Λ (1/s; default: `avoidance.gain`).
@@ -56,6 +58,8 @@ pub struct ObstacleSource {
     reach: f64,
     grid: Grid,
     lists: ChunkedLists,
+    /// The polygon and polyline barriers (`sources::shapes`).
+    shapes: ShapeBarriers,
 }
 
 impl ObstacleSource {
@@ -67,6 +71,14 @@ impl ObstacleSource {
             band,
             ..Self::default()
         }
+    }
+}
+
+#[cfg(test)]
+impl ObstacleSource {
+    /// The polygon and polyline barriers (for the crate's tests).
+    pub(crate) fn shape_barriers(&self) -> &ShapeBarriers {
+        &self.shapes
     }
 }
 
@@ -88,10 +100,11 @@ impl TaskSource for ObstacleSource {
         let centres: Vec<Vector2<f64>> = obstacles.iter().map(|o| o.centre).collect();
         self.grid.rebuild(&centres, self.reach.max(1e-3));
         self.lists.init(world);
-        Ok(())
+        self.shapes.init(world, &self.params)
     }
 
     fn prepare(&mut self, world: &WorldView<'_>) {
+        self.shapes.prepare(world);
         if world.obstacles().is_empty() {
             return;
         }
@@ -145,10 +158,11 @@ impl TaskSource for ObstacleSource {
                 .evaluate(ctx),
             );
         }
+        self.shapes.push(world, i, ctx, out);
     }
 
     fn rebuilds(&self) -> u64 {
-        self.lists.builds
+        self.lists.builds + self.shapes.rebuilds()
     }
 }
 

@@ -2,7 +2,7 @@
 //!
 //! | name | source | level of the default stack |
 //! |---|---|---|
-//! | `obstacles` | [`ObstacleSource`]: a barrier per obstacle within reach | safety |
+//! | `obstacles` | [`ObstacleSource`]: a barrier per obstacle, and per polygon or polyline edge, within reach | safety |
 //! | `separation` | [`SeparationSource`]: a barrier per neighbour within reach | safety |
 //! | `mission` | [`MissionSource`]: each vehicle's goal, `target` or `formation` | mission |
 //! | `target` | [`TargetSource`]: go to the goal point (or stop) | (part of `mission`) |
@@ -13,6 +13,7 @@ mod barriers;
 pub(crate) mod lists;
 mod mission;
 mod range;
+mod shapes;
 
 pub use barriers::{BAND_SPEED_FACTOR, OBSTACLE_SKIN_FACTOR, ObstacleSource, SeparationSource};
 pub use lists::{LIST_HEADROOM_ITEMS, LIST_HEADROOM_PER_VEHICLE, LIST_RADIUS_SLACK};
