@@ -1473,7 +1473,9 @@ fn shape(
         // last, when it repeats the first of a polygon).
         let point = match source {
             ShapeError::NonFinite { index } => Some(index),
-            ShapeError::ZeroLengthEdge { index, next } => Some(if next == 0 { index } else { next }),
+            ShapeError::ZeroLengthEdge { index, next } => {
+                Some(if next == 0 { index } else { next })
+            }
             _ => None,
         };
         match (&file, point) {

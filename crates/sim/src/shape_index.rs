@@ -200,8 +200,7 @@ impl ShapeIndex {
         loop {
             self.set_side(side, extent);
             let cells_ok = self.nx.saturating_mul(self.ny) <= MAX_CELLS_PER_EDGE * n + 64;
-            if cells_ok && (side.is_infinite() || self.entries() <= MAX_ENTRIES_PER_EDGE * n + 64)
-            {
+            if cells_ok && (side.is_infinite() || self.entries() <= MAX_ENTRIES_PER_EDGE * n + 64) {
                 break;
             }
             side *= 2.0;

@@ -1274,7 +1274,10 @@ fn base_with_shapes_is_valid() {
     assert_eq!(s.shapes[0].name.as_deref(), Some("breakwater"));
     assert_eq!(s.shapes[0].margin, 0.2);
     // The default margin is the discs' default.
-    assert_eq!(s.shapes[1].margin, towfleet_sim::scenario::DEFAULT_OBSTACLE_MARGIN);
+    assert_eq!(
+        s.shapes[1].margin,
+        towfleet_sim::scenario::DEFAULT_OBSTACLE_MARGIN
+    );
     assert_eq!(s.shape_field(1), "polylines[0]");
 }
 
@@ -1340,7 +1343,10 @@ fn a_self_intersecting_polygon_is_refused() {
         "  [20.0, 8.0],\n  [20.0, 7.0],\n",
         "  [20.0, 8.0],\n  [25.0, 6.0],\n",
     );
-    let line = 1 + text.lines().position(|l| l == "points = [").expect("the polygon's points");
+    let line = 1 + text
+        .lines()
+        .position(|l| l == "points = [")
+        .expect("the polygon's points");
     let e = invalid(
         &text,
         "polygons[0].points",
@@ -1408,7 +1414,9 @@ fn a_start_inside_a_polygon_or_its_margin_is_refused() {
         "initial = [0.0, 1.0, 0.0]",
         "initial = [23.5, 6.0, 0.0]",
         "vehicles[1].initial",
-        &["vehicle 'auv1' starts inside, 0.500 m from the boundary of polygon 'breakwater' (polygons[0])"],
+        &[
+            "vehicle 'auv1' starts inside, 0.500 m from the boundary of polygon 'breakwater' (polygons[0])",
+        ],
     );
     assert!(matches!(e, SimError::StartsInsideShape { .. }), "{e:?}");
     // Outside, but 0.15 m from its inner wall y = 7 (margin 0.2).
@@ -1416,11 +1424,17 @@ fn a_start_inside_a_polygon_or_its_margin_is_refused() {
         "initial = [0.0, 1.0, 0.0]",
         "initial = [21.0, 6.85, 0.0]",
         "vehicles[1].initial",
-        &["starts 0.150 m from the boundary of polygon 'breakwater'", "0.200 m"],
+        &[
+            "starts 0.150 m from the boundary of polygon 'breakwater'",
+            "0.200 m",
+        ],
     );
     // Inside the bay, clear of the margin: fine.
-    load_str(&with_shapes("initial = [0.0, 1.0, 0.0]", "initial = [21.0, 6.0, 0.0]"), FILE)
-        .expect("a start in the bay is valid");
+    load_str(
+        &with_shapes("initial = [0.0, 1.0, 0.0]", "initial = [21.0, 6.0, 0.0]"),
+        FILE,
+    )
+    .expect("a start in the bay is valid");
 }
 
 #[test]
@@ -1465,11 +1479,17 @@ fn points_files_are_read_beside_the_scenario() {
     );
     let dir = folder("points-file", &[("case.toml", &text)]);
     std::fs::create_dir_all(dir.join("piers")).expect("mkdir");
-    std::fs::write(dir.join("piers/pier.csv"), "x,y\n10,-6\n\n10.0, -3.0\n11,-2.5\n")
-        .expect("write");
+    std::fs::write(
+        dir.join("piers/pier.csv"),
+        "x,y\n10,-6\n\n10.0, -3.0\n11,-2.5\n",
+    )
+    .expect("write");
     let s = towfleet_sim::config::load_file(&dir.join("case.toml")).expect("loads");
     assert_eq!(s.shapes[1].shape.points().len(), 3);
-    assert_eq!(s.shapes[1].shape.points()[2], nalgebra::Vector2::new(11.0, -2.5));
+    assert_eq!(
+        s.shapes[1].shape.points()[2],
+        nalgebra::Vector2::new(11.0, -2.5)
+    );
 }
 
 /// Errors in a `points_file` name the scenario's field and line, and the CSV file and line.
@@ -1496,7 +1516,11 @@ fn points_file_errors_name_both_files() {
         else {
             panic!("{shown}");
         };
-        assert_eq!((field.as_str(), got), ("polylines[0].points_file", line), "{shown}");
+        assert_eq!(
+            (field.as_str(), got),
+            ("polylines[0].points_file", line),
+            "{shown}"
+        );
         assert!(shown.contains("pier.csv"), "{shown}");
         for w in words {
             assert!(shown.contains(w), "{w:?} not in {shown:?}");
@@ -1504,12 +1528,27 @@ fn points_file_errors_name_both_files() {
         *source
     };
     let e = check(None, &["cannot read"]);
-    assert!(matches!(e, SimError::PointsFile { line: None, .. }), "{e:?}");
-    let e = check(Some("x,y\n10,-6\n10,oops\n"), &["pier.csv:3", "`10,oops` is not a point"]);
-    assert!(matches!(e, SimError::PointsFile { line: Some(3), .. }), "{e:?}");
+    assert!(
+        matches!(e, SimError::PointsFile { line: None, .. }),
+        "{e:?}"
+    );
+    let e = check(
+        Some("x,y\n10,-6\n10,oops\n"),
+        &["pier.csv:3", "`10,oops` is not a point"],
+    );
+    assert!(
+        matches!(e, SimError::PointsFile { line: Some(3), .. }),
+        "{e:?}"
+    );
     check(Some("10,-6\n10,-3,0\n"), &["pier.csv:2", "two numbers"]);
     check(Some("10,-6\n2e6,-3\n"), &["pier.csv:2", "out of range"]);
-    let e = check(Some("x,y\n10,-6\n\n10,-6\n"), &["points 0 and 1 coincide", "point 1 is line 4"]);
+    let e = check(
+        Some("x,y\n10,-6\n\n10,-6\n"),
+        &["points 0 and 1 coincide", "point 1 is line 4"],
+    );
     assert!(matches!(e, SimError::Shape { .. }), "{e:?}");
-    check(Some("x,y\n10,-6\n"), &["1 points: a polyline needs at least 2"]);
+    check(
+        Some("x,y\n10,-6\n"),
+        &["1 points: a polyline needs at least 2"],
+    );
 }

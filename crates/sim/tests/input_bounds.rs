@@ -732,14 +732,25 @@ fn the_walled_off_check_is_skipped_above_its_pair_cap() {
 // Polygons and polylines (issue 14)
 
 /// A pier beside the base's path, its points inline.
-const PIER: &str = "\n[[polylines]]\nname = \"pier\"\nmargin = 0.2\npoints = [[10.0, 5.0], [10.0, 2.0]]\n";
+const PIER: &str =
+    "\n[[polylines]]\nname = \"pier\"\nmargin = 0.2\npoints = [[10.0, 5.0], [10.0, 2.0]]\n";
 
 #[test]
 fn shape_numbers_beyond_their_range_are_rejected() {
     let base = format!("{BASE}{PIER}");
     for (old, new, field, unit) in [
-        ("[10.0, 2.0]", "[10.0, 2e6]", "polylines[0].points[1][1]", "m"),
-        ("[10.0, 5.0]", "[-1e7, 5.0]", "polylines[0].points[0][0]", "m"),
+        (
+            "[10.0, 2.0]",
+            "[10.0, 2e6]",
+            "polylines[0].points[1][1]",
+            "m",
+        ),
+        (
+            "[10.0, 5.0]",
+            "[-1e7, 5.0]",
+            "polylines[0].points[0][0]",
+            "m",
+        ),
         ("margin = 0.2", "margin = 1e6", "polylines[0].margin", "m"),
     ] {
         assert_eq!(base.matches(old).count(), 1);

@@ -128,7 +128,10 @@ fn check(what: &str, o: &Outcome) {
         "{what}: {:.4} m inside a margin",
         -o.margin
     );
-    assert!(o.reached || o.stalled, "{what}: neither arrived nor stalled");
+    assert!(
+        o.reached || o.stalled,
+        "{what}: neither arrived nor stalled"
+    );
 }
 
 /// A regular polygon of `n` vertices (convex) about `c`, radius `r`, turned by `turn`.
@@ -234,9 +237,16 @@ fn kinematic_vehicles_keep_the_margin_of_random_shapes() {
 
 #[test]
 fn marine_vehicles_keep_the_margin_of_random_shapes() {
-    for (k, preset) in [Preset::PaperDefault, Preset::Towfish].into_iter().enumerate() {
-        let (done, reached) =
-            random_scenes(&format!("{preset:?}"), marine(preset), 0x0a11_0014 + k as u64, 5);
+    for (k, preset) in [Preset::PaperDefault, Preset::Towfish]
+        .into_iter()
+        .enumerate()
+    {
+        let (done, reached) = random_scenes(
+            &format!("{preset:?}"),
+            marine(preset),
+            0x0a11_0014 + k as u64,
+            5,
+        );
         println!("{preset:?}: {reached} of {done} random scenes reached, the others stalled");
         assert!(reached > 0, "{preset:?}: none of {done} arrived");
     }
@@ -307,9 +317,14 @@ fn a_concave_corner_holds_both_walls() {
             let spare = if label == "kinematic" { 0.05 } else { 0.3 };
             let target = Vector2::new(2.0 + d + spare, 2.0 + d + spare);
             let to: Vector2<f64> = target - start;
-            let o = run(&scene(model, radius, start, to.y.atan2(to.x), target, vec![
-                l_shape(margin),
-            ]));
+            let o = run(&scene(
+                model,
+                radius,
+                start,
+                to.y.atan2(to.x),
+                target,
+                vec![l_shape(margin)],
+            ));
             let what = format!("{label} docking from {k}");
             check(&what, &o);
             assert!(o.reached, "{what}: did not dock");
@@ -327,7 +342,10 @@ fn a_concave_corner_holds_both_walls() {
         let per_edge = run(&sc);
         let what = format!("{label} pressed into the corner");
         check(&what, &per_edge);
-        assert!(per_edge.stalled && !per_edge.reached, "{what}: not reported stalled");
+        assert!(
+            per_edge.stalled && !per_edge.reached,
+            "{what}: not reported stalled"
+        );
         let rest = Vector2::new(2.0 + d, 2.0 + d);
         // A marine vehicle also keeps its reaction margin from each wall.
         let near = if label == "kinematic" { 0.05 } else { 0.6 };
@@ -396,7 +414,10 @@ impl TaskSource for NearestFeature {
         let v_max = world.max_speeds.iter().copied().fold(0.0, f64::max);
         self.params = BarrierParams {
             safety_distance: 0.0,
-            activation_band: a.activation_band.max(0.0).max(BAND_SPEED_FACTOR * v_max / a.gain),
+            activation_band: a
+                .activation_band
+                .max(0.0)
+                .max(BAND_SPEED_FACTOR * v_max / a.gain),
             gain: a.gain,
         };
         Ok(())
@@ -462,7 +483,11 @@ fn a_narrow_bay_is_entered_without_chatter() {
         let what = format!("{label} pressed beyond the bay's head");
         check(&what, &per_edge);
         assert!(per_edge.stalled, "{what}: not reported stalled");
-        assert!(last(&per_edge).x > 6.0, "{what}: stopped at {:?}", last(&per_edge));
+        assert!(
+            last(&per_edge).x > 6.0,
+            "{what}: stopped at {:?}",
+            last(&per_edge)
+        );
         let per_shape = run(&with_stack(sc, SourceBox::new(NearestFeature::default())));
         let (a, b) = (chatter(&per_edge, 1000), chatter(&per_shape, 1000));
         println!(
@@ -502,7 +527,10 @@ fn a_pier_across_the_path_keeps_its_margin() {
         ("towfish", marine(Preset::Towfish)),
     ] {
         for (k, shapes) in [
-            vec![pier(vec![Vector2::new(10.0, 8.0), Vector2::new(10.0, -1.0)])],
+            vec![pier(vec![
+                Vector2::new(10.0, 8.0),
+                Vector2::new(10.0, -1.0),
+            ])],
             vec![pier(vec![
                 Vector2::new(10.0, -8.0),
                 Vector2::new(10.0, -2.0),
@@ -545,7 +573,13 @@ fn coast_bits(sc: &Scenario, skin: Option<f64>) -> (Vec<u64>, u64) {
     let bits = sim
         .vehicles()
         .iter()
-        .flat_map(|v| v.state.eta.iter().chain(v.state.nu.iter()).map(|x| x.to_bits()))
+        .flat_map(|v| {
+            v.state
+                .eta
+                .iter()
+                .chain(v.state.nu.iter())
+                .map(|x| x.to_bits())
+        })
         .collect();
     (bits, sim.list_builds())
 }
@@ -560,7 +594,10 @@ fn coast_is_independent_of_the_skin() {
     let skin = Simulation::new(&sc).unwrap().skin();
     for s in [0.0, 1e-4, 5.0 * skin] {
         let (bits, _) = coast_bits(&sc, Some(s));
-        assert!(bits == default, "skin {s} m changes the result (default {skin} m)");
+        assert!(
+            bits == default,
+            "skin {s} m changes the result (default {skin} m)"
+        );
     }
     // Shape lists and neighbour lists: at most one build each per 4 steps by default.
     assert!(4 * builds <= 2 * 300, "{builds} builds in 300 steps");
@@ -583,7 +620,10 @@ impl TaskSource for EveryEdge {
         let v_max = world.max_speeds.iter().copied().fold(0.0, f64::max);
         self.params = BarrierParams {
             safety_distance: 0.0,
-            activation_band: a.activation_band.max(0.0).max(BAND_SPEED_FACTOR * v_max / a.gain),
+            activation_band: a
+                .activation_band
+                .max(0.0)
+                .max(BAND_SPEED_FACTOR * v_max / a.gain),
             gain: a.gain,
         };
         let max_margin = world.shapes().iter().map(|s| s.margin).fold(0.0, f64::max);
@@ -641,9 +681,15 @@ fn coast_equals_every_edge_by_brute_force() {
     let (built_in, _) = coast_bits(&sc, None);
     let brute = with_stack(sc, SourceBox::new(EveryEdge::default()));
     let (every, _) = coast_bits(&brute, None);
-    assert!(built_in == every, "the index or the lists changed the result");
+    assert!(
+        built_in == every,
+        "the index or the lists changed the result"
+    );
     // And the shapes did bind: without them the run differs.
     let mut free = brute.clone();
     free.shapes.clear();
-    assert!(coast_bits(&free, None).0 != every, "no shape barrier ever bound");
+    assert!(
+        coast_bits(&free, None).0 != every,
+        "no shape barrier ever bound"
+    );
 }

@@ -157,7 +157,12 @@ fn segments_touch(a: Vector2<f64>, b: Vector2<f64>, c: Vector2<f64>, d: Vector2<
     };
     let proper = cross(a, b, c).signum() * cross(a, b, d).signum() < 0.0
         && cross(c, d, a).signum() * cross(c, d, b).signum() < 0.0;
-    proper || seg(a, c, d).min(seg(b, c, d)).min(seg(c, a, b)).min(seg(d, a, b)) < 1e-12
+    proper
+        || seg(a, c, d)
+            .min(seg(b, c, d))
+            .min(seg(c, a, b))
+            .min(seg(d, a, b))
+            < 1e-12
 }
 
 /// Random chains of points on a grid of 0.5 m (so that touching and collinear edges occur).

@@ -58,8 +58,9 @@ pub struct ObstacleSource {
     reach: f64,
     grid: Grid,
     lists: ChunkedLists,
-    /// The polygon and polyline barriers (`sources::shapes`).
-    shapes: ShapeBarriers,
+    /// The polygon and polyline barriers (`sources::shapes`), boxed: a scene without shapes
+    /// keeps the source as small as it was (one pointer).
+    shapes: Box<ShapeBarriers>,
 }
 
 impl ObstacleSource {

@@ -294,11 +294,25 @@ mod tests {
                 }
                 total += list.len();
                 most = most.max(list.len());
-                assert!(list.len() <= shapes.lists.bound, "{} > {}", list.len(), shapes.lists.bound);
+                assert!(
+                    list.len() <= shapes.lists.bound,
+                    "{} > {}",
+                    list.len(),
+                    shapes.lists.bound
+                );
             }
+            println!(
+                "t = {:.1} s: {total} candidates for {} vehicles (at most {most}; lists sized for {}), {edges} edges",
+                sim.time(),
+                sim.vehicles().len(),
+                shapes.lists.bound
+            );
             assert!(near_coast > 0, "no vehicle within reach of the coast");
             assert!(most <= 60, "a vehicle has {most} candidates");
-            assert!(total <= 20 * sim.vehicles().len(), "{total} candidates in all");
+            assert!(
+                total <= 20 * sim.vehicles().len(),
+                "{total} candidates in all"
+            );
         }
     }
 }
