@@ -1,14 +1,15 @@
 //! Plots of a run, each as SVG and PNG, drawn with plotters:
 //!
 //! - `paths`: x–y paths of every vehicle with the obstacles (filled disks of their radius), their
-//!   safety circles (dashed), the target and formation snapshots (the links drawn between the
-//!   vehicles at the first, the last and five evenly spaced recorded times), on equal axes (the
-//!   paper's Fig. 9, 12 and 13c-f);
+//!   safety circles (dashed), the polygons (filled) and polylines (thick lines) with the line at
+//!   their margin (dashed; see `plot::shapes`), the target and formation snapshots (the links
+//!   drawn between the vehicles at the first, the last and five evenly spaced recorded times),
+//!   on equal axes (the paper's Fig. 9, 12 and 13c-f);
 //! - `distances`: the length of every formation link over time (Fig. 10, 13a), when there is a
 //!   formation;
 //! - `clearance`: over time, the smallest gap between any two vehicles' bodies and the smallest
-//!   margin of any vehicle to any obstacle's safety distance (both 0 at contact, drawn as a
-//!   dashed line), when there are two vehicles or an obstacle;
+//!   margin of any vehicle to any obstacle's safety distance or shape's margin (both 0 at
+//!   contact, drawn as a dashed line), when there are two vehicles or an obstacle;
 //! - `yaw`: every vehicle's heading ψ in degrees over time (Fig. 13b), the line broken where ψ
 //!   wraps around ±180°.
 //!
@@ -31,6 +32,8 @@ use plotters::prelude::*;
 use plotters::style::{FontStyle, register_font};
 
 use crate::output::{OutputError, commit_temp, temp_path, vehicle_name, write_atomic};
+
+mod shapes;
 use towfleet_sim::{RunOutput, Sample};
 
 /// Above this many vehicles (or links, for the distance plot) plots have no legend and thin lines.
@@ -96,7 +99,11 @@ impl Figure {
         match self {
             Figure::Paths | Figure::Yaw => true,
             Figure::Distances => !out.scene.links.is_empty(),
-            Figure::Clearance => out.recording.vehicles >= 2 || !out.scene.obstacles.is_empty(),
+            Figure::Clearance => {
+                out.recording.vehicles >= 2
+                    || !out.scene.obstacles.is_empty()
+                    || !out.scene.shapes.is_empty()
+            }
         }
     }
 }
@@ -386,7 +393,7 @@ fn path_bounds(out: &RunOutput) -> Bounds {
     if let Some(t) = out.scene.target {
         b.add(t.x, t.y);
     }
-    b.padded(0.05, 0.5)
+    shapes::frame_with_shapes(b, &out.scene).padded(0.05, 0.5)
 }
 
 /// Grow `b` about its centre so that both axes have the same metres per pixel on a plotting
@@ -473,6 +480,9 @@ fn draw_paths<DB: DrawingBackend>(
             });
         }
     }
+
+    let discs = !scene.obstacles.is_empty();
+    shapes::draw_shapes(&mut chart, scene, &b, legend, &mut (discs, discs))?;
 
     if n <= SNAPSHOT_VEHICLE_LIMIT {
         let link_style = RGBColor(60, 60, 60).mix(0.7).stroke_width(1);
@@ -773,9 +783,19 @@ fn draw_clearance<DB: DrawingBackend>(
         .iter()
         .map(|&k| min_body_gap(rec.at(k), &radii, &mut order))
         .collect();
+    let shape_index = shapes::index(&out.scene);
     let margins: Vec<Option<f64>> = times
         .iter()
-        .map(|&k| min_obstacle_margin(rec.at(k), &radii, &by_x))
+        .map(|&k| {
+            let discs = min_obstacle_margin(rec.at(k), &radii, &by_x);
+            let shaped = shape_index
+                .as_ref()
+                .and_then(|i| shapes::min_shape_margin(i, rec.at(k), &radii));
+            match (discs, shaped) {
+                (Some(a), Some(b)) => Some(a.min(b)),
+                (a, b) => a.or(b),
+            }
+        })
         .collect();
     let mut series: Vec<(&str, &[Option<f64>], RGBColor)> = Vec::new();
     if gaps.iter().any(Option::is_some) {
@@ -783,7 +803,7 @@ fn draw_clearance<DB: DrawingBackend>(
     }
     if margins.iter().any(Option::is_some) {
         series.push((
-            "closest obstacle (margin to its safety distance)",
+            "closest obstacle (margin to its safety distance or margin)",
             &margins,
             RGBColor(214, 39, 40),
         ));

@@ -10,7 +10,8 @@ use nalgebra::Vector2;
 use towfleet_cli::output::{self, OutputError, TRAJECTORY_HEADER};
 use towfleet_cli::plot;
 use towfleet_sim::{
-    ObstacleInfo, Recording, Role, RunOutput, Sample, SceneInfo, StallReport, Summary, VehicleInfo,
+    ObstacleInfo, Recording, Role, RunOutput, Sample, SceneInfo, ShapeInfo, StallReport, Summary,
+    VehicleInfo,
 };
 
 /// Three vehicles on circles about two obstacles, `steps` recorded times 0.1 s apart.
@@ -349,6 +350,73 @@ fn write_run_writes_data_and_every_plot_as_svg_and_png() {
             .expect("svg")
             .contains("ψ (deg)")
     );
+}
+
+/// The numbers of the SVG's `points="x,y x,y ..."` attributes (polylines and polygons).
+fn svg_points(svg: &str) -> Vec<f64> {
+    svg.split("points=\"")
+        .skip(1)
+        .filter_map(|rest| rest.split('"').next())
+        .flat_map(|list| list.split([' ', ',']))
+        .filter_map(|n| n.parse().ok())
+        .collect()
+}
+
+/// A polygon and a polyline beside the circling run, and a 10 km coastline far larger than the
+/// run: the paths figure draws them clipped to its frame (no point drawn off the picture), the
+/// frame stays that of the run, and the clearance figure's obstacle line includes the shapes.
+#[test]
+fn shapes_are_drawn_clipped_and_counted_in_the_clearance() {
+    let mut out = circling_run(3, 300);
+    let plain = scratch("shapes-plain");
+    plot::plot_run(&plain, &out).expect("plot");
+    out.scene.shapes = vec![
+        ShapeInfo {
+            kind: "polygon",
+            name: Some("breakwater".into()),
+            points: vec![
+                Vector2::new(9.0, -3.0),
+                Vector2::new(12.0, -3.0),
+                Vector2::new(12.0, 0.0),
+                Vector2::new(11.0, 0.0),
+                Vector2::new(11.0, -2.0),
+                Vector2::new(9.0, -2.0),
+            ],
+            margin: 0.3,
+        },
+        ShapeInfo {
+            kind: "polyline",
+            name: Some("pier".into()),
+            points: vec![Vector2::new(3.0, 5.0), Vector2::new(5.0, 3.0)],
+            margin: 0.2,
+        },
+        ShapeInfo {
+            kind: "polyline",
+            name: Some("coast".into()),
+            points: (0..=10_000)
+                .map(|k| Vector2::new(-5000.0 + k as f64, -4.0 + 0.3 * (k as f64).sin()))
+                .collect(),
+            margin: 0.2,
+        },
+    ];
+    let dir = scratch("shapes");
+    plot::plot_run(&dir, &out).expect("plot");
+    let paths = fs::read_to_string(dir.join("paths.svg")).expect("svg");
+    let before = fs::read_to_string(plain.join("paths.svg")).expect("svg");
+    assert!(paths.len() > before.len(), "no shape drawn");
+    let (w, h) = (1000.0f64, 1000.0f64);
+    for v in svg_points(&paths) {
+        assert!(
+            (-1.0..=w.max(h) + 1.0).contains(&v),
+            "a point at {v} is off the picture"
+        );
+    }
+    assert!(paths.contains("safety distance") && paths.contains("obstacle"));
+    // The clearance line now dips to the breakwater (the run passes within 0.3 m of it).
+    let clearance = fs::read_to_string(dir.join("clearance.svg")).expect("svg");
+    let plain_clearance = fs::read_to_string(plain.join("clearance.svg")).expect("svg");
+    assert_ne!(clearance, plain_clearance);
+    assert_png(&dir.join("paths.png"));
 }
 
 #[test]
