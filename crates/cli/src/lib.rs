@@ -10,8 +10,9 @@
 //! towfleet bench --workload {case3,medium,large,crowd,coast}   time a built-in workload
 //! ```
 //!
-//! `run` writes `trajectory.csv`, `summary.json` and the plots (SVG and PNG) into DIR (default
-//! `runs/<scenario name>/`) and prints a short summary on stdout. The files are written into a
+//! `run` writes `trajectory.csv`, `summary.json`, `scene.json` and the plots (SVG and PNG)
+//! into DIR (default `runs/<scenario name>/`) and prints a short summary on stdout. The files are
+//! written into a
 //! temporary folder beside DIR, which replaces DIR only once complete, so DIR always holds one
 //! whole run; a folder that is not a towfleet run folder is never replaced, and two runs into
 //! one DIR at once are refused ([`rundir`]). A progress bar covering the simulation and the
@@ -83,7 +84,7 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Run a scenario and write trajectory.csv, summary.json and plots.
+    /// Run a scenario and write trajectory.csv, summary.json, scene.json and plots.
     #[command(after_help = EXIT_CODES_HELP)]
     Run {
         /// Scenario file (TOML); without it, the paper's Case 3 embedded in the binary.
@@ -92,7 +93,7 @@ enum Command {
         /// run if it holds an earlier run, refused if it holds anything else.
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
-        /// Write only trajectory.csv and summary.json.
+        /// Write only trajectory.csv, summary.json and scene.json.
         #[arg(long)]
         no_plots: bool,
     },
@@ -329,7 +330,7 @@ fn run(config: Option<&Path>, out: Option<PathBuf>, plots: bool) -> Result<(), F
     Ok(())
 }
 
-/// Writes the CSV, the summary and (if `plots`) the figures into `dir`, showing their progress
+/// Writes the CSV, the summary, the scene and (if `plots`) the figures into `dir`, showing their progress
 /// and stopping on a signal. Returns the number of files written.
 fn write_outputs(
     dir: &Path,
@@ -346,7 +347,8 @@ fn write_outputs(
         })
     })?;
     output::write_summary(dir, out)?;
-    let mut files = 2;
+    output::write_scene(dir, out)?;
+    let mut files = 3;
     if plots {
         let figures: Vec<Figure> = Figure::ALL.into_iter().filter(|f| f.applies(out)).collect();
         for (i, &figure) in figures.iter().enumerate() {

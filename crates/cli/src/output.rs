@@ -1,4 +1,4 @@
-//! Run output on disk: `trajectory.csv`, `summary.json` and the plots, every file written
+//! Run output on disk: `trajectory.csv`, `summary.json`, `scene.json` and the plots, every file written
 //! atomically (a temporary file in the same directory, flushed and synced, then renamed over the
 //! target), so an interrupted run never leaves a half-written result behind.
 //!
@@ -21,6 +21,9 @@ pub const TRAJECTORY_FILE: &str = "trajectory.csv";
 
 /// File name of the summary inside a run directory.
 pub const SUMMARY_FILE: &str = "summary.json";
+
+/// File name of the scene inside a run directory.
+pub const SCENE_FILE: &str = "scene.json";
 
 /// Writing a run's output failed. Every variant names the file (or directory) concerned.
 #[derive(Debug, thiserror::Error)]
@@ -259,14 +262,56 @@ pub fn create_run_dir(dir: &Path) -> Result<(), OutputError> {
     })
 }
 
-/// Create `dir` if needed and write `trajectory.csv` and `summary.json` into it (atomically),
-/// without plots. Returns the written paths.
+/// Create `dir` if needed and write `trajectory.csv`, `summary.json` and `scene.json` into it
+/// (atomically), without plots. Returns the written paths.
 pub fn write_data(dir: &Path, out: &RunOutput) -> Result<Vec<PathBuf>, OutputError> {
     create_run_dir(dir)?;
     let csv = dir.join(TRAJECTORY_FILE);
     write_atomic(&csv, |w| write_trajectory_csv(w, out))?;
     let json = write_summary(dir, out)?;
-    Ok(vec![csv, json])
+    let scene = write_scene(dir, out)?;
+    Ok(vec![csv, json, scene])
+}
+
+/// The scene of a run as JSON, what the plots draw for downstream tools: `name`; `vehicles`
+/// (`name`, `role`, `kind`, `radius` m, `target` m or null), in scenario order; `links`
+/// (`[tail, head]` vehicle indices); `obstacles` (`centre` m, `radius` m, `safety_distance` m
+/// from the centre); `shapes` (`kind` `"polygon"` or `"polyline"`, `name` or null, `points`
+/// `[[x, y], ...]` m, `margin` m from the boundary); `target` (m) or null.
+pub fn scene_json(out: &RunOutput) -> serde_json::Value {
+    use serde_json::json;
+    let scene = &out.scene;
+    json!({
+        "name": scene.name,
+        "vehicles": scene.vehicles,
+        "links": scene.links,
+        "obstacles": scene.obstacles.iter().map(|o| json!({
+            "centre": [o.centre.x, o.centre.y],
+            "radius": o.radius,
+            "safety_distance": o.safety_distance,
+        })).collect::<Vec<_>>(),
+        "shapes": scene.shapes.iter().map(|s| json!({
+            "kind": s.kind,
+            "name": s.name,
+            "points": s.points.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>(),
+            "margin": s.margin,
+        })).collect::<Vec<_>>(),
+        "target": scene.target.map(|t| [t.x, t.y]),
+    })
+}
+
+/// Write `scene.json` ([`scene_json`], pretty, with a trailing newline) into the existing
+/// directory `dir` (atomically). Returns its path.
+pub fn write_scene(dir: &Path, out: &RunOutput) -> Result<PathBuf, OutputError> {
+    let path = dir.join(SCENE_FILE);
+    let mut bytes =
+        serde_json::to_vec_pretty(&scene_json(out)).map_err(|source| OutputError::Json {
+            path: path.clone(),
+            source,
+        })?;
+    bytes.push(b'\n');
+    write_atomic(&path, |w| w.write_all(&bytes))?;
+    Ok(path)
 }
 
 /// Write `summary.json` into the existing directory `dir` (atomically). Returns its path.
@@ -284,7 +329,7 @@ pub fn write_summary(dir: &Path, out: &RunOutput) -> Result<PathBuf, OutputError
 }
 
 /// Create `dir` if needed and write everything a run produces into it, each file atomically:
-/// `trajectory.csv`, `summary.json` and the plots of [`crate::plot::plot_run`] (SVG and PNG).
+/// `trajectory.csv`, `summary.json`, `scene.json` and the plots of [`crate::plot::plot_run`] (SVG and PNG).
 /// Returns the written paths.
 ///
 /// # Example

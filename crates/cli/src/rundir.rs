@@ -19,7 +19,7 @@
 //!
 //! **Run folders.** towfleet replaces only a folder that is empty, or that holds a
 //! `summary.json` and nothing but the files a run writes (`trajectory.csv`, `summary.json`,
-//! `<figure>.svg`, `<figure>.png`, and the hidden temporary files of those; a folder holding
+//! `scene.json`, `<figure>.svg`, `<figure>.png`, and the hidden temporary files of those; a folder holding
 //! only such temporary files, left by an older towfleet killed while writing, is one too).
 //! Anything else (`--out .`, `--out ~`, a folder with a file of yours in it, a symbolic link,
 //! a file) is refused with exit 2 and left untouched.
@@ -39,7 +39,7 @@ use std::fs::{self, File, OpenOptions};
 use std::io::{self, Read, Write};
 use std::path::{Path, PathBuf};
 
-use crate::output::{OutputError, SUMMARY_FILE, TRAJECTORY_FILE};
+use crate::output::{OutputError, SCENE_FILE, SUMMARY_FILE, TRAJECTORY_FILE};
 use crate::plot::Figure;
 
 /// How many times [`RunDir::create`] tries to take a lock that keeps being released or found
@@ -63,6 +63,7 @@ fn is_run_file(name: &str) -> bool {
     let known = |file: &str| {
         file == TRAJECTORY_FILE
             || file == SUMMARY_FILE
+            || file == SCENE_FILE
             || Figure::ALL.iter().any(|f| {
                 file.strip_prefix(f.stem())
                     .is_some_and(|ext| ext == ".svg" || ext == ".png")
@@ -448,6 +449,8 @@ mod tests {
         for name in [
             "trajectory.csv",
             "summary.json",
+            "scene.json",
+            ".scene.json.tmp-9",
             "paths.svg",
             "yaw.png",
             "clearance.svg",

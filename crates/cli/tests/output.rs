@@ -132,7 +132,11 @@ fn csv_has_the_header_and_one_row_per_time_per_vehicle() {
     let written = output::write_data(&dir, &out).expect("write");
     assert_eq!(
         written,
-        vec![dir.join("trajectory.csv"), dir.join("summary.json")]
+        vec![
+            dir.join("trajectory.csv"),
+            dir.join("summary.json"),
+            dir.join("scene.json")
+        ]
     );
     let csv = fs::read_to_string(dir.join("trajectory.csv")).expect("read csv");
     let mut lines = csv.lines();
@@ -182,7 +186,7 @@ fn two_writes_of_the_same_run_are_byte_identical() {
     let (a, b) = (scratch("det-a"), scratch("det-b"));
     output::write_data(&a, &out).expect("write a");
     output::write_data(&b, &out.clone()).expect("write b");
-    for file in ["trajectory.csv", "summary.json"] {
+    for file in ["trajectory.csv", "summary.json", "scene.json"] {
         let (x, y) = (
             fs::read(a.join(file)).expect("a"),
             fs::read(b.join(file)).expect("b"),
@@ -325,7 +329,11 @@ fn write_run_writes_data_and_every_plot_as_svg_and_png() {
     let out = circling_run(3, 300);
     let dir = scratch("plots");
     let written = output::write_run(&dir, &out).expect("write run");
-    let mut expected = vec!["summary.json".to_string(), "trajectory.csv".to_string()];
+    let mut expected = vec![
+        "scene.json".to_string(),
+        "summary.json".to_string(),
+        "trajectory.csv".to_string(),
+    ];
     for figure in plot::Figure::ALL {
         expected.push(format!("{}.png", figure.stem()));
         expected.push(format!("{}.svg", figure.stem()));
@@ -417,6 +425,23 @@ fn shapes_are_drawn_clipped_and_counted_in_the_clearance() {
     let plain_clearance = fs::read_to_string(plain.join("clearance.svg")).expect("svg");
     assert_ne!(clearance, plain_clearance);
     assert_png(&dir.join("paths.png"));
+    // The scene, with its shapes, for downstream tools.
+    output::write_data(&dir, &out).expect("write");
+    let scene: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(dir.join("scene.json")).expect("scene"))
+            .expect("json");
+    assert_eq!(scene["name"], "circling");
+    assert_eq!(scene["obstacles"][1]["centre"][0].as_f64(), Some(7.0));
+    assert_eq!(scene["vehicles"][0]["name"], "towfish");
+    assert_eq!(scene["shapes"][0]["kind"], "polygon");
+    assert_eq!(scene["shapes"][0]["name"], "breakwater");
+    assert_eq!(scene["shapes"][0]["margin"].as_f64(), Some(0.3));
+    assert_eq!(scene["shapes"][0]["points"][3][0].as_f64(), Some(11.0));
+    assert_eq!(
+        scene["shapes"][2]["points"].as_array().map(Vec::len),
+        Some(10_001)
+    );
+    assert_eq!(scene["target"][0].as_f64(), Some(15.0));
 }
 
 #[test]
@@ -450,6 +475,23 @@ fn a_thousand_vehicles_plot_without_snapshots() {
     assert_eq!(written.len(), 8);
     assert_svg(&dir.join("paths.svg"));
     assert_png(&dir.join("paths.png"));
+    // The scene, with its shapes, for downstream tools.
+    output::write_data(&dir, &out).expect("write");
+    let scene: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(dir.join("scene.json")).expect("scene"))
+            .expect("json");
+    assert_eq!(scene["name"], "circling");
+    assert_eq!(scene["obstacles"][1]["centre"][0].as_f64(), Some(7.0));
+    assert_eq!(scene["vehicles"][0]["name"], "towfish");
+    assert_eq!(scene["shapes"][0]["kind"], "polygon");
+    assert_eq!(scene["shapes"][0]["name"], "breakwater");
+    assert_eq!(scene["shapes"][0]["margin"].as_f64(), Some(0.3));
+    assert_eq!(scene["shapes"][0]["points"][3][0].as_f64(), Some(11.0));
+    assert_eq!(
+        scene["shapes"][2]["points"].as_array().map(Vec::len),
+        Some(10_001)
+    );
+    assert_eq!(scene["target"][0].as_f64(), Some(15.0));
 }
 
 #[test]

@@ -149,6 +149,7 @@ fn run_without_config_runs_the_embedded_case3_and_writes_everything() {
     for file in [
         "trajectory.csv",
         "summary.json",
+        "scene.json",
         "paths.svg",
         "paths.png",
         "distances.svg",
@@ -184,7 +185,7 @@ fn no_plots_writes_only_the_data() {
         .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
         .collect();
     names.sort();
-    assert_eq!(names, vec!["summary.json", "trajectory.csv"]);
+    assert_eq!(names, vec!["scene.json", "summary.json", "trajectory.csv"]);
 }
 
 // ---------------------------------------------------------------------------------------------

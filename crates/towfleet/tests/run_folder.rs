@@ -165,13 +165,14 @@ fn leftovers(parent: &Path, out: &str) -> Vec<String> {
         .collect()
 }
 
-const RUN_FILES: [&str; 10] = [
+const RUN_FILES: [&str; 11] = [
     "clearance.png",
     "clearance.svg",
     "distances.png",
     "distances.svg",
     "paths.png",
     "paths.svg",
+    "scene.json",
     "summary.json",
     "trajectory.csv",
     "yaw.png",
@@ -185,7 +186,8 @@ fn a_second_run_leaves_only_its_own_files() {
     let first = towfleet(&["run", CASE3, "--out", &s(&out)]);
     assert_eq!(first.status.code(), Some(0));
     assert_eq!(entries(&out), RUN_FILES);
-    // A shorter run without plots: only its CSV and summary remain, no plot of the first.
+    // A shorter run without plots: only its CSV, summary and scene remain, no plot of the
+    // first.
     let text = fs::read_to_string(CASE3).expect("case3").replacen(
         "duration = 60.0      # s",
         "duration = 5.0",
@@ -200,7 +202,10 @@ fn a_second_run_leaves_only_its_own_files() {
         "{}",
         String::from_utf8_lossy(&second.stderr)
     );
-    assert_eq!(entries(&out), ["summary.json", "trajectory.csv"]);
+    assert_eq!(
+        entries(&out),
+        ["scene.json", "summary.json", "trajectory.csv"]
+    );
     let summary: serde_json::Value =
         serde_json::from_str(&fs::read_to_string(out.join("summary.json")).expect("summary"))
             .expect("json");
@@ -261,7 +266,12 @@ fn a_folder_that_is_not_a_run_folder_is_refused_and_left_untouched() {
     assert_eq!(entries(&mine), ["notes.txt"]);
     assert_eq!(
         entries(&run),
-        ["analysis.py", "summary.json", "trajectory.csv"]
+        [
+            "analysis.py",
+            "scene.json",
+            "summary.json",
+            "trajectory.csv"
+        ]
     );
     assert_eq!(fs::read_to_string(&file).expect("kept"), "a file");
     // `--out .` in a folder of one's own.
@@ -328,7 +338,10 @@ fn a_stale_lock_is_taken_over() {
         "{}",
         String::from_utf8_lossy(&run.stderr)
     );
-    assert_eq!(entries(&out), ["summary.json", "trajectory.csv"]);
+    assert_eq!(
+        entries(&out),
+        ["scene.json", "summary.json", "trajectory.csv"]
+    );
     assert!(
         !killed.exists(),
         "the killed run's temporary folder is removed"
