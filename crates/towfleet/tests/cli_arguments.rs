@@ -83,6 +83,20 @@ fn vehicles_at_its_edges() {
     }
 }
 
+/// `coast` is a fixed scene of 100 vehicles along its coastline, as `case3` is the paper's:
+/// a vehicle count is refused before anything is built (the workload's runs themselves are
+/// timed by `cargo xtask bench`, and covered by `towfleet-sim`'s tests).
+#[test]
+fn coast_takes_no_vehicle_count() {
+    for v in ["1", "100"] {
+        expect(
+            &["bench", "--workload", "coast", "--vehicles", v],
+            2,
+            "coast is a fixed scene",
+        );
+    }
+}
+
 /// `--threads`: 0 (the machine's parallelism) to 256, capped at the machine and one thread per
 /// 512 vehicles with a warning naming the requested and used counts; above 256, exit 2.
 #[test]

@@ -61,6 +61,8 @@ pub struct ObstacleSource {
     /// The polygon and polyline barriers (`sources::shapes`), boxed: a scene without shapes
     /// keeps the source as small as it was (one pointer).
     shapes: Box<ShapeBarriers>,
+    /// Whether the scene has shapes (read in `push` without following the box).
+    has_shapes: bool,
 }
 
 impl ObstacleSource {
@@ -101,11 +103,14 @@ impl TaskSource for ObstacleSource {
         let centres: Vec<Vector2<f64>> = obstacles.iter().map(|o| o.centre).collect();
         self.grid.rebuild(&centres, self.reach.max(1e-3));
         self.lists.init(world);
+        self.has_shapes = !world.shapes().is_empty();
         self.shapes.init(world, &self.params)
     }
 
     fn prepare(&mut self, world: &WorldView<'_>) {
-        self.shapes.prepare(world);
+        if self.has_shapes {
+            self.shapes.prepare(world);
+        }
         if world.obstacles().is_empty() {
             return;
         }
@@ -159,7 +164,9 @@ impl TaskSource for ObstacleSource {
                 .evaluate(ctx),
             );
         }
-        self.shapes.push(world, i, ctx, out);
+        if self.has_shapes {
+            self.shapes.push(world, i, ctx, out);
+        }
     }
 
     fn rebuilds(&self) -> u64 {

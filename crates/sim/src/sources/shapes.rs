@@ -111,8 +111,10 @@ impl ShapeBarriers {
         });
     }
 
-    /// Pushes vehicle `i`'s shape barriers (in edge order) and reports its margins.
-    #[inline(always)]
+    /// Pushes vehicle `i`'s shape barriers (in edge order) and reports its margins. Out of
+    /// line: the disc barriers' loop, which calls it only in scenes with shapes, keeps the code
+    /// it had without them.
+    #[inline(never)]
     pub(crate) fn push(
         &self,
         world: &WorldView<'_>,
