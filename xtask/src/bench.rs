@@ -1,8 +1,9 @@
-//! `cargo xtask bench [--quick]`: runs the criterion benches of every layer, then the three
+//! `cargo xtask bench [--quick]`: runs the criterion benches of every layer, then the
 //! simulation workloads through `towfleet bench --repeat R` (R runs in one process, the median
 //! kept, with the fastest and slowest beside it), and
 //! writes docs/benchmarks.md: the figures, the scaling ratios, the targets, the machine and the
-//! commands. `--quick` shortens criterion's warm-up and measurement (for CI-sized checks).
+//! commands, keeping the instruction counts (`cargo xtask instructions`) and the hand-written
+//! notes between [`NOTES_BEGIN`] and [`NOTES_END`]. `--quick` shortens criterion's warm-up and measurement (for CI-sized checks).
 
 use std::path::Path;
 use std::process::Command;
@@ -32,36 +33,47 @@ pub(crate) fn run(quick: bool) -> Result<()> {
     crate::cargo(&["build", "--release", "-p", "towfleet"], &[])?;
     // BATCHES batches, the workloads interleaved within each, so that every workload is
     // sampled at several moments of the machine's (shared, drifting) speed.
-    let specs: [(&str, Option<usize>, usize); 5] = [
+    let specs: [(&str, Option<usize>, usize); 6] = [
         ("case3", None, REPEAT_CASE3),
         ("medium", None, REPEAT_SWARM),
         ("large", None, REPEAT_SWARM),
         ("large", Some(1_000), REPEAT_SWARM),
         ("crowd", None, REPEAT_SWARM),
+        ("coast", None, REPEAT_SWARM),
     ];
-    let mut batches: [Vec<Value>; 5] = Default::default();
+    let mut batches: [Vec<Value>; 6] = Default::default();
     for _ in 0..BATCHES {
         for (runs, &(name, vehicles, repeat)) in batches.iter_mut().zip(&specs) {
             runs.push(workload(name, vehicles, repeat)?);
         }
     }
-    let [case3, medium, large, large_1k, crowd] = batches.map(median_batch);
+    let [case3, medium, large, large_1k, crowd, coast] = batches.map(median_batch);
     let criterion = criterion_rows()?;
     let mut md = render(
         &criterion,
-        [&case3, &medium, &large, &large_1k, &crowd],
+        [&case3, &medium, &large, &large_1k, &crowd, &coast],
         quick,
     )?;
-    // Keep the instruction counts of `cargo xtask instructions` (a separate, slower command).
+    // Keep the instruction counts of `cargo xtask instructions` (a separate, slower command),
+    // and the hand-written notes.
     let path = Path::new("docs/benchmarks.md");
     let old = std::fs::read_to_string(path).unwrap_or_default();
     if let Some(section) = crate::instructions::section(&old) {
         md = crate::instructions::splice(&md, section);
     }
+    if let Some(notes) = crate::instructions::section_between(&old, NOTES_BEGIN, NOTES_END) {
+        md = crate::instructions::splice_between(&md, notes, NOTES_BEGIN, NOTES_END);
+    }
     write_atomic(path, &md)?;
     eprintln!("wrote docs/benchmarks.md");
     Ok(())
 }
+
+/// Start marker of the hand-written notes of docs/benchmarks.md, which `cargo xtask bench`
+/// keeps as they are (after the generated tables and the instruction counts).
+const NOTES_BEGIN: &str = "<!-- notes:begin (written by hand; cargo xtask bench keeps it) -->";
+/// End marker of the notes.
+const NOTES_END: &str = "<!-- notes:end -->";
 
 /// Runs of `case3` per measurement (default 41): one run lasts a few milliseconds, so single
 /// runs are at the mercy of the machine's scheduling noise (2× swings seen on the 2-core VM).
@@ -200,7 +212,7 @@ fn verdict2(median_ok: bool, worst_ok: bool) -> &'static str {
 
 fn render(
     criterion: &[(String, f64, Option<u64>)],
-    [case3, medium, large, large_1k, crowd]: [&Value; 5],
+    [case3, medium, large, large_1k, crowd, coast]: [&Value; 6],
     quick: bool,
 ) -> Result<String> {
     use std::fmt::Write;
@@ -219,7 +231,7 @@ fn render(
         {REPEAT_SWARM} for the others): R runs in one process, each from a freshly built \
         scenario and simulation, reported as the run with the median stepping time. Runs are \
         deterministic, so repeating only filters the machine's timing noise. {BATCHES} batches \
-        were taken, the five workloads interleaved; each row is the batch with the median \
+        were taken, the six workloads interleaved; each row is the batch with the median \
         stepping time, and the ranges are over the {BATCHES} batches. End to end is building the \
         scenario (for `case3`, parsing its TOML) and the simulation, then stepping; nothing is \
         written. On this shared VM the speed drifts by up to about 1.9× from minute to minute \
@@ -236,6 +248,7 @@ fn render(
         ("large", large),
         ("large (1,000 vehicles)", large_1k),
         ("crowd", crowd),
+        ("coast", coast),
     ] {
         writeln!(
             s,
@@ -311,7 +324,9 @@ fn render(
         among 100 obstacles at 0.01 s for 2,000 steps; `large` is 10,000 kinematic vehicles (100 × 100, 2 m spacing, \
         nearest-4 formation graph) among 1,000 obstacles with 0.5 m separation, 0.05 s for 300 steps; `crowd` is \
         1,000 independent kinematic vehicles (radius 0.5 m, 40 × 25 on a 2 m grid) each going to its point \
-        reflection through the centre, 0.1 m separation, 0.05 s for 600 steps. Nothing is recorded but the \
+        reflection through the centre, 0.1 m separation, 0.05 s for 600 steps; `coast` is 100 independent \
+        kinematic vehicles (radius 0.25 m) along a procedurally generated coastline of 10,000 edges (a 10 km \
+        polyline) past 33 star-shaped islands (polygons), 0.05 s for 2,000 steps. Nothing is recorded but the \
         first and last states."
     )?;
     Ok(s)

@@ -1,4 +1,4 @@
-//! `cargo xtask instructions [--baseline BIN]`: instruction counts of the three simulation
+//! `cargo xtask instructions [--baseline BIN]`: instruction counts of the simulation
 //! workloads under callgrind (`valgrind --tool=callgrind`), which do not drift with the
 //! machine's speed as wall times do. Each workload runs once, on one thread
 //! (`towfleet bench --workload W --threads 1 --repeat 1`, set-up included), with the
@@ -17,7 +17,7 @@ pub(crate) const BEGIN: &str = "<!-- instructions:begin (cargo xtask instruction
 pub(crate) const END: &str = "<!-- instructions:end -->";
 
 /// The workloads counted.
-const WORKLOADS: [&str; 4] = ["case3", "medium", "large", "crowd"];
+const WORKLOADS: [&str; 5] = ["case3", "medium", "large", "crowd", "coast"];
 
 /// Runs the counts and rewrites the section.
 pub(crate) fn run(baseline: Option<&str>) -> Result<()> {
@@ -135,19 +135,30 @@ fn render(rows: &[(&str, u64, Option<u64>)], baseline: Option<&str>) -> String {
 
 /// `old` with its instruction section replaced by `section` (appended if it has none).
 pub(crate) fn splice(old: &str, section: &str) -> String {
-    match (old.find(BEGIN), old.find(END)) {
+    splice_between(old, section, BEGIN, END)
+}
+
+/// The instruction section of `text`, if it has one.
+pub(crate) fn section(text: &str) -> Option<&str> {
+    section_between(text, BEGIN, END)
+}
+
+/// `old` with its section from `begin` to `end` replaced by `section` (appended if it has
+/// none).
+pub(crate) fn splice_between(old: &str, section: &str, begin: &str, end: &str) -> String {
+    match (old.find(begin), old.find(end)) {
         (Some(a), Some(b)) if b > a => {
-            format!("{}{section}{}", &old[..a], &old[b + END.len()..])
+            format!("{}{section}{}", &old[..a], &old[b + end.len()..])
         }
         _ => format!("{}\n\n{section}\n", old.trim_end()),
     }
 }
 
-/// The instruction section of `text`, if it has one.
-pub(crate) fn section(text: &str) -> Option<&str> {
-    let a = text.find(BEGIN)?;
-    let b = text.find(END)?;
-    (b > a).then(|| &text[a..b + END.len()])
+/// The section of `text` from `begin` to `end` (markers included), if it has one.
+pub(crate) fn section_between<'a>(text: &'a str, begin: &str, end: &str) -> Option<&'a str> {
+    let a = text.find(begin)?;
+    let b = text.find(end)?;
+    (b > a).then(|| &text[a..b + end.len()])
 }
 
 fn thousands(n: u64) -> String {
@@ -181,5 +192,19 @@ mod tests {
         assert_eq!(splice(&doc, &sec), format!("head\n{sec}\ntail\n"));
         assert_eq!(splice("head\n", &sec), format!("head\n\n{sec}\n"));
         assert_eq!(section(&doc), Some(&doc[5..doc.len() - 6]));
+    }
+
+    /// Any pair of markers, as `cargo xtask bench` keeps the hand-written notes.
+    #[test]
+    fn sections_between_other_markers() {
+        let (b, e) = ("<!-- notes:begin -->", "<!-- notes:end -->");
+        let doc = format!("head\n{b}\nmine\n{e}\n");
+        let kept = section_between(&doc, b, e).expect("found");
+        assert_eq!(kept, format!("{b}\nmine\n{e}"));
+        assert_eq!(section_between("head\n", b, e), None);
+        assert_eq!(
+            splice_between("fresh\n", kept, b, e),
+            format!("fresh\n\n{kept}\n")
+        );
     }
 }

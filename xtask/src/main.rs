@@ -6,9 +6,9 @@
 //! - `cargo xtask tidy`: machine-checked architecture invariants (see ARCHITECTURE.md).
 //! - `cargo xtask proptest [CASES]`: the property tests in release mode with many more cases
 //!   (default 20000 per property).
-//! - `cargo xtask bench [--quick]`: the criterion benches and the three workloads, written to
+//! - `cargo xtask bench [--quick]`: the criterion benches and the workloads, written to
 //!   docs/benchmarks.md.
-//! - `cargo xtask instructions [--baseline BIN]`: instruction counts of the three workloads
+//! - `cargo xtask instructions [--baseline BIN]`: instruction counts of the workloads
 //!   under callgrind, against another binary's in the same run; written to docs/benchmarks.md.
 
 mod bench;
