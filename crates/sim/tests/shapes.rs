@@ -693,3 +693,51 @@ fn coast_equals_every_edge_by_brute_force() {
         "no shape barrier ever bound"
     );
 }
+
+/// The thread count changes no bit along the coast: the shape lists are rebuilt chunk by chunk
+/// in parallel and every vehicle's plan reads only the state at the start of the step. The
+/// coast's 100 vehicles are joined by 500 out at sea (every 20 m along it, 60 m out), so that
+/// the scene steps on several threads.
+#[test]
+fn coast_is_independent_of_the_thread_count() {
+    let mut sc = bench::workload("coast", None).unwrap();
+    sc.numerics.duration = 150.0 * sc.numerics.dt;
+    let model = sc.vehicles[0].model;
+    for k in 0..500 {
+        let x = 20.0 * k as f64;
+        let mut v = VehicleSpec::new(
+            &format!("sea{k}"),
+            Role::Follower,
+            model,
+            VehicleState {
+                eta: Vector3::new(x, 60.0, 0.0),
+                nu: Vector3::zeros(),
+            },
+        );
+        v.target = Some(Vector2::new(x + 100.0, 60.0));
+        sc.vehicles.push(v);
+    }
+    let run = |threads: usize| {
+        let mut sim = Simulation::with_exact_threads(&sc, threads).unwrap();
+        sim.step_n(u64::MAX).unwrap();
+        assert_eq!(sim.threads(), threads);
+        let bits: Vec<u64> = sim
+            .vehicles()
+            .iter()
+            .flat_map(|v| {
+                v.state
+                    .eta
+                    .iter()
+                    .chain(v.state.nu.iter())
+                    .map(|x| x.to_bits())
+            })
+            .collect();
+        let mut summary = sim.finish(0.0).summary;
+        summary.wall_time_s = 0.0;
+        (bits, format!("{summary:?}"))
+    };
+    let one = run(1);
+    for threads in [2, 3] {
+        assert!(run(threads) == one, "{threads} threads differ from one");
+    }
+}
