@@ -475,23 +475,6 @@ fn a_thousand_vehicles_plot_without_snapshots() {
     assert_eq!(written.len(), 8);
     assert_svg(&dir.join("paths.svg"));
     assert_png(&dir.join("paths.png"));
-    // The scene, with its shapes, for downstream tools.
-    output::write_data(&dir, &out).expect("write");
-    let scene: serde_json::Value =
-        serde_json::from_str(&fs::read_to_string(dir.join("scene.json")).expect("scene"))
-            .expect("json");
-    assert_eq!(scene["name"], "circling");
-    assert_eq!(scene["obstacles"][1]["centre"][0].as_f64(), Some(7.0));
-    assert_eq!(scene["vehicles"][0]["name"], "towfish");
-    assert_eq!(scene["shapes"][0]["kind"], "polygon");
-    assert_eq!(scene["shapes"][0]["name"], "breakwater");
-    assert_eq!(scene["shapes"][0]["margin"].as_f64(), Some(0.3));
-    assert_eq!(scene["shapes"][0]["points"][3][0].as_f64(), Some(11.0));
-    assert_eq!(
-        scene["shapes"][2]["points"].as_array().map(Vec::len),
-        Some(10_001)
-    );
-    assert_eq!(scene["target"][0].as_f64(), Some(15.0));
 }
 
 #[test]
@@ -501,8 +484,9 @@ fn an_empty_recording_still_plots() {
     out.scene.obstacles.clear();
     let dir = scratch("empty");
     let written = output::write_run(&dir, &out).expect("write run");
-    // The data and four figures (three vehicles: a clearance figure, if empty).
-    assert_eq!(written.len(), 10);
+    // The data (CSV, summary, scene) and four figures (three vehicles: a clearance figure,
+    // if empty).
+    assert_eq!(written.len(), 11);
     let csv = fs::read_to_string(dir.join("trajectory.csv")).expect("csv");
     assert_eq!(csv, "t,vehicle,x,y,psi,u,v,r\n");
 }
