@@ -603,6 +603,25 @@ fn coast_is_independent_of_the_skin() {
     assert!(4 * builds <= 2 * 300, "{builds} builds in 300 steps");
 }
 
+/// A speed cap near f64::MAX makes the reach and the skin unbounded: every edge is every
+/// vehicle's candidate (the lists' room capped, `MAX_SHAPE_LIST_ROOM`), and the run equals the
+/// one that rebuilds exact lists at every step.
+#[test]
+fn an_unbounded_reach_sees_every_edge() {
+    let mut sc = bench::workload("coast", None).unwrap();
+    sc.vehicles.truncate(6);
+    sc.numerics.duration = 4.0 * sc.numerics.dt;
+    for v in &mut sc.vehicles {
+        v.model = VehicleModel::Kinematic(KinematicParams { speed_max: 1e308 });
+    }
+    let sim = Simulation::new(&sc).unwrap();
+    assert!(sim.skin().is_infinite(), "skin {}", sim.skin());
+    let (default, _) = coast_bits(&sc, None);
+    let (exact, builds) = coast_bits(&sc, Some(0.0));
+    assert!(default == exact);
+    assert!(builds >= 4, "{builds} builds");
+}
+
 /// Every edge of every shape, no index: what the built-in shape barriers must equal.
 #[derive(Clone, Debug, Default)]
 struct EveryEdge {

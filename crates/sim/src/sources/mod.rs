@@ -19,3 +19,4 @@ pub use barriers::{BAND_SPEED_FACTOR, OBSTACLE_SKIN_FACTOR, ObstacleSource, Sepa
 pub use lists::{LIST_HEADROOM_ITEMS, LIST_HEADROOM_PER_VEHICLE, LIST_RADIUS_SLACK};
 pub use mission::{FormationSource, MissionSource, TargetSource};
 pub use range::{CommRangeSource, DEFAULT_COMM_RANGE};
+pub use shapes::MAX_SHAPE_LIST_ROOM;

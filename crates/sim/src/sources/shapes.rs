@@ -36,7 +36,7 @@
 //! skin. A step filters a vehicle's candidates by the exact reach, so the result does not
 //! depend on the skin, and a vehicle costs only the edges near it, whatever the shapes' size.
 //! The lists' room per vehicle is bounded from the index ([`ShapeIndex::max_near`]), so a step
-//! allocates nothing after warm-up.
+//! allocates nothing after warm-up (within [`MAX_SHAPE_LIST_ROOM`] entries in all).
 //!
 //! The margin reported ([`TaskOut::report_obstacle_margin`]) is distance − margin − rᵢ (m):
 //! for a polyline every edge within reach, for a polygon its nearest edge, signed.
@@ -49,6 +49,12 @@ use super::lists::{ChunkedLists, LIST_RADIUS_SLACK};
 use crate::SimError;
 use crate::shape_index::{NONE, ShapeIndex};
 use crate::source::{TaskOut, WorldView};
+
+/// Most candidate-list entries, over all vehicles, that the shape barriers keep room for in
+/// advance (default 2²⁴ ≈ 1.7·10⁷ entries, 64 MB): the room per vehicle is the most edges any
+/// vehicle can see ([`ShapeIndex::max_near`]) unless that times the vehicles exceeds this (an
+/// unbounded reach sees every edge); beyond it the lists grow only as far as they are filled.
+pub const MAX_SHAPE_LIST_ROOM: usize = 1 << 24;
 
 /// The polygon and polyline barriers of an [`ObstacleSource`](super::ObstacleSource).
 #[derive(Clone, Debug, Default)]
@@ -96,8 +102,13 @@ impl ShapeBarriers {
         }
         let radius = (self.reach + skin) * (1.0 + LIST_RADIUS_SLACK);
         if !self.lists.built || self.lists.skin != skin {
-            // Room per vehicle for the most edges any query of this radius can see.
-            self.lists.bound = self.index.max_near(radius);
+            // Room per vehicle for the most edges any query of this radius can see, within
+            // the overall cap.
+            let vehicles = world.vehicle_count().max(1);
+            self.lists.bound = self
+                .index
+                .max_near(radius)
+                .min(MAX_SHAPE_LIST_ROOM / vehicles);
         }
         let index = &self.index;
         let positions = world.positions;
