@@ -1,4 +1,4 @@
-//! Run output on disk: `trajectory.csv`, `summary.json` and the plots, every file written
+//! Run output on disk: `trajectory.csv`, `summary.json`, `scene.json` and the plots, every file written
 //! atomically (a temporary file in the same directory, flushed and synced, then renamed over the
 //! target), so an interrupted run never leaves a half-written result behind.
 //!
@@ -11,7 +11,7 @@ use std::fs::{self, File};
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use towfleet_sim::RunOutput;
+use towfleet_sim::{ObstacleMotion, RunOutput};
 
 /// The CSV header of `trajectory.csv`.
 pub const TRAJECTORY_HEADER: &str = "t,vehicle,x,y,psi,u,v,r";
@@ -36,6 +36,9 @@ pub const TOW_HEADER: &str = "t,ship_x,ship_y,depressor_x,depressor_y,depressor_
 /// Header of `cable.csv`: time (s), cable (`primary` or `secondary`), node (0 at the upper
 /// end), x, y, z (m, z down).
 pub const CABLE_HEADER: &str = "t,cable,node,x,y,z";
+
+/// File name of the scene inside a run directory.
+pub const SCENE_FILE: &str = "scene.json";
 
 /// Writing a run's output failed. Every variant names the file (or directory) concerned.
 #[derive(Debug, thiserror::Error)]
@@ -274,14 +277,15 @@ pub fn create_run_dir(dir: &Path) -> Result<(), OutputError> {
     })
 }
 
-/// Create `dir` if needed and write `trajectory.csv` and `summary.json` into it (atomically),
-/// without plots. Returns the written paths.
+/// Create `dir` if needed and write `trajectory.csv`, `summary.json` and `scene.json` into it
+/// (atomically), without plots. Returns the written paths.
 pub fn write_data(dir: &Path, out: &RunOutput) -> Result<Vec<PathBuf>, OutputError> {
     create_run_dir(dir)?;
     let csv = dir.join(TRAJECTORY_FILE);
     write_atomic(&csv, |w| write_trajectory_csv(w, out))?;
     let json = write_summary(dir, out)?;
-    let mut written = vec![csv, json];
+    let scene = write_scene(dir, out)?;
+    let mut written = vec![csv, json, scene];
     written.extend(write_tow(dir, out)?);
     Ok(written)
 }
@@ -324,6 +328,60 @@ pub fn write_tow(dir: &Path, out: &RunOutput) -> Result<Vec<PathBuf>, OutputErro
     Ok(vec![series, shape])
 }
 
+/// The scene of a run as JSON, what the plots draw for downstream tools: `name`; `vehicles`
+/// (`name`, `role`, `kind`, `radius` m, `target` m or null), in scenario order; `links`
+/// (`[tail, head]` vehicle indices); `obstacles` (`centre` m at t = 0, `radius` m,
+/// `safety_distance` m from the centre, `velocity` m/s or null, `path` (`points` m from the
+/// centre on, `speed` m/s, `loop`) or null); `shapes` (`kind` `"polygon"` or `"polyline"`, `name` or null, `points`
+/// `[[x, y], ...]` m, `margin` m from the boundary); `target` (m) or null.
+pub fn scene_json(out: &RunOutput) -> serde_json::Value {
+    use serde_json::json;
+    let scene = &out.scene;
+    json!({
+        "name": scene.name,
+        "vehicles": scene.vehicles,
+        "links": scene.links,
+        "obstacles": scene.obstacles.iter().map(|o| json!({
+            "centre": [o.centre.x, o.centre.y],
+            "radius": o.radius,
+            "safety_distance": o.safety_distance,
+            "velocity": match &o.motion {
+                ObstacleMotion::Velocity(v) => json!([v.x, v.y]),
+                _ => serde_json::Value::Null,
+            },
+            "path": match &o.motion {
+                ObstacleMotion::Path(p) => json!({
+                    "points": p.points().iter().map(|q| [q.x, q.y]).collect::<Vec<_>>(),
+                    "speed": p.speed(),
+                    "loop": p.looping(),
+                }),
+                _ => serde_json::Value::Null,
+            },
+        })).collect::<Vec<_>>(),
+        "shapes": scene.shapes.iter().map(|s| json!({
+            "kind": s.kind,
+            "name": s.name,
+            "points": s.points.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>(),
+            "margin": s.margin,
+        })).collect::<Vec<_>>(),
+        "target": scene.target.map(|t| [t.x, t.y]),
+    })
+}
+
+/// Write `scene.json` ([`scene_json`], pretty, with a trailing newline) into the existing
+/// directory `dir` (atomically). Returns its path.
+pub fn write_scene(dir: &Path, out: &RunOutput) -> Result<PathBuf, OutputError> {
+    let path = dir.join(SCENE_FILE);
+    let mut bytes =
+        serde_json::to_vec_pretty(&scene_json(out)).map_err(|source| OutputError::Json {
+            path: path.clone(),
+            source,
+        })?;
+    bytes.push(b'\n');
+    write_atomic(&path, |w| w.write_all(&bytes))?;
+    Ok(path)
+}
+
 /// Write `summary.json` into the existing directory `dir` (atomically). Returns its path.
 pub fn write_summary(dir: &Path, out: &RunOutput) -> Result<PathBuf, OutputError> {
     let json = dir.join(SUMMARY_FILE);
@@ -339,7 +397,7 @@ pub fn write_summary(dir: &Path, out: &RunOutput) -> Result<PathBuf, OutputError
 }
 
 /// Create `dir` if needed and write everything a run produces into it, each file atomically:
-/// `trajectory.csv`, `summary.json` and the plots of [`crate::plot::plot_run`] (SVG and PNG).
+/// `trajectory.csv`, `summary.json`, `scene.json` and the plots of [`crate::plot::plot_run`] (SVG and PNG).
 /// Returns the written paths.
 ///
 /// # Example
@@ -347,7 +405,7 @@ pub fn write_summary(dir: &Path, out: &RunOutput) -> Result<PathBuf, OutputError
 /// ```
 /// # use towfleet_sim::*;
 /// # let out = RunOutput {
-/// #     scene: SceneInfo { name: "doc".into(), links: vec![], obstacles: vec![], target: None,
+/// #     scene: SceneInfo { name: "doc".into(), links: vec![], obstacles: vec![], shapes: vec![], target: None,
 /// #         vehicles: vec![VehicleInfo { name: "A".into(), role: Role::Leader, kind: "kinematic",
 /// #             ..VehicleInfo::default() }] },
 /// #     recording: Recording { vehicles: 1, times: vec![0.0, 0.1],

@@ -1,15 +1,16 @@
 //! Plots of a run, each as SVG and PNG, drawn with plotters:
 //!
 //! - `paths`: x–y paths of every vehicle with the obstacles (filled disks of their radius), their
-//!   safety circles (dashed), the target and formation snapshots (the links drawn between the
-//!   vehicles at the first, the last and five evenly spaced recorded times), on equal axes (the
-//!   paper's Fig. 9, 12 and 13c-f); a moving obstacle's track is dotted, with its disc and
-//!   safety circle (lighter) where it was at each snapshot time;
+//!   safety circles (dashed), the polygons (filled) and polylines (thick lines) with the line at
+//!   their margin (dashed; see `plot::shapes`), the target and formation snapshots (the links
+//!   drawn between the vehicles at the first, the last and five evenly spaced recorded times),
+//!   on equal axes (the paper's Fig. 9, 12 and 13c-f); a moving obstacle's track is dotted,
+//!   with its disc and safety circle (lighter) where it was at each snapshot time;
 //! - `distances`: the length of every formation link over time (Fig. 10, 13a), when there is a
 //!   formation;
 //! - `clearance`: over time, the smallest gap between any two vehicles' bodies and the smallest
-//!   margin of any vehicle to any obstacle's safety distance (both 0 at contact, drawn as a
-//!   dashed line), when there are two vehicles or an obstacle;
+//!   margin of any vehicle to any obstacle's safety distance or shape's margin (both 0 at
+//!   contact, drawn as a dashed line), when there are two vehicles or an obstacle;
 //! - `yaw`: every vehicle's heading ψ in degrees over time (Fig. 13b), the line broken where ψ
 //!   wraps around ±180°;
 //! - with a `[tow]`, `cable`: the cable's shape at the snapshot times from above (with the
@@ -36,6 +37,7 @@ use plotters::style::{FontStyle, register_font};
 
 use crate::output::{OutputError, commit_temp, temp_path, vehicle_name, write_atomic};
 
+mod shapes;
 mod tow;
 use nalgebra::Vector2;
 use towfleet_sim::{ObstacleMotion, RunOutput, Sample};
@@ -111,7 +113,11 @@ impl Figure {
         match self {
             Figure::Paths | Figure::Yaw => true,
             Figure::Distances => !out.scene.links.is_empty(),
-            Figure::Clearance => out.recording.vehicles >= 2 || !out.scene.obstacles.is_empty(),
+            Figure::Clearance => {
+                out.recording.vehicles >= 2
+                    || !out.scene.obstacles.is_empty()
+                    || !out.scene.shapes.is_empty()
+            }
             Figure::Cable | Figure::Tension => out.tow.is_some(),
         }
     }
@@ -419,7 +425,7 @@ fn path_bounds(out: &RunOutput) -> Bounds {
             b.add(p.x, p.y);
         }
     }
-    b.padded(0.05, 0.5)
+    shapes::frame_with_shapes(b, &out.scene).padded(0.05, 0.5)
 }
 
 /// Grow `b` about its centre so that both axes have the same metres per pixel on a plotting
@@ -537,6 +543,8 @@ fn draw_paths<DB: DrawingBackend>(
         }
     }
 
+    let discs = !scene.obstacles.is_empty();
+    shapes::draw_shapes(&mut chart, scene, &b, legend, &mut (discs, discs))?;
     // With a tow: the ship's track (dark) and the depressor's (brown).
     if let Some(tow) = &out.tow {
         let ship = RGBColor(40, 40, 40);
@@ -884,14 +892,20 @@ fn draw_clearance<DB: DrawingBackend>(
         .iter()
         .map(|&k| min_body_gap(rec.at(k), &radii, &mut order))
         .collect();
+    let shape_index = shapes::index(&out.scene);
     let margins: Vec<Option<f64>> = times
         .iter()
         .map(|&k| {
             let fixed = min_obstacle_margin(rec.at(k), &radii, &by_x);
-            match (
-                fixed,
-                min_moving_margin(rec.at(k), &radii, &moving, rec.times[k]),
-            ) {
+            let moved = min_moving_margin(rec.at(k), &radii, &moving, rec.times[k]);
+            let discs = match (fixed, moved) {
+                (Some(a), Some(b)) => Some(a.min(b)),
+                (a, b) => a.or(b),
+            };
+            let shaped = shape_index
+                .as_ref()
+                .and_then(|i| shapes::min_shape_margin(i, rec.at(k), &radii));
+            match (discs, shaped) {
                 (Some(a), Some(b)) => Some(a.min(b)),
                 (a, b) => a.or(b),
             }
@@ -903,7 +917,7 @@ fn draw_clearance<DB: DrawingBackend>(
     }
     if margins.iter().any(Option::is_some) {
         series.push((
-            "closest obstacle (margin to its safety distance)",
+            "closest obstacle (margin to its safety distance or margin)",
             &margins,
             RGBColor(214, 39, 40),
         ));
@@ -995,6 +1009,7 @@ mod tests {
                 vehicles: Vec::new(),
                 links: vec![(0, 1), (1, 2), (0, 2), (2, 1), (1, 2)],
                 obstacles: Vec::new(),
+                shapes: Vec::new(),
                 target: None,
             },
             recording: towfleet_sim::Recording::default(),

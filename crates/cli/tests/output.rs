@@ -10,7 +10,8 @@ use nalgebra::Vector2;
 use towfleet_cli::output::{self, OutputError, TRAJECTORY_HEADER};
 use towfleet_cli::plot;
 use towfleet_sim::{
-    ObstacleInfo, Recording, Role, RunOutput, Sample, SceneInfo, StallReport, Summary, VehicleInfo,
+    ObstacleInfo, Recording, Role, RunOutput, Sample, SceneInfo, ShapeInfo, StallReport, Summary,
+    VehicleInfo,
 };
 
 /// Three vehicles on circles about two obstacles, `steps` recorded times 0.1 s apart.
@@ -73,6 +74,7 @@ fn circling_run(vehicles: usize, steps: usize) -> RunOutput {
                 motion: towfleet_sim::ObstacleMotion::Fixed,
             },
         ],
+        shapes: Vec::new(),
         target: Some(Vector2::new(15.0, 0.0)),
     };
     let summary = Summary {
@@ -133,7 +135,11 @@ fn csv_has_the_header_and_one_row_per_time_per_vehicle() {
     let written = output::write_data(&dir, &out).expect("write");
     assert_eq!(
         written,
-        vec![dir.join("trajectory.csv"), dir.join("summary.json")]
+        vec![
+            dir.join("trajectory.csv"),
+            dir.join("summary.json"),
+            dir.join("scene.json")
+        ]
     );
     let csv = fs::read_to_string(dir.join("trajectory.csv")).expect("read csv");
     let mut lines = csv.lines();
@@ -183,7 +189,7 @@ fn two_writes_of_the_same_run_are_byte_identical() {
     let (a, b) = (scratch("det-a"), scratch("det-b"));
     output::write_data(&a, &out).expect("write a");
     output::write_data(&b, &out.clone()).expect("write b");
-    for file in ["trajectory.csv", "summary.json"] {
+    for file in ["trajectory.csv", "summary.json", "scene.json"] {
         let (x, y) = (
             fs::read(a.join(file)).expect("a"),
             fs::read(b.join(file)).expect("b"),
@@ -326,7 +332,11 @@ fn write_run_writes_data_and_every_plot_as_svg_and_png() {
     let out = circling_run(3, 300);
     let dir = scratch("plots");
     let written = output::write_run(&dir, &out).expect("write run");
-    let mut expected = vec!["summary.json".to_string(), "trajectory.csv".to_string()];
+    let mut expected = vec![
+        "scene.json".to_string(),
+        "summary.json".to_string(),
+        "trajectory.csv".to_string(),
+    ];
     // Every figure but the tow's (no tow here).
     assert!(!plot::Figure::Cable.applies(&out) && !plot::Figure::Tension.applies(&out));
     for figure in plot::Figure::ALL.into_iter().filter(|f| f.applies(&out)) {
@@ -353,6 +363,90 @@ fn write_run_writes_data_and_every_plot_as_svg_and_png() {
             .expect("svg")
             .contains("ψ (deg)")
     );
+}
+
+/// The numbers of the SVG's `points="x,y x,y ..."` attributes (polylines and polygons).
+fn svg_points(svg: &str) -> Vec<f64> {
+    svg.split("points=\"")
+        .skip(1)
+        .filter_map(|rest| rest.split('"').next())
+        .flat_map(|list| list.split([' ', ',']))
+        .filter_map(|n| n.parse().ok())
+        .collect()
+}
+
+/// A polygon and a polyline beside the circling run, and a 10 km coastline far larger than the
+/// run: the paths figure draws them clipped to its frame (no point drawn off the picture), the
+/// frame stays that of the run, and the clearance figure's obstacle line includes the shapes.
+#[test]
+fn shapes_are_drawn_clipped_and_counted_in_the_clearance() {
+    let mut out = circling_run(3, 300);
+    let plain = scratch("shapes-plain");
+    plot::plot_run(&plain, &out).expect("plot");
+    out.scene.shapes = vec![
+        ShapeInfo {
+            kind: "polygon",
+            name: Some("breakwater".into()),
+            points: vec![
+                Vector2::new(9.0, -3.0),
+                Vector2::new(12.0, -3.0),
+                Vector2::new(12.0, 0.0),
+                Vector2::new(11.0, 0.0),
+                Vector2::new(11.0, -2.0),
+                Vector2::new(9.0, -2.0),
+            ],
+            margin: 0.3,
+        },
+        ShapeInfo {
+            kind: "polyline",
+            name: Some("pier".into()),
+            points: vec![Vector2::new(3.0, 5.0), Vector2::new(5.0, 3.0)],
+            margin: 0.2,
+        },
+        ShapeInfo {
+            kind: "polyline",
+            name: Some("coast".into()),
+            points: (0..=10_000)
+                .map(|k| Vector2::new(-5000.0 + k as f64, -4.0 + 0.3 * (k as f64).sin()))
+                .collect(),
+            margin: 0.2,
+        },
+    ];
+    let dir = scratch("shapes");
+    plot::plot_run(&dir, &out).expect("plot");
+    let paths = fs::read_to_string(dir.join("paths.svg")).expect("svg");
+    let before = fs::read_to_string(plain.join("paths.svg")).expect("svg");
+    assert!(paths.len() > before.len(), "no shape drawn");
+    let (w, h) = (1000.0f64, 1000.0f64);
+    for v in svg_points(&paths) {
+        assert!(
+            (-1.0..=w.max(h) + 1.0).contains(&v),
+            "a point at {v} is off the picture"
+        );
+    }
+    assert!(paths.contains("safety distance") && paths.contains("obstacle"));
+    // The clearance line now dips to the breakwater (the run passes within 0.3 m of it).
+    let clearance = fs::read_to_string(dir.join("clearance.svg")).expect("svg");
+    let plain_clearance = fs::read_to_string(plain.join("clearance.svg")).expect("svg");
+    assert_ne!(clearance, plain_clearance);
+    assert_png(&dir.join("paths.png"));
+    // The scene, with its shapes, for downstream tools.
+    output::write_data(&dir, &out).expect("write");
+    let scene: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(dir.join("scene.json")).expect("scene"))
+            .expect("json");
+    assert_eq!(scene["name"], "circling");
+    assert_eq!(scene["obstacles"][1]["centre"][0].as_f64(), Some(7.0));
+    assert_eq!(scene["vehicles"][0]["name"], "towfish");
+    assert_eq!(scene["shapes"][0]["kind"], "polygon");
+    assert_eq!(scene["shapes"][0]["name"], "breakwater");
+    assert_eq!(scene["shapes"][0]["margin"].as_f64(), Some(0.3));
+    assert_eq!(scene["shapes"][0]["points"][3][0].as_f64(), Some(11.0));
+    assert_eq!(
+        scene["shapes"][2]["points"].as_array().map(Vec::len),
+        Some(10_001)
+    );
+    assert_eq!(scene["target"][0].as_f64(), Some(15.0));
 }
 
 #[test]
@@ -395,8 +489,9 @@ fn an_empty_recording_still_plots() {
     out.scene.obstacles.clear();
     let dir = scratch("empty");
     let written = output::write_run(&dir, &out).expect("write run");
-    // The data and four figures (three vehicles: a clearance figure, if empty).
-    assert_eq!(written.len(), 10);
+    // The data (CSV, summary, scene) and four figures (three vehicles: a clearance figure,
+    // if empty).
+    assert_eq!(written.len(), 11);
     let csv = fs::read_to_string(dir.join("trajectory.csv")).expect("csv");
     assert_eq!(csv, "t,vehicle,x,y,psi,u,v,r\n");
 }

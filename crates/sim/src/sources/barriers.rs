@@ -13,6 +13,7 @@ use towfleet_task::{
 };
 
 use super::lists::{ChunkedLists, LIST_RADIUS_SLACK};
+use super::shapes::ShapeBarriers;
 use crate::SimError;
 use crate::grid::Grid;
 use crate::source::{TaskOut, TaskSource, WorldView};
@@ -52,7 +53,8 @@ pub(crate) fn resolve(
 /// Obstacle barriers: for each obstacle within reach, σ = |η − P₀| ≥ d + rᵢ + mᵢ (the
 /// obstacle's safety distance, the vehicle's radius and its reaction margin at its speed,
 /// [`WorldView::reaction_margin`]): the fixed ones in obstacle order, then the moving ones.
-/// The margin reported is to d + rᵢ. Built-in name `obstacles`.
+/// The margin reported is to d + rᵢ. Then the barriers of the polygon and polyline obstacles,
+/// one per edge within reach (see `sources::shapes`). Built-in name `obstacles`.
 ///
 /// A moving obstacle's barrier is [`MovingObstacleTask`]: its reference gains r̂·v_o, so the
 /// vehicle keeps σ̇ ≥ −Λ(σ − d) relative to the obstacle, and its band is widened to
@@ -71,6 +73,11 @@ pub struct ObstacleSource {
     fixed: Vec<u32>,
     grid: Grid,
     lists: ChunkedLists,
+    /// The polygon and polyline barriers (`sources::shapes`), boxed: a scene without shapes
+    /// keeps the source as small as it was (one pointer).
+    shapes: Box<ShapeBarriers>,
+    /// Whether the scene has shapes (read in `push` without following the box).
+    has_shapes: bool,
     moving: MovingDiscs,
 }
 
@@ -94,6 +101,14 @@ impl ObstacleSource {
             band,
             ..Self::default()
         }
+    }
+}
+
+#[cfg(test)]
+impl ObstacleSource {
+    /// The polygon and polyline barriers (for the crate's tests).
+    pub(crate) fn shape_barriers(&self) -> &ShapeBarriers {
+        &self.shapes
     }
 }
 
@@ -147,10 +162,14 @@ impl TaskSource for ObstacleSource {
         };
         let safety = moving().map(|o| o.safety_distance).fold(0.0, f64::max);
         m.reach = safety + max_radius + max_margin + vo_max * world.dt + band;
-        Ok(())
+        self.has_shapes = !world.shapes().is_empty();
+        self.shapes.init(world, &self.params)
     }
 
     fn prepare(&mut self, world: &WorldView<'_>) {
+        if self.has_shapes {
+            self.shapes.prepare(world);
+        }
         let m = &mut self.moving;
         if !m.index.is_empty() {
             for (c, &k) in m.centres.iter_mut().zip(&m.index) {
@@ -215,10 +234,13 @@ impl TaskSource for ObstacleSource {
         if !self.moving.index.is_empty() {
             self.push_moving(world, i, ctx, out);
         }
+        if self.has_shapes {
+            self.shapes.push(world, i, ctx, out);
+        }
     }
 
     fn rebuilds(&self) -> u64 {
-        self.lists.builds
+        self.lists.builds + self.shapes.rebuilds()
     }
 }
 
