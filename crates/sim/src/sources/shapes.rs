@@ -12,10 +12,13 @@
 //! segments', so keeping every segment keeps the shape.
 //!
 //! The alternative, one barrier per shape on its nearest feature, has a normal that jumps on
-//! the medial axis: in a bay or a channel between two banks of one shape the constraint flips
-//! from one wall to the other as the vehicle crosses the middle, and the composed velocity
-//! jumps with it (chatter), while the wall that is not nearest is not held at all during the
-//! step. `tests/shapes.rs` runs both in a narrow bay and at a concave corner and measures it.
+//! the medial axis: where two walls of one shape meet (a concave corner, the head of a bay,
+//! the banks of a channel) the constraint flips from one wall to the other as the vehicle
+//! crosses the middle, and the composed velocity jumps with it (chatter), while the wall that
+//! is not nearest is not held at all during the step. `tests/shapes.rs` runs both: pressed
+//! into a concave corner, a kinematic vehicle rests still with a barrier per edge (0 m/s of
+//! summed change of its command over 20 s) and chatters on the nearest feature (696 m/s), which
+//! also lets it 0.33 m inside the margin (a marine one 1.4 m); likewise at a narrow bay's head.
 //!
 //! **Shared vertices.** Where a vertex is the nearest point of both edges that meet there,
 //! both would give the same barrier. The edge ending at the vertex (t = 1) leaves it to the
