@@ -1,0 +1,116 @@
+//! The world scenarios of issue 14 (`configs/world/` and `configs/shapes/harbour.toml`), end to
+//! end: after every step, every vehicle's distance to every obstacle — a disc where it is at
+//! that time, a polygon or polyline from its nearest edge or vertex — stays at or above its
+//! safety distance or margin plus the vehicle's radius (tolerance 5 mm); the leader reaches
+//! the target or the stall is reported; the formation forms again after what broke it.
+
+#![allow(clippy::unwrap_used, reason = "a test panics on failure by design")]
+
+use towfleet_sim::scenario::Shape;
+use towfleet_sim::{Scenario, Simulation, config};
+
+/// How far a vehicle may come inside a safety distance or margin (m).
+const SAFETY_TOLERANCE_M: f64 = 5e-3;
+
+fn load(path: &str) -> Scenario {
+    let path = format!("{}/../../{path}", env!("CARGO_MANIFEST_DIR"));
+    config::load_file(std::path::Path::new(&path)).unwrap()
+}
+
+struct Outcome {
+    disc_margin: f64,
+    shape_margin: f64,
+    summary: towfleet_sim::Summary,
+}
+
+fn run(sc: &Scenario) -> Outcome {
+    let mut sim = Simulation::new(sc).unwrap();
+    let (mut disc_margin, mut shape_margin) = (f64::INFINITY, f64::INFINITY);
+    while !sim.finished() {
+        sim.step().unwrap();
+        for (v, spec) in sim.vehicles().iter().zip(&sc.vehicles) {
+            let p = v.position();
+            for o in &sc.obstacles {
+                let (c, _) = o.state_at(sim.time());
+                disc_margin = disc_margin.min((p - c).norm() - o.safety_distance - spec.radius);
+            }
+            for s in &sc.shapes {
+                let d = match &s.shape {
+                    Shape::Polygon(g) => g.nearest(p).distance,
+                    Shape::Polyline(g) => g.nearest(p).distance,
+                };
+                shape_margin = shape_margin.min(d - s.margin - spec.radius);
+            }
+        }
+    }
+    Outcome {
+        disc_margin,
+        shape_margin,
+        summary: sim.finish(0.0).summary,
+    }
+}
+
+/// Safe, arrived (or the stall reported), formed again; returns the outcome.
+fn check(path: &str) -> Outcome {
+    let sc = load(path);
+    let o = run(&sc);
+    let s = &o.summary;
+    assert!(
+        o.disc_margin >= -SAFETY_TOLERANCE_M && o.shape_margin >= -SAFETY_TOLERANCE_M,
+        "{path}: margins {} (discs) and {} (shapes)",
+        o.disc_margin,
+        o.shape_margin
+    );
+    assert!(
+        s.reached_target || !s.stalled.is_empty(),
+        "{path}: neither arrived nor reported a stall"
+    );
+    assert!(s.formation_time_s.is_some(), "{path}: formed");
+    assert!(
+        !s.reformed_times_s.is_empty(),
+        "{path}: formed again after it broke"
+    );
+    let reported = s.min_safety_margin_m.unwrap();
+    assert!(
+        reported <= o.disc_margin.min(o.shape_margin) + 1e-9,
+        "{path}: the summary's margin {reported} is above the one measured here"
+    );
+    o
+}
+
+#[test]
+fn a_channel_narrower_than_the_formation_squeezes_it_and_it_forms_again() {
+    let o = check("configs/world/channel.toml");
+    assert!(o.summary.reached_target);
+    // The banks bind: the AUVs come to their margin.
+    assert!(o.shape_margin < 0.05, "{}", o.shape_margin);
+}
+
+#[test]
+fn the_formation_rounds_a_headland() {
+    let o = check("configs/world/headland.toml");
+    assert!(o.summary.reached_target);
+    assert!(o.shape_margin < 0.05, "{}", o.shape_margin);
+}
+
+#[test]
+fn the_formation_leaves_through_a_harbour_entrance() {
+    let o = check("configs/world/harbour-entrance.toml");
+    assert!(o.summary.reached_target);
+}
+
+#[test]
+fn the_harbour_example_with_every_obstacle_kind() {
+    let o = check("configs/shapes/harbour.toml");
+    assert!(o.summary.reached_target);
+}
+
+#[test]
+fn the_crossing_vessel_is_kept_clear_of() {
+    let o = check("configs/world/crossing-vessel.toml");
+    assert!(
+        o.disc_margin < 0.5,
+        "the vessel passes close: {}",
+        o.disc_margin
+    );
+}
