@@ -8,6 +8,9 @@
 //! towfleet run [CONFIG] [--out DIR] [--no-plots]   run a scenario (default: the paper's Case 3)
 //! towfleet check CONFIG                            validate a scenario without running it
 //! towfleet bench --workload {case3,medium,large,crowd}   time a built-in workload
+//! towfleet sweep SPEC [--out DIR] [--shard K/N] [--jobs J]   a parameter sweep ([`sweep`])
+//! towfleet sweep SPEC --only K | --write-scenario K     one run's row, or its scenario
+//! towfleet sweep merge DIR... --out DIR                 join the shards of a sweep
 //! ```
 //!
 //! `run` writes `trajectory.csv`, `summary.json` and the plots (SVG and PNG) into DIR (default
@@ -49,6 +52,8 @@ pub mod output;
 pub mod plot;
 pub mod progress;
 pub mod rundir;
+pub mod sweep;
+pub mod sweep_plot;
 
 use std::ops::ControlFlow;
 
@@ -121,6 +126,58 @@ enum Command {
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=10_000))]
         repeat: u32,
     },
+    /// Run a parameter sweep or Monte Carlo study (docs/sweeps.md), or merge its shards.
+    #[command(after_help = EXIT_CODES_HELP)]
+    Sweep(SweepCommand),
+}
+
+/// `towfleet sweep`: a spec's runs, or `merge`.
+#[derive(Debug, clap::Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+struct SweepCommand {
+    #[command(subcommand)]
+    action: Option<SweepAction>,
+    /// Sweep spec (TOML, docs/sweeps.md).
+    #[arg(required = true)]
+    spec: Option<PathBuf>,
+    /// Output folder [default: sweeps/<sweep name>/]; a sweep run again into it skips the
+    /// chunks already done.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Run only the K-th of N disjoint slices of the chunks (1 ≤ K ≤ N), e.g. a Slurm array
+    /// task's; join the shards' folders with `towfleet sweep merge`.
+    #[arg(long, value_name = "K/N", value_parser = sweep::parse_shard)]
+    shard: Option<(u64, u64)>,
+    /// Worker threads, 0 to 1024 (default 0: the machine's parallelism); each run is on one.
+    #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u64).range(0..=1024))]
+    jobs: u64,
+    /// Compute run K alone and print its row (with the header) on stdout; writes nothing.
+    #[arg(long, value_name = "K", conflicts_with_all = ["write_scenario", "out", "shard"])]
+    only: Option<u64>,
+    /// Print run K's scenario (TOML) on stdout, for `towfleet run`; writes nothing.
+    #[arg(long, value_name = "K", conflicts_with_all = ["out", "shard"])]
+    write_scenario: Option<u64>,
+    /// Write no figures.
+    #[arg(long)]
+    no_plots: bool,
+}
+
+#[derive(Debug, Subcommand)]
+enum SweepAction {
+    /// Join the folders of a sweep's shards into one, refusing shards of different specs,
+    /// overlapping shards and missing chunks.
+    #[command(after_help = EXIT_CODES_HELP)]
+    Merge {
+        /// The shard folders.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// The merged folder (new, or a sweep folder of the same spec).
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Write no figures.
+        #[arg(long)]
+        no_plots: bool,
+    },
 }
 
 /// The built-in bench workloads.
@@ -138,7 +195,7 @@ enum Workload {
 
 /// Why a command failed, and so which exit code it gets.
 #[derive(Debug)]
-enum Failure {
+pub(crate) enum Failure {
     /// Exit 2.
     BadInput(Box<dyn Error>),
     /// Exit 3 (2 for a folder that is not a run folder).
@@ -234,6 +291,25 @@ pub fn main() -> ExitCode {
             threads.map(|t| t as usize),
             repeat,
         ),
+        Command::Sweep(cmd) => match cmd.action {
+            Some(SweepAction::Merge {
+                dirs,
+                out,
+                no_plots,
+            }) => sweep::merge(&dirs, &out, !no_plots),
+            None => match cmd.spec {
+                Some(spec) => sweep::sweep(sweep::SweepArgs {
+                    spec,
+                    out: cmd.out,
+                    shard: cmd.shard,
+                    jobs: cmd.jobs as usize,
+                    only: cmd.only,
+                    write_scenario: cmd.write_scenario,
+                    plots: !cmd.no_plots,
+                }),
+                None => Err(Failure::BadInput("give a sweep spec".into())),
+            },
+        },
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -260,7 +336,7 @@ fn load(config: Option<&Path>) -> Result<sim::Scenario, Failure> {
 
 /// `runs/<name>/`, with every character of the name other than ASCII letters, digits, `-`, `_`
 /// and `.` replaced by `_` (a name cannot escape `runs/`).
-fn default_out_dir(name: &str) -> PathBuf {
+pub(crate) fn default_out_dir(name: &str) -> PathBuf {
     let mut safe: String = name
         .chars()
         .map(|c| {

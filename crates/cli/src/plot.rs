@@ -124,23 +124,44 @@ pub fn plot_figure(
     figure: Figure,
     out: &RunOutput,
 ) -> Result<[PathBuf; 2], OutputError> {
-    ensure_font();
-    let size = figure_size(figure, out);
+    struct RunFigure<'a>(Figure, &'a RunOutput);
+    impl Draw for RunFigure<'_> {
+        fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+            draw(self.0, root, self.1)
+        }
+    }
+    save(dir, figure.stem(), figure_size(figure, out), &RunFigure(figure, out))
+}
 
-    let svg_path = dir.join(format!("{}.svg", figure.stem()));
+/// A figure that can be drawn on any plotters backend (SVG and PNG).
+pub(crate) trait Draw {
+    /// Draws the whole figure on `root`.
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB>;
+}
+
+/// Writes `figure` into the existing directory `dir` as `<stem>.svg` and `<stem>.png` of
+/// `size` pixels, each atomically, with the embedded font. Returns the two paths, SVG first.
+pub(crate) fn save(
+    dir: &Path,
+    stem: &str,
+    size: (u32, u32),
+    figure: &impl Draw,
+) -> Result<[PathBuf; 2], OutputError> {
+    ensure_font();
+    let svg_path = dir.join(format!("{stem}.svg"));
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
-        draw(figure, &root, out).map_err(|e| plot_error(&svg_path, e))?;
+        figure.draw(&root).map_err(|e| plot_error(&svg_path, e))?;
     }
     write_atomic(&svg_path, |w| w.write_all(svg.as_bytes()))?;
 
-    let png_path = dir.join(format!("{}.png", figure.stem()));
+    let png_path = dir.join(format!("{stem}.png"));
     // The image encoder picks the format from the extension: keep `.png` on the temporary name.
     let tmp = temp_path(&png_path, Some("png"));
     let drawn = {
         let root = BitMapBackend::new(&tmp, size).into_drawing_area();
-        draw(figure, &root, out)
+        figure.draw(&root)
     };
     if let Err(e) = drawn {
         let _ = std::fs::remove_file(&tmp);
@@ -160,7 +181,7 @@ fn plot_error<E: Error + Send + Sync + 'static>(
     }
 }
 
-type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+pub(crate) type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
 
 fn draw<DB: DrawingBackend>(
     figure: Figure,
@@ -178,11 +199,11 @@ fn draw<DB: DrawingBackend>(
 }
 
 // Layout (pixels).
-const WIDTH: u32 = 1000;
-const MARGIN: i32 = 15;
-const X_LABEL_AREA: i32 = 55;
-const Y_LABEL_AREA: i32 = 75;
-const TITLE_SIZE: i32 = 26;
+pub(crate) const WIDTH: u32 = 1000;
+pub(crate) const MARGIN: i32 = 15;
+pub(crate) const X_LABEL_AREA: i32 = 55;
+pub(crate) const Y_LABEL_AREA: i32 = 75;
+pub(crate) const TITLE_SIZE: i32 = 26;
 /// Height taken by the title drawn by `DrawingArea::titled` (text height plus padding), an
 /// estimate used only to choose the figure's height.
 const TITLE_ALLOWANCE: i32 = 40;
@@ -201,12 +222,12 @@ fn figure_size(figure: Figure, out: &RunOutput) -> (u32, u32) {
     }
 }
 
-fn text(size: i32) -> TextStyle<'static> {
+pub(crate) fn text(size: i32) -> TextStyle<'static> {
     (FONT, size).into_font().color(&BLACK)
 }
 
 /// A distinct colour for line `i` of `n`: the Tableau 10 palette, or evenly spaced hues beyond.
-fn colour(i: usize, n: usize) -> RGBColor {
+pub(crate) fn colour(i: usize, n: usize) -> RGBColor {
     const TAB10: [(u8, u8, u8); 10] = [
         (31, 119, 180),
         (255, 127, 14),
@@ -573,7 +594,7 @@ fn draw_paths<DB: DrawingBackend>(
     Ok(())
 }
 
-type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+pub(crate) type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 /// Draws one item's line from its runs (split at sharp turns, [`split_sharp_turns`]); the
 /// first piece carries the legend `label`, if any.
@@ -601,7 +622,7 @@ fn draw_line<DB: DrawingBackend>(
 }
 
 /// The grid, axis descriptions and tick labels every figure shares.
-fn draw_mesh<DB: DrawingBackend>(
+pub(crate) fn draw_mesh<DB: DrawingBackend>(
     chart: &mut Chart<'_, DB>,
     x_desc: &str,
     y_desc: &str,

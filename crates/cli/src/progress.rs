@@ -86,6 +86,15 @@ impl Progress {
         }
     }
 
+    /// Report that `done` of `total` items (runs of a sweep) are done, at `rate` items per
+    /// second: `label [#####.....]  42% 420/1000 runs, 35.2 runs/s, 16 s left`. Cheap enough
+    /// to call often.
+    pub fn counter(&mut self, label: &str, done: u64, total: u64, rate: f64) {
+        if self.enabled {
+            self.draw_if_due(|| render_counter(label, done, total, rate));
+        }
+    }
+
     /// Draws `line()` if the delay has passed and the last draw is old enough.
     fn draw_if_due(&mut self, line: impl FnOnce() -> String) {
         let now = Instant::now();
@@ -146,6 +155,41 @@ fn render_phase(label: &str, done: u64, total: u64) -> String {
     format!("{label} {bar} {percent:>3}%")
 }
 
+/// A counter's text: `label [#####.....]  42% 420/1000 runs, 35.2 runs/s, 16 s left` (no rate
+/// and no estimate before the first item is done).
+fn render_counter(label: &str, done: u64, total: u64, rate: f64) -> String {
+    let (bar, percent) = bar(done, total);
+    let mut line = format!("{label} {bar} {percent:>3}% {done}/{total} runs");
+    if rate.is_finite() && rate > 0.0 {
+        let left = total.saturating_sub(done) as f64 / rate;
+        line.push_str(&format!(", {} runs/s, {} left", rate_text(rate), duration_text(left)));
+    }
+    line
+}
+
+/// A rate with three significant digits: `35.2`, `1234`, `0.512`.
+fn rate_text(rate: f64) -> String {
+    if rate >= 100.0 {
+        format!("{rate:.0}")
+    } else if rate >= 10.0 {
+        format!("{rate:.1}")
+    } else {
+        format!("{rate:.2}")
+    }
+}
+
+/// A duration for an estimate: `16 s`, `3 min 20 s`, `2 h 05 min`.
+fn duration_text(seconds: f64) -> String {
+    let s = seconds.max(0.0).round() as u64;
+    if s < 60 {
+        format!("{s} s")
+    } else if s < 3600 {
+        format!("{} min {:02} s", s / 60, s % 60)
+    } else {
+        format!("{} h {:02} min", s / 3600, (s % 3600) / 60)
+    }
+}
+
 /// The bar's text: `[#####.....] 42% t = 12.3 s` (the percentage is of steps; an unknown total
 /// shows only the time).
 fn render(step: u64, total: u64, t: f64) -> String {
@@ -200,6 +244,26 @@ mod tests {
             render_phase("writing trajectory.csv", 0, 0),
             format!("writing trajectory.csv [{}] 100%", "#".repeat(30))
         );
+    }
+
+    #[test]
+    fn renders_counters_with_rate_and_time_left() {
+        assert_eq!(
+            render_counter("sweep x", 42, 100, 2.0),
+            format!(
+                "sweep x [{}{}]  42% 42/100 runs, 2.00 runs/s, 29 s left",
+                "#".repeat(12),
+                ".".repeat(18)
+            )
+        );
+        assert_eq!(
+            render_counter("s", 0, 10, 0.0),
+            format!("s [{}]   0% 0/10 runs", ".".repeat(30))
+        );
+        assert_eq!(duration_text(200.0), "3 min 20 s");
+        assert_eq!(duration_text(7500.0), "2 h 05 min");
+        assert_eq!(rate_text(1234.4), "1234");
+        assert_eq!(rate_text(35.24), "35.2");
     }
 
     #[test]

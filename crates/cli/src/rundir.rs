@@ -250,7 +250,7 @@ impl Drop for RunDir {
 /// The parent folder (`.` for a bare name) and the final name of `target`. A path without a
 /// final name (`.`, `..`, `/`, or ending in one of them) is refused: the current folder, a
 /// parent or the root is never a run folder to replace.
-fn split(target: &Path) -> Result<(PathBuf, String), OutputError> {
+pub(crate) fn split(target: &Path) -> Result<(PathBuf, String), OutputError> {
     let (Some(name), Some(parent)) = (target.file_name(), target.parent()) else {
         return Err(OutputError::NotARunFolder {
             path: target.to_path_buf(),
@@ -297,13 +297,14 @@ fn remove_leftovers(parent: &Path, name: &str) {
 /// The lock of an output folder: a file holding the owner's pid, with the owner's advisory
 /// lock on it (module docs). Dropping it removes the file, then releases the lock.
 #[derive(Debug)]
-struct Lock {
+pub(crate) struct Lock {
     path: PathBuf,
     file: File,
 }
 
 impl Lock {
-    fn acquire(target: &Path, path: &Path) -> Result<Self, OutputError> {
+    /// Takes the lock file `path` of the output folder `target` (module docs).
+    pub(crate) fn acquire(target: &Path, path: &Path) -> Result<Self, OutputError> {
         let err = |action, at: &Path, source| folder_error(target, action, at, source);
         let pid = std::process::id();
         let mine = path.with_file_name(format!(

@@ -552,7 +552,7 @@ pub fn load_file_with(registry: &Registry, path: &Path) -> Result<Scenario, Conf
 /// handle's metadata again (the path may have been replaced in between; only a FIFO swapped in
 /// during that instant could still block the open), then the file through a limit, in case it
 /// grew meanwhile.
-fn read_bounded(path: &Path, file: &str) -> Result<String, ConfigError> {
+pub(crate) fn read_bounded(path: &Path, file: &str) -> Result<String, ConfigError> {
     let io = |source| ConfigError::Io {
         file: file.to_string(),
         source,
@@ -695,7 +695,7 @@ fn parse_error(e: &toml::de::Error, text: &str, origin: &str) -> ConfigError {
     }
 }
 
-fn line_col(text: &str, offset: usize) -> (usize, usize) {
+pub(crate) fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
     let line = before.matches('\n').count() + 1;
     let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
@@ -704,7 +704,7 @@ fn line_col(text: &str, offset: usize) -> (usize, usize) {
 
 /// The 1-based line of `field` (e.g. `vehicles[2].initial[0]`) in `text`, or of the deepest
 /// part of the path that exists; 1 if nothing matches.
-fn locate(text: &str, field: &str) -> usize {
+pub(crate) fn locate(text: &str, field: &str) -> usize {
     use toml::de::{DeTable, DeValue};
     let Ok(doc) = DeTable::parse(text) else {
         return 1;

@@ -41,6 +41,7 @@ pub mod scenarios;
 pub mod source;
 pub mod sources;
 pub mod stack;
+pub mod sweep;
 
 pub use config::ConfigError;
 pub use engine::{
