@@ -347,7 +347,7 @@ fn walk_error(segs: &[Seg], at: usize, v: Option<&toml::Value>) -> String {
             path_text(&segs[..at]),
             type_name(other)
         ),
-        (Seg::Key(_), Some(other)) if at > 0 => format!(
+        (Seg::Key(_), Some(other)) if !matches!(other, toml::Value::Table(_)) => format!(
             "{} is {}, not a table",
             path_text(&segs[..at]),
             type_name(other)
