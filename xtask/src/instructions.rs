@@ -135,19 +135,30 @@ fn render(rows: &[(&str, u64, Option<u64>)], baseline: Option<&str>) -> String {
 
 /// `old` with its instruction section replaced by `section` (appended if it has none).
 pub(crate) fn splice(old: &str, section: &str) -> String {
-    match (old.find(BEGIN), old.find(END)) {
+    splice_between(old, section, BEGIN, END)
+}
+
+/// The instruction section of `text`, if it has one.
+pub(crate) fn section(text: &str) -> Option<&str> {
+    section_between(text, BEGIN, END)
+}
+
+/// `old` with its section from `begin` to `end` replaced by `section` (appended if it has
+/// none).
+pub(crate) fn splice_between(old: &str, section: &str, begin: &str, end: &str) -> String {
+    match (old.find(begin), old.find(end)) {
         (Some(a), Some(b)) if b > a => {
-            format!("{}{section}{}", &old[..a], &old[b + END.len()..])
+            format!("{}{section}{}", &old[..a], &old[b + end.len()..])
         }
         _ => format!("{}\n\n{section}\n", old.trim_end()),
     }
 }
 
-/// The instruction section of `text`, if it has one.
-pub(crate) fn section(text: &str) -> Option<&str> {
-    let a = text.find(BEGIN)?;
-    let b = text.find(END)?;
-    (b > a).then(|| &text[a..b + END.len()])
+/// The section of `text` from `begin` to `end` (markers included), if it has one.
+pub(crate) fn section_between<'a>(text: &'a str, begin: &str, end: &str) -> Option<&'a str> {
+    let a = text.find(begin)?;
+    let b = text.find(end)?;
+    (b > a).then(|| &text[a..b + end.len()])
 }
 
 fn thousands(n: u64) -> String {

@@ -642,8 +642,9 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<(), Failure> {
         spec.hash_hex()
     );
     println!(
-        "computed       {computed} runs in {elapsed:.1} s ({:.1} runs/s on {threads} threads); {before} were done before",
-        computed as f64 / elapsed.max(1e-9)
+        "computed       {computed} runs in {elapsed:.1} s ({:.1} runs/s on {threads} thread{}); {before} were done before",
+        computed as f64 / elapsed.max(1e-9),
+        if threads == 1 { "" } else { "s" }
     );
     report(&dir, &outcome, m.runs);
     Ok(())

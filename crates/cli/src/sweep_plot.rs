@@ -211,11 +211,24 @@ pub fn plot_map(
             let (w, _) = area.dim_in_pixel();
             let (main, bar) = area.split_horizontally(w.saturating_sub(130));
             let (nx, ny) = (self.xs.len().max(1) as i32, self.ys.len().max(1) as i32);
+            // `(0..n).into_segmented()` has the n + 1 segments 0 ..= n: n − 1 for n cells (a
+            // single cell keeps two segments, the second empty).
             let mut chart = ChartBuilder::on(&main)
                 .margin(MARGIN)
                 .x_label_area_size(X_LABEL_AREA)
                 .y_label_area_size(Y_LABEL_AREA)
-                .build_cartesian_2d((0..nx).into_segmented(), (0..ny).into_segmented())?;
+                .build_cartesian_2d(
+                    (0..(nx - 1).max(1)).into_segmented(),
+                    (0..(ny - 1).max(1)).into_segmented(),
+                )?;
+            // The far edge of a cell: the next segment's start, or the axis's end.
+            let edge = |k: i32, n: i32| {
+                if k + 1 >= n && n > 1 {
+                    SegmentValue::Last
+                } else {
+                    SegmentValue::Exact(k + 1)
+                }
+            };
             let label = |v: &[f64], s: &SegmentValue<i32>| match s {
                 SegmentValue::CenterOf(i) => v
                     .get(*i as usize)
@@ -241,7 +254,7 @@ pub fn plot_map(
                 chart.draw_series(std::iter::once(Rectangle::new(
                     [
                         (SegmentValue::Exact(i), SegmentValue::Exact(j)),
-                        (SegmentValue::Exact(i + 1), SegmentValue::Exact(j + 1)),
+                        (edge(i, nx), edge(j, ny)),
                     ],
                     fill.filled(),
                 )))?;
