@@ -59,9 +59,7 @@ pub(crate) fn run(quick: bool) -> Result<()> {
     if let Some(section) = crate::instructions::section(&old) {
         md = crate::instructions::splice(&md, section);
     }
-    if let Some(section) =
-        crate::instructions::section_between(&old, SWEEPS_BEGIN, SWEEPS_END)
-    {
+    if let Some(section) = crate::instructions::section_between(&old, SWEEPS_BEGIN, SWEEPS_END) {
         md = crate::instructions::splice_between(&md, section, SWEEPS_BEGIN, SWEEPS_END);
     }
     write_atomic(path, &md)?;
@@ -71,7 +69,8 @@ pub(crate) fn run(quick: bool) -> Result<()> {
 
 /// Start marker of the sweep throughput section of docs/benchmarks.md, which `bench` keeps
 /// (it is measured by the sweep commands of docs/sweeps.md, not by `bench`).
-const SWEEPS_BEGIN: &str = "<!-- sweeps:begin (kept by cargo xtask bench; measured as docs/sweeps.md says) -->";
+const SWEEPS_BEGIN: &str =
+    "<!-- sweeps:begin (kept by cargo xtask bench; measured as docs/sweeps.md says) -->";
 /// End marker of the sweep section.
 const SWEEPS_END: &str = "<!-- sweeps:end -->";
 

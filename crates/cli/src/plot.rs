@@ -130,7 +130,12 @@ pub fn plot_figure(
             draw(self.0, root, self.1)
         }
     }
-    save(dir, figure.stem(), figure_size(figure, out), &RunFigure(figure, out))
+    save(
+        dir,
+        figure.stem(),
+        figure_size(figure, out),
+        &RunFigure(figure, out),
+    )
 }
 
 /// A figure that can be drawn on any plotters backend (SVG and PNG).
@@ -181,7 +186,8 @@ fn plot_error<E: Error + Send + Sync + 'static>(
     }
 }
 
-pub(crate) type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+pub(crate) type DrawResult<DB> =
+    Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
 
 fn draw<DB: DrawingBackend>(
     figure: Figure,

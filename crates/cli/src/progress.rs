@@ -162,7 +162,11 @@ fn render_counter(label: &str, done: u64, total: u64, rate: f64) -> String {
     let mut line = format!("{label} {bar} {percent:>3}% {done}/{total} runs");
     if rate.is_finite() && rate > 0.0 {
         let left = total.saturating_sub(done) as f64 / rate;
-        line.push_str(&format!(", {} runs/s, {} left", rate_text(rate), duration_text(left)));
+        line.push_str(&format!(
+            ", {} runs/s, {} left",
+            rate_text(rate),
+            duration_text(left)
+        ));
     }
     line
 }

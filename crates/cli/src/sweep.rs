@@ -71,7 +71,7 @@ pub enum FolderError {
     /// The folder holds a sweep of another spec (or base scenario).
     #[error(
         "{} holds sweep '{theirs_name}' of spec hash {theirs}, not this spec's {ours} ('{ours_name}'): \
-         the spec or its base scenario changed; choose another --out or remove the folder",
+         the spec, its base scenario or towfleet's version changed; choose another --out or remove the folder",
         path.display()
     )]
     OtherSpec {
@@ -126,7 +126,9 @@ pub enum FolderError {
         b: PathBuf,
     },
     /// Chunks in none of the shard folders.
-    #[error("{count} of {chunks} chunks are in none of the folders: {which}; run their shards first")]
+    #[error(
+        "{count} of {chunks} chunks are in none of the folders: {which}; run their shards first"
+    )]
     Missing {
         /// How many are missing.
         count: u64,
@@ -173,8 +175,14 @@ pub(crate) fn parse_shard(s: &str) -> Result<(u64, u64), String> {
     let (k, n) = s
         .split_once('/')
         .ok_or_else(|| format!("'{s}' is not K/N (e.g. 3/8)"))?;
-    let k: u64 = k.trim().parse().map_err(|_| format!("'{k}' is not a number"))?;
-    let n: u64 = n.trim().parse().map_err(|_| format!("'{n}' is not a number"))?;
+    let k: u64 = k
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{k}' is not a number"))?;
+    let n: u64 = n
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{n}' is not a number"))?;
     if n == 0 || n > 1_000_000 || k == 0 || k > n {
         return Err(format!(
             "shard {k}/{n}: K must be 1 to N and N 1 to 1,000,000"
@@ -258,10 +266,12 @@ impl Manifest {
         let text = match fs::read_to_string(&path) {
             Ok(t) => t,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-            Err(e) => return Err(bad(FolderError::Corrupt {
-                path,
-                reason: e.to_string(),
-            })),
+            Err(e) => {
+                return Err(bad(FolderError::Corrupt {
+                    path,
+                    reason: e.to_string(),
+                }));
+            }
         };
         let corrupt = |reason: &str| {
             bad(FolderError::Corrupt {
@@ -301,19 +311,29 @@ impl Manifest {
                 text: text.clone(),
             })
         })();
-        m.map(Some).ok_or_else(|| corrupt("a field is missing or of the wrong type"))
+        m.map(Some)
+            .ok_or_else(|| corrupt("a field is missing or of the wrong type"))
     }
 
     fn chunk_runs(&self, c: u64) -> (u64, u64) {
         let first = c * self.chunk_runs;
-        (first, (first + self.chunk_runs).min(self.runs).saturating_sub(1))
+        (
+            first,
+            (first + self.chunk_runs).min(self.runs).saturating_sub(1),
+        )
     }
 }
 
 /// Prepares `dir` for `spec`'s results: refuses what is not a sweep folder or holds another
 /// spec's, takes the lock, removes killed runs' temporary files, writes the manifest and the
 /// copies. Returns the lock (held until dropped).
-fn open_folder(dir: &Path, spec_name: &str, hash: &str, manifest_text: &str, copies: &[(&str, &str)]) -> Result<Lock, Failure> {
+fn open_folder(
+    dir: &Path,
+    spec_name: &str,
+    hash: &str,
+    manifest_text: &str,
+    copies: &[(&str, &str)],
+) -> Result<Lock, Failure> {
     let (parent, name) = split(dir)?;
     fs::create_dir_all(&parent).map_err(|e| io_error(&parent, e))?;
     let lock = Lock::acquire(dir, &parent.join(format!(".{name}.lock")))?;
@@ -363,13 +383,18 @@ fn open_folder(dir: &Path, spec_name: &str, hash: &str, manifest_text: &str, cop
     let chunks = dir.join(CHUNKS_DIR);
     fs::create_dir_all(&chunks).map_err(|e| io_error(&chunks, e))?;
     for folder in [dir, chunks.as_path()] {
-        for entry in fs::read_dir(folder).map_err(|e| io_error(folder, e))?.flatten() {
+        for entry in fs::read_dir(folder)
+            .map_err(|e| io_error(folder, e))?
+            .flatten()
+        {
             if is_temp(&entry.file_name().to_string_lossy()) {
                 let _ = fs::remove_file(entry.path());
             }
         }
     }
-    write_atomic(&dir.join(MANIFEST_FILE), |w| w.write_all(manifest_text.as_bytes()))?;
+    write_atomic(&dir.join(MANIFEST_FILE), |w| {
+        w.write_all(manifest_text.as_bytes())
+    })?;
     for (file, text) in copies {
         write_atomic(&dir.join(file), |w| w.write_all(text.as_bytes()))?;
     }
@@ -570,7 +595,10 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<(), Failure> {
         .copied()
         .filter(|c| !present.contains_key(c))
         .collect();
-    let total: u64 = mine.iter().map(|&c| spec.chunk_range(c).end - spec.chunk_range(c).start).sum();
+    let total: u64 = mine
+        .iter()
+        .map(|&c| spec.chunk_range(c).end - spec.chunk_range(c).start)
+        .sum();
     let before: u64 = mine
         .iter()
         .filter(|c| present.contains_key(c))
@@ -730,7 +758,9 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path, plots: bool) -> Result<(), Fai
             sources.insert(c, path);
         }
     }
-    let missing: Vec<u64> = (0..first.chunks).filter(|c| !sources.contains_key(c)).collect();
+    let missing: Vec<u64> = (0..first.chunks)
+        .filter(|c| !sources.contains_key(c))
+        .collect();
     if !missing.is_empty() {
         let which: Vec<String> = missing
             .iter()
@@ -805,7 +835,12 @@ mod tests {
         );
         assert_eq!(chunk_index("chunk-000007.csv"), Some(7));
         assert_eq!(chunk_index("chunk-1234567.csv"), Some(1_234_567));
-        for name in ["chunk-7.csv", ".chunk-000007.csv.tmp-12", "chunk-00000x.csv", "x.csv"] {
+        for name in [
+            "chunk-7.csv",
+            ".chunk-000007.csv.tmp-12",
+            "chunk-00000x.csv",
+            "x.csv",
+        ] {
             assert_eq!(chunk_index(name), None, "{name}");
         }
         assert!(is_temp(".chunk-000007.csv.tmp-12"));

@@ -17,8 +17,7 @@ use towfleet_sim::sweep::Group;
 
 use crate::output::OutputError;
 use crate::plot::{
-    Draw, DrawResult, MARGIN, TITLE_SIZE, WIDTH, X_LABEL_AREA, Y_LABEL_AREA, draw_mesh, save,
-    text,
+    Draw, DrawResult, MARGIN, TITLE_SIZE, WIDTH, X_LABEL_AREA, Y_LABEL_AREA, draw_mesh, save, text,
 };
 
 /// File stem of the success-rate line plot.
@@ -52,12 +51,7 @@ pub fn plot_line(
             let x = g.key.first()?.parse::<f64>().ok()?;
             let rate = g.success_rate?;
             let (low, high) = g.interval?;
-            Some(Point {
-                x,
-                rate,
-                low,
-                high,
-            })
+            Some(Point { x, rate, low, high })
         })
         .collect();
     points.sort_by(|a, b| a.x.total_cmp(&b.x));

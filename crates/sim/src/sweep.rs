@@ -44,7 +44,9 @@ mod columns;
 pub use aggregate::{
     AggregateError, Aggregator, Group, Stats, aggregate, aggregate_csv, wilson_interval,
 };
-pub use columns::{Cell, CsvError, CsvTable, FlattenError, csv_field, csv_header, csv_line, flatten, to_json};
+pub use columns::{
+    Cell, CsvError, CsvTable, FlattenError, csv_field, csv_header, csv_line, flatten, to_json,
+};
 
 /// Runs per chunk when the spec gives no `chunk` (default 64).
 pub const DEFAULT_CHUNK_RUNS: u64 = 64;
@@ -482,7 +484,10 @@ fn leaves(prefix: &str, t: &toml::Table, out: &mut Vec<String>) {
 struct RawSpec {
     name: Option<String>,
     #[serde(default)]
-    #[allow(dead_code, reason = "documentation field, kept so that specs may carry it")]
+    #[allow(
+        dead_code,
+        reason = "documentation field, kept so that specs may carry it"
+    )]
     description: String,
     base: String,
     seed: Option<u64>,
@@ -667,8 +672,7 @@ impl Success {
     /// without obstacles has no margin, and passes that part).
     pub fn judge(&self, s: &Summary) -> bool {
         s.reached_target
-            && s
-                .min_safety_margin_m
+            && s.min_safety_margin_m
                 .is_none_or(|m| m >= self.min_safety_margin)
     }
 }
@@ -879,7 +883,10 @@ impl SweepSpec {
         }
     }
 
-    #[allow(clippy::too_many_lines, reason = "one pass over the spec's sections, in order")]
+    #[allow(
+        clippy::too_many_lines,
+        reason = "one pass over the spec's sections, in order"
+    )]
     fn build(
         registry: &Registry,
         raw: RawSpec,
@@ -916,6 +923,7 @@ impl SweepSpec {
         };
         spec.hash = fnv1a(&[
             b"towfleet-sweep-1",
+            env!("CARGO_PKG_VERSION").as_bytes(),
             spec.text.as_bytes(),
             spec.base_text.as_bytes(),
         ]);
@@ -973,7 +981,9 @@ impl SweepSpec {
         let runs = spec
             .axes
             .iter()
-            .try_fold(spec.repetitions, |n, a| n.checked_mul(a.values.len() as u64))
+            .try_fold(spec.repetitions, |n, a| {
+                n.checked_mul(a.values.len() as u64)
+            })
             .filter(|&n| n <= MAX_RUNS);
         if runs.is_none() {
             return Err(spec.invalid(
@@ -1126,10 +1136,7 @@ impl SweepSpec {
             return Err(self.invalid(&at("name"), "must not be empty"));
         }
         if let Some(b) = self.axes.iter().position(|o| o.name == name) {
-            return Err(self.invalid(
-                &at("name"),
-                format!("axes[{b}] has the same name '{name}'"),
-            ));
+            return Err(self.invalid(&at("name"), format!("axes[{b}] has the same name '{name}'")));
         }
         Ok(Axis {
             name,
@@ -1148,10 +1155,7 @@ impl SweepSpec {
                 if items.len() != width {
                     return Err(self.invalid(
                         field,
-                        format!(
-                            "has {} numbers; the field has {width}",
-                            items.len()
-                        ),
+                        format!("has {} numbers; the field has {width}", items.len()),
                     ));
                 }
                 let nums: Option<Vec<f64>> = items.iter().map(number).collect();
@@ -1166,10 +1170,9 @@ impl SweepSpec {
                     ));
                 }
                 None => {
-                    return Err(self.invalid(
-                        field,
-                        format!("must be a number, not {}", type_name(other)),
-                    ));
+                    return Err(
+                        self.invalid(field, format!("must be a number, not {}", type_name(other)))
+                    );
                 }
             },
         };
@@ -1199,7 +1202,10 @@ impl SweepSpec {
         width: usize,
     ) -> Result<Vec<Vec<f64>>, SweepError> {
         if values.is_empty() {
-            return Err(self.invalid(&format!("axes[{a}].values"), "is empty: give at least one value"));
+            return Err(self.invalid(
+                &format!("axes[{a}].values"),
+                "is empty: give at least one value",
+            ));
         }
         values
             .iter()
@@ -1208,7 +1214,12 @@ impl SweepSpec {
             .collect()
     }
 
-    fn axis_range(&self, a: usize, r: &RawRange, width: usize) -> Result<Vec<Vec<f64>>, SweepError> {
+    fn axis_range(
+        &self,
+        a: usize,
+        r: &RawRange,
+        width: usize,
+    ) -> Result<Vec<Vec<f64>>, SweepError> {
         let at = |leaf: &str| format!("axes[{a}].range.{leaf}");
         if r.count == 0 {
             return Err(self.invalid(&at("count"), "is 0: an axis needs at least one value"));
@@ -1358,8 +1369,12 @@ impl SweepSpec {
         for (b, y) in self.axes.iter().enumerate() {
             for (a, x) in self.axes[..b].iter().enumerate() {
                 let overlap = x.field == y.field
-                    || y.field.strip_prefix(&x.field).is_some_and(|r| r.starts_with(['.', '[']))
-                    || x.field.strip_prefix(&y.field).is_some_and(|r| r.starts_with(['.', '[']));
+                    || y.field
+                        .strip_prefix(&x.field)
+                        .is_some_and(|r| r.starts_with(['.', '[']))
+                    || x.field
+                        .strip_prefix(&y.field)
+                        .is_some_and(|r| r.starts_with(['.', '[']));
                 let polar_pair = x.field == y.field
                     && matches!((x.polar, y.polar), (Some(p), Some(q)) if p != q);
                 if overlap && !polar_pair {
@@ -1488,9 +1503,10 @@ impl SweepSpec {
                     .enumerate()
                     .map(|(j, n)| {
                         let at = format!("plot.axes[{j}]");
-                        let i = self.axes.iter().position(|a| &a.name == n).ok_or_else(|| {
-                            self.invalid(&at, format!("no axis is named '{n}'"))
-                        })?;
+                        let i =
+                            self.axes.iter().position(|a| &a.name == n).ok_or_else(|| {
+                                self.invalid(&at, format!("no axis is named '{n}'"))
+                            })?;
                         if !scalar(&self.axes[i]) {
                             return Err(self.invalid(&at, format!("axis '{n}' is not scalar")));
                         }
@@ -1805,10 +1821,7 @@ impl SweepSpec {
         {
             // TOML integers are signed 64-bit: the seed's bits, reinterpreted (the loader
             // reads `seed` as an unsigned 64-bit integer, so it must be ≥ 0: the top bit off).
-            current.insert(
-                "seed".into(),
-                toml::Value::Integer((plan.seed >> 1) as i64),
-            );
+            current.insert("seed".into(), toml::Value::Integer((plan.seed >> 1) as i64));
         }
         if p.record { offsets } else { Vec::new() }
     }
@@ -1987,8 +2000,8 @@ impl SweepSpec {
         &self.offset_columns
     }
 
-    /// A hash of the spec's text and the base scenario's text (FNV-1a, 64 bits): results of
-    /// two sweeps are joined only if their hashes agree.
+    /// A hash of the spec's text, the base scenario's text and towfleet's version (FNV-1a,
+    /// 64 bits): results of two sweeps are joined only if their hashes agree.
     pub fn hash(&self) -> u64 {
         self.hash
     }

@@ -71,7 +71,14 @@ fn runs_are_the_product_of_the_axes_in_row_major_order() {
     let h = s.header();
     assert_eq!(
         &h[..6],
-        ["run", "seed", "avoidance.gain", "mission.speed", "status", "success"]
+        [
+            "run",
+            "seed",
+            "avoidance.gain",
+            "mission.speed",
+            "status",
+            "success"
+        ]
     );
     assert_eq!(h.last().map(String::as_str), Some("error"));
 }
@@ -100,10 +107,7 @@ fn centres(text: &str) -> Vec<[f64; 2]> {
         .iter()
         .map(|o| {
             let c = o["centre"].as_array().expect("centre");
-            [
-                c[0].as_float().expect("x"),
-                c[1].as_float().expect("y"),
-            ]
+            [c[0].as_float().expect("x"), c[1].as_float().expect("y")]
         })
         .collect()
 }
@@ -115,16 +119,26 @@ fn perturbations_draw_from_their_own_stream_per_run() {
     );
     let s = ok(&obstacles);
     let texts: Vec<String> = (0..4).map(|k| s.scenario_text(k).expect("text")).collect();
-    assert_eq!(texts[2], s.scenario_text(2).expect("text"), "not reproducible");
+    assert_eq!(
+        texts[2],
+        s.scenario_text(2).expect("text"),
+        "not reproducible"
+    );
     let c: Vec<Vec<[f64; 2]>> = texts.iter().map(|t| centres(t)).collect();
     assert!(c[0] != c[1] && c[1] != c[2], "runs share their draws");
-    assert!(c[0].iter().all(|p| (p[0] - 6.0).abs() < 1.0 || (p[0] - 7.0).abs() < 1.0));
+    assert!(
+        c[0].iter()
+            .all(|p| (p[0] - 6.0).abs() < 1.0 || (p[0] - 7.0).abs() < 1.0)
+    );
     // Adding a heading perturbation leaves the obstacles' draws as they were.
     let both = ok(&format!(
         "{obstacles}initial_heading = {{ distribution = \"uniform\", low = -0.2, high = 0.2 }}\n"
     ));
     for k in 0..4 {
-        assert_eq!(centres(&both.scenario_text(k).expect("text")), c[k as usize]);
+        assert_eq!(
+            centres(&both.scenario_text(k).expect("text")),
+            c[k as usize]
+        );
     }
     // The offsets are columns, and they are what moved the centres.
     let row = s.run(1).expect("run");
@@ -152,11 +166,11 @@ fn polar_axes_set_a_vectors_length_and_angle() {
     ));
     let velocity = |k: u64| {
         let doc: toml::Table = s.scenario_text(k).expect("text").parse().expect("toml");
-        let v = doc["current"]["velocity"].as_array().expect("velocity").clone();
-        [
-            v[0].as_float().expect("x"),
-            v[1].as_float().expect("y"),
-        ]
+        let v = doc["current"]["velocity"]
+            .as_array()
+            .expect("velocity")
+            .clone();
+        [v[0].as_float().expect("x"), v[1].as_float().expect("y")]
     };
     assert_eq!(velocity(0), [0.0, 0.0]);
     assert_eq!(velocity(2), [0.0, 0.2]);
@@ -202,7 +216,9 @@ fn bad_specs_name_their_line_and_field() {
         "is 0",
     );
     rejected(
-        &axis("field = \"avoidance.gain\"\nrandom = { distribution = \"uniform\", low = 2.0, high = 1.0, count = 3 }"),
+        &axis(
+            "field = \"avoidance.gain\"\nrandom = { distribution = \"uniform\", low = 2.0, high = 1.0, count = 3 }",
+        ),
         "axes[0].random.high",
         6,
         "must be above low",
@@ -214,29 +230,43 @@ fn bad_specs_name_their_line_and_field() {
         "give an array of 2",
     );
     rejected(
-        &format!("{HEAD}[perturb]\nobstacle_centre = {{ distribution = \"normal\", sigma = -1.0 }}\n"),
+        &format!(
+            "{HEAD}[perturb]\nobstacle_centre = {{ distribution = \"normal\", sigma = -1.0 }}\n"
+        ),
         "perturb.obstacle_centre.sigma",
         4,
         "must be > 0",
     );
     rejected(
-        &format!("{HEAD}[perturb]\ninitial_position = {{ distribution = \"cauchy\", low = 0.0 }}\n"),
+        &format!(
+            "{HEAD}[perturb]\ninitial_position = {{ distribution = \"cauchy\", low = 0.0 }}\n"
+        ),
         "perturb.initial_position.distribution",
         4,
         "unknown 'cauchy' (expected one of uniform, normal)",
     );
     rejected(
-        &format!("{HEAD}[perturb]\ncurrent_speed = {{ distribution = \"uniform\", low = 0.0, high = 0.1 }}\n"),
+        &format!(
+            "{HEAD}[perturb]\ncurrent_speed = {{ distribution = \"uniform\", low = 0.0, high = 0.1 }}\n"
+        ),
         "perturb.current_speed",
         4,
         "has no constant or gauss-markov current",
     );
-    rejected(&format!("{HEAD}repetitions = 0\n"), "repetitions", 3, "at least 1");
+    rejected(
+        &format!("{HEAD}repetitions = 0\n"),
+        "repetitions",
+        3,
+        "at least 1",
+    );
     // An axis value that makes the scenario invalid is found before the sweep starts, and
     // names the base file's line of the field.
     let e = spec(&axis("field = \"avoidance.gain\"\nvalues = [1.0, -2.0]")).expect_err("gain < 0");
     let msg = e.to_string();
-    assert!(msg.starts_with("spec.toml:6: axes[0] (avoidance.gain) = -2"), "{msg}");
+    assert!(
+        msg.starts_with("spec.toml:6: axes[0] (avoidance.gain) = -2"),
+        "{msg}"
+    );
     assert!(msg.contains("configs/paper/case3.toml:"), "{msg}");
     // Two axes on one field.
     rejected(
@@ -286,7 +316,10 @@ fn a_row_has_every_summary_json_field() {
     let mut json_names: Vec<&str> = expected.iter().map(|(n, _)| n.as_str()).collect();
     names.sort_unstable();
     json_names.sort_unstable();
-    assert_eq!(names, json_names, "the columns are not summary.json's fields");
+    assert_eq!(
+        names, json_names,
+        "the columns are not summary.json's fields"
+    );
     for (name, cell) in &flat {
         let want = &expected.iter().find(|(n, _)| n == name).expect("field").1;
         let got: serde_json::Value = match cell {
@@ -305,10 +338,16 @@ fn a_row_has_every_summary_json_field() {
     // The row holds those cells after the fixed columns, and none of them depends on
     // wall time: a second computation gives the same row.
     assert_eq!(s.run(0).expect("run"), row);
-    let start = s.header().iter().position(|h| h == "scenario").expect("col");
+    let start = s
+        .header()
+        .iter()
+        .position(|h| h == "scenario")
+        .expect("col");
     let cells: Vec<&Cell> = flat.iter().map(|(_, c)| c).collect();
     assert_eq!(
-        row.cells[start..start + cells.len()].iter().collect::<Vec<_>>(),
+        row.cells[start..start + cells.len()]
+            .iter()
+            .collect::<Vec<_>>(),
         cells
     );
 }
@@ -323,7 +362,10 @@ fn an_invalid_run_is_a_row_not_an_error() {
          [perturb]\nobstacles = [0]\nobstacle_centre = {{ distribution = \"uniform\", low = -0.3, high = 0.3 }}\n"
     ));
     let rows: Vec<_> = (0..12).map(|k| s.run(k).expect("run")).collect();
-    let invalid: Vec<_> = rows.iter().filter(|r| r.status == Status::Invalid).collect();
+    let invalid: Vec<_> = rows
+        .iter()
+        .filter(|r| r.status == Status::Invalid)
+        .collect();
     assert!(!invalid.is_empty(), "no run put the obstacle on a vehicle");
     let error = match invalid[0].cells.last() {
         Some(Cell::Text(t)) => t.clone(),

@@ -69,7 +69,11 @@ fn one_run_alone_is_the_same_row_and_the_same_summary() {
     let dir = Scratch::new("sweep-tests", "only");
     let spec = tiny(&dir, "");
     let full = dir.join("full");
-    check(&["sweep", &spec, "--out", &full.display().to_string()], 0, &[]);
+    check(
+        &["sweep", &spec, "--out", &full.display().to_string()],
+        0,
+        &[],
+    );
     let results = read(&full.join("results.csv"));
     let lines: Vec<&str> = results.lines().collect();
     assert_eq!(lines.len(), 13, "a header and 12 rows");
@@ -80,7 +84,10 @@ fn one_run_alone_is_the_same_row_and_the_same_summary() {
     }
     // Run 5's scenario written out and run by `towfleet run`: its summary.json is the row.
     let scenario = stdout(&check(&["sweep", &spec, "--write-scenario", "5"], 0, &[]));
-    assert!(scenario.starts_with("# Run 5 of sweep 'tiny'"), "{scenario}");
+    assert!(
+        scenario.starts_with("# Run 5 of sweep 'tiny'"),
+        "{scenario}"
+    );
     let file = dir.join("run5.toml");
     fs::write(&file, &scenario).expect("write");
     let run = dir.join("run5");
@@ -156,9 +163,20 @@ fn shards_merged_are_the_whole_sweep_and_a_restart_fills_only_the_gap() {
     ));
     assert!(s1.contains("computed       8 runs"), "{s1}");
     assert!(s1.contains("incomplete     8 of 12 runs"), "{s1}");
-    assert!(!dir.join("s1/aggregate.csv").exists(), "a shard has no aggregate");
-    check(&["sweep", &spec, "--shard", "2/2", "--out", &p("s2")], 0, &[]);
-    check(&["sweep", "merge", &p("s1"), &p("s2"), "--out", &p("merged")], 0, &[]);
+    assert!(
+        !dir.join("s1/aggregate.csv").exists(),
+        "a shard has no aggregate"
+    );
+    check(
+        &["sweep", &spec, "--shard", "2/2", "--out", &p("s2")],
+        0,
+        &[],
+    );
+    check(
+        &["sweep", "merge", &p("s1"), &p("s2"), "--out", &p("merged")],
+        0,
+        &[],
+    );
     for file in ["results.csv", "aggregate.csv"] {
         assert_eq!(
             fs::read(dir.join("merged").join(file)).expect("merged"),
@@ -186,7 +204,10 @@ fn shards_merged_are_the_whole_sweep_and_a_restart_fills_only_the_gap() {
         again.contains("computed       4 runs") && again.contains("8 were done before"),
         "{again}"
     );
-    assert_eq!(fs::read(dir.join("full/results.csv")).expect("read"), before);
+    assert_eq!(
+        fs::read(dir.join("full/results.csv")).expect("read"),
+        before
+    );
     // A sweep of another spec into the same folder is refused, and so is merging it.
     let other = dir.join("other.toml");
     fs::write(
@@ -200,7 +221,11 @@ fn shards_merged_are_the_whole_sweep_and_a_restart_fills_only_the_gap() {
         2,
         &["holds sweep 'tiny' of spec hash", "choose another --out"],
     );
-    check(&["sweep", &other, "--shard", "2/2", "--out", &p("o2")], 0, &[]);
+    check(
+        &["sweep", &other, "--shard", "2/2", "--out", &p("o2")],
+        0,
+        &[],
+    );
     check(
         &["sweep", "merge", &p("s1"), &p("o2"), "--out", &p("m4")],
         2,
@@ -230,7 +255,14 @@ fn sigterm_keeps_the_finished_chunks_and_a_restart_completes_them() {
     .expect("write");
     let out = dir.join("out");
     let mut child = Command::new(env!("CARGO_BIN_EXE_towfleet"))
-        .args(["sweep", &spec, "--jobs", "1", "--out", &out.display().to_string()])
+        .args([
+            "sweep",
+            &spec,
+            "--jobs",
+            "1",
+            "--out",
+            &out.display().to_string(),
+        ])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
@@ -238,7 +270,10 @@ fn sigterm_keeps_the_finished_chunks_and_a_restart_completes_them() {
     let chunks = out.join("chunks");
     let start = Instant::now();
     while fs::read_dir(&chunks).map_or(0, |d| d.count()) < 2 {
-        assert!(start.elapsed() < Duration::from_secs(120), "no chunk written");
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "no chunk written"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
     let ok = Command::new("kill")
@@ -257,10 +292,21 @@ fn sigterm_keeps_the_finished_chunks_and_a_restart_completes_them() {
     assert!(stderr.contains("chunks are done and kept"), "{stderr}");
     let kept = fs::read_dir(&chunks).expect("chunks").count();
     assert!((1..24).contains(&kept), "{kept} chunks kept");
-    let again = stdout(&check(&["sweep", &spec, "--out", &out.display().to_string()], 0, &[]));
-    assert!(again.contains(&format!("{kept} were done before")), "{again}");
+    let again = stdout(&check(
+        &["sweep", &spec, "--out", &out.display().to_string()],
+        0,
+        &[],
+    ));
+    assert!(
+        again.contains(&format!("{kept} were done before")),
+        "{again}"
+    );
     let whole = dir.join("whole");
-    check(&["sweep", &spec, "--out", &whole.display().to_string()], 0, &[]);
+    check(
+        &["sweep", &spec, "--out", &whole.display().to_string()],
+        0,
+        &[],
+    );
     assert_eq!(
         fs::read(out.join("results.csv")).expect("read"),
         fs::read(whole.join("results.csv")).expect("read")
@@ -275,7 +321,10 @@ fn bad_specs_exit_2_naming_file_line_and_field() {
         fs::write(&path, format!("base = {CASE3:?}\n{body}")).expect("write");
         path.display().to_string()
     };
-    let unknown = write("unknown.toml", "[[axes]]\nfield = \"avoidance.gian\"\nvalues = [1.0]\n");
+    let unknown = write(
+        "unknown.toml",
+        "[[axes]]\nfield = \"avoidance.gian\"\nvalues = [1.0]\n",
+    );
     check(
         &["sweep", &unknown],
         2,
@@ -300,7 +349,11 @@ fn bad_specs_exit_2_naming_file_line_and_field() {
         "empty.toml",
         "[[axes]]\nfield = \"avoidance.gain\"\nvalues = []\n",
     );
-    check(&["sweep", &empty], 2, &["empty.toml:4: axes[0].values: is empty"]);
+    check(
+        &["sweep", &empty],
+        2,
+        &["empty.toml:4: axes[0].values: is empty"],
+    );
     let value = write(
         "value.toml",
         "[[axes]]\nfield = \"avoidance.gain\"\nvalues = [1.0, -1.0]\n",
@@ -308,12 +361,24 @@ fn bad_specs_exit_2_naming_file_line_and_field() {
     check(
         &["sweep", &value],
         2,
-        &["value.toml:4: axes[0] (avoidance.gain) = -1", "case3.toml:", "avoidance.gain"],
+        &[
+            "value.toml:4: axes[0] (avoidance.gain) = -1",
+            "case3.toml:",
+            "avoidance.gain",
+        ],
     );
     let syntax = write("syntax.toml", "seed = \n");
     check(&["sweep", &syntax], 2, &["syntax.toml:2:"]);
     let spec = tiny(&dir, "");
-    check(&["sweep", &spec, "--only", "12"], 2, &["run 12 does not exist: the sweep has 12 runs"]);
-    check(&["sweep", &spec, "--shard", "3/2"], 2, &["K must be 1 to N"]);
+    check(
+        &["sweep", &spec, "--only", "12"],
+        2,
+        &["run 12 does not exist: the sweep has 12 runs"],
+    );
+    check(
+        &["sweep", &spec, "--shard", "3/2"],
+        2,
+        &["K must be 1 to N"],
+    );
     check(&["sweep", "merge", "--out", "x"], 2, &[]);
 }

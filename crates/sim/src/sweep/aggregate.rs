@@ -23,7 +23,7 @@ const Z95: f64 = 1.959_963_984_540_054;
 ///
 /// ```
 /// let (lo, hi) = towfleet_sim::sweep::wilson_interval(10, 10).unwrap();
-/// assert!((lo - 0.7225).abs() < 1e-4 && (hi - 1.0).abs() < 1e-12);
+/// assert!((lo - 0.7225).abs() < 1e-4 && hi == 1.0);
 /// ```
 pub fn wilson_interval(successes: u64, n: u64) -> Option<(f64, f64)> {
     if n == 0 {
@@ -35,7 +35,18 @@ pub fn wilson_interval(successes: u64, n: u64) -> Option<(f64, f64)> {
     let denom = 1.0 + z2 / n;
     let centre = (p + z2 / (2.0 * n)) / denom;
     let half = Z95 / denom * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt();
-    Some(((centre - half).max(0.0), (centre + half).min(1.0)))
+    // The ends are exact at 0 and n successes (rounding would leave 1e-16 of them).
+    let low = if successes == 0 {
+        0.0
+    } else {
+        (centre - half).max(0.0)
+    };
+    let high = if s == n {
+        1.0
+    } else {
+        (centre + half).min(1.0)
+    };
+    Some((low, high))
 }
 
 /// Summary statistics of a set of numbers.
@@ -355,7 +366,10 @@ mod tests {
         let csv = aggregate_csv(&["a".to_string()], &groups);
         let back = CsvTable::parse(&csv).expect("parse");
         assert_eq!(back.rows.len(), 2);
-        assert_eq!(back.rows[0][back.column("success_rate").expect("col")], "0.5");
+        assert_eq!(
+            back.rows[0][back.column("success_rate").expect("col")],
+            "0.5"
+        );
         assert!(matches!(
             aggregate(&table, &["b".to_string()]),
             Err(AggregateError(c)) if c == "b"

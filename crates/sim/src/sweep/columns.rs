@@ -213,7 +213,10 @@ impl CsvTable {
 /// assert!(columns.iter().any(|(name, _)| name == "composition.min_sigma"));
 /// assert!(columns.iter().all(|(name, _)| name != "wall_time_s"));
 /// ```
-pub fn flatten<T: Serialize>(value: &T, skip: &[&str]) -> Result<Vec<(String, Cell)>, FlattenError> {
+pub fn flatten<T: Serialize>(
+    value: &T,
+    skip: &[&str],
+) -> Result<Vec<(String, Cell)>, FlattenError> {
     let mut out = Vec::new();
     value.serialize(Top {
         out: &mut out,
