@@ -219,7 +219,8 @@ impl ObstaclePath {
         arc.push(0.0);
         for k in 0..segments {
             let len = (points[(k + 1) % n] - points[k]).norm();
-            if !(len > 0.0) {
+            // NaN fails too.
+            if len.is_nan() || len <= 0.0 {
                 return Err(PathError::ZeroLength(k));
             }
             arc.push(arc[k] + len);
@@ -253,7 +254,7 @@ impl ObstaclePath {
         let mut s = if t > 0.0 { self.speed * t } else { 0.0 };
         if self.looping {
             s = s.rem_euclid(total);
-        } else if !(s < total) {
+        } else if s.is_nan() || s >= total {
             return (self.points[self.points.len() - 1], Vector2::zeros());
         }
         // The segment k with arc[k] ≤ s < arc[k + 1].

@@ -1328,7 +1328,7 @@ impl SweepSpec {
                     "high",
                     high.ok_or_else(|| self.invalid(at, "a uniform distribution needs high"))?,
                 )?;
-                if !(low < high) {
+                if low >= high {
                     return Err(self.invalid(
                         &field("high"),
                         format!("must be above low ({high} ≤ {low})"),
@@ -1344,7 +1344,7 @@ impl SweepSpec {
                     "sigma",
                     sigma.ok_or_else(|| self.invalid(at, "a normal distribution needs sigma"))?,
                 )?;
-                if !(sigma > 0.0) {
+                if sigma <= 0.0 {
                     return Err(self.invalid(&field("sigma"), format!("must be > 0 ({sigma})")));
                 }
                 Ok(Distribution::Normal { mean, sigma })
