@@ -380,6 +380,11 @@ fn open_folder(
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
         Err(e) => return Err(io_error(dir, e)),
     }
+    // The manifest first: a folder killed right after holds it, and is a sweep folder.
+    fs::create_dir_all(dir).map_err(|e| io_error(dir, e))?;
+    write_atomic(&dir.join(MANIFEST_FILE), |w| {
+        w.write_all(manifest_text.as_bytes())
+    })?;
     let chunks = dir.join(CHUNKS_DIR);
     fs::create_dir_all(&chunks).map_err(|e| io_error(&chunks, e))?;
     for folder in [dir, chunks.as_path()] {
@@ -392,9 +397,6 @@ fn open_folder(
             }
         }
     }
-    write_atomic(&dir.join(MANIFEST_FILE), |w| {
-        w.write_all(manifest_text.as_bytes())
-    })?;
     for (file, text) in copies {
         write_atomic(&dir.join(file), |w| w.write_all(text.as_bytes()))?;
     }

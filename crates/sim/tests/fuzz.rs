@@ -44,12 +44,14 @@ fn tomls(dir: &Path) -> Vec<PathBuf> {
     out
 }
 
-/// The shipped scenario files, read once.
+/// The shipped scenario files, read once (`configs/sweeps/` holds sweep specs, not scenarios:
+/// `tests/sweep.rs` loads and mutates those).
 fn corpus() -> &'static [(String, String)] {
     static CORPUS: std::sync::OnceLock<Vec<(String, String)>> = std::sync::OnceLock::new();
     CORPUS.get_or_init(|| {
         let r = root();
         let mut files = tomls(&r.join("configs"));
+        files.retain(|p| !p.starts_with(r.join("configs/sweeps")));
         files.extend(tomls(&r.join("crates/sim/scenarios")));
         files
             .into_iter()

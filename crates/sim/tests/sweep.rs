@@ -3,17 +3,30 @@
 //! `summary.json`, the errors of bad specs (file, line, field) and the aggregation of a tiny
 //! sweep checked by hand.
 
+use std::path::Path;
+
 use towfleet_sim::Registry;
 use towfleet_sim::sweep::{
     Cell, CsvTable, SplitMix64, Status, SweepError, SweepSpec, aggregate, csv_header, flatten,
     run_seed,
 };
 
-const CASE3: &str = include_str!("../../../configs/paper/case3.toml");
 const BASE: &str = "configs/paper/case3.toml";
 
+/// The paper's Case 3, read once (from the workspace: a crate embeds nothing from outside
+/// itself, `cargo xtask tidy`).
+fn case3() -> &'static str {
+    static TEXT: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    TEXT.get_or_init(|| {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../..")
+            .join(BASE);
+        std::fs::read_to_string(path).expect("configs/paper/case3.toml")
+    })
+}
+
 fn spec(text: &str) -> Result<SweepSpec, SweepError> {
-    SweepSpec::from_texts(&Registry::builtin(), text, "spec.toml", CASE3, BASE)
+    SweepSpec::from_texts(&Registry::builtin(), text, "spec.toml", case3(), BASE)
 }
 
 fn ok(text: &str) -> SweepSpec {
@@ -421,5 +434,60 @@ fn the_aggregate_of_a_tiny_sweep_matches_a_hand_count() {
         assert_eq!(g.safety_margin.q50, Some(m[1]));
         assert_eq!(g.safety_margin.q05, Some(m[0] + 0.1 * (m[1] - m[0])));
         assert_eq!(g.safety_margin.min, Some(m[0]));
+    }
+}
+
+/// The shipped sweep specs load, and so does every one with a number replaced by an extreme
+/// or a key's value by a string: a spec never panics, it loads or fails with a typed error
+/// that names a line.
+#[test]
+fn shipped_specs_load_and_their_mutations_fail_cleanly() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/sweeps");
+    let mut specs: Vec<_> = std::fs::read_dir(&dir)
+        .expect("configs/sweeps")
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    specs.sort();
+    assert!(!specs.is_empty());
+    for path in &specs {
+        let s = SweepSpec::load_file(path).unwrap_or_else(|e| panic!("{e}"));
+        assert!(s.runs() > 0 && s.scenario_text(s.runs() - 1).is_ok());
+        let text = std::fs::read_to_string(path).expect("read");
+        let base_path = path.parent().expect("dir").join(
+            text.lines()
+                .find_map(|l| l.strip_prefix("base = "))
+                .expect("base")
+                .trim_matches('"'),
+        );
+        let base = std::fs::read_to_string(&base_path).expect("base");
+        let lines: Vec<&str> = text.lines().collect();
+        for (i, line) in lines.iter().enumerate() {
+            if line.trim_start().starts_with('#') || !line.contains('=') {
+                continue;
+            }
+            for value in ["-1", "0", "1e308", "nan", "\"x\"", "[]", "[1.0, 2.0, 3.0]"] {
+                let Some((key, _)) = line.split_once('=') else {
+                    continue;
+                };
+                let mut mutated = lines.clone();
+                let replaced = format!("{key}= {value}");
+                mutated[i] = &replaced;
+                let mutated = mutated.join("\n");
+                let result = std::panic::catch_unwind(|| {
+                    SweepSpec::from_texts(&Registry::builtin(), &mutated, "m.toml", &base, "b.toml")
+                        .map(|s| s.runs())
+                });
+                match result {
+                    Ok(Ok(_)) => {}
+                    Ok(Err(e)) => assert!(
+                        e.to_string().starts_with("m.toml:") || e.to_string().contains("run "),
+                        "line {i} = {value}: {e}"
+                    ),
+                    Err(_) => panic!("line {} = {value} panics", i + 1),
+                }
+            }
+        }
     }
 }

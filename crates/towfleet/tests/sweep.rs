@@ -244,12 +244,12 @@ fn shards_merged_are_the_whole_sweep_and_a_restart_fills_only_the_gap() {
 #[test]
 fn sigterm_keeps_the_finished_chunks_and_a_restart_completes_them() {
     let dir = Scratch::new("sweep-tests", "sigterm");
-    // 24 chunks of 1 run on one thread: long enough to be stopped halfway.
+    // 80 chunks of 1 run on one thread: long enough to be stopped on the way.
     let spec = tiny(&dir, "");
     fs::write(
         &spec,
         read(Path::new(&spec))
-            .replace("repetitions = 3", "repetitions = 6")
+            .replace("repetitions = 3", "repetitions = 20")
             .replace("chunk = 4", "chunk = 1"),
     )
     .expect("write");
@@ -274,7 +274,7 @@ fn sigterm_keeps_the_finished_chunks_and_a_restart_completes_them() {
             start.elapsed() < Duration::from_secs(120),
             "no chunk written"
         );
-        std::thread::sleep(Duration::from_millis(20));
+        std::thread::sleep(Duration::from_millis(5));
     }
     let ok = Command::new("kill")
         .args(["-s", "TERM", &child.id().to_string()])
@@ -291,7 +291,7 @@ fn sigterm_keeps_the_finished_chunks_and_a_restart_completes_them() {
     assert_eq!(status.code(), Some(143), "{stderr}");
     assert!(stderr.contains("chunks are done and kept"), "{stderr}");
     let kept = fs::read_dir(&chunks).expect("chunks").count();
-    assert!((1..24).contains(&kept), "{kept} chunks kept");
+    assert!((1..80).contains(&kept), "{kept} chunks kept");
     let again = stdout(&check(
         &["sweep", &spec, "--out", &out.display().to_string()],
         0,
