@@ -31,11 +31,15 @@
 //! - 1: internal failure (for example a vehicle's state became non-finite during the run);
 //! - 2: bad input: a configuration that cannot be read, parsed or validated, bad arguments, an
 //!   unknown workload;
-//! - 2 also: `--out` names an existing folder that is not a towfleet run folder;
+//! - 2 also: `--out` names an existing folder that is not a towfleet run folder (for a sweep: not
+//!   a sweep folder, or one of another spec); a sweep spec that cannot be read, parsed or
+//!   validated (the message names the file, the line and the field); shards to merge of
+//!   different specs, overlapping or with chunks missing;
 //! - 3: output error: a result file or directory cannot be written, or another run is writing
 //!   the same output folder;
 //! - 130, 143: the run was stopped by SIGINT (Ctrl-C) or SIGTERM; its temporary folder was
-//!   removed and the output folder left as it was.
+//!   removed and the output folder left as it was (a sweep stops after the chunks under way
+//!   and keeps every finished chunk).
 //!
 //! Errors are printed on stderr as `error: <message>`, followed by one `caused by:` line per
 //! underlying cause.
@@ -73,10 +77,12 @@ const EXIT_CODES_HELP: &str = "\
 Exit codes:
   0  success
   1  internal failure (e.g. a vehicle's state became non-finite)
-  2  bad input (configuration cannot be read, parsed or validated; bad arguments; unknown workload;
-     --out is an existing folder that is not a towfleet run folder)
+  2  bad input (configuration or sweep spec cannot be read, parsed or validated; bad arguments;
+     unknown workload; --out is an existing folder that is not a towfleet run or sweep folder, or
+     holds another spec's sweep; shards of different specs, overlapping or missing)
   3  output error (a result file or directory cannot be written; another run writes the same --out)
-  130, 143  stopped by SIGINT or SIGTERM (the output folder is left as it was)";
+  130, 143  stopped by SIGINT or SIGTERM (a run's output folder is left as it was; a sweep keeps
+     the chunks it finished)";
 
 /// Formation control of a towfish and AUVs with null-space-based obstacle avoidance.
 #[derive(Debug, Parser)]
@@ -148,7 +154,7 @@ struct SweepCommand {
     /// task's; join the shards' folders with `towfleet sweep merge`.
     #[arg(long, value_name = "K/N", value_parser = sweep::parse_shard)]
     shard: Option<(u64, u64)>,
-    /// Worker threads, 0 to 1024 (default 0: the machine's parallelism); each run is on one.
+    /// Worker threads, 0 to 1024 (0: the machine's parallelism); each run is on one.
     #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u64).range(0..=1024))]
     jobs: u64,
     /// Compute run K alone and print its row (with the header) on stdout; writes nothing.

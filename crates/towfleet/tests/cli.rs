@@ -59,7 +59,7 @@ fn help_documents_the_exit_codes() {
     ] {
         assert!(help.contains(line), "--help lacks {line:?}:\n{help}");
     }
-    for cmd in ["run", "check", "bench"] {
+    for cmd in ["run", "check", "bench", "sweep"] {
         assert!(help.contains(cmd), "--help lacks {cmd}");
     }
 }
