@@ -382,3 +382,56 @@ fn bad_specs_exit_2_naming_file_line_and_field() {
     );
     check(&["sweep", "merge", "--out", "x"], 2, &[]);
 }
+
+#[test]
+fn two_scalar_axes_give_a_heat_map_and_an_aggregate_row_per_cell() {
+    let dir = Scratch::new("sweep-tests", "map");
+    let path = dir.join("map.toml");
+    fs::write(
+        &path,
+        format!(
+            "base = {CASE3:?}\n[set.simulation]\nduration = 8.0\n\
+             [[axes]]\nfield = \"avoidance.gain\"\nvalues = [0.5, 1.0, 2.0]\n\
+             [[axes]]\nfield = \"mission.speed\"\nvalues = [0.5, 1.0]\n"
+        ),
+    )
+    .expect("write");
+    let out = dir.join("out");
+    let printed = stdout(&check(
+        &[
+            "sweep",
+            &path.display().to_string(),
+            "--out",
+            &out.display().to_string(),
+        ],
+        0,
+        &[],
+    ));
+    // 8 s is too short to reach the target: no run succeeds, and the output says so.
+    assert!(
+        printed.contains("success        0.0 % (0 of 6 valid runs)"),
+        "{printed}"
+    );
+    for file in [
+        "success.svg",
+        "success.png",
+        "success-map.svg",
+        "success-map.png",
+    ] {
+        assert!(out.join(file).exists(), "{file}");
+    }
+    let agg = read(&out.join("aggregate.csv"));
+    let lines: Vec<&str> = agg.lines().collect();
+    assert_eq!(lines.len(), 7, "{agg}");
+    assert!(
+        lines[0]
+            .starts_with("avoidance.gain,mission.speed,runs,valid,successes,reached,success_rate,")
+    );
+    assert!(lines[1].starts_with("0.5,0.5,1,1,0,0,0,0,"), "{}", lines[1]);
+    assert!(lines[6].starts_with("2,1,1,1,0,0,0,0,"), "{}", lines[6]);
+    let svg = read(&out.join("success-map.svg"));
+    assert!(
+        svg.contains("0% (1)"),
+        "the cells carry their rate and runs"
+    );
+}
