@@ -1949,15 +1949,18 @@ impl SweepSpec {
                 if control.stop.load(Ordering::Relaxed) {
                     return;
                 }
-                let rows: Vec<Row> = self
+                // An indexed collect: the rows come in run order.
+                let rows: Vec<Option<Row>> = self
                     .chunk_range(c)
                     .into_par_iter()
-                    .filter_map(|k| {
+                    .map(|k| {
+                        // A run of the chunk exists: `run` fails only beyond the sweep.
                         let row = self.run(k).ok();
                         control.runs_done.fetch_add(1, Ordering::Relaxed);
                         row
                     })
                     .collect();
+                let rows: Vec<Row> = rows.into_iter().flatten().collect();
                 if let Err(e) = on_chunk(c, rows) {
                     control.stop.store(true, Ordering::Relaxed);
                     if let Ok(mut f) = failure.lock() {
