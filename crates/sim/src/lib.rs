@@ -42,6 +42,7 @@ pub mod shape_index;
 pub mod source;
 pub mod sources;
 pub mod stack;
+pub mod sweep;
 pub mod tow;
 
 pub use config::ConfigError;
