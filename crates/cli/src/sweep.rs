@@ -334,7 +334,12 @@ fn open_folder(
     manifest_text: &str,
     copies: &[(&str, &str)],
 ) -> Result<Lock, Failure> {
-    let (parent, name) = split(dir)?;
+    let (parent, name) = split(dir).map_err(|_| {
+        bad(FolderError::NotASweepFolder {
+            path: dir.to_path_buf(),
+            reason: "it names the current folder, a parent or the root (give a folder name)".into(),
+        })
+    })?;
     fs::create_dir_all(&parent).map_err(|e| io_error(&parent, e))?;
     let lock = Lock::acquire(dir, &parent.join(format!(".{name}.lock")))?;
     match fs::symlink_metadata(dir) {

@@ -239,6 +239,14 @@ fn shards_merged_are_the_whole_sweep_and_a_restart_fills_only_the_gap() {
         2,
         &["it holds notes.txt and no manifest.json"],
     );
+    check(
+        &["sweep", &spec, "--out", "."],
+        2,
+        &[
+            "refusing to use .: it names the current folder",
+            "not a towfleet sweep folder",
+        ],
+    );
 }
 
 #[test]
