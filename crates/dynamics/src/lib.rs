@@ -70,7 +70,7 @@
 
 #![deny(missing_docs)]
 
-mod cable;
+pub mod cable;
 mod current;
 mod envelope;
 mod error;
