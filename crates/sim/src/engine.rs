@@ -627,6 +627,36 @@ impl Simulation {
         self.levels.iter().flatten()
     }
 
+    /// Sets vehicle `vehicle`'s target (m) between steps, for a caller that drives its own
+    /// loop: from the next step on the vehicle goes there (its arrival is cleared, see
+    /// [`MissionState::set_target`]). The step itself is unchanged.
+    ///
+    /// # Errors
+    ///
+    /// [`SimError::InvalidValue`] for an index out of range or a non-finite target.
+    pub fn set_target(&mut self, vehicle: usize, target: Vector2<f64>) -> Result<(), SimError> {
+        if vehicle >= self.vehicles.len() {
+            return Err(SimError::InvalidValue {
+                field: "vehicles".into(),
+                value: vehicle as f64,
+                reason: "no vehicle has this index",
+            });
+        }
+        if !(target.x.is_finite() && target.y.is_finite()) {
+            return Err(SimError::InvalidValue {
+                field: format!("vehicles[{vehicle}].target"),
+                value: if target.x.is_finite() {
+                    target.y
+                } else {
+                    target.x
+                },
+                reason: "a target must be finite",
+            });
+        }
+        self.mission.set_target(vehicle, target);
+        Ok(())
+    }
+
     /// Simulation time (s).
     pub fn time(&self) -> f64 {
         self.time

@@ -327,6 +327,16 @@ impl MissionState {
         self.targets[i]
     }
 
+    /// Sets vehicle `i`'s target (m) between steps: it is going there from the next step on,
+    /// as if it had not arrived (its arrival is cleared). `i` must be a vehicle's index.
+    pub fn set_target(&mut self, i: usize, target: Vector2<f64>) {
+        self.targets[i] = Some(target);
+        if let Err(k) = self.with_target.binary_search(&i) {
+            self.with_target.insert(k, i);
+        }
+        self.arrival[i] = None;
+    }
+
     /// When vehicle `i` reached its target (s), if it has.
     #[inline]
     pub fn arrival(&self, i: usize) -> Option<f64> {
