@@ -135,7 +135,7 @@ pub(crate) fn run() -> Result<()> {
         }
     }
     // Every Rust file opens with a `//!` doc.
-    for dir in ["crates", "xtask"] {
+    for dir in ["crates", "xtask", "python"] {
         walk(std::path::Path::new(dir), &mut failures)?;
     }
     if failures.is_empty() {

@@ -1,0 +1,340 @@
+//! # towfleet-py: the `towfleet` Python module
+//!
+//! Bindings of `towfleet-sim` built by maturin into an abi3 wheel (docs/python.md):
+//! [`run`] a scenario (TOML text or a dict) into its summary (a dict, the `summary.json` of
+//! `towfleet run`) and its trajectory (numpy arrays, one copy from the recording), [`check`]
+//! one, step one from Python ([`PySimulation`]: `step`, `state`, `set_target` between steps)
+//! and run a [`sweep`] into its rows. Configuration errors become `towfleet.ConfigError`
+//! (a `ValueError`) carrying the message, file, line and field; run-time errors become
+//! `towfleet.SimulationError`.
+
+use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods};
+use pyo3::create_exception;
+use pyo3::exceptions::{PyIndexError, PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyString};
+use towfleet_sim::nalgebra::Vector2;
+use towfleet_sim::sweep::{Cell, SweepError, SweepSpec};
+use towfleet_sim::{ConfigError, RunOutput, Scenario, SimError, config, scenarios};
+
+create_exception!(
+    towfleet,
+    ConfigError_,
+    PyValueError,
+    "A scenario or sweep spec that does not load: `message`, `file`, `line`, `field`."
+);
+create_exception!(
+    towfleet,
+    SimulationError,
+    PyRuntimeError,
+    "A run that failed (a vehicle's state became non-finite, a bad value between steps)."
+);
+
+/// The origin errors name for a scenario given as a dict.
+const DICT_ORIGIN: &str = "<dict>";
+
+/// A `towfleet.ConfigError` with its attributes set.
+fn config_error(
+    py: Python<'_>,
+    message: String,
+    file: Option<String>,
+    line: Option<usize>,
+    field: Option<String>,
+) -> PyErr {
+    let err = ConfigError_::new_err(message.clone());
+    let value = err.value(py);
+    let set = || -> PyResult<()> {
+        value.setattr("message", message)?;
+        value.setattr("file", file)?;
+        value.setattr("line", line)?;
+        value.setattr("field", field)?;
+        Ok(())
+    };
+    match set() {
+        Ok(()) => err,
+        Err(e) => e,
+    }
+}
+
+fn from_config(py: Python<'_>, e: &ConfigError) -> PyErr {
+    let (file, field) = match e {
+        ConfigError::Io { file, .. }
+        | ConfigError::NotAFile { file, .. }
+        | ConfigError::TooLarge { file, .. }
+        | ConfigError::Parse { file, .. } => (Some(file.clone()), None),
+        ConfigError::Invalid { file, field, .. } => (Some(file.clone()), Some(field.clone())),
+        _ => (None, None),
+    };
+    config_error(py, e.to_string(), file, e.line(), field)
+}
+
+fn from_sweep(py: Python<'_>, e: &SweepError) -> PyErr {
+    if let SweepError::Read(c) = e {
+        return from_config(py, c);
+    }
+    let file = match e {
+        SweepError::Parse { file, .. }
+        | SweepError::Invalid { file, .. }
+        | SweepError::Base { file, .. }
+        | SweepError::Axis { file, .. } => Some(file.clone()),
+        _ => None,
+    };
+    config_error(
+        py,
+        e.to_string(),
+        file,
+        e.line(),
+        e.field().map(str::to_owned),
+    )
+}
+
+fn from_sim(e: &SimError) -> PyErr {
+    SimulationError::new_err(e.to_string())
+}
+
+/// The TOML text and its origin of a `config` argument: `None` (the embedded Case 3), a
+/// `str` (TOML text) or a dict (written as TOML, errors naming `<dict>`).
+fn config_text(config: Option<&Bound<'_, PyAny>>) -> PyResult<(String, String)> {
+    let Some(config) = config else {
+        return Ok((
+            scenarios::PAPER_CASE3.to_owned(),
+            scenarios::PAPER_CASE3_ORIGIN.to_owned(),
+        ));
+    };
+    if let Ok(s) = config.downcast::<PyString>() {
+        return Ok((s.to_cow()?.into_owned(), "<string>".to_owned()));
+    }
+    if config.downcast::<PyDict>().is_ok() {
+        let value: toml::Value = pythonize::depythonize(config)
+            .map_err(|e| PyTypeError::new_err(format!("config: not a TOML document: {e}")))?;
+        let text = toml::to_string(&value)
+            .map_err(|e| PyTypeError::new_err(format!("config: not a TOML document: {e}")))?;
+        return Ok((text, DICT_ORIGIN.to_owned()));
+    }
+    Err(PyTypeError::new_err(
+        "config: expected TOML text (str) or a dict",
+    ))
+}
+
+fn load(py: Python<'_>, config: Option<&Bound<'_, PyAny>>) -> PyResult<Scenario> {
+    let (text, origin) = config_text(config)?;
+    config::load_str(&text, &origin).map_err(|e| from_config(py, &e))
+}
+
+/// The summary as `towfleet run` writes it (through JSON: a non-finite number is `None`).
+fn summary_dict<'py>(py: Python<'py>, out: &RunOutput) -> PyResult<Bound<'py, PyAny>> {
+    let json = serde_json::to_value(&out.summary)
+        .map_err(|e| SimulationError::new_err(format!("summary: {e}")))?;
+    pythonize::pythonize(py, &json).map_err(|e| SimulationError::new_err(format!("summary: {e}")))
+}
+
+/// A run's result as a dict: `summary`, `times` (T,), `states` (T, N, 6), `names` (N).
+fn result_dict<'py>(py: Python<'py>, out: &RunOutput) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("summary", summary_dict(py, out)?)?;
+    let rec = &out.recording;
+    let t = rec.times.len();
+    let n = rec.vehicles;
+    let mut flat = Vec::with_capacity(rec.samples.len() * 6);
+    for s in &rec.samples {
+        flat.extend_from_slice(&[s.x, s.y, s.psi, s.u, s.v, s.r]);
+    }
+    let states: Bound<'py, PyArray3<f64>> = PyArray1::from_vec(py, flat).reshape([t, n, 6])?;
+    d.set_item("times", PyArray1::from_slice(py, &rec.times))?;
+    d.set_item("states", states)?;
+    let names: Vec<&str> = out.scene.vehicles.iter().map(|v| v.name.as_str()).collect();
+    d.set_item("names", names)?;
+    Ok(d)
+}
+
+/// Runs a scenario (TOML text, a dict, or `None` for the embedded Case 3) to its end.
+#[pyfunction]
+#[pyo3(signature = (config=None))]
+fn run<'py>(py: Python<'py>, config: Option<&Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyDict>> {
+    let scenario = load(py, config)?;
+    let out = py
+        .allow_threads(|| towfleet_sim::run(&scenario, &mut |_, _, _| {}))
+        .map_err(|e| from_sim(&e))?;
+    result_dict(py, &out)
+}
+
+/// Validates a scenario without running it; returns its name.
+#[pyfunction]
+#[pyo3(signature = (config=None))]
+fn check(py: Python<'_>, config: Option<&Bound<'_, PyAny>>) -> PyResult<String> {
+    let scenario = load(py, config)?;
+    scenario.validate().map_err(|e| from_sim(&e))?;
+    Ok(scenario.name)
+}
+
+/// A simulation stepped from Python.
+#[pyclass(name = "Simulation", module = "towfleet", unsendable)]
+struct PySimulation {
+    sim: Option<towfleet_sim::Simulation>,
+}
+
+impl PySimulation {
+    fn get(&self) -> PyResult<&towfleet_sim::Simulation> {
+        self.sim
+            .as_ref()
+            .ok_or_else(|| SimulationError::new_err("the simulation was finished"))
+    }
+    fn get_mut(&mut self) -> PyResult<&mut towfleet_sim::Simulation> {
+        self.sim
+            .as_mut()
+            .ok_or_else(|| SimulationError::new_err("the simulation was finished"))
+    }
+}
+
+#[pymethods]
+impl PySimulation {
+    #[new]
+    #[pyo3(signature = (config=None))]
+    fn new(py: Python<'_>, config: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let scenario = load(py, config)?;
+        let sim = towfleet_sim::Simulation::new(&scenario).map_err(|e| from_sim(&e))?;
+        Ok(Self { sim: Some(sim) })
+    }
+
+    /// Advances up to `n` steps (fewer if the run finishes); returns the steps taken.
+    #[pyo3(signature = (n=1))]
+    fn step(&mut self, n: u64) -> PyResult<u64> {
+        let sim = self.get_mut()?;
+        let before = sim.steps();
+        sim.step_n(n).map_err(|e| from_sim(&e))?;
+        Ok(sim.steps() - before)
+    }
+
+    /// Simulation time (s).
+    #[getter]
+    fn time(&self) -> PyResult<f64> {
+        Ok(self.get()?.time())
+    }
+
+    /// Steps taken.
+    #[getter]
+    fn steps(&self) -> PyResult<u64> {
+        Ok(self.get()?.steps())
+    }
+
+    /// True when the run is over (duration, or every target reached with `stop_at_target`).
+    #[getter]
+    fn finished(&self) -> PyResult<bool> {
+        Ok(self.get()?.finished())
+    }
+
+    /// The vehicles' names, in scenario order.
+    #[getter]
+    fn names(&self) -> PyResult<Vec<String>> {
+        Ok(self
+            .get()?
+            .scenario()
+            .vehicles
+            .iter()
+            .map(|v| v.name.clone())
+            .collect())
+    }
+
+    /// Every vehicle's state now, shape (N, 6): x, y, psi, u, v, r.
+    fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let sim = self.get()?;
+        let mut flat = Vec::with_capacity(sim.vehicles().len() * 6);
+        for v in sim.vehicles() {
+            let s = &v.state;
+            flat.extend_from_slice(&[s.eta.x, s.eta.y, s.eta.z, s.nu.x, s.nu.y, s.nu.z]);
+        }
+        Ok(PyArray1::from_vec(py, flat).reshape([sim.vehicles().len(), 6])?)
+    }
+
+    /// Sets a vehicle's target (m), by name or index, for the next steps.
+    fn set_target(&mut self, vehicle: &Bound<'_, PyAny>, target: [f64; 2]) -> PyResult<()> {
+        let sim = self.get_mut()?;
+        let index = if let Ok(i) = vehicle.extract::<usize>() {
+            i
+        } else if let Ok(name) = vehicle.extract::<String>() {
+            sim.scenario()
+                .vehicles
+                .iter()
+                .position(|v| v.name == name)
+                .ok_or_else(|| PyIndexError::new_err(format!("no vehicle is named {name:?}")))?
+        } else {
+            return Err(PyTypeError::new_err(
+                "vehicle: expected a name (str) or an index (int)",
+            ));
+        };
+        if index >= sim.vehicles().len() {
+            return Err(PyIndexError::new_err(format!(
+                "vehicle {index}: the scenario has {} vehicles",
+                sim.vehicles().len()
+            )));
+        }
+        sim.set_target(index, Vector2::new(target[0], target[1]))
+            .map_err(|e| from_sim(&e))
+    }
+
+    /// Ends the run: its result as `run` returns it (the simulation cannot step after).
+    fn finish<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let sim = self
+            .sim
+            .take()
+            .ok_or_else(|| SimulationError::new_err("the simulation was finished"))?;
+        result_dict(py, &sim.finish(0.0))
+    }
+}
+
+fn cell(py: Python<'_>, c: &Cell) -> PyResult<PyObject> {
+    Ok(match c {
+        Cell::Empty => py.None(),
+        Cell::Bool(b) => b.into_pyobject(py)?.to_owned().into_any().unbind(),
+        Cell::Int(i) => i.into_pyobject(py)?.into_any().unbind(),
+        Cell::UInt(u) => u.into_pyobject(py)?.into_any().unbind(),
+        Cell::Float(x) => x.into_pyobject(py)?.into_any().unbind(),
+        Cell::Text(s) => s.into_pyobject(py)?.into_any().unbind(),
+        _ => py.None(),
+    })
+}
+
+/// Runs a sweep spec file (its base scenario beside it, as `towfleet sweep` reads it), every
+/// run or the ones of `runs`, in order; returns one dict per run, keyed by `results.csv`'s
+/// header (`status` included).
+#[pyfunction]
+#[pyo3(signature = (spec, runs=None))]
+fn sweep<'py>(
+    py: Python<'py>,
+    spec: std::path::PathBuf,
+    runs: Option<Vec<u64>>,
+) -> PyResult<Bound<'py, PyList>> {
+    let spec = SweepSpec::load_file(&spec).map_err(|e| from_sweep(py, &e))?;
+    let runs = runs.unwrap_or_else(|| (0..spec.runs()).collect());
+    let rows = py
+        .allow_threads(|| {
+            runs.iter()
+                .map(|&k| spec.run(k))
+                .collect::<Result<Vec<_>, _>>()
+        })
+        .map_err(|e| from_sweep(py, &e))?;
+    let list = PyList::empty(py);
+    for row in rows {
+        let d = PyDict::new(py);
+        for (name, c) in spec.header().iter().zip(&row.cells) {
+            d.set_item(name, cell(py, c)?)?;
+        }
+        d.set_item("status", row.status.name())?;
+        list.append(d)?;
+    }
+    Ok(list)
+}
+
+/// The `towfleet` module.
+#[pymodule]
+fn towfleet(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("ConfigError", py.get_type::<ConfigError_>())?;
+    m.add("SimulationError", py.get_type::<SimulationError>())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(check, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_class::<PySimulation>()?;
+    Ok(())
+}

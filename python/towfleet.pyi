@@ -1,0 +1,59 @@
+"""Type stubs of the ``towfleet`` module (built from python/src/lib.rs; docs/python.md)."""
+
+import os
+from typing import Any, Dict, List, Optional, Sequence, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+Config = Union[str, Dict[str, Any]]
+"""TOML text, or a dict written as TOML (errors name the file ``<dict>``)."""
+
+class ConfigError(ValueError):
+    """A scenario or sweep spec that does not load."""
+
+    message: str
+    file: Optional[str]
+    line: Optional[int]
+    field: Optional[str]
+
+class SimulationError(RuntimeError):
+    """A run that failed, or a bad value between steps."""
+
+def run(config: Optional[Config] = None) -> Dict[str, Any]:
+    """Runs a scenario (``None``: the embedded paper Case 3) to its end.
+
+    Returns ``{"summary": dict, "times": ndarray (T,), "states": ndarray (T, N, 6),
+    "names": list of N str}``; a state is ``x, y, psi, u, v, r``.
+    """
+
+def check(config: Optional[Config] = None) -> str:
+    """Validates a scenario without running it; returns its name."""
+
+def sweep(
+    spec: Union[str, "os.PathLike[str]"], runs: Optional[Sequence[int]] = None
+) -> List[Dict[str, Any]]:
+    """Runs a sweep spec file (every run, or those of ``runs``): one dict per row."""
+
+class Simulation:
+    """A simulation stepped from Python."""
+
+    def __init__(self, config: Optional[Config] = None) -> None: ...
+    def step(self, n: int = 1) -> int:
+        """Advances up to ``n`` steps; returns the steps taken."""
+    @property
+    def time(self) -> float: ...
+    @property
+    def steps(self) -> int: ...
+    @property
+    def finished(self) -> bool: ...
+    @property
+    def names(self) -> List[str]: ...
+    def state(self) -> npt.NDArray[np.float64]:
+        """Every vehicle's state now, shape (N, 6): x, y, psi, u, v, r."""
+    def set_target(self, vehicle: Union[int, str], target: Sequence[float]) -> None:
+        """Sets a vehicle's target (m) for the next steps."""
+    def finish(self) -> Dict[str, Any]:
+        """Ends the run: its result as ``run`` returns it."""
