@@ -243,7 +243,7 @@ impl PySimulation {
             let s = &v.state;
             flat.extend_from_slice(&[s.eta.x, s.eta.y, s.eta.z, s.nu.x, s.nu.y, s.nu.z]);
         }
-        Ok(PyArray1::from_vec(py, flat).reshape([sim.vehicles().len(), 6])?)
+        PyArray1::from_vec(py, flat).reshape([sim.vehicles().len(), 6])
     }
 
     /// Sets a vehicle's target (m), by name or index, for the next steps.
