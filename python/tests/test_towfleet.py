@@ -138,7 +138,7 @@ def test_parse_errors_carry_the_line():
 
 
 def test_dict_config():
-    import tomllib  # Python 3.11+
+    tomllib = pytest.importorskip("tomllib")  # Python 3.11+
 
     d = tomllib.loads(case3_text(duration=5.0))
     a = towfleet.run(d)
