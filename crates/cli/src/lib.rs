@@ -192,14 +192,18 @@ enum SweepAction {
 enum Workload {
     /// The paper's Case 3.
     Case3,
-    /// A medium swarm.
+    /// 100 marine vehicles forming up through obstacles in their lanes, separations active.
     Medium,
-    /// A large swarm.
+    /// 10,000 kinematic vehicles forming up through obstacles in their lanes, separations active.
     Large,
     /// 1,000 independent vehicles crossing each other.
     Crowd,
     /// 100 vehicles along a 10,000-edge coastline, past polygon islands.
     Coast,
+    /// The former `large`: 10,000 vehicles translating in formation, no barrier ever binding.
+    Cruise,
+    /// The former `medium`: 100 marine vehicles in formation beside their obstacles.
+    CruiseMarine,
 }
 
 /// Why a command failed, and so which exit code it gets.
@@ -470,6 +474,8 @@ fn bench(
         Workload::Large => "large",
         Workload::Crowd => "crowd",
         Workload::Coast => "coast",
+        Workload::Cruise => "cruise",
+        Workload::CruiseMarine => "cruise-marine",
     };
     // Checked before anything is built: a vehicle count of 0, too many, or one given to case3.
     let n = sim::bench::vehicle_count(name, vehicles).map_err(sim_failure)?;

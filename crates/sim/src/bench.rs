@@ -1,11 +1,18 @@
-//! The three performance workloads of `towfleet bench` and `cargo xtask bench`, built in code
-//! (seeded, so every run builds the same scene):
+//! The performance workloads of `towfleet bench` and `cargo xtask bench`, built in code
+//! (seeded, so every run builds the same scene). Each states its mix ([`mix_bounds`]): the
+//! shares of vehicle-steps with an active obstacle barrier, two of them, an active separation,
+//! a kept (binding) constraint, and the general composition path; `tests/bench_mix.rs` runs
+//! every workload and fails when its mix leaves those bounds.
 //!
 //! - `case3`: the paper's Case 3 with full 3-DOF dynamics (configs/paper/case3-dynamics.toml),
 //!   0.01 s step, 30 s simulated, run to the end;
-//! - `medium`: 100 marine vehicles in a 10 × 10 formation crossing a field of 100 obstacles;
-//! - `large`: 10,000 kinematic vehicles on a sparse formation graph (nearest-4 links, about 5
-//!   links per vehicle) among 1,000 obstacles, with vehicle–vehicle separation enforced;
+//! - `medium`: 100 marine vehicles (`paper_default`) in a 10 × 10 formation (3 m spacing,
+//!   nearest-4 graph: 2.19 links per vehicle) starting up to ±0.6 m from their slots, crossing
+//!   100 obstacles placed in their lanes, with a 0.8 m separation: 2,000 steps of 0.01 s;
+//! - `large`: 10,000 kinematic vehicles (1.2 m/s cap) in a 100 × 100 formation (1.2 m spacing,
+//!   nearest-4 graph: 2.0 links per vehicle, average degree 4.0) starting up to ±0.24 m from
+//!   their slots, moving +x at 1 m/s through 2,500 obstacles placed in their lanes (head-on),
+//!   with a 0.5 m separation whose barriers reach neighbours at 1.2 m: 300 steps of 0.05 s;
 //! - `crowd`: 1,000 independent kinematic vehicles (body radius 0.5 m) on a 2 m grid, each
 //!   going to its point reflection through the grid's centre, so every vehicle crosses the
 //!   crowd: separation barriers bind everywhere from the first step;
@@ -13,7 +20,11 @@
 //!   coastline of 10,000 edges (a 10 km polyline), each travelling 100 m along it in its own
 //!   lane: a third across the coast's bulges (their shape barriers bind and push them over),
 //!   a third just clear of them, a third out at sea past star-shaped, non-convex islands
-//!   (polygons). It measures that a vehicle pays only for the edges near it.
+//!   (polygons). It measures that a vehicle pays only for the edges near it;
+//! - `cruise` and `cruise-marine`: the former `large` and `medium`, kept as the cost of
+//!   formation keeping alone. Their vehicles start in formation 2 m (3 m) apart, beyond the
+//!   separation's reach, with the obstacles between the lanes: no barrier binds in `cruise`
+//!   (0 constraints kept), a few in `cruise-marine`.
 //!
 //! Nothing is recorded but the first and last states, so the figures measure the stepping loop.
 
@@ -33,7 +44,124 @@ use crate::scenario::{
 use crate::{SimError, Simulation};
 
 /// Workload names.
-pub const WORKLOADS: [&str; 5] = ["case3", "medium", "large", "crowd", "coast"];
+pub const WORKLOADS: [&str; 7] = [
+    "case3",
+    "medium",
+    "large",
+    "crowd",
+    "coast",
+    "cruise",
+    "cruise-marine",
+];
+
+/// The mix a workload promises: shares of its vehicle-steps (each in [0, 1]) that must lie in
+/// the stated ranges, so that a benchmark cannot quietly stop exercising what it names
+/// (checked by `tests/bench_mix.rs`; the measured mix is in docs/benchmarks.md).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct MixBounds {
+    /// Vehicle-steps with at least one obstacle or shape barrier within its band
+    /// ([`crate::Mix::active_share`] of `obstacles`).
+    pub obstacle: (f64, f64),
+    /// Vehicle-steps with at least two.
+    pub two_obstacles: (f64, f64),
+    /// Vehicle-steps with at least one separation barrier within its band.
+    pub separation: (f64, f64),
+    /// Vehicle-steps with at least one constraint kept by the gating (binding).
+    pub constrained: (f64, f64),
+    /// Vehicle-steps composed by the general path.
+    pub general: (f64, f64),
+}
+
+impl MixBounds {
+    /// Every bound `mix` breaks, as `name: value outside [lo, hi]` (empty when it holds).
+    pub fn violations(&self, mix: &crate::Mix) -> Vec<String> {
+        let n = mix.vehicle_steps.max(1) as f64;
+        let general = mix.paths.get("general").copied().unwrap_or(0) as f64 / n;
+        [
+            ("obstacle", mix.active_share("obstacles"), self.obstacle),
+            (
+                "two_obstacles",
+                mix.two_active_share("obstacles"),
+                self.two_obstacles,
+            ),
+            (
+                "separation",
+                mix.active_share("separation"),
+                self.separation,
+            ),
+            ("constrained", mix.constrained_share, self.constrained),
+            ("general", general, self.general),
+        ]
+        .into_iter()
+        .filter(|(_, v, (lo, hi))| !(*lo <= *v && *v <= *hi))
+        .map(|(name, v, (lo, hi))| format!("{name}: {v:.4} outside [{lo}, {hi}]"))
+        .collect()
+    }
+}
+
+/// The stated mix of workload `name` at its default vehicle count (`None` for an unknown
+/// name). The ranges bracket the measured shares (docs/benchmarks.md) with room for a small
+/// change of behaviour, not for a workload turned trivial.
+pub fn mix_bounds(name: &str) -> Option<MixBounds> {
+    const NONE: (f64, f64) = (0.0, 0.0);
+    const ANY: (f64, f64) = (0.0, 1.0);
+    Some(match name {
+        // The paper's Case 3: one obstacle at a time, no separation.
+        "case3" => MixBounds {
+            obstacle: (0.2, 0.5),
+            two_obstacles: NONE,
+            separation: NONE,
+            constrained: (0.05, 0.2),
+            general: ANY,
+        },
+        // Obstacles in the lanes, separations active, still forming.
+        "large" => MixBounds {
+            obstacle: (0.2, 0.6),
+            two_obstacles: (0.02, 0.3),
+            separation: (0.05, 0.5),
+            constrained: (0.02, 0.3),
+            general: (0.01, 0.3),
+        },
+        "medium" => MixBounds {
+            obstacle: (0.2, 0.6),
+            two_obstacles: (0.02, 0.3),
+            separation: (0.05, 0.5),
+            constrained: (0.05, 0.5),
+            general: (0.02, 0.5),
+        },
+        // Every vehicle among others from the first step.
+        "crowd" => MixBounds {
+            obstacle: NONE,
+            two_obstacles: NONE,
+            separation: (0.9, 1.0),
+            constrained: (0.8, 1.0),
+            general: (0.8, 1.0),
+        },
+        "coast" => MixBounds {
+            obstacle: (0.1, 0.4),
+            two_obstacles: (0.05, 0.4),
+            separation: NONE,
+            constrained: (0.05, 0.3),
+            general: (0.05, 0.3),
+        },
+        // The former `large` and `medium`: kept as the cost of formation keeping alone.
+        "cruise" => MixBounds {
+            obstacle: (0.0, 0.2),
+            two_obstacles: (0.0, 0.05),
+            separation: NONE,
+            constrained: NONE,
+            general: NONE,
+        },
+        "cruise-marine" => MixBounds {
+            obstacle: (0.3, 0.6),
+            two_obstacles: (0.05, 0.3),
+            separation: NONE,
+            constrained: (0.05, 0.2),
+            general: (0.0, 0.1),
+        },
+        _ => return None,
+    })
+}
 
 /// What a workload run measured.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -65,6 +193,13 @@ pub struct BenchReport {
     pub end_to_end_min_s: f64,
     /// Longest end-to-end time over the runs (s).
     pub end_to_end_max_s: f64,
+    /// What the run's stacks were made of (the same in every run: runs are deterministic).
+    pub mix: crate::Mix,
+    /// The smallest safety margin to any obstacle over the run (m; `null` with none).
+    pub min_safety_margin_m: Option<f64>,
+    /// The smallest centre distance between two vehicles over the run (m; `null` when none
+    /// came within the separation barriers' reach in a large scene).
+    pub min_vehicle_separation_m: Option<f64>,
 }
 
 /// A small seeded generator (xorshift64*), so workloads are reproducible without a dependency.
@@ -87,8 +222,8 @@ pub const MAX_VEHICLES: usize = 100_000;
 fn default_vehicles(name: &str) -> Option<usize> {
     match name {
         "case3" => Some(3),
-        "medium" => Some(100),
-        "large" => Some(10_000),
+        "medium" | "cruise-marine" => Some(100),
+        "large" | "cruise" => Some(10_000),
         "crowd" => Some(1_000),
         "coast" => Some(COAST_VEHICLES),
         _ => None,
@@ -123,9 +258,9 @@ pub fn vehicle_count(name: &str, vehicles: Option<usize>) -> Result<usize, SimEr
         return Ok(default);
     };
     let reason = if name == "case3" {
-        "case3 is the paper's scene of 3 vehicles: a vehicle count applies to medium, large and crowd only"
+        "case3 is the paper's scene of 3 vehicles: a vehicle count applies to the swarms only"
     } else if name == "coast" {
-        "coast is a fixed scene of 100 vehicles along its coastline: a vehicle count applies to medium, large and crowd only"
+        "coast is a fixed scene of 100 vehicles along its coastline: a vehicle count applies to the swarms only"
     } else if n == 0 {
         "a workload needs at least one vehicle"
     } else if n > MAX_VEHICLES {
@@ -170,6 +305,19 @@ pub fn workload(name: &str, vehicles: Option<usize>) -> Result<Scenario, SimErro
         "medium" => Ok(field(FieldSpec {
             name: "bench-medium",
             vehicles: n,
+            obstacles_per_vehicle: MEDIUM_OBSTACLES_PER_VEHICLE,
+            spacing: MEDIUM_SPACING,
+            marine: true,
+            dt: 0.01,
+            steps: 2000,
+            separation: MEDIUM_SEPARATION,
+            seed: 0x00c0_ffee,
+            placement: Placement::InLanes,
+            start_jitter: START_JITTER,
+        })),
+        "cruise-marine" => Ok(field(FieldSpec {
+            name: "bench-cruise-marine",
+            vehicles: n,
             obstacles_per_vehicle: 1.0,
             spacing: 3.0,
             marine: true,
@@ -177,9 +325,24 @@ pub fn workload(name: &str, vehicles: Option<usize>) -> Result<Scenario, SimErro
             steps: 2000,
             separation: 0.0,
             seed: 0x00c0_ffee,
+            placement: Placement::Beside,
+            start_jitter: 0.0,
         })),
         "large" => Ok(field(FieldSpec {
             name: "bench-large",
+            vehicles: n,
+            obstacles_per_vehicle: LARGE_OBSTACLES_PER_VEHICLE,
+            spacing: LARGE_SPACING,
+            marine: false,
+            dt: 0.05,
+            steps: 300,
+            separation: LARGE_SEPARATION,
+            seed: 0x5eed_1234,
+            placement: Placement::InLanes,
+            start_jitter: START_JITTER,
+        })),
+        "cruise" => Ok(field(FieldSpec {
+            name: "bench-cruise",
             vehicles: n,
             obstacles_per_vehicle: 0.1,
             spacing: 2.0,
@@ -188,6 +351,8 @@ pub fn workload(name: &str, vehicles: Option<usize>) -> Result<Scenario, SimErro
             steps: 300,
             separation: 0.5,
             seed: 0x5eed_1234,
+            placement: Placement::Beside,
+            start_jitter: 0.0,
         })),
         "crowd" => Ok(crowd(n)),
         "coast" => coast(),
@@ -196,6 +361,34 @@ pub fn workload(name: &str, vehicles: Option<usize>) -> Result<Scenario, SimErro
             known: WORKLOADS.join(", "),
         }),
     }
+}
+
+/// `large`: grid spacing (m); the separation barriers reach about 1.16 m (0.5 m plus the
+/// band 1.1·v_max/Λ at Λ = 2 1/s), so perturbed neighbours start within each other's reach.
+const LARGE_SPACING: f64 = 1.2;
+/// `large`: separation kept between vehicles (m).
+const LARGE_SEPARATION: f64 = 0.5;
+/// `large`: obstacles per vehicle, placed in the lanes.
+const LARGE_OBSTACLES_PER_VEHICLE: f64 = 0.25;
+/// `medium`: grid spacing (m).
+const MEDIUM_SPACING: f64 = 3.0;
+/// `medium`: separation kept between vehicles (m).
+const MEDIUM_SEPARATION: f64 = 0.8;
+/// `medium`: obstacles per vehicle, placed in the lanes.
+const MEDIUM_OBSTACLES_PER_VEHICLE: f64 = 1.0;
+/// Start perturbation of `large` and `medium`: each vehicle starts up to ± this fraction of
+/// the spacing (uniform, each axis) from its formation slot, so the formation is still forming.
+const START_JITTER: f64 = 0.2;
+
+/// Where a field's obstacles lie.
+#[derive(Clone, Copy, PartialEq)]
+enum Placement {
+    /// At the centres of the formation grid's cells (between the lanes, ±7.5 % of the spacing):
+    /// beside every lane, out of the barriers' reach (`cruise`, `cruise-marine`).
+    Beside,
+    /// On the lanes the vehicles follow (within ±10 % of the spacing of a lane), at random
+    /// along them: head-on encounters, and vehicles pushed into their neighbours.
+    InLanes,
 }
 
 struct FieldSpec {
@@ -208,6 +401,9 @@ struct FieldSpec {
     steps: usize,
     separation: f64,
     seed: u64,
+    placement: Placement,
+    /// Start perturbation, a fraction of the spacing (0: start in formation).
+    start_jitter: f64,
 }
 
 /// A square formation moving +x through obstacles placed at random cell centres of its grid
@@ -227,7 +423,24 @@ fn field(f: FieldSpec) -> Scenario {
     } else {
         VehicleModel::Kinematic(KinematicParams { speed_max: 1.2 })
     };
-    let vehicles = positions
+    // The start perturbation has its own stream, so the obstacles of a scene do not depend on
+    // it.
+    let mut start = Rng(f.seed ^ 0x9e37_79b9_7f4a_7c15);
+    let jitter = f.start_jitter * f.spacing;
+    let starts: Vec<Vector2<f64>> = positions
+        .iter()
+        .map(|p| {
+            if jitter > 0.0 {
+                p + Vector2::new(
+                    jitter * (2.0 * start.next() - 1.0),
+                    jitter * (2.0 * start.next() - 1.0),
+                )
+            } else {
+                *p
+            }
+        })
+        .collect();
+    let vehicles = starts
         .iter()
         .enumerate()
         .map(|(i, p)| {
@@ -265,6 +478,10 @@ fn field(f: FieldSpec) -> Scenario {
         cells.swap(k, j.min(last));
     }
     let mid = cols.saturating_sub(1) as f64 / 2.0;
+    if f.placement == Placement::InLanes {
+        let obstacles = lane_obstacles(&f, cols, &starts, &mut rng);
+        return field_scenario(&f, vehicles, graph, positions, leader, obstacles);
+    }
     let obstacles = cells[..wanted]
         .iter()
         .map(|&(r, c)| {
@@ -287,6 +504,75 @@ fn field(f: FieldSpec) -> Scenario {
             }
         })
         .collect();
+    field_scenario(&f, vehicles, graph, positions, leader, obstacles)
+}
+
+/// Obstacles on the lanes of a field's formation: `obstacles_per_vehicle · vehicles` discs,
+/// each on a random lane (the y of a grid column, within ±10 % of the spacing) at a random x
+/// over the stretch the formation covers during the run (from its last row's start to where
+/// its front arrives). A draw within 0.35 spacings of a vehicle's start (past its safety
+/// distance of 0.25 spacings) is drawn again. Sizes as `cruise`: radius 0.15 and safety
+/// distance 0.25 of the spacing.
+fn lane_obstacles(
+    f: &FieldSpec,
+    cols: usize,
+    starts: &[Vector2<f64>],
+    rng: &mut Rng,
+) -> Vec<Obstacle> {
+    let s = f.spacing;
+    let rows = starts.len().div_ceil(cols);
+    let travel = f.steps as f64 * f.dt * 1.0;
+    let (x0, x1) = (-((rows - 1) as f64) * s, travel);
+    let wanted = (f.vehicles as f64 * f.obstacles_per_vehicle).round() as usize;
+    let mid = cols.saturating_sub(1) as f64 / 2.0;
+    let clear = 0.35 * s;
+    // The starts near (x, y): the slots of the 3 × 3 grid cells around it.
+    let too_close = |p: Vector2<f64>| {
+        let r = (-p.x / s).round() as i64;
+        let c = (mid - p.y / s).round() as i64;
+        (r - 1..=r + 1).any(|r| {
+            (c - 1..=c + 1).any(|c| {
+                r >= 0
+                    && c >= 0
+                    && (c as usize) < cols
+                    && starts
+                        .get(r as usize * cols + c as usize)
+                        .is_some_and(|q| (q - p).norm() < clear)
+            })
+        })
+    };
+    let mut obstacles = Vec::with_capacity(wanted);
+    // A bound on the draws, for a stretch too crowded to take them all (never at the built-in
+    // sizes: about 1 % of draws are rejected).
+    for _ in 0..100 * wanted.max(1) {
+        if obstacles.len() == wanted {
+            break;
+        }
+        let lane = ((rng.next() * cols as f64) as usize).min(cols - 1);
+        let y = (mid - lane as f64) * s + 0.2 * s * (rng.next() - 0.5);
+        let x = x0 + (x1 - x0) * rng.next();
+        let centre = Vector2::new(x, y);
+        if !too_close(centre) {
+            obstacles.push(Obstacle {
+                centre,
+                radius: 0.15 * s,
+                safety_distance: 0.25 * s,
+                motion: ObstacleMotion::Fixed,
+            });
+        }
+    }
+    obstacles
+}
+
+/// The scenario of a field: formation, mission +x at 1 m/s, barrier settings.
+fn field_scenario(
+    f: &FieldSpec,
+    vehicles: Vec<VehicleSpec>,
+    graph: Graph,
+    positions: Vec<Vector2<f64>>,
+    leader: usize,
+    obstacles: Vec<Obstacle>,
+) -> Scenario {
     Scenario {
         name: f.name.to_string(),
         vehicles,
@@ -543,6 +829,8 @@ pub fn run_workload(
     let wall = t1.elapsed().as_secs_f64();
     let n = sc.vehicles.len();
     let steps = sim.steps();
+    let (margin, separation) = sim.closest();
+    let finite = |x: f64| x.is_finite().then_some(x);
     let vehicle_steps = (n as f64) * steps as f64;
     Ok(BenchReport {
         workload: name.to_string(),
@@ -557,6 +845,9 @@ pub fn run_workload(
         runs: 1,
         end_to_end_min_s: setup + wall,
         end_to_end_max_s: setup + wall,
+        mix: sim.mix(),
+        min_safety_margin_m: finite(margin),
+        min_vehicle_separation_m: finite(separation),
     })
 }
 

@@ -30,6 +30,7 @@ use towfleet_task::{ComposeOptions, Composer, Stack};
 use crate::SimError;
 use crate::metrics::{CompositionStats, Metrics};
 use crate::mission::{MissionState, Phase};
+use crate::mix::{Mix, MixCounters};
 use crate::record::{
     ObstacleInfo, Recording, RunOutput, Sample, SceneInfo, ShapeInfo, VehicleInfo,
 };
@@ -191,13 +192,16 @@ pub const MAX_EXACT_THREADS: usize = 256;
 struct Planner {
     stack: Stack,
     composer: Composer,
+    /// What this thread's stacks were made of ([`Simulation::mix`]).
+    mix: MixCounters,
 }
 
 impl Planner {
-    fn new() -> Self {
+    fn new(sources: usize) -> Self {
         Self {
             stack: Stack::with_capacity(STACK_CAPACITY, LEVEL_CAPACITY),
             composer: Composer::with_capacity(STACK_CAPACITY, LEVEL_CAPACITY),
+            mix: MixCounters::new(sources),
         }
     }
 
@@ -228,18 +232,23 @@ impl Planner {
                 neighbours: 0,
                 demands_speed: false,
             };
+            let mut k = 0;
             for level in levels {
                 for s in level {
+                    let before = sink.stack.len();
                     s.push(world, i, &ctx, &mut sink);
+                    self.mix.source(k, &sink.stack.evals()[before..]);
+                    k += 1;
                 }
                 sink.stack.end_level();
             }
+            let crowded = sink.neighbours > 0;
             // Alone, no speed bound on the composition: the vehicle caps its speed itself,
             // scaling the velocity, which keeps every barrier that allows an approach (ρ ≤ 0).
             // Among other vehicles a reciprocal barrier may demand a speed (ρ > 0), and so may
             // a moving obstacle closing in, which scaling could break: the composition then
             // keeps within the vehicle's maximum speed.
-            let c = if sink.neighbours > 0 || sink.demands_speed {
+            let c = if crowded || sink.demands_speed {
                 self.stack.set_speed_bound(world.max_speeds[i]);
                 let c = self.composer.compose(&self.stack, &crowd);
                 self.stack.set_speed_bound(f64::INFINITY);
@@ -249,6 +258,7 @@ impl Planner {
             };
             *o = c.velocity;
             st.record(&c);
+            self.mix.composed(&c, crowded);
         }
         clearance
     }
@@ -567,7 +577,7 @@ impl Simulation {
             } else {
                 1
             })
-                .map(|_| Planner::new())
+                .map(|_| Planner::new(scenario.stack.levels.iter().map(|l| l.sources.len()).sum()))
                 .collect(),
             pool,
             current: scenario.current,
@@ -619,6 +629,35 @@ impl Simulation {
             .flatten()
             .map(|s| s.get().rebuilds())
             .sum()
+    }
+
+    /// What the stacks were made of over every step so far: active barriers and separations,
+    /// kept constraints, composition paths, tie-breaks, rank loss, list rebuilds (see
+    /// [`Mix`]). Independent of the thread count.
+    pub fn mix(&self) -> Mix {
+        let mut c = MixCounters::default();
+        for p in &self.planners {
+            c.add(&p.mix);
+        }
+        let (ties, rank) = self.stats.iter().fold((0, 0), |(t, r), s| {
+            (t + s.tie_break_steps, r + s.rank_loss_steps)
+        });
+        let sources: Vec<(String, usize)> = self
+            .levels
+            .iter()
+            .enumerate()
+            .flat_map(|(l, level)| level.iter().map(move |s| (s.get().name().to_string(), l)))
+            .collect();
+        Mix::new(&c, ties, rank, self.list_builds(), &sources)
+    }
+
+    /// The smallest safety margin to any obstacle or shape so far (m; negative inside a
+    /// safety distance; ∞ with no obstacle) and the smallest centre distance between two
+    /// vehicles (m; ∞ with fewer than two, or none within the separation barriers' reach in a
+    /// scene too large for the exact all-pairs check): the summary's `min_safety_margin_m`
+    /// and `min_vehicle_separation_m` of the run so far.
+    pub fn closest(&self) -> (f64, f64) {
+        self.metrics.closest()
     }
 
     /// The stack's sources, level by level (for the crate's tests).

@@ -34,6 +34,7 @@ mod error;
 pub mod grid;
 mod metrics;
 pub mod mission;
+pub mod mix;
 pub mod record;
 pub mod registry;
 pub mod scenario;
@@ -53,6 +54,7 @@ pub use engine::{
 pub use error::SimError;
 pub use metrics::{CompositionStats, EXACT_METRIC_PAIRS, STALL_DISPLACEMENT};
 pub use mission::{Goal, MissionState, Phase};
+pub use mix::{Mix, SourceMix};
 pub use record::{
     ObstacleInfo, Recording, Role, RunOutput, Sample, SceneInfo, ShapeInfo, StallReport, Summary,
     TeamSummary, VehicleInfo, VehicleSummary,

@@ -242,6 +242,12 @@ impl Metrics {
         }
     }
 
+    /// The smallest safety margin to any obstacle (m; negative inside a safety distance) and
+    /// the smallest centre distance between two vehicles (m) so far (∞ when none was seen).
+    pub(crate) fn closest(&self) -> (f64, f64) {
+        (self.min_margin, self.min_separation)
+    }
+
     /// Folds in the clearances the barrier sources measured (used where exact all-pairs
     /// checks would be too costly, and always for the shapes).
     pub(crate) fn clearance(&mut self, c: Clearance) {

@@ -154,11 +154,12 @@ fn large_result_is_independent_of_the_skin() {
     check("large", Some(1_000), 60.0, None);
 }
 
-/// A separation of 1.8 m puts every vehicle's lattice neighbours (2 m away) within reach, so
-/// every stack carries separation barriers, some of them binding.
+/// A separation of 1.8 m puts every vehicle's lattice neighbours (2 m away in `cruise`, the
+/// former `large`) within reach, so every stack carries separation barriers, some of them
+/// binding. (`large` itself has its separations active: the test above.)
 #[test]
-fn dense_large_result_is_independent_of_the_skin() {
-    check("large", Some(400), 200.0, Some(1.8));
+fn dense_cruise_result_is_independent_of_the_skin() {
+    check("cruise", Some(400), 200.0, Some(1.8));
 }
 
 /// A speed cap near f64::MAX makes the barriers' band and the default skin unbounded (+∞):
@@ -167,7 +168,7 @@ fn dense_large_result_is_independent_of_the_skin() {
 /// empty grid, which silently dropped every separation barrier).
 #[test]
 fn an_unbounded_skin_keeps_every_pair() {
-    let mut sc = bench::workload("large", Some(64)).expect("workload builds");
+    let mut sc = bench::workload("cruise", Some(64)).expect("workload builds");
     sc.numerics.duration = 60.0 * sc.numerics.dt;
     sc.avoidance.separation = 1.8;
     for (i, v) in sc.vehicles.iter_mut().enumerate() {

@@ -236,6 +236,52 @@ pub struct Composition {
     /// composition error: the velocity is composed from the rest). A NaN activation counts;
     /// an inactive task (activation ≤ 0) contributes nothing and is not inspected.
     pub non_finite: usize,
+    /// Which code path composed the stack (bit for bit the same result whichever: the fast
+    /// paths are exact shortcuts of the general one). Reported by benchmarks, whose workloads
+    /// must exercise the paths they claim to.
+    pub path: ComposePath,
+}
+
+/// The code path that composed a stack ([`Composition::path`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum ComposePath {
+    /// An empty stack: zero velocity.
+    #[default]
+    Empty,
+    /// One active equality task and no active set-based one: that task's own velocity.
+    Single,
+    /// The closed form of the exact method: every active constraint slack at the free
+    /// velocity, or exactly one binding barrier row.
+    ClosedForm,
+    /// The general level-by-level composition (several constraints that may bind, several
+    /// equality tasks in a level, the other methods, a non-finite task).
+    General,
+}
+
+impl ComposePath {
+    /// Every path, in the order of [`index`](Self::index).
+    pub const ALL: [ComposePath; 4] = [
+        ComposePath::Empty,
+        ComposePath::Single,
+        ComposePath::ClosedForm,
+        ComposePath::General,
+    ];
+
+    /// The path's position in [`ALL`](Self::ALL) (for counters indexed by path).
+    #[inline]
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
+    /// The path's name: `empty`, `single`, `closed_form`, `general`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ComposePath::Empty => "empty",
+            ComposePath::Single => "single",
+            ComposePath::ClosedForm => "closed_form",
+            ComposePath::General => "general",
+        }
+    }
 }
 
 impl Composition {
@@ -254,6 +300,7 @@ impl Composition {
             infeasible: false,
             relaxation: 0.0,
             non_finite: 0,
+            path: ComposePath::Empty,
         }
     }
 }
@@ -846,9 +893,15 @@ impl Composer {
             if bound < f64::INFINITY {
                 c.velocity = cap(c.velocity, bound);
             }
+            c.path = ComposePath::Single;
             return c;
         }
-        self.compose_stack(stack, opts)
+        let mut c = self.compose_stack(stack, opts);
+        if c.path == ComposePath::Empty {
+            // The other methods' results, built from `Composition::empty()`.
+            c.path = ComposePath::General;
+        }
+        c
     }
 
     /// Activates binding set-based task `k` (`e`) of a level solved as `sol`: its effective
@@ -878,8 +931,9 @@ impl Composer {
         // slack: the commonest stack near obstacles) composes to v_free, which the equality
         // parts give by themselves.
         if opts.method == Method::Exact
-            && let Some(c) = fast_exact(stack, opts)
+            && let Some(mut c) = fast_exact(stack, opts)
         {
+            c.path = ComposePath::ClosedForm;
             return c;
         }
         self.effective.clear();
@@ -1020,6 +1074,7 @@ impl Composer {
             infeasible: gate.infeasible,
             relaxation: gate.relaxation,
             non_finite,
+            path: ComposePath::General,
         }
     }
 
@@ -1162,6 +1217,7 @@ impl Composer {
             infeasible,
             relaxation,
             non_finite,
+            path: ComposePath::General,
         }
     }
 

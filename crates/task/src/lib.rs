@@ -62,7 +62,7 @@ pub use faer;
 pub use nalgebra;
 
 pub use compose::{
-    ComposeOptions, Composer, Composition, Method, PassingSide, compose, task_velocity,
+    ComposeOptions, ComposePath, Composer, Composition, Method, PassingSide, compose, task_velocity,
 };
 pub use error::TaskError;
 pub use pinv::{

@@ -139,6 +139,25 @@ impl TaskSource for ObstacleSource {
             .map(|&k| obstacles[k as usize].centre)
             .collect();
         self.grid.rebuild(&centres, self.reach.max(1e-3));
+        // Room per vehicle: the most fixed obstacles a list can hold. Every candidate of a
+        // list of radius R lies within 2R of any other, so no list holds more than the most
+        // centres within 2R of one centre: with room for that, a rebuild never allocates
+        // (obstacles in the lanes once outgrew the default room in a step).
+        let list_radius =
+            (self.reach + OBSTACLE_SKIN_FACTOR * world.skin) * (1.0 + LIST_RADIUS_SLACK);
+        let grid = &self.grid;
+        let densest = centres
+            .iter()
+            .map(|c| {
+                let mut k = 0usize;
+                grid.for_each_near(c, 2.0 * list_radius, |j| {
+                    k += usize::from((centres[j] - c).norm() <= 2.0 * list_radius);
+                });
+                k
+            })
+            .max()
+            .unwrap_or(0);
+        self.lists.bound = densest;
         self.lists.init(world);
         // Moving obstacles: the band allows for the closing speed v_max + |v_o|, the margin
         // for the relative approach.
@@ -369,6 +388,11 @@ impl TaskSource for SeparationSource {
         self.spacing = PACKING_SLACK * (self.separation + 2.0 * min_radius.min(max_radius));
         self.bound_lists(world, world.skin);
         self.lists.init(world);
+        // The neighbour grid's cells grow as the vehicles spread out (up to its cap): room
+        // for the cap, so a rebuild never allocates (a spreading formation once did).
+        if self.reach > 0.0 {
+            self.grid.reserve(world.vehicle_count());
+        }
         Ok(())
     }
 
