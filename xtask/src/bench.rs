@@ -35,27 +35,30 @@ pub(crate) fn run(quick: bool) -> Result<()> {
     crate::cargo(&["build", "--release", "-p", "towfleet"], &[])?;
     // BATCHES batches, the workloads interleaved within each, so that every workload is
     // sampled at several moments of the machine's (shared, drifting) speed.
-    let specs: [(&str, Option<usize>, usize); 6] = [
-        ("case3", None, REPEAT_CASE3),
-        ("medium", None, REPEAT_SWARM),
-        ("large", None, REPEAT_SWARM),
-        ("large", Some(1_000), REPEAT_SWARM),
-        ("crowd", None, REPEAT_SWARM),
-        ("coast", None, REPEAT_SWARM),
-    ];
-    let mut batches: [Vec<Value>; 6] = Default::default();
+    let mut batches: Vec<Vec<Value>> = vec![Vec::new(); SPECS.len()];
     for _ in 0..BATCHES {
-        for (runs, &(name, vehicles, repeat)) in batches.iter_mut().zip(&specs) {
-            runs.push(workload(name, vehicles, repeat)?);
+        for (runs, &(name, vehicles, repeat)) in batches.iter_mut().zip(SPECS) {
+            runs.push(workload(name, vehicles, None, repeat)?);
         }
     }
-    let [case3, medium, large, large_1k, crowd, coast] = batches.map(median_batch);
+    let rows: Vec<Value> = batches.into_iter().map(median_batch).collect();
+    // One thread against two, interleaved pair by pair (the machine's drift hits both alike).
+    let mut threads = Vec::new();
+    for &n in THREAD_SIZES {
+        let mut ratios = Vec::new();
+        for _ in 0..THREAD_PAIRS {
+            let one = workload("large", Some(n), Some(1), REPEAT_SWARM)?;
+            let two = workload("large", Some(n), Some(2), REPEAT_SWARM)?;
+            ratios.push((
+                num(&one, "vehicle_steps_per_s"),
+                num(&two, "vehicle_steps_per_s"),
+                two["threads"].as_u64().unwrap_or(0),
+            ));
+        }
+        threads.push((n, ratios));
+    }
     let criterion = criterion_rows()?;
-    let mut md = render(
-        &criterion,
-        [&case3, &medium, &large, &large_1k, &crowd, &coast],
-        quick,
-    )?;
+    let mut md = render(&criterion, &rows, &threads, quick)?;
     // Keep the instruction counts of `cargo xtask instructions` (a separate, slower command)
     // and the sections other commands measure (between KEEP_BEGIN and KEEP_END lines): the
     // coast notes, the sweep throughput, the tow cable's cost.
@@ -73,6 +76,24 @@ pub(crate) fn run(quick: bool) -> Result<()> {
     eprintln!("wrote docs/benchmarks.md");
     Ok(())
 }
+
+/// The workloads timed: (name, vehicles, runs per batch).
+const SPECS: &[(&str, Option<usize>, usize)] = &[
+    ("case3", None, REPEAT_CASE3),
+    ("medium", None, REPEAT_SWARM),
+    ("large", None, REPEAT_SWARM),
+    ("large", Some(1_000), REPEAT_SWARM),
+    ("crowd", None, REPEAT_SWARM),
+    ("coast", None, REPEAT_SWARM),
+    ("cruise", None, REPEAT_SWARM),
+    ("cruise-marine", None, REPEAT_SWARM),
+];
+
+/// `large` sizes at which one thread is timed against two (vehicles).
+const THREAD_SIZES: &[usize] = &[1_000, 3_000, 10_000, 30_000];
+
+/// Interleaved pairs (one thread, then two) per size (default 5).
+const THREAD_PAIRS: usize = 5;
 
 /// Runs of `case3` per measurement (default 41): one run lasts a few milliseconds, so single
 /// runs are at the mercy of the machine's scheduling noise (2× swings seen on the 2-core VM).
@@ -105,15 +126,22 @@ fn median_batch(mut runs: Vec<Value>) -> Value {
     m
 }
 
-/// Runs `towfleet bench --repeat R` and returns its JSON line (the median run).
-fn workload(name: &str, vehicles: Option<usize>, repeat: usize) -> Result<Value> {
+/// Runs `towfleet bench --repeat R` (with `--vehicles` and `--threads` when given) and returns
+/// its JSON line (the median run).
+fn workload(
+    name: &str,
+    vehicles: Option<usize>,
+    threads: Option<usize>,
+    repeat: usize,
+) -> Result<Value> {
     let mut cmd = Command::new("target/release/towfleet");
     let r = repeat.to_string();
     cmd.args(["bench", "--workload", name, "--repeat", &r]);
-    let n;
     if let Some(v) = vehicles {
-        n = v.to_string();
-        cmd.args(["--vehicles", &n]);
+        cmd.args(["--vehicles", &v.to_string()]);
+    }
+    if let Some(t) = threads {
+        cmd.args(["--threads", &t.to_string()]);
     }
     let out = cmd
         .output()
@@ -209,9 +237,39 @@ fn verdict2(median_ok: bool, worst_ok: bool) -> &'static str {
     }
 }
 
+/// The median and range of `x` (NaN for none).
+fn median_range(x: &mut [f64]) -> (f64, f64, f64) {
+    x.sort_by(f64::total_cmp);
+    match x {
+        [] => (f64::NAN, f64::NAN, f64::NAN),
+        _ => (x[x.len() / 2], x[0], x[x.len() - 1]),
+    }
+}
+
+/// The label of a row of [`SPECS`].
+fn label(name: &str, vehicles: Option<usize>) -> String {
+    match vehicles {
+        Some(n) => format!("{name} ({n} vehicles)"),
+        None => name.to_string(),
+    }
+}
+
+/// The median batch of workload `name` at its default size.
+fn row<'a>(rows: &'a [Value], name: &str) -> &'a Value {
+    let k = SPECS
+        .iter()
+        .position(|&(n, v, _)| n == name && v.is_none())
+        .unwrap_or(0);
+    &rows[k]
+}
+
+/// One `large` size's interleaved (one thread, two threads, threads used) rates.
+type ThreadPairs = (usize, Vec<(f64, f64, u64)>);
+
 fn render(
     criterion: &[(String, f64, Option<u64>)],
-    [case3, medium, large, large_1k, crowd, coast]: [&Value; 6],
+    rows: &[Value],
+    threads: &[ThreadPairs],
     quick: bool,
 ) -> Result<String> {
     use std::fmt::Write;
@@ -221,8 +279,8 @@ fn render(
         s,
         "Generated by `cargo xtask bench{}` (do not edit by hand; re-run it when the code changes), \
          except the sections between `<!-- …:begin -->` and `<!-- …:end -->` markers, which it \
-         keeps: the instruction counts (`cargo xtask instructions`) and the sweep throughput \
-         (the commands of docs/sweeps.md).\n",
+         keeps: the instruction counts (`cargo xtask instructions`) and the sections measured by \
+         other commands (each names its command).\n",
         if quick { " --quick" } else { "" }
     )?;
     writeln!(s, "Machine: {}.\n", machine())?;
@@ -233,7 +291,7 @@ fn render(
         {REPEAT_SWARM} for the others): R runs in one process, each from a freshly built \
         scenario and simulation, reported as the run with the median stepping time. Runs are \
         deterministic, so repeating only filters the machine's timing noise. {BATCHES} batches \
-        were taken, the six workloads interleaved; each row is the batch with the median \
+        were taken, the workloads interleaved; each row is the batch with the median \
         stepping time, and the ranges are over the {BATCHES} batches. End to end is building the \
         scenario (for `case3`, parsing its TOML) and the simulation, then stepping; nothing is \
         written. On this shared VM the speed drifts by up to about 1.9× from minute to minute \
@@ -244,17 +302,11 @@ fn render(
         "| workload | vehicles | steps | threads | vehicle-steps/s | batches' range | ns per vehicle-step | stepping wall (s) | end to end (s) | batches' range (s) | peak RSS (MB) |"
     )?;
     writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|")?;
-    for (label, v) in [
-        ("case3", case3),
-        ("medium", medium),
-        ("large", large),
-        ("large (1,000 vehicles)", large_1k),
-        ("crowd", crowd),
-        ("coast", coast),
-    ] {
+    for (&(name, vehicles, _), v) in SPECS.iter().zip(rows) {
         writeln!(
             s,
-            "| {label} | {} | {} | {} | {:.3e} | {:.2e}–{:.2e} | {:.0} | {:.4} | {:.4} | {:.4}–{:.4} | {:.1} |",
+            "| {} | {} | {} | {} | {:.3e} | {:.2e}–{:.2e} | {:.0} | {:.4} | {:.4} | {:.4}–{:.4} | {:.1} |",
+            label(name, vehicles),
             v["vehicles"],
             v["steps"],
             v["threads"],
@@ -269,11 +321,103 @@ fn render(
             num(v, "peak_rss_mb")
         )?;
     }
-    let ratio = num(large, "ns_per_vehicle_step") / num(large_1k, "ns_per_vehicle_step");
-    writeln!(s, "\n## Targets (issue 6)\n")?;
+    // The mix each workload states and what it did (`towfleet_sim::bench::mix_bounds`).
     writeln!(
         s,
-        "The verdict is on the median batch; the slowest batch is shown beside it.\n"
+        "\n## What each workload exercises (its mix)\n\n\
+        Shares of vehicle-steps (from the bench JSON's `mix`): with an obstacle or shape barrier \
+        within its reach (`obstacle`), with two (`2 obst.`), with a separation barrier within \
+        its reach (`separation`), with a constraint kept by the gating (`kept`), and composed by \
+        the general path (`general`; the others are the one-task `single` path and the exact \
+        method's `closed_form`); counts of tie-breaks, rank-deficient compositions and \
+        candidate-list rebuilds. Each workload states bounds on these shares \
+        (`towfleet_sim::bench::mix_bounds`), checked by `crates/sim/tests/bench_mix.rs` and \
+        here.\n"
+    )?;
+    writeln!(
+        s,
+        "| workload | obstacle | 2 obst. | separation | kept | single | closed form | general | tie-breaks | rank-deficient | list rebuilds | bounds |"
+    )?;
+    writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|")?;
+    for (&(name, vehicles, _), v) in SPECS.iter().zip(rows) {
+        if vehicles.is_some() {
+            continue;
+        }
+        let m = &v["mix"];
+        let steps = m["vehicle_steps"].as_f64().unwrap_or(f64::NAN);
+        let share = |source: &str, key: &str| {
+            m["sources"]
+                .as_array()
+                .and_then(|a| a.iter().find(|x| x["name"] == source))
+                .and_then(|x| x[key].as_f64())
+                .unwrap_or(0.0)
+        };
+        let path = |p: &str| m["paths"][p].as_f64().unwrap_or(0.0) / steps;
+        let violations = v["mix_violations"].as_array().map_or(0, Vec::len);
+        writeln!(
+            s,
+            "| {name} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {} | {} |",
+            share("obstacles", "active_share"),
+            share("obstacles", "two_active_share"),
+            share("separation", "active_share"),
+            num(m, "constrained_share"),
+            path("single"),
+            path("closed_form"),
+            path("general"),
+            m["tie_breaks"],
+            m["rank_deficient"],
+            m["list_builds"],
+            if violations == 0 {
+                "held".to_string()
+            } else {
+                format!("**{violations} broken**: {}", v["mix_violations"])
+            }
+        )?;
+    }
+    // One thread against two.
+    writeln!(
+        s,
+        "\n## One thread against two (`large`, `--threads 1` and `--threads 2`)\n\n\
+        {THREAD_PAIRS} interleaved pairs per size, each run `--repeat {REPEAT_SWARM}`; the ratio \
+        is two threads' rate over one's (above 1: two are faster). The machine's two cores are \
+        one core's two hyperthreads. `threads used` is what the thread plan granted for \
+        `--threads 2` (one thread per 512 vehicles at most).\n"
+    )?;
+    writeln!(
+        s,
+        "| vehicles | one thread (median /s) | two threads (median /s) | threads used | ratio median | ratio range |\n|---|---|---|---|---|---|"
+    )?;
+    let mut slowest_ratio = f64::INFINITY;
+    for (n, pairs) in threads {
+        let mut one: Vec<f64> = pairs.iter().map(|p| p.0).collect();
+        let mut two: Vec<f64> = pairs.iter().map(|p| p.1).collect();
+        let mut ratio: Vec<f64> = pairs.iter().map(|p| p.1 / p.0).collect();
+        let used = pairs.iter().map(|p| p.2).max().unwrap_or(0);
+        let (r, lo, hi) = median_range(&mut ratio);
+        slowest_ratio = slowest_ratio.min(r);
+        writeln!(
+            s,
+            "| {n} | {:.3e} | {:.3e} | {used} | {r:.2} | {lo:.2}–{hi:.2} |",
+            median_range(&mut one).0,
+            median_range(&mut two).0,
+        )?;
+    }
+    let (case3, large, large_1k, cruise) = (
+        row(rows, "case3"),
+        row(rows, "large"),
+        &rows[SPECS
+            .iter()
+            .position(|&(n, v, _)| n == "large" && v == Some(1_000))
+            .unwrap_or(0)],
+        row(rows, "cruise"),
+    );
+    let ratio = num(large, "ns_per_vehicle_step") / num(large_1k, "ns_per_vehicle_step");
+    writeln!(s, "\n## Targets (issues 6 and 17)\n")?;
+    writeln!(
+        s,
+        "The verdict is on the median batch; the slowest batch is shown beside it. Issue 6's \
+         throughput target was set on the scene now called `cruise` (the former `large`, no \
+         barrier binding); issue 17's `large` has its barriers and separations active.\n"
     )?;
     writeln!(
         s,
@@ -285,24 +429,38 @@ fn render(
     );
     writeln!(
         s,
-        "| `case3` end to end, excluding file output, < 5 ms | {:.2} ms | {:.2} ms | {} |",
+        "| `case3` end to end, excluding file output, < 5 ms (issue 6) | {:.2} ms | {:.2} ms | {} |",
         e2e * 1e3,
         e2e_worst * 1e3,
         verdict2(e2e < 5e-3, e2e_worst < 5e-3)
     )?;
-    let (rate, rate_worst) = (
-        num(large, "vehicle_steps_per_s"),
-        num(large, "batch_rate_min"),
-    );
     writeln!(
         s,
-        "| `large` ≥ 10⁷ vehicle-steps/s with the full task stack | {rate:.2e} /s | {rate_worst:.2e} /s | {} |",
-        verdict2(rate >= 1e7, rate_worst >= 1e7)
+        "| `case3` end to end < 1 ms (issue 17) | {:.2} ms | {:.2} ms | {} |",
+        e2e * 1e3,
+        e2e_worst * 1e3,
+        verdict2(e2e < 1e-3, e2e_worst < 1e-3)
+    )?;
+    for (label, v) in [
+        ("`cruise` (the former `large`)", cruise),
+        ("`large` (issue 17's)", large),
+    ] {
+        let (rate, rate_worst) = (num(v, "vehicle_steps_per_s"), num(v, "batch_rate_min"));
+        writeln!(
+            s,
+            "| {label} ≥ 10⁷ vehicle-steps/s with the full task stack | {rate:.2e} /s | {rate_worst:.2e} /s | {} |",
+            verdict2(rate >= 1e7, rate_worst >= 1e7)
+        )?;
+    }
+    writeln!(
+        s,
+        "| `large` cost per vehicle-step 1,000 → 10,000 vehicles ≤ 1.3× | {ratio:.2}× | — | {} |",
+        verdict(ratio <= 1.3)
     )?;
     writeln!(
         s,
-        "| cost per vehicle-step 1,000 → 10,000 vehicles ≤ 1.3× | {ratio:.2}× | — | {} |",
-        verdict(ratio <= 1.3)
+        "| two threads never slower than one (`large`, every size above) | slowest median ratio {slowest_ratio:.2} | — | {} |",
+        verdict(slowest_ratio >= 1.0)
     )?;
     writeln!(
         s,
@@ -321,15 +479,20 @@ fn render(
     }
     writeln!(
         s,
-        "\nThe workload scenes are built by `towfleet_sim::bench::workload` (seeded): `case3` is \
-        configs/paper/case3-dynamics.toml for 30 s at 0.01 s; `medium` is 100 marine vehicles (10 × 10, 3 m spacing) \
-        among 100 obstacles at 0.01 s for 2,000 steps; `large` is 10,000 kinematic vehicles (100 × 100, 2 m spacing, \
-        nearest-4 formation graph) among 1,000 obstacles with 0.5 m separation, 0.05 s for 300 steps; `crowd` is \
-        1,000 independent kinematic vehicles (radius 0.5 m, 40 × 25 on a 2 m grid) each going to its point \
-        reflection through the centre, 0.1 m separation, 0.05 s for 600 steps; `coast` is 100 independent \
-        kinematic vehicles (radius 0.25 m) along a procedurally generated coastline of 10,000 edges (a 10 km \
-        polyline) past 33 star-shaped islands (polygons), 0.05 s for 2,000 steps. Nothing is recorded but the \
-        first and last states."
+        "\nThe workload scenes are built by `towfleet_sim::bench::workload` (seeded; its module \
+        docs describe each): `case3` is configs/paper/case3-dynamics.toml for 30 s at 0.01 s; \
+        `medium` is 100 marine vehicles (10 × 10, 3 m spacing, starts perturbed ±0.6 m) through \
+        100 obstacles in their lanes with 0.8 m separation, 0.01 s for 2,000 steps; `large` is \
+        10,000 kinematic vehicles (100 × 100, 1.2 m spacing, nearest-4 graph of 2.0 links per \
+        vehicle, starts perturbed ±0.24 m) through 2,500 obstacles in their lanes with 0.5 m \
+        separation, 0.05 s for 300 steps; `crowd` is 1,000 independent kinematic vehicles \
+        (radius 0.5 m, 40 × 25 on a 2 m grid) each going to its point reflection through the \
+        centre, 0.1 m separation, 0.05 s for 600 steps; `coast` is 100 independent kinematic \
+        vehicles (radius 0.25 m) along a procedurally generated coastline of 10,000 edges (a \
+        10 km polyline) past 33 star-shaped islands (polygons), 0.05 s for 2,000 steps; \
+        `cruise` and `cruise-marine` are the former `large` and `medium` (in formation from \
+        the start, obstacles beside the lanes). Nothing is recorded but the first and last \
+        states."
     )?;
     Ok(s)
 }

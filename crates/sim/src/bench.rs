@@ -195,6 +195,11 @@ pub struct BenchReport {
     pub end_to_end_max_s: f64,
     /// What the run's stacks were made of (the same in every run: runs are deterministic).
     pub mix: crate::Mix,
+    /// The workload's stated mix ([`mix_bounds`]).
+    pub mix_bounds: Option<MixBounds>,
+    /// The bounds [`mix`](Self::mix) breaks (empty when the workload does what it says; only
+    /// at the default vehicle count, for which the bounds are stated).
+    pub mix_violations: Vec<String>,
     /// The smallest safety margin to any obstacle over the run (m; `null` with none).
     pub min_safety_margin_m: Option<f64>,
     /// The smallest centre distance between two vehicles over the run (m; `null` when none
@@ -830,6 +835,8 @@ pub fn run_workload(
     let n = sc.vehicles.len();
     let steps = sim.steps();
     let (margin, separation) = sim.closest();
+    let mix = sim.mix();
+    let bounds = mix_bounds(name);
     let finite = |x: f64| x.is_finite().then_some(x);
     let vehicle_steps = (n as f64) * steps as f64;
     Ok(BenchReport {
@@ -845,7 +852,12 @@ pub fn run_workload(
         runs: 1,
         end_to_end_min_s: setup + wall,
         end_to_end_max_s: setup + wall,
-        mix: sim.mix(),
+        mix_violations: match &bounds {
+            Some(b) if Some(n) == default_vehicles(name) => b.violations(&mix),
+            _ => Vec::new(),
+        },
+        mix_bounds: bounds,
+        mix,
         min_safety_margin_m: finite(margin),
         min_vehicle_separation_m: finite(separation),
     })

@@ -780,6 +780,7 @@ impl Simulation {
     /// Stage 1: the graph feedback uᵢ (eq. 25-27): one pass over the links on one thread; on
     /// several, each chunk of vehicles gathers over its incident links (bit-identical, see
     /// `Graph::formation_feedback_nodes`).
+    #[inline(never)] // a stage of its own in profiles (`cargo xtask instructions`)
     pub fn feedback(&mut self) -> Result<(), SimError> {
         let (Some(g), Some(p)) = (&self.graph, &self.potential) else {
             return Ok(());
@@ -808,6 +809,7 @@ impl Simulation {
     }
 
     /// Stage 2: the mission's goals of this step, and every source's `prepare`.
+    #[inline(never)] // a stage of its own in profiles (`cargo xtask instructions`)
     fn prepare(&mut self) {
         self.mission.plan_goals(&self.state.velocities);
         let world = world!(self);
@@ -821,6 +823,7 @@ impl Simulation {
     /// Stage 3: every vehicle's stack, composed, in parallel over contiguous chunks of
     /// vehicles. Each vehicle's plan reads only the state at the start of the step, so the
     /// result does not depend on the number of threads.
+    #[inline(never)] // a stage of its own in profiles (`cargo xtask instructions`)
     fn plan(&mut self) -> Clearance {
         let world = world!(self);
         let levels = &self.levels;
@@ -850,6 +853,7 @@ impl Simulation {
     /// Stage 4: every vehicle tracks its desired velocity for one step (eq. 1-2), and the
     /// compact state arrays are refreshed. Fails on the first (lowest-index) vehicle whose state
     /// became non-finite.
+    #[inline(never)] // a stage of its own in profiles (`cargo xtask instructions`)
     fn integrate(&mut self) -> Result<(), SimError> {
         let dt = self.scenario.numerics.dt;
         let current = self.current.sample(dt);
@@ -948,6 +952,7 @@ impl Simulation {
     /// and the secondary cable's pull becomes the towfish's external force for the next step
     /// (an inextensible cable instead holds the towfish within its length). See
     /// [`crate::tow`].
+    #[inline(never)] // a stage of its own in profiles (`cargo xtask instructions`)
     fn tow(&mut self) -> Result<(), SimError> {
         let Some(tow) = &mut self.tow else {
             return Ok(());
@@ -991,6 +996,7 @@ impl Simulation {
     }
 
     /// Stage 5: link errors, the mission's update and the metrics of the current state.
+    #[inline(never)] // a stage of its own in profiles (`cargo xtask instructions`)
     fn observe(&mut self) {
         self.state
             .move_obstacles(&self.scenario.obstacles, self.time);
