@@ -104,6 +104,21 @@ impl ReactionEnvelope {
         sample + speed * dt.max(0.0)
     }
 
+    /// The longest reaction time per unit speed (s): the largest sample over its speed. A
+    /// vehicle reacting at any sampled speed travels at most this long times its speed (to
+    /// the sampling); a current of speed c carries it at most c times this meanwhile. 0 for
+    /// [`Self::NONE`].
+    pub fn drift_time(&self) -> f64 {
+        if self.u_max <= 0.0 {
+            return 0.0;
+        }
+        self.samples
+            .iter()
+            .enumerate()
+            .map(|(k, d)| d / (self.u_max * (k + 1) as f64 / ENVELOPE_SAMPLES as f64))
+            .fold(0.0, f64::max)
+    }
+
     /// The largest reaction distance (m): at u_max, for a scenario step `dt` (s).
     pub fn max(&self, dt: f64) -> f64 {
         self.at(self.u_max, dt)
@@ -243,6 +258,25 @@ mod tests {
             assert!(d >= braking * 0.99, "{p:?}: {d} < braking {braking}");
             assert!(d < 20.0 * braking + 1.0, "{p:?}: {d} vs braking {braking}");
         }
+    }
+
+    /// The drift time bounds every sample's distance per unit speed, and is one of them.
+    #[test]
+    fn drift_time_is_the_longest_reaction_per_unit_speed() {
+        for p in Preset::ALL {
+            let e = ReactionEnvelope::of(&marine(p));
+            let t = e.drift_time();
+            let per: Vec<f64> = (0..ENVELOPE_SAMPLES)
+                .map(|k| e.samples[k] / (e.u_max * (k + 1) as f64 / ENVELOPE_SAMPLES as f64))
+                .collect();
+            assert!(per.iter().all(|x| *x <= t), "{p:?}");
+            assert!(per.contains(&t), "{p:?}");
+            assert!(t > 0.0 && t.is_finite(), "{p:?}: {t}");
+        }
+        // paper_default (u_max = 1 m/s): 0.493 m from 0.25 m/s reacts longest (1.97 s).
+        let t = ReactionEnvelope::of(&marine(Preset::PaperDefault)).drift_time();
+        assert!((t - 0.49295080963371063 / 0.25).abs() < 1e-12, "{t}");
+        assert_eq!(ReactionEnvelope::NONE.drift_time(), 0.0);
     }
 
     #[test]

@@ -337,6 +337,8 @@ struct State {
     envelopes: Vec<ReactionEnvelope>,
     /// The formation feedback uᵢ of this step.
     feedback: Vec<Vector2<f64>>,
+    /// A bound on the current's speed (m/s): [`WorldView::current_bound`].
+    current_bound: f64,
     /// Every obstacle's centre (m) and velocity (m/s) now, scenario order.
     obstacle_centres: Vec<Vector2<f64>>,
     obstacle_velocities: Vec<Vector2<f64>>,
@@ -391,6 +393,8 @@ macro_rules! world {
             max_speeds: &$s.state.max_speeds,
             radii: &$s.state.radii,
             envelopes: &$s.state.envelopes,
+            current_bound: $s.state.current_bound,
+            current: $s.current_now,
             obstacle_centres: &$s.state.obstacle_centres,
             obstacle_velocities: &$s.state.obstacle_velocities,
             tether: $s.tow.as_ref().map(|t| t.tether(t.spec().towfish)),
@@ -537,6 +541,7 @@ impl Simulation {
             max_speeds: vehicles.iter().map(|v| v.max_speed()).collect(),
             radii: scenario.vehicles.iter().map(|v| v.radius).collect(),
             envelopes: envelopes(scenario),
+            current_bound,
             feedback: vec![Vector2::zeros(); n],
             obstacle_centres: scenario
                 .obstacles

@@ -175,6 +175,14 @@ pub struct WorldView<'a> {
     /// Every vehicle's reaction envelope: how far it may overshoot a barrier at a given speed
     /// (see [`reaction_margin`](Self::reaction_margin)).
     pub envelopes: &'a [ReactionEnvelope],
+    /// A bound on the current's speed over the run (m/s; 0 in still water): the candidate
+    /// lists' reach allows for the drift it adds while a vehicle reacts
+    /// ([`max_reaction_margin`](Self::max_reaction_margin)).
+    pub current_bound: f64,
+    /// The current of the last step (m/s, earth frame; zero in still water and at the first
+    /// step): the reaction margins allow for its drift towards what a vehicle avoids
+    /// ([`reaction_margin`](Self::reaction_margin)).
+    pub current: Vector2<f64>,
     /// Every obstacle's centre now (m), scenario order: [`Obstacle::centre`] for a fixed one,
     /// where its motion has taken it for a moving one.
     pub obstacle_centres: &'a [Vector2<f64>],
@@ -219,7 +227,8 @@ impl WorldView<'_> {
 
     /// Vehicle `i`'s reaction margin now towards a point at `centre` (m): its
     /// [`ReactionEnvelope`] at its speed of approach to that point (the component of its
-    /// velocity over ground towards it), for this scenario's step. The built-in barriers keep
+    /// velocity over ground towards it), for this scenario's step, plus the current's drift
+    /// over the reaction ([`current_drift`](Self::current_drift)). The built-in barriers keep
     /// it on top of every safety distance (0 for kinematic vehicles, and with
     /// `avoidance.reaction_margin` off).
     #[inline]
@@ -235,7 +244,30 @@ impl WorldView<'_> {
         } else {
             self.velocities[i].norm()
         };
-        e.at(approach, self.dt)
+        e.at(approach, self.dt) + self.current_drift(e, to, n)
+    }
+
+    /// The drift a current adds to a reaction towards `to` (m, from the vehicle; `n` its
+    /// length): the current's component along `to` (its speed when `n` is 0; nothing when it
+    /// flows away) times the envelope's longest reaction time per unit speed
+    /// ([`ReactionEnvelope::drift_time`]) plus one step. The envelopes are measured in still
+    /// water, where the vehicle stops relative to the water and the ground alike; in a current
+    /// it stops relative to the water (its guidance then holds it against the current),
+    /// carried by the current meanwhile. 0 in still water, and for kinematic vehicles (which
+    /// follow their command over ground within the step). The current is the simulation's
+    /// own: the planner is taken to know it (measured, or as the guidance's observer estimates
+    /// it, within 2 % after its transient: `crates/dynamics/tests/current.rs`).
+    #[inline]
+    pub fn current_drift(&self, e: &ReactionEnvelope, to: Vector2<f64>, n: f64) -> f64 {
+        if self.current_bound <= 0.0 || e.u_max <= 0.0 {
+            return 0.0;
+        }
+        let towards = if n > 0.0 {
+            (self.current.dot(&to) / n).max(0.0)
+        } else {
+            self.current.norm()
+        };
+        towards * (e.drift_time() + self.dt)
     }
 
     /// As [`reaction_margin`](Self::reaction_margin), towards a point at `centre` (m) moving at
@@ -259,7 +291,7 @@ impl WorldView<'_> {
         } else {
             relative.norm()
         };
-        e.at(approach, self.dt)
+        e.at(approach, self.dt) + self.current_drift(e, to, n)
     }
 
     /// Vehicle `i`'s largest yaw rate (rad/s): r_max of a marine vehicle, ∞ for a kinematic one
@@ -276,7 +308,13 @@ impl WorldView<'_> {
     pub fn max_reaction_margin(&self) -> f64 {
         self.envelopes
             .iter()
-            .map(|e| e.max(self.dt))
+            .map(|e| {
+                if e.u_max > 0.0 {
+                    e.max(self.dt) + self.current_bound * (e.drift_time() + self.dt)
+                } else {
+                    0.0
+                }
+            })
             .fold(0.0, f64::max)
     }
 

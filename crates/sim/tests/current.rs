@@ -76,3 +76,49 @@ fn marine_case3_in_a_gauss_markov_current() {
         );
     }
 }
+
+/// A current carries a marine vehicle while it brakes or turns away: the reaction margins
+/// allow for the drift towards what the vehicle avoids (`WorldView::current_drift`). Case 3
+/// with dynamics, both obstacles jittered (uniform ±0.25 m, seeded), in currents of 0.2 to
+/// 0.5 m/s (0.5·u_max) within 45° of the course: every run keeps every safety distance (5 mm
+/// tolerance) and reaches the target. Regression: run 240 of docs/sweeps.md's showcase (0.3 m/s
+/// along the course, the gap between the obstacles narrowed) came 0.117 m inside a safety
+/// distance with still-water margins; it is the first case here.
+#[test]
+fn marine_case3_in_currents_along_the_course_past_jittered_obstacles() {
+    let base = std::fs::read_to_string(format!(
+        "{}/../../configs/paper/case3-dynamics.toml",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .expect("case3-dynamics config");
+    let mut rng = towfleet_testkit::Rng(0x2400_f00d);
+    let mut cases = vec![(0.3, 0.0, [[0.0104, 0.2526], [-0.0058, -0.1391]])];
+    for _ in 0..11 {
+        let speed = rng.uniform(0.2, 0.5);
+        let angle = rng.uniform(-45.0, 45.0);
+        let mut jitter = [[0.0; 2]; 2];
+        for j in jitter.iter_mut().flatten() {
+            *j = rng.uniform(-0.25, 0.25);
+        }
+        cases.push((speed, angle, jitter));
+    }
+    for (speed, angle, jitter) in cases {
+        let a = f64::to_radians(angle);
+        let (x, y) = (speed * a.cos(), speed * a.sin());
+        let text = format!("{base}\n[current]\nkind = \"constant\"\nvelocity = [{x}, {y}]\n");
+        let mut sc = config::load_str(&text, "case3-dynamics + current").expect("valid");
+        for (o, j) in sc.obstacles.iter_mut().zip(jitter) {
+            o.centre.x += j[0];
+            o.centre.y += j[1];
+        }
+        let s = run(&sc, &mut |_, _, _| {}).expect("runs").summary;
+        let at = format!("{speed:.2} m/s at {angle:.0}°, jitter {jitter:?}");
+        let margin = s.min_safety_margin_m.expect("obstacles");
+        assert!(
+            margin >= -5e-3,
+            "{at}: safety distance violated by {}",
+            -margin
+        );
+        assert!(s.reached_target, "{at}: target not reached");
+    }
+}
