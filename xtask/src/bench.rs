@@ -47,8 +47,8 @@ pub(crate) fn run(quick: bool) -> Result<()> {
     for &n in THREAD_SIZES {
         let mut ratios = Vec::new();
         for _ in 0..THREAD_PAIRS {
-            let one = workload("large", Some(n), Some(1), REPEAT_SWARM)?;
-            let two = workload("large", Some(n), Some(2), REPEAT_SWARM)?;
+            let one = workload("large", Some(n), Some(1), REPEAT_PAIR)?;
+            let two = workload("large", Some(n), Some(2), REPEAT_PAIR)?;
             ratios.push((
                 num(&one, "vehicle_steps_per_s"),
                 num(&two, "vehicle_steps_per_s"),
@@ -90,10 +90,13 @@ const SPECS: &[(&str, Option<usize>, usize)] = &[
 ];
 
 /// `large` sizes at which one thread is timed against two (vehicles).
-const THREAD_SIZES: &[usize] = &[1_000, 3_000, 10_000, 30_000];
+const THREAD_SIZES: &[usize] = &[1_000, 3_000, 10_000];
 
 /// Interleaved pairs (one thread, then two) per size (default 5).
 const THREAD_PAIRS: usize = 5;
+
+/// Runs per measurement of a thread pair (default 3).
+const REPEAT_PAIR: usize = 3;
 
 /// Runs of `case3` per measurement (default 41): one run lasts a few milliseconds, so single
 /// runs are at the mercy of the machine's scheduling noise (2× swings seen on the 2-core VM).
@@ -378,7 +381,7 @@ fn render(
     writeln!(
         s,
         "\n## One thread against two (`large`, `--threads 1` and `--threads 2`)\n\n\
-        {THREAD_PAIRS} interleaved pairs per size, each run `--repeat {REPEAT_SWARM}`; the ratio \
+        {THREAD_PAIRS} interleaved pairs per size, each run `--repeat {REPEAT_PAIR}`; the ratio \
         is two threads' rate over one's (above 1: two are faster). The machine's two cores are \
         one core's two hyperthreads. `threads used` is what the thread plan granted for \
         `--threads 2` (one thread per 512 vehicles at most).\n"

@@ -141,8 +141,10 @@ impl Track {
         self.prev = p;
         let e = c.mission.goal_error(i, c.positions, c.link_error);
         let constrained = c.stats.get(i).map_or(0, |s| s.constrained_steps);
-        // Done: the vehicle, or its team's leader, has reached its target.
-        let done = c.mission.done(i);
+        // Done: the vehicle, or its team's leader, has reached its target; a follower is never
+        // done while its links are off (it must form again at the target: one stuck away from
+        // its slot after its leader arrived is stalled like any other).
+        let done = c.mission.done(i) && !c.mission.is_linked(i);
         // Progress is the goal error falling, however far the vehicle travels meanwhile: a
         // vehicle circling its goal, or running along a wall, is not making any.
         if e <= c.tol || e < self.e_ref - c.stall_progress {

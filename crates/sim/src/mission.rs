@@ -316,6 +316,13 @@ impl MissionState {
         self.arrival[self.lead[i].unwrap_or(i)].is_some()
     }
 
+    /// Whether vehicle `i` follows its formation links (a follower of a team with links): its
+    /// goal is its slot, which it still has to hold after its leader arrived.
+    #[inline]
+    pub fn is_linked(&self, i: usize) -> bool {
+        self.kind[i] == Kind::Linked
+    }
+
     /// The phase of vehicle `i`'s team.
     #[inline]
     pub fn phase_of(&self, i: usize) -> Phase {

@@ -114,3 +114,58 @@ fn the_crossing_vessel_is_kept_clear_of() {
         o.disc_margin
     );
 }
+
+/// A follower still has its slot to reach after its leader arrives: one held away from it (an
+/// obstacle on its slot at the target) is reported stalled, not left out because its team's
+/// mission counts as done (regression: the summary said "stalled none" with the follower
+/// 0.9 m from its slot for the rest of the run).
+#[test]
+fn a_follower_stuck_after_its_leader_arrived_is_reported_stalled() {
+    let text = r#"
+name = "follower-stuck"
+[simulation]
+dt = 0.05
+duration = 60.0
+[mission]
+target = [10.0, 0.0]
+stop_at_target = false
+[formation]
+kind = "displacement"
+anchoring = "shape"
+gain = 1.0
+positions = [[0.0, 0.0], [-2.0, 0.0]]
+links = [["leader", "follower"]]
+[[obstacles]]
+centre = [8.0, 0.0]
+radius = 0.5
+safety_distance = 0.8
+[[vehicles]]
+name = "leader"
+role = "leader"
+model = "kinematic"
+speed_max = 1.0
+initial = [0.0, 0.0, 0.0]
+[[vehicles]]
+name = "follower"
+model = "kinematic"
+speed_max = 1.0
+initial = [-2.0, 0.0, 0.0]
+"#;
+    let sc = towfleet_sim::config::load_str(text, "follower-stuck").expect("valid");
+    let s = towfleet_sim::run(&sc, &mut |_, _, _| {})
+        .expect("runs")
+        .summary;
+    let arrived = s.time_to_target_s.expect("the leader arrives");
+    assert!(
+        s.min_safety_margin_m.expect("an obstacle") >= -5e-3,
+        "{s:?}"
+    );
+    let report = s
+        .stalled
+        .iter()
+        .find(|r| r.vehicle == "follower")
+        .unwrap_or_else(|| panic!("the follower is not reported: {:?}", s.stalled));
+    assert!(report.time_s > arrived, "{report:?} before {arrived}");
+    assert!(report.recovered_s.is_none(), "{report:?}");
+    assert!(s.final_formation_error_m > 0.5, "{s:?}");
+}
