@@ -122,6 +122,13 @@ pub(crate) fn run(baseline: Option<&str>) -> Result<()> {
 /// the run's vehicle-steps (its JSON line) and the stages' inclusive counts
 /// (`callgrind_annotate --inclusive=yes`; none if it is missing or the symbols are not found).
 fn count(binary: &str, workload: &str) -> Result<Count> {
+    // The mix takes one more run (not timed): left out of the count where the binary knows
+    // `--no-mix` (an older one counts no mix anyway).
+    let knows = Command::new(binary)
+        .args(["bench", "--help"])
+        .output()
+        .is_ok_and(|o| String::from_utf8_lossy(&o.stdout).contains("--no-mix"));
+    let no_mix: &[&str] = if knows { &["--no-mix"] } else { &[] };
     let out_file = std::env::temp_dir().join(format!(
         "towfleet-callgrind-{}-{workload}.out",
         std::process::id()
@@ -131,6 +138,7 @@ fn count(binary: &str, workload: &str) -> Result<Count> {
         .arg(format!("--callgrind-out-file={}", out_file.display()))
         .args([binary, "bench", "--workload", workload])
         .args(["--threads", "1", "--repeat", "1"])
+        .args(no_mix)
         .output()
         .with_context(|| format!("running valgrind on {binary}"))?;
     let annotated = Command::new("callgrind_annotate")
@@ -200,7 +208,7 @@ fn render(rows: &[Row<'_>], baseline: Option<&str>) -> String {
     let _ = writeln!(
         s,
         "`cargo xtask instructions{}`: each workload once on one thread, set-up included \
-         (`towfleet bench --workload W --threads 1 --repeat 1` under `valgrind --tool=callgrind`). \
+         (`towfleet bench --workload W --threads 1 --repeat 1 --no-mix` under `valgrind --tool=callgrind`). \
          Instruction counts do not drift with the machine's speed; they are exact for a given \
          binary. `cruise` and `cruise-marine` are the scenes a binary from before issue 17 \
          calls `large` and `medium`; that baseline's `large` and `medium` are other scenes than \

@@ -132,6 +132,10 @@ enum Command {
         /// the fastest and slowest end-to-end times (default 1).
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=10_000))]
         repeat: u32,
+        /// Do not count the workload's mix (its `mix` is then null): the mix takes one more
+        /// run, not timed, which an instruction count (`cargo xtask instructions`) leaves out.
+        #[arg(long)]
+        no_mix: bool,
     },
     /// Run a parameter sweep or Monte Carlo study (docs/sweeps.md), or merge its shards.
     #[command(after_help = EXIT_CODES_HELP)]
@@ -298,11 +302,13 @@ pub fn main() -> ExitCode {
             vehicles,
             threads,
             repeat,
+            no_mix,
         } => bench(
             workload,
             vehicles.map(|v| v as usize),
             threads.map(|t| t as usize),
             repeat,
+            !no_mix,
         ),
         Command::Sweep(cmd) => match cmd.action {
             Some(SweepAction::Merge {
@@ -467,6 +473,7 @@ fn bench(
     vehicles: Option<usize>,
     threads: Option<usize>,
     repeat: u32,
+    with_mix: bool,
 ) -> Result<(), Failure> {
     let name = match workload {
         Workload::Case3 => "case3",
@@ -483,8 +490,9 @@ fn bench(
         let parallelism = std::thread::available_parallelism().map_or(1, |p| p.get());
         warn_threads(ThreadPlan::for_counts(t, n, parallelism), "--threads", n);
     }
-    let report = sim::bench::run_workload_repeated(name, vehicles, threads, repeat as usize)
-        .map_err(sim_failure)?;
+    let report =
+        sim::bench::run_workload_repeated(name, vehicles, threads, repeat as usize, with_mix)
+            .map_err(sim_failure)?;
     let mut json = serde_json::to_value(&report).map_err(|e| Failure::Internal(Box::new(e)))?;
     if let serde_json::Value::Object(map) = &mut json {
         map.insert(

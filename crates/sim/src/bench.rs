@@ -193,8 +193,10 @@ pub struct BenchReport {
     pub end_to_end_min_s: f64,
     /// Longest end-to-end time over the runs (s).
     pub end_to_end_max_s: f64,
-    /// What the run's stacks were made of (the same in every run: runs are deterministic).
-    pub mix: crate::Mix,
+    /// What the run's stacks were made of (the same in every run: runs are deterministic),
+    /// from one more run with [`Simulation::set_mix_tracking`] on, not timed; `None` when
+    /// not asked for ([`run_workload_repeated`]).
+    pub mix: Option<crate::Mix>,
     /// The workload's stated mix ([`mix_bounds`]).
     pub mix_bounds: Option<MixBounds>,
     /// The bounds [`mix`](Self::mix) breaks (empty when the workload does what it says; only
@@ -835,8 +837,6 @@ pub fn run_workload(
     let n = sc.vehicles.len();
     let steps = sim.steps();
     let (margin, separation) = sim.closest();
-    let mix = sim.mix();
-    let bounds = mix_bounds(name);
     let finite = |x: f64| x.is_finite().then_some(x);
     let vehicle_steps = (n as f64) * steps as f64;
     Ok(BenchReport {
@@ -852,21 +852,46 @@ pub fn run_workload(
         runs: 1,
         end_to_end_min_s: setup + wall,
         end_to_end_max_s: setup + wall,
-        mix_violations: match &bounds {
-            Some(b) if Some(n) == default_vehicles(name) => b.violations(&mix),
-            _ => Vec::new(),
-        },
-        mix_bounds: bounds,
-        mix,
+        mix: None,
+        mix_bounds: mix_bounds(name),
+        mix_violations: Vec::new(),
         min_safety_margin_m: finite(margin),
         min_vehicle_separation_m: finite(separation),
     })
 }
 
+/// The mix of workload `name` (with `vehicles`): one run on one thread with
+/// [`Simulation::set_mix_tracking`] on (the mix does not depend on the thread count), and the
+/// bounds it breaks (checked at the default vehicle count only, for which they are stated).
+///
+/// # Errors
+///
+/// Those of [`workload`] and of the simulation.
+pub fn workload_mix(
+    name: &str,
+    vehicles: Option<usize>,
+) -> Result<(crate::Mix, Vec<String>), SimError> {
+    let sc = workload(name, vehicles)?;
+    let mut sim = Simulation::with_exact_threads(&sc, 1)?;
+    sim.set_mix_tracking(true);
+    sim.step_n(u64::MAX)?;
+    let mix = sim.mix().ok_or(SimError::InvalidValue {
+        field: "mix".into(),
+        value: f64::NAN,
+        reason: "mix tracking was on",
+    })?;
+    let violations = match mix_bounds(name) {
+        Some(b) if Some(sc.vehicles.len()) == default_vehicles(name) => b.violations(&mix),
+        _ => Vec::new(),
+    };
+    Ok((mix, violations))
+}
+
 /// Runs workload `name` `repeat` times (at least once) in this process, each from a fresh
 /// [`Simulation`], and reports the run with the median stepping wall time, with the fastest
 /// and slowest end-to-end times beside it. Every run computes the same trajectory (runs are
-/// deterministic); repeating only filters the machine's timing noise.
+/// deterministic); repeating only filters the machine's timing noise. With `with_mix`, one
+/// more run, not timed, counts the mix ([`workload_mix`]); the timed runs never count it.
 ///
 /// # Errors
 ///
@@ -876,6 +901,7 @@ pub fn run_workload_repeated(
     vehicles: Option<usize>,
     threads: Option<usize>,
     repeat: usize,
+    with_mix: bool,
 ) -> Result<BenchReport, SimError> {
     let mut reports = Vec::with_capacity(repeat.max(1));
     for _ in 0..repeat.max(1) {
@@ -892,6 +918,11 @@ pub fn run_workload_repeated(
     median.runs = runs;
     median.end_to_end_min_s = min;
     median.end_to_end_max_s = max;
+    if with_mix {
+        let (mix, violations) = workload_mix(name, vehicles)?;
+        median.mix = Some(mix);
+        median.mix_violations = violations;
+    }
     Ok(median)
 }
 

@@ -192,8 +192,10 @@ pub const MAX_EXACT_THREADS: usize = 256;
 struct Planner {
     stack: Stack,
     composer: Composer,
-    /// What this thread's stacks were made of ([`Simulation::mix`]).
+    /// What this thread's stacks were made of ([`Simulation::mix`]), counted while
+    /// `track_mix`.
     mix: MixCounters,
+    track_mix: bool,
 }
 
 impl Planner {
@@ -202,6 +204,7 @@ impl Planner {
             stack: Stack::with_capacity(STACK_CAPACITY, LEVEL_CAPACITY),
             composer: Composer::with_capacity(STACK_CAPACITY, LEVEL_CAPACITY),
             mix: MixCounters::new(sources),
+            track_mix: false,
         }
     }
 
@@ -222,6 +225,7 @@ impl Planner {
             ..*opts
         };
         let mut clearance = Clearance::default();
+        let track = self.track_mix;
         for (r, (o, st)) in out.iter_mut().zip(stats.iter_mut()).enumerate() {
             let i = first + r;
             let ctx = world.context(i);
@@ -235,10 +239,11 @@ impl Planner {
             let mut k = 0;
             for level in levels {
                 for s in level {
-                    let before = sink.stack.len();
                     s.push(world, i, &ctx, &mut sink);
-                    self.mix.source(k, &sink.stack.evals()[before..]);
-                    k += 1;
+                    if track {
+                        self.mix.end_source(k, sink.stack.len());
+                        k += 1;
+                    }
                 }
                 sink.stack.end_level();
             }
@@ -258,7 +263,9 @@ impl Planner {
             };
             *o = c.velocity;
             st.record(&c);
-            self.mix.composed(&c, crowded);
+            if track {
+                self.mix.composed(&c, crowded, self.stack.evals());
+            }
         }
         clearance
     }
@@ -636,10 +643,24 @@ impl Simulation {
             .sum()
     }
 
-    /// What the stacks were made of over every step so far: active barriers and separations,
-    /// kept constraints, composition paths, tie-breaks, rank loss, list rebuilds (see
-    /// [`Mix`]). Independent of the thread count.
-    pub fn mix(&self) -> Mix {
+    /// Counts what the stacks are made of from the next step on ([`mix`](Self::mix)); off by
+    /// default: a diagnostic for benchmarks, costing about 20 instructions per vehicle-step,
+    /// which no result depends on (it changes no bit of a run).
+    pub fn set_mix_tracking(&mut self, on: bool) {
+        for p in &mut self.planners {
+            p.track_mix = on;
+        }
+    }
+
+    /// What the stacks were made of over the steps taken with
+    /// [`set_mix_tracking`](Self::set_mix_tracking) on: active barriers and separations, kept
+    /// constraints, composition paths, tie-breaks, rank loss, list rebuilds (see [`Mix`]);
+    /// `None` when it is off. Independent of the thread count. The tie-breaks, rank loss and
+    /// list rebuilds are counted over the whole run (they are always tracked).
+    pub fn mix(&self) -> Option<Mix> {
+        if !self.planners.iter().any(|p| p.track_mix) {
+            return None;
+        }
         let mut c = MixCounters::default();
         for p in &self.planners {
             c.add(&p.mix);
@@ -653,7 +674,7 @@ impl Simulation {
             .enumerate()
             .flat_map(|(l, level)| level.iter().map(move |s| (s.get().name().to_string(), l)))
             .collect();
-        Mix::new(&c, ties, rank, self.list_builds(), &sources)
+        Some(Mix::new(&c, ties, rank, self.list_builds(), &sources))
     }
 
     /// The smallest safety margin to any obstacle or shape so far (m; negative inside a

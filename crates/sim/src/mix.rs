@@ -23,43 +23,57 @@ pub(crate) struct MixCounters {
     /// Per source (levels flattened, stack order): vehicle-steps at which it pushed at least
     /// one, and at least two, active set-based tasks (activation > 0).
     pub sources: Vec<[u64; 2]>,
+    /// This vehicle-step's end of each of the first [`COUNTED_SOURCES`] sources' tasks in the
+    /// stack (a fixed array: no bounds check on the hot path).
+    ends: [u32; COUNTED_SOURCES],
 }
+
+/// Sources whose tasks the mix counts one by one (default 8, stack order); those after them
+/// are counted with the eighth.
+pub(crate) const COUNTED_SOURCES: usize = 8;
 
 impl MixCounters {
     /// Counters for a stack of `sources` sources.
     pub fn new(sources: usize) -> Self {
         Self {
-            sources: vec![[0; 2]; sources],
+            sources: vec![[0; 2]; sources.min(COUNTED_SOURCES)],
             ..Self::default()
         }
     }
 
-    /// Counts source `k`'s tasks of this vehicle-step, `pushed`.
-    #[inline]
-    pub fn source(&mut self, k: usize, pushed: &[TaskEval]) {
-        if pushed.is_empty() {
-            return;
-        }
-        let active = pushed
-            .iter()
-            .filter(|e| e.kind == TaskKind::SetBased && e.activation > 0.0)
-            .count();
-        if active > 0
-            && let Some(c) = self.sources.get_mut(k)
-        {
-            c[0] += 1;
-            c[1] += u64::from(active > 1);
-        }
+    /// Marks where source `k`'s tasks end in this vehicle-step's stack (`len`).
+    #[inline(always)]
+    pub fn end_source(&mut self, k: usize, len: usize) {
+        self.ends[k.min(COUNTED_SOURCES - 1)] = len as u32;
     }
 
-    /// Counts one vehicle-step's composition (`crowded`: another vehicle within reach).
+    /// Counts one vehicle-step's composition (`crowded`: another vehicle within reach) of the
+    /// stack `evals`, whose sources' ends [`end_source`](Self::end_source) marked. A stack
+    /// composed by the `single` or `empty` path has no active set-based task, so its sources
+    /// are not looked at (most vehicle-steps of a formation in open water).
     #[inline]
-    pub fn composed(&mut self, c: &Composition, crowded: bool) {
+    pub fn composed(&mut self, c: &Composition, crowded: bool, evals: &[TaskEval]) {
         self.vehicle_steps += 1;
         self.paths[c.path.index()] += 1;
         self.kept[0] += u64::from(c.constraints_active > 0);
         self.kept[1] += u64::from(c.constraints_active > 1);
         self.crowded += u64::from(crowded);
+        if matches!(c.path, ComposePath::Single | ComposePath::Empty) {
+            return;
+        }
+        let mut start = 0;
+        for (count, &end) in self.sources.iter_mut().zip(&self.ends) {
+            let end = end as usize;
+            let active = evals
+                .get(start..end)
+                .unwrap_or(&[])
+                .iter()
+                .filter(|e| e.kind == TaskKind::SetBased && e.activation > 0.0)
+                .count();
+            count[0] += u64::from(active > 0);
+            count[1] += u64::from(active > 1);
+            start = end;
+        }
     }
 
     /// Adds `o`'s counts to these.

@@ -9,8 +9,9 @@ use towfleet_sim::{Simulation, bench};
 fn check(name: &str) -> towfleet_sim::Mix {
     let sc = bench::workload(name, None).expect("builds");
     let mut sim = Simulation::new(&sc).expect("valid");
+    sim.set_mix_tracking(true);
     sim.step_n(u64::MAX).expect("runs");
-    let mix = sim.mix();
+    let mix = sim.mix().expect("tracked");
     let bounds = bench::mix_bounds(name).expect("every workload states its mix");
     let broken = bounds.violations(&mix);
     assert!(broken.is_empty(), "{name}: {broken:?}\n{mix:#?}");
