@@ -657,6 +657,111 @@ impl Simulation {
         Ok(())
     }
 
+    /// Moves disc obstacle `index` between steps, for a caller that drives its own loop: its
+    /// centre now becomes `centre` (m) and, with `radius` (m), its radius too, the safety
+    /// distance keeping its margin over the radius (safety distance − radius). A fixed obstacle
+    /// stays there; a moving one goes on from there (its velocity or path shifted with it).
+    /// From the next step on, its barriers and the clearance metrics (the summary's
+    /// `min_safety_margin_m`, `finish`'s scene) use the new disc: every task source is
+    /// initialised again, so the obstacle lists and grids are rebuilt from the new centres at
+    /// the next step and no vehicle misses the obstacle, however little it moved since their
+    /// last build. The step itself is unchanged, and setting an obstacle where it is changes
+    /// nothing (bit for bit).
+    ///
+    /// # Errors
+    ///
+    /// [`SimError::InvalidValue`] for an index out of range, a non-finite centre or a radius
+    /// that is negative or not finite, [`SimError::OutOfRange`] beyond the configuration's
+    /// ranges (coordinates within ±10⁶ m, lengths up to 10⁵ m), and
+    /// [`SimError::SetInsideObstacle`] when a vehicle would be inside the new safety distance
+    /// (plus its radius). On an error nothing changes.
+    pub fn set_obstacle(
+        &mut self,
+        index: usize,
+        centre: Vector2<f64>,
+        radius: Option<f64>,
+    ) -> Result<(), SimError> {
+        use crate::config::limits::{COORDINATE, LENGTH};
+        use crate::scenario::ObstacleMotion;
+        let Some(o) = self.scenario.obstacles.get(index) else {
+            return Err(SimError::InvalidValue {
+                field: "obstacles".into(),
+                value: index as f64,
+                reason: "no obstacle has this index",
+            });
+        };
+        let field = |f: &str| format!("obstacles[{index}].{f}");
+        for (j, x) in [centre.x, centre.y].into_iter().enumerate() {
+            if !x.is_finite() {
+                return Err(SimError::InvalidValue {
+                    field: field(&format!("centre[{j}]")),
+                    value: x,
+                    reason: "a centre must be finite",
+                });
+            }
+            COORDINATE.check(&field(&format!("centre[{j}]")), x)?;
+        }
+        let radius = radius.unwrap_or(o.radius);
+        if !(radius.is_finite() && radius >= 0.0) {
+            return Err(SimError::InvalidValue {
+                field: field("radius"),
+                value: radius,
+                reason: "a radius must be a finite number >= 0",
+            });
+        }
+        LENGTH.check(&field("radius"), radius)?;
+        let safety = radius + (o.safety_distance - o.radius);
+        LENGTH.check(&field("safety_distance"), safety)?;
+        for (i, (p, r)) in self
+            .state
+            .positions
+            .iter()
+            .zip(&self.state.radii)
+            .enumerate()
+        {
+            let distance = (p - centre).norm();
+            if distance < safety + r {
+                return Err(SimError::SetInsideObstacle {
+                    field: field("centre"),
+                    vehicle: self.scenario.vehicles[i].name.clone(),
+                    obstacle: index,
+                    distance,
+                    safety: safety + r,
+                });
+            }
+        }
+        let now = self.state.obstacle_centres[index];
+        let time = self.time;
+        let o = &mut self.scenario.obstacles[index];
+        o.radius = radius;
+        o.safety_distance = safety;
+        match &mut o.motion {
+            ObstacleMotion::Fixed => o.centre = centre,
+            // P(t) = P(0) + t·v: the start moves so that P(now) is the new centre.
+            ObstacleMotion::Velocity(v) => o.centre = centre - time * *v,
+            ObstacleMotion::Path(path) => {
+                path.translate(centre - now);
+                o.centre += centre - now;
+            }
+        }
+        let (c, v) = o.state_at(time);
+        self.state.obstacle_centres[index] = if o.is_moving() { c } else { centre };
+        self.state.obstacle_velocities[index] = v;
+        let world = world!(self);
+        for level in &mut self.levels {
+            for s in level {
+                s.get_mut().init(&world)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Every disc obstacle's centre now (m), scenario order (moving ones where they are at
+    /// [`Simulation::time`]).
+    pub fn obstacle_centres(&self) -> &[Vector2<f64>] {
+        &self.state.obstacle_centres
+    }
+
     /// Simulation time (s).
     pub fn time(&self) -> f64 {
         self.time

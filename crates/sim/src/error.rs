@@ -221,6 +221,23 @@ pub enum SimError {
         /// Safety distance (m).
         safety: f64,
     },
+    /// An obstacle set between steps ([`crate::Simulation::set_obstacle`]) would hold a
+    /// vehicle inside its safety distance (plus the vehicle's radius).
+    #[error(
+        "obstacle {obstacle} set there would hold vehicle '{vehicle}' {distance:.3} m from its centre, inside its safety distance {safety:.3} m"
+    )]
+    SetInsideObstacle {
+        /// The obstacle's field, e.g. `obstacles[0].centre`.
+        field: String,
+        /// Vehicle name.
+        vehicle: String,
+        /// Obstacle index (0-based, scenario order).
+        obstacle: usize,
+        /// The vehicle's distance to the new centre (m).
+        distance: f64,
+        /// The new safety distance plus the vehicle's radius (m).
+        safety: f64,
+    },
     /// Two vehicles start at the same point (the formation's z = 0 and the separation task's
     /// direction are undefined).
     #[error("vehicles '{first}' and '{second}' start {distance:.3e} m apart (the same point)")]
@@ -312,6 +329,7 @@ impl SimError {
             | SimError::UnknownVehicle { field, .. }
             | SimError::TooManyLeaders { field, .. }
             | SimError::StartsInsideObstacle { field, .. }
+            | SimError::SetInsideObstacle { field, .. }
             | SimError::SamePosition { field, .. }
             | SimError::UnknownTask { field, .. }
             | SimError::TaskParameter { field, .. }

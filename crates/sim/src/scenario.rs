@@ -239,6 +239,13 @@ impl ObstaclePath {
         &self.points
     }
 
+    /// The same path moved by `d` (m): every point shifted, lengths and speed unchanged.
+    pub(crate) fn translate(&mut self, d: Vector2<f64>) {
+        for p in &mut self.points {
+            *p += d;
+        }
+    }
+
     /// Speed along the path (m/s).
     pub fn speed(&self) -> f64 {
         self.speed
