@@ -81,6 +81,9 @@ pub enum ConfigError {
         column: usize,
         /// The parser's message (names the field).
         message: String,
+        /// The key path the parser's span falls on (e.g. `avoidance.gain`,
+        /// `obstacles[0].radius`), when it falls on a key or a value ([`key_at`]).
+        field: Option<String>,
     },
     /// The values parse but do not make a runnable scenario.
     #[error("{file}:{line}: {field}: {source}")]
@@ -104,6 +107,16 @@ impl ConfigError {
             | ConfigError::NotAFile { .. }
             | ConfigError::TooLarge { .. } => None,
             ConfigError::Parse { line, .. } | ConfigError::Invalid { line, .. } => Some(*line),
+        }
+    }
+
+    /// The field path the error concerns (`obstacles[1].radius`), if it names one: a
+    /// semantic error's field, or the key a syntax or type error's span falls on.
+    pub fn field(&self) -> Option<&str> {
+        match self {
+            ConfigError::Parse { field, .. } => field.as_deref(),
+            ConfigError::Invalid { field, .. } => Some(field),
+            _ => None,
         }
     }
 }
@@ -842,7 +855,67 @@ fn parse_error(e: &toml::de::Error, text: &str, origin: &str) -> ConfigError {
         line,
         column,
         message,
+        field: e.span().and_then(|s| key_at(text, s.start)),
     }
+}
+
+/// The key path (e.g. `avoidance.gain`, `obstacles[0].radius`, `formation.positions[1]`) of
+/// the deepest key or value of `text` whose span holds byte `offset`, if any: what a parser's
+/// error span points at. A document with syntax errors is read as far as the parser recovers
+/// (`DeTable::parse_recoverable`), so a syntax error inside a value names its key too; one
+/// between keys names none.
+pub fn key_at(text: &str, offset: usize) -> Option<String> {
+    use toml::de::{DeTable, DeValue};
+    fn holds(span: &std::ops::Range<usize>, offset: usize) -> bool {
+        span.start <= offset && offset < span.end.max(span.start + 1)
+    }
+    fn key(k: &str) -> String {
+        if !k.is_empty()
+            && k.bytes()
+                .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-')
+        {
+            k.to_string()
+        } else {
+            format!("{k:?}")
+        }
+    }
+    /// The deepest path below `prefix` through `value` (whose own span holds `offset`, or not).
+    fn value_path(value: &DeValue<'_>, prefix: &str, offset: usize, best: &mut Option<String>) {
+        match value {
+            DeValue::Table(t) => table_path(t, prefix, offset, best),
+            DeValue::Array(a) => {
+                for (i, item) in a.iter().enumerate() {
+                    let path = format!("{prefix}[{i}]");
+                    if holds(&item.span(), offset)
+                        && best.as_ref().is_none_or(|b| b.len() < path.len())
+                    {
+                        *best = Some(path.clone());
+                    }
+                    value_path(item.get_ref(), &path, offset, best);
+                }
+            }
+            _ => {}
+        }
+    }
+    fn table_path(t: &DeTable<'_>, prefix: &str, offset: usize, best: &mut Option<String>) {
+        for (k, v) in t.iter() {
+            let path = if prefix.is_empty() {
+                key(k.get_ref())
+            } else {
+                format!("{prefix}.{}", key(k.get_ref()))
+            };
+            if (holds(&k.span(), offset) || holds(&v.span(), offset))
+                && best.as_ref().is_none_or(|b| b.len() < path.len())
+            {
+                *best = Some(path.clone());
+            }
+            value_path(v.get_ref(), &path, offset, best);
+        }
+    }
+    let (doc, _) = DeTable::parse_recoverable(text);
+    let mut best = None;
+    table_path(doc.get_ref(), "", offset, &mut best);
+    best
 }
 
 pub(crate) fn line_col(text: &str, offset: usize) -> (usize, usize) {

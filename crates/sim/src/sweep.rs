@@ -207,6 +207,8 @@ pub enum SweepError {
         column: usize,
         /// The parser's message.
         message: String,
+        /// The key path the parser's span falls on, if any ([`config::key_at`]).
+        field: Option<String>,
     },
     /// A value of the spec is wrong: an unknown or non-numeric path, bad distribution
     /// parameters, an empty axis, …
@@ -265,6 +267,7 @@ impl SweepError {
             SweepError::Invalid { field, .. }
             | SweepError::Base { field, .. }
             | SweepError::Axis { field, .. } => Some(field),
+            SweepError::Parse { field, .. } => field.as_deref(),
             _ => None,
         }
     }
@@ -870,6 +873,7 @@ impl SweepSpec {
                 line,
                 column,
                 message: e.message().trim().to_string(),
+                field: e.span().and_then(|s| config::key_at(text, s.start)),
             }
         })
     }
@@ -944,6 +948,7 @@ impl SweepSpec {
                         line: 1,
                         column: 1,
                         message: "not a TOML document".into(),
+                        field: None,
                     });
                 return Err(spec.base_error("base", e));
             }
@@ -1022,6 +1027,7 @@ impl SweepSpec {
             line: 1,
             column: 1,
             message: e.to_string(),
+            field: None,
         })?;
         self.load_text(&text)
     }

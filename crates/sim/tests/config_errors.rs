@@ -1646,3 +1646,52 @@ fn points_file_errors_name_both_files() {
         &["1 points: a polyline needs at least 2"],
     );
 }
+
+/// Syntax and type errors name the key path their span falls on (`ConfigError::field`, the
+/// Python package's `ConfigError.field`): a value of the wrong type, an unknown key, an array
+/// (its key: fixed-length arrays are read whole), a key of an array of tables, a syntax error
+/// inside a value.
+#[test]
+fn parse_errors_name_their_key_path() {
+    let cases: [(&str, &str, &str); 6] = [
+        (
+            "activation_band = 0.3",
+            "activation_band = \"x\"",
+            "avoidance.activation_band",
+        ),
+        (
+            "activation_band = 0.3",
+            "activation_bandz = 0.3",
+            "avoidance.activation_bandz",
+        ),
+        ("speed = 1.0", "speed = 1.0.0", "mission.speed"),
+        (
+            "target = [15.0, 0.0]",
+            "target = [15.0, \"y\"]",
+            "mission.target",
+        ),
+        ("dt = 0.01", "dt = [0.01]", "simulation.dt"),
+        (
+            "integrator = \"rk4\"",
+            "integrator = 4",
+            "simulation.integrator",
+        ),
+    ];
+    for (from, to, field) in cases {
+        let text = BASE.replace(from, to);
+        assert_ne!(text, BASE, "{from}");
+        let e = load_err(&text);
+        assert!(matches!(e, ConfigError::Parse { .. }), "{to}: {e:?}");
+        assert_eq!(e.field(), Some(field), "{to}: {e}");
+    }
+    // In an array of tables: the table's index.
+    let text = BASE.replace("name = \"auv1\"", "name = \"auv1\"\nradius = \"big\"");
+    let e = load_err(&text);
+    assert_eq!(e.field(), Some("vehicles[1].radius"), "{e}");
+    // Between keys, a syntax error names none.
+    let e = load_err(&format!("{BASE}\n= 3\n"));
+    assert!(matches!(e, ConfigError::Parse { .. }), "{e:?}");
+    // Semantic errors keep their field.
+    let e = load_err(&BASE.replace("dt = 0.01", "dt = -0.01"));
+    assert_eq!(e.field(), Some("simulation.dt"), "{e}");
+}
