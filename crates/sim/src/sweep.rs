@@ -1985,6 +1985,48 @@ impl SweepSpec {
         }
     }
 
+    /// Runs the runs `runs` (any indices, in any order) on a pool of `threads` threads (0: the
+    /// machine's parallelism), every run on one thread; returns their rows in the order of
+    /// `runs`, each bit-identical to the same run computed alone or in [`SweepSpec::run_chunks`].
+    /// Runs not started when `control.stop` is set are left out; `control.runs_done` counts
+    /// the finished ones.
+    ///
+    /// # Errors
+    ///
+    /// [`SweepError::NoSuchRun`] for an index beyond the sweep (checked before any run).
+    pub fn run_list(
+        &self,
+        runs: &[u64],
+        threads: usize,
+        control: &Control,
+    ) -> Result<Vec<Row>, SweepError> {
+        use rayon::prelude::*;
+        if let Some(&run) = runs.iter().find(|&&k| k >= self.runs()) {
+            return Err(SweepError::NoSuchRun {
+                run,
+                runs: self.runs(),
+            });
+        }
+        let work = || -> Result<Vec<Option<Row>>, SweepError> {
+            // An indexed collect: the rows come in the order of `runs`.
+            runs.par_iter()
+                .map(|&k| {
+                    if control.stop.load(Ordering::Relaxed) {
+                        return Ok(None);
+                    }
+                    let row = self.run(k)?;
+                    control.runs_done.fetch_add(1, Ordering::Relaxed);
+                    Ok(Some(row))
+                })
+                .collect()
+        };
+        let rows = match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
+            Ok(pool) => pool.install(work),
+            Err(_) => work(),
+        }?;
+        Ok(rows.into_iter().flatten().collect())
+    }
+
     // -----------------------------------------------------------------------------------------
     // Accessors
 

@@ -491,3 +491,30 @@ fn shipped_specs_load_and_their_mutations_fail_cleanly() {
         }
     }
 }
+
+/// `SweepSpec::run_list` (the Python package's `sweep(threads=…)`): any runs, in any order, on
+/// two threads, give the rows of the same runs computed one by one; an index beyond the sweep
+/// is refused before anything runs.
+#[test]
+fn a_list_of_runs_on_threads_equals_the_runs_one_by_one() {
+    let s = ok(&format!(
+        "{HEAD}repetitions = 3\n[set.simulation]\nduration = 2.0\n\
+         [perturb]\ninitial_position = {{ distribution = \"normal\", sigma = 0.05 }}\n\
+         [[axes]]\nfield = \"avoidance.gain\"\nvalues = [0.5, 1.0]\n"
+    ));
+    let runs = [5, 0, 3, 3, 1];
+    let control = towfleet_sim::sweep::Control::default();
+    let rows = s.run_list(&runs, 2, &control).expect("runs of the sweep");
+    assert_eq!(rows.len(), runs.len());
+    for (row, &k) in rows.iter().zip(&runs) {
+        assert_eq!(*row, s.run(k).expect("run"), "run {k}");
+    }
+    assert_eq!(
+        control.runs_done.load(std::sync::atomic::Ordering::Relaxed),
+        5
+    );
+    assert!(matches!(
+        s.run_list(&[0, 6], 1, &control),
+        Err(SweepError::NoSuchRun { run: 6, runs: 6 })
+    ));
+}
