@@ -204,7 +204,7 @@ enum Workload {
 
 /// Why a command failed, and so which exit code it gets.
 #[derive(Debug)]
-pub(crate) enum Failure {
+pub enum Failure {
     /// Exit 2.
     BadInput(Box<dyn Error>),
     /// Exit 3 (2 for a folder that is not a run folder).
@@ -216,7 +216,8 @@ pub(crate) enum Failure {
 }
 
 impl Failure {
-    fn exit_code(&self) -> u8 {
+    /// The exit code of the command line (see the crate docs).
+    pub fn exit_code(&self) -> u8 {
         match self {
             Failure::Internal(_) => 1,
             Failure::BadInput(_) | Failure::Output(OutputError::NotARunFolder { .. }) => 2,
@@ -225,7 +226,8 @@ impl Failure {
         }
     }
 
-    fn error(&self) -> &(dyn Error + 'static) {
+    /// The error, to print (with its causes).
+    pub fn error(&self) -> &(dyn Error + 'static) {
         match self {
             Failure::BadInput(e) | Failure::Internal(e) | Failure::Interrupted(_, e) => e.as_ref(),
             Failure::Output(e) => e,

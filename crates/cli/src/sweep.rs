@@ -510,13 +510,19 @@ fn finish(dir: &Path, m: &Manifest, plots: bool) -> Result<Outcome, Failure> {
     })
 }
 
-/// What [`finish`] wrote.
-struct Outcome {
-    rows: u64,
-    successes: u64,
-    valid: u64,
-    complete: bool,
-    files: Vec<PathBuf>,
+/// What a sweep folder holds after [`run_into`] (or `merge`) wrote its results.
+#[derive(Clone, Debug)]
+pub struct Outcome {
+    /// Rows in `results.csv`.
+    pub rows: u64,
+    /// Successful runs among them.
+    pub successes: u64,
+    /// Valid runs (status `ok`) among them.
+    pub valid: u64,
+    /// Whether every chunk of the sweep is present.
+    pub complete: bool,
+    /// The files written (`results.csv`, then `aggregate.csv` and the figures).
+    pub files: Vec<PathBuf>,
 }
 
 /// The figures of the plot axes, from `results.csv` grouped by them (other axes pooled).
@@ -576,24 +582,137 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<(), Failure> {
         return Ok(());
     }
     let dir = args.out.unwrap_or_else(|| default_dir(&spec.name));
-    let manifest_value = manifest(&spec);
+    let interrupt = Interrupt::install().map_err(|e| Failure::Internal(Box::new(e)))?;
+    let control = Control::default();
+    let options = FolderRun {
+        threads: args.jobs,
+        shard: args.shard,
+        plots: args.plots,
+    };
+    let label = format!("sweep {}", spec.name);
+    let mut progress: Option<Progress> = None;
+    let result = run_into(&spec, &dir, &options, &control, &mut |done, total, rate| {
+        if interrupt.pending().is_some() {
+            control.stop.store(true, Ordering::Relaxed);
+        }
+        progress
+            .get_or_insert_with(|| Progress::new(total, true))
+            .counter(&label, done, total, rate);
+    });
+    if let Some(mut p) = progress {
+        p.finish();
+    }
+    let report = result?;
+    if let Some(signal) = interrupt.pending() {
+        let kept = present_chunks(&dir)?.len();
+        return Err(Failure::Interrupted(
+            signal,
+            format!(
+                "interrupted by {}: {kept} of {} chunks are done and kept in {}; run the same \
+                 command again to go on",
+                signal.name,
+                spec.chunks(),
+                dir.join(CHUNKS_DIR).display()
+            )
+            .into(),
+        ));
+    }
+    let Some(outcome) = &report.outcome else {
+        return Err(Failure::Internal(
+            "the sweep stopped without a signal".into(),
+        ));
+    };
+    let shard = match args.shard {
+        Some((k, n)) => format!(", shard {k}/{n}"),
+        None => String::new(),
+    };
+    println!(
+        "sweep          {} ({} runs in {} chunks{shard}; spec hash {})",
+        spec.name,
+        spec.runs(),
+        spec.chunks(),
+        spec.hash_hex()
+    );
+    let (computed, elapsed, threads, before) = (
+        report.computed,
+        report.elapsed_s,
+        report.threads,
+        report.before,
+    );
+    println!(
+        "computed       {computed} runs in {elapsed:.1} s ({:.1} runs/s on {threads} thread{}); {before} were done before",
+        computed as f64 / elapsed.max(1e-9),
+        if threads == 1 { "" } else { "s" }
+    );
+    self::report(&dir, outcome, spec.runs());
+    Ok(())
+}
+
+/// How [`run_into`] runs a sweep into its folder (the options of `towfleet sweep SPEC`).
+#[derive(Clone, Debug, Default)]
+pub struct FolderRun {
+    /// Worker threads (`--jobs`; 0: the machine's parallelism).
+    pub threads: usize,
+    /// This shard's chunks only (`--shard K/N`).
+    pub shard: Option<(u64, u64)>,
+    /// Write the figures once every chunk is present (not `--no-plots`).
+    pub plots: bool,
+}
+
+/// What [`run_into`] did.
+#[derive(Debug)]
+pub struct FolderReport {
+    /// Runs computed now.
+    pub computed: u64,
+    /// Runs of this shard already in the folder before.
+    pub before: u64,
+    /// Runs of this shard.
+    pub total: u64,
+    /// Worker threads used.
+    pub threads: usize,
+    /// Wall time of the computation (s).
+    pub elapsed_s: f64,
+    /// The folder's results (`results.csv`, and when complete `aggregate.csv` and the
+    /// figures); `None` when `control.stop` was set during the runs, the chunks finished so far
+    /// being kept and `results.csv` left as it was.
+    pub outcome: Option<Outcome>,
+}
+
+/// Runs `spec` into the sweep folder `dir` as `towfleet sweep SPEC --out DIR` does (the
+/// module docs): refuses a folder that is not a sweep folder or holds another spec's, holds
+/// its lock, skips the chunks already there, writes each finished chunk at once and then
+/// `results.csv`, `aggregate.csv` and the figures. Setting `control.stop` (from `tick`, which
+/// is called about every 50 ms with the runs done of this shard, their total and the rate in
+/// runs/s) stops it after the chunks under way; it then returns without an outcome. Installs no
+/// signal handler and prints nothing.
+///
+/// # Errors
+///
+/// [`Failure`]s of the folder (exit 2), of writing a file (exit 3), or internal.
+pub fn run_into(
+    spec: &SweepSpec,
+    dir: &Path,
+    options: &FolderRun,
+    control: &Control,
+    tick: &mut dyn FnMut(u64, u64, f64),
+) -> Result<FolderReport, Failure> {
+    let manifest_value = manifest(spec);
     let mut manifest_text = serde_json::to_string_pretty(&manifest_value)
         .map_err(|e| Failure::Internal(Box::new(e)))?;
     manifest_text.push('\n');
-    let interrupt = Interrupt::install().map_err(|e| Failure::Internal(Box::new(e)))?;
     let _lock = open_folder(
-        &dir,
+        dir,
         &spec.name,
         &spec.hash_hex(),
         &manifest_text,
         &[(SPEC_COPY, spec.text()), (BASE_COPY, spec.base_text())],
     )?;
-    let m = Manifest::read(&dir)?.ok_or_else(|| {
+    let m = Manifest::read(dir)?.ok_or_else(|| {
         Failure::Internal(format!("{} has no manifest after writing it", dir.display()).into())
     })?;
-    let (k, n) = args.shard.unwrap_or((1, 1));
+    let (k, n) = options.shard.unwrap_or((1, 1));
     let mine = spec.shard_chunks(k, n);
-    let present = present_chunks(&dir)?;
+    let present = present_chunks(dir)?;
     for (&c, path) in &present {
         read_chunk(path, &m, c)?;
     }
@@ -611,15 +730,14 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<(), Failure> {
         .filter(|c| present.contains_key(c))
         .map(|&c| spec.chunk_range(c).end - spec.chunk_range(c).start)
         .sum();
-    let threads = if args.jobs == 0 {
+    let threads = if options.threads == 0 {
         std::thread::available_parallelism().map_or(1, |p| p.get())
     } else {
-        args.jobs
+        options.threads
     };
-    let control = Control::default();
     let header = csv_header(spec.header());
     let write_chunk = |c: u64, rows: Vec<towfleet_sim::sweep::Row>| -> Result<(), OutputError> {
-        write_atomic(&chunk_path(&dir, c), |w| {
+        write_atomic(&chunk_path(dir, c), |w| {
             w.write_all(header.as_bytes())?;
             for r in &rows {
                 w.write_all(r.csv().as_bytes())?;
@@ -627,62 +745,37 @@ pub(crate) fn sweep(args: SweepArgs) -> Result<(), Failure> {
             Ok(())
         })
     };
-    let mut progress = Progress::new(total, true);
-    let label = format!("sweep {}", spec.name);
     let start = Instant::now();
+    let done_before = control.runs_done.load(Ordering::Relaxed);
     let result = std::thread::scope(|s| {
-        let worker = s.spawn(|| spec.run_chunks(&todo, threads, &control, &write_chunk));
+        let worker = s.spawn(|| spec.run_chunks(&todo, threads, control, &write_chunk));
         while !worker.is_finished() {
             std::thread::sleep(Duration::from_millis(50));
-            if interrupt.pending().is_some() {
-                control.stop.store(true, Ordering::Relaxed);
-            }
-            let done = control.runs_done.load(Ordering::Relaxed);
+            let done = control.runs_done.load(Ordering::Relaxed) - done_before;
             let rate = done as f64 / start.elapsed().as_secs_f64();
-            progress.counter(&label, before + done, total, rate);
+            tick(before + done, total, rate);
         }
         worker.join()
     });
-    progress.finish();
-    let elapsed = start.elapsed().as_secs_f64();
-    let computed = control.runs_done.load(Ordering::Relaxed);
+    let elapsed_s = start.elapsed().as_secs_f64();
+    let computed = control.runs_done.load(Ordering::Relaxed) - done_before;
     match result {
         Ok(r) => r?,
         Err(_) => return Err(Failure::Internal("a sweep worker panicked".into())),
     }
-    if let Some(signal) = interrupt.pending() {
-        let kept = present_chunks(&dir)?.len();
-        return Err(Failure::Interrupted(
-            signal,
-            format!(
-                "interrupted by {}: {kept} of {} chunks are done and kept in {}; run the same \
-                 command again to go on",
-                signal.name,
-                spec.chunks(),
-                dir.join(CHUNKS_DIR).display()
-            )
-            .into(),
-        ));
-    }
-    let outcome = finish(&dir, &m, args.plots)?;
-    let shard = match args.shard {
-        Some((k, n)) => format!(", shard {k}/{n}"),
-        None => String::new(),
+    let outcome = if control.stop.load(Ordering::Relaxed) {
+        None
+    } else {
+        Some(finish(dir, &m, options.plots)?)
     };
-    println!(
-        "sweep          {} ({} runs in {} chunks{shard}; spec hash {})",
-        spec.name,
-        spec.runs(),
-        spec.chunks(),
-        spec.hash_hex()
-    );
-    println!(
-        "computed       {computed} runs in {elapsed:.1} s ({:.1} runs/s on {threads} thread{}); {before} were done before",
-        computed as f64 / elapsed.max(1e-9),
-        if threads == 1 { "" } else { "s" }
-    );
-    report(&dir, &outcome, m.runs);
-    Ok(())
+    Ok(FolderReport {
+        computed,
+        before,
+        total,
+        threads,
+        elapsed_s,
+        outcome,
+    })
 }
 
 /// The closing lines of `sweep` and `merge`.
