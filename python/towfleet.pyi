@@ -33,16 +33,32 @@ def check(config: Optional[Config] = None) -> str:
     """Validates a scenario without running it; returns its name."""
 
 def sweep(
-    spec: Union[str, "os.PathLike[str]"], runs: Optional[Sequence[int]] = None
+    spec: Union[str, "os.PathLike[str]"],
+    runs: Optional[Sequence[int]] = None,
+    threads: Optional[int] = None,
+    out: Optional[Union[str, "os.PathLike[str]"]] = None,
+    plots: bool = True,
 ) -> List[Dict[str, Any]]:
-    """Runs a sweep spec file (every run, or those of ``runs``): one dict per row."""
+    """Runs a sweep spec file (every run, or those of ``runs``, in that order) on ``threads``
+    threads (``None``: the machine's parallelism) with the GIL released: one dict per row,
+    keyed by results.csv's header.
+
+    With ``out``, writes the sweep folder of ``towfleet sweep SPEC --out OUT`` (chunks kept from
+    an earlier call, results.csv, aggregate.csv, the figures unless ``plots=False``) and
+    returns the rows of its results.csv read back (``runs`` must be ``None``). Raises
+    ``ValueError`` for a folder that is not a sweep folder or holds another spec's sweep,
+    ``OSError`` when a file cannot be written.
+    """
+
+def sweep_runs(spec: Union[str, "os.PathLike[str]"]) -> int:
+    """The number of runs of a sweep spec file (run indices are 0 .. N-1)."""
 
 class Simulation:
     """A simulation stepped from Python."""
 
     def __init__(self, config: Optional[Config] = None) -> None: ...
     def step(self, n: int = 1) -> int:
-        """Advances up to ``n`` steps; returns the steps taken."""
+        """Advances up to ``n`` steps (the GIL released); returns the steps taken."""
     @property
     def time(self) -> float: ...
     @property
@@ -55,5 +71,17 @@ class Simulation:
         """Every vehicle's state now, shape (N, 6): x, y, psi, u, v, r."""
     def set_target(self, vehicle: Union[int, str], target: Sequence[float]) -> None:
         """Sets a vehicle's target (m) for the next steps."""
+    def set_obstacle(
+        self, index: int, centre: Sequence[float], radius: Optional[float] = None
+    ) -> None:
+        """Moves disc obstacle ``index`` to ``centre`` (m), with a new ``radius`` (m) if given
+        (the safety distance keeps its margin over the radius), for the next steps.
+
+        Raises ``IndexError`` for an unknown obstacle, ``SimulationError`` for a non-finite
+        centre, a negative or non-finite radius, or a disc that would hold a vehicle inside
+        its safety distance.
+        """
+    def obstacle_centres(self) -> npt.NDArray[np.float64]:
+        """Every disc obstacle's centre now (m), shape (M, 2)."""
     def finish(self) -> Dict[str, Any]:
         """Ends the run: its result as ``run`` returns it."""

@@ -3,18 +3,26 @@
 //! Bindings of `towfleet-sim` built by maturin into an abi3 wheel (docs/python.md):
 //! [`run`] a scenario (TOML text or a dict) into its summary (a dict, the `summary.json` of
 //! `towfleet run`) and its trajectory (numpy arrays, one copy from the recording), [`check`]
-//! one, step one from Python ([`PySimulation`]: `step`, `state`, `set_target` between steps)
-//! and run a [`sweep`] into its rows. Configuration errors become `towfleet.ConfigError`
-//! (a `ValueError`) carrying the message, file, line and field; run-time errors become
-//! `towfleet.SimulationError`.
+//! one, step one from Python ([`PySimulation`]: `step`, `state`, `set_target` and
+//! `set_obstacle` between steps) and run a [`sweep`] into its rows, on several threads, and
+//! optionally into the sweep folder `towfleet sweep` writes (`towfleet_cli::sweep::run_into`).
+//! The long Rust work (`run`, `Simulation.step`, `sweep`) runs with the GIL released.
+//! Configuration errors become `towfleet.ConfigError` (a `ValueError`) carrying the message,
+//! file, line and field; run-time errors become `towfleet.SimulationError`.
 
 use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods};
 use pyo3::create_exception;
-use pyo3::exceptions::{PyIndexError, PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::exceptions::{PyIndexError, PyOSError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString};
+use std::sync::atomic::Ordering;
+use std::time::Duration;
 use towfleet_sim::nalgebra::Vector2;
-use towfleet_sim::sweep::{Cell, SweepError, SweepSpec};
+
+use towfleet_cli::sweep::{FolderRun, RESULTS_FILE, run_into};
+use towfleet_sim::sweep::{
+    Cell, Control, CsvTable, ERROR_COLUMN, STATUS_COLUMNS, SweepError, SweepSpec,
+};
 use towfleet_sim::{ConfigError, RunOutput, Scenario, SimError, config, scenarios};
 
 create_exception!(
@@ -57,15 +65,21 @@ fn config_error(
 }
 
 fn from_config(py: Python<'_>, e: &ConfigError) -> PyErr {
-    let (file, field) = match e {
+    let file = match e {
         ConfigError::Io { file, .. }
         | ConfigError::NotAFile { file, .. }
         | ConfigError::TooLarge { file, .. }
-        | ConfigError::Parse { file, .. } => (Some(file.clone()), None),
-        ConfigError::Invalid { file, field, .. } => (Some(file.clone()), Some(field.clone())),
-        _ => (None, None),
+        | ConfigError::Parse { file, .. }
+        | ConfigError::Invalid { file, .. } => Some(file.clone()),
+        _ => None,
     };
-    config_error(py, e.to_string(), file, e.line(), field)
+    config_error(
+        py,
+        e.to_string(),
+        file,
+        e.line(),
+        e.field().map(str::to_owned),
+    )
 }
 
 fn from_sweep(py: Python<'_>, e: &SweepError) -> PyErr {
@@ -168,7 +182,7 @@ fn check(py: Python<'_>, config: Option<&Bound<'_, PyAny>>) -> PyResult<String> 
 }
 
 /// A simulation stepped from Python.
-#[pyclass(name = "Simulation", module = "towfleet", unsendable)]
+#[pyclass(name = "Simulation", module = "towfleet")]
 struct PySimulation {
     sim: Option<towfleet_sim::Simulation>,
 }
@@ -198,10 +212,11 @@ impl PySimulation {
 
     /// Advances up to `n` steps (fewer if the run finishes); returns the steps taken.
     #[pyo3(signature = (n=1))]
-    fn step(&mut self, n: u64) -> PyResult<u64> {
+    fn step(&mut self, py: Python<'_>, n: u64) -> PyResult<u64> {
         let sim = self.get_mut()?;
         let before = sim.steps();
-        sim.step_n(n).map_err(|e| from_sim(&e))?;
+        py.allow_threads(|| sim.step_n(n))
+            .map_err(|e| from_sim(&e))?;
         Ok(sim.steps() - before)
     }
 
@@ -272,6 +287,35 @@ impl PySimulation {
             .map_err(|e| from_sim(&e))
     }
 
+    /// Moves disc obstacle `index` to `centre` (m), with a new `radius` (m) if given (its
+    /// safety distance keeps its margin over the radius), for the next steps
+    /// (`towfleet_sim::Simulation::set_obstacle`).
+    #[pyo3(signature = (index, centre, radius=None))]
+    fn set_obstacle(
+        &mut self,
+        index: usize,
+        centre: [f64; 2],
+        radius: Option<f64>,
+    ) -> PyResult<()> {
+        let sim = self.get_mut()?;
+        let count = sim.scenario().obstacles.len();
+        if index >= count {
+            return Err(PyIndexError::new_err(format!(
+                "obstacle {index}: the scenario has {count} disc obstacles"
+            )));
+        }
+        sim.set_obstacle(index, Vector2::new(centre[0], centre[1]), radius)
+            .map_err(|e| from_sim(&e))
+    }
+
+    /// Every disc obstacle's centre now (m), shape (M, 2).
+    fn obstacle_centres<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let sim = self.get()?;
+        let c = sim.obstacle_centres();
+        let flat: Vec<f64> = c.iter().flat_map(|p| [p.x, p.y]).collect();
+        PyArray1::from_vec(py, flat).reshape([c.len(), 2])
+    }
+
     /// Ends the run: its result as `run` returns it (the simulation cannot step after).
     fn finish<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let sim = self
@@ -294,26 +338,131 @@ fn cell(py: Python<'_>, c: &Cell) -> PyResult<PyObject> {
     })
 }
 
-/// Runs a sweep spec file (its base scenario beside it, as `towfleet sweep` reads it), every
-/// run or the ones of `runs`, in order; returns one dict per run, keyed by `results.csv`'s
-/// header (`status` included).
+/// A cell of `results.csv` read back: the `status` and `error` columns as text, any other
+/// empty → `None`, `true`/`false` → bool, an integer → int, a number → float, else str.
+fn csv_cell(py: Python<'_>, column: &str, text: &str) -> PyResult<PyObject> {
+    let c = if column == ERROR_COLUMN || column == STATUS_COLUMNS[0] {
+        Cell::Text(text.to_owned())
+    } else if text.is_empty() {
+        Cell::Empty
+    } else if let Ok(b) = text.parse::<bool>() {
+        Cell::Bool(b)
+    } else if let Ok(i) = text.parse::<i64>() {
+        Cell::Int(i)
+    } else if let Ok(u) = text.parse::<u64>() {
+        Cell::UInt(u)
+    } else if let Ok(x) = text.parse::<f64>() {
+        Cell::Float(x)
+    } else {
+        Cell::Text(text.to_owned())
+    };
+    cell(py, &c)
+}
+
+/// Runs `work` with the GIL released on a thread of its own, checking for Python signals
+/// (Ctrl-C) every 50 ms: on one, `control.stop` is set (the runs under way finish) and the
+/// signal's exception is returned once `work` has ended.
+fn interruptible<T: Send>(
+    py: Python<'_>,
+    control: &Control,
+    work: impl FnOnce() -> T + Send,
+) -> PyResult<T> {
+    let mut signal: Option<PyErr> = None;
+    let out = py.allow_threads(|| {
+        std::thread::scope(|s| {
+            let worker = s.spawn(work);
+            while !worker.is_finished() {
+                std::thread::sleep(Duration::from_millis(50));
+                if signal.is_none()
+                    && let Err(e) = Python::with_gil(|py| py.check_signals())
+                {
+                    control.stop.store(true, Ordering::Relaxed);
+                    signal = Some(e);
+                }
+            }
+            worker.join()
+        })
+    });
+    if let Some(e) = signal {
+        return Err(e);
+    }
+    out.map_err(|_| SimulationError::new_err("a sweep worker panicked"))
+}
+
+/// The number of runs of a sweep spec file.
 #[pyfunction]
-#[pyo3(signature = (spec, runs=None))]
+fn sweep_runs(py: Python<'_>, spec: std::path::PathBuf) -> PyResult<u64> {
+    let spec = SweepSpec::load_file(&spec).map_err(|e| from_sweep(py, &e))?;
+    Ok(spec.runs())
+}
+
+/// Runs a sweep spec file (its base scenario beside it, as `towfleet sweep` reads it), every
+/// run or the ones of `runs`, on `threads` threads (`None`: the machine's parallelism, as the
+/// command line's `--jobs 0`), with the GIL released; returns one dict per run in the order of
+/// `runs`, keyed by `results.csv`'s header (`status` included). With `out`, writes the sweep
+/// folder `towfleet sweep SPEC --out OUT` writes (chunks, `results.csv`, `aggregate.csv`,
+/// the figures unless `plots=False`; the chunks already there are kept, so an interrupted
+/// sweep goes on) and returns the rows of its `results.csv`; `runs` must then be `None`.
+#[pyfunction]
+#[pyo3(signature = (spec, runs=None, threads=None, out=None, plots=true))]
 fn sweep<'py>(
     py: Python<'py>,
     spec: std::path::PathBuf,
     runs: Option<Vec<u64>>,
+    threads: Option<usize>,
+    out: Option<std::path::PathBuf>,
+    plots: bool,
 ) -> PyResult<Bound<'py, PyList>> {
+    let threads = match threads {
+        None => 0,
+        Some(0) => {
+            return Err(PyValueError::new_err(
+                "threads: at least 1 (None: the machine's parallelism)",
+            ));
+        }
+        Some(t) => t,
+    };
     let spec = SweepSpec::load_file(&spec).map_err(|e| from_sweep(py, &e))?;
-    let runs = runs.unwrap_or_else(|| (0..spec.runs()).collect());
-    let rows = py
-        .allow_threads(|| {
-            runs.iter()
-                .map(|&k| spec.run(k))
-                .collect::<Result<Vec<_>, _>>()
-        })
-        .map_err(|e| from_sweep(py, &e))?;
+    let control = Control::default();
     let list = PyList::empty(py);
+    if let Some(dir) = out {
+        if runs.is_some() {
+            return Err(PyValueError::new_err(
+                "runs: a sweep into a folder (out) runs every run; give one or the other",
+            ));
+        }
+        let options = FolderRun {
+            threads,
+            shard: None,
+            plots,
+        };
+        let result = interruptible(py, &control, || {
+            run_into(&spec, &dir, &options, &control, &mut |_, _, _| {})
+                .map(|_| ())
+                .map_err(|f| (f.exit_code(), f.error().to_string()))
+        })?;
+        result.map_err(|(code, message)| match code {
+            2 => PyValueError::new_err(message),
+            3 => PyOSError::new_err(message),
+            _ => SimulationError::new_err(message),
+        })?;
+        let path = dir.join(RESULTS_FILE);
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| PyOSError::new_err(format!("{}: {e}", path.display())))?;
+        let table = CsvTable::parse(&text)
+            .map_err(|e| SimulationError::new_err(format!("{}: {e}", path.display())))?;
+        for row in &table.rows {
+            let d = PyDict::new(py);
+            for (name, text) in table.header.iter().zip(row) {
+                d.set_item(name, csv_cell(py, name, text)?)?;
+            }
+            list.append(d)?;
+        }
+        return Ok(list);
+    }
+    let runs = runs.unwrap_or_else(|| (0..spec.runs()).collect());
+    let rows = interruptible(py, &control, || spec.run_list(&runs, threads, &control))?
+        .map_err(|e| from_sweep(py, &e))?;
     for row in rows {
         let d = PyDict::new(py);
         for (name, c) in spec.header().iter().zip(&row.cells) {
@@ -335,6 +484,7 @@ fn towfleet(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(check, m)?)?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_runs, m)?)?;
     m.add_class::<PySimulation>()?;
     Ok(())
 }

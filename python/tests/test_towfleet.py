@@ -167,3 +167,168 @@ def test_sweep(tmp_path):
     with pytest.raises(towfleet.ConfigError) as e:
         towfleet.sweep(spec)
     assert e.value.field is not None and e.value.line is not None
+
+
+SAFETY_TOLERANCE_M = 5e-3  # the issue's tolerance: 5 mm inside a safety distance
+
+
+def test_set_obstacle_moves_it_into_the_way():
+    """Obstacle 1 (radius 0.4 m, safety distance 0.5 m) set ahead of the towfish at step 500
+    is avoided: every vehicle keeps its safety distance to it where it now is (5 mm), and the
+    summary's clearance is the one measured against it."""
+    text = case3_text(duration=40.0)
+    sim = towfleet.Simulation(text)
+    safety = 0.5
+    sim.step(500)
+    x, y = sim.state()[0, :2]
+    centre = [x + 1.2, y + 0.05]
+    sim.set_obstacle(1, centre)
+    assert sim.obstacle_centres()[1].tolist() == centre
+    assert sim.obstacle_centres().shape == (2, 3 - 1)
+    worst = np.inf
+    while not sim.finished:
+        sim.step()
+        p = sim.state()[:, :2]
+        d = np.hypot(*(p - np.array(centre)).T) - safety
+        worst = min(worst, d.min())
+    assert worst >= -SAFETY_TOLERANCE_M, worst
+    assert worst < 0.5, "no vehicle came near the moved obstacle"
+    out = sim.finish()
+    assert out["summary"]["min_safety_margin_m"] <= worst
+    assert out["summary"]["min_safety_margin_m"] >= -SAFETY_TOLERANCE_M
+    assert out["summary"]["reached_target"] is True
+
+
+def test_set_obstacle_where_it_is_changes_nothing_and_refuses_bad_values():
+    text = case3_text(duration=10.0)
+    plain, moved = towfleet.Simulation(text), towfleet.Simulation(text)
+    plain.step(200)
+    moved.step(200)
+    moved.set_obstacle(0, moved.obstacle_centres()[0].tolist(), radius=0.4)
+    plain.step(10**6)
+    moved.step(10**6)
+    assert np.array_equal(plain.state(), moved.state())
+    with pytest.raises(IndexError):
+        moved.set_obstacle(2, [1.0, 1.0])
+    for centre, radius in (([float("nan"), 0.0], None), ([1.0, float("inf")], None),
+                           ([20.0, 20.0], -1.0), ([20.0, 20.0], float("nan"))):
+        with pytest.raises(towfleet.SimulationError):
+            moved.set_obstacle(0, centre, radius)
+    # Over a vehicle.
+    x, y = moved.state()[0, :2]
+    with pytest.raises(towfleet.SimulationError, match="inside its safety distance"):
+        moved.set_obstacle(0, [x + 0.1, y])
+    assert np.array_equal(moved.obstacle_centres(), plain.obstacle_centres())
+
+
+def _gain_spec(tmp_path, values=(0.5, 1.0, 1.5), repetitions=4):
+    spec = tmp_path / "gain.toml"
+    spec.write_text(
+        f'base = "{CASE3}"\nseed = 3\nrepetitions = {repetitions}\nchunk = 5\n'
+        '[set.simulation]\nduration = 3.0\n'
+        '[perturb]\nobstacle_centre = { distribution = "normal", sigma = 0.1 }\n'
+        f'[[axes]]\nname = "gain"\nfield = "avoidance.gain"\nvalues = {list(values)}\n'
+    )
+    return spec
+
+
+def _same(a, b):
+    if isinstance(a, float) and isinstance(b, float) and np.isnan(a) and np.isnan(b):
+        return True
+    return a == b
+
+
+def test_sweep_on_threads_equals_one_thread(tmp_path):
+    spec = _gain_spec(tmp_path)
+    assert towfleet.sweep_runs(spec) == 12
+    one = towfleet.sweep(spec, threads=1)
+    assert [r["run"] for r in one] == list(range(12))
+    assert towfleet.sweep(spec, threads=2) == one
+    assert towfleet.sweep(spec) == one  # the machine's parallelism
+    assert towfleet.sweep(spec, runs=[7, 2, 7], threads=2) == [one[7], one[2], one[7]]
+    with pytest.raises(ValueError):
+        towfleet.sweep(spec, threads=0)
+    with pytest.raises(towfleet.ConfigError):
+        towfleet.sweep(spec, runs=[12])
+
+
+def test_sweep_into_a_folder_writes_what_the_command_line_writes(tmp_path):
+    spec = _gain_spec(tmp_path)
+    rows = towfleet.sweep(spec)
+    out = tmp_path / "folder"
+    back = towfleet.sweep(spec, threads=2, out=out, plots=False)
+    for name in ("manifest.json", "spec.toml", "base.toml", "results.csv", "aggregate.csv"):
+        assert (out / name).is_file(), name
+    assert len(list((out / "chunks").glob("chunk-*.csv"))) == 3  # 12 runs, 5 per chunk
+    assert len(back) == len(rows)
+    for b, r in zip(back, rows):
+        assert list(b) == list(r)
+        for key in r:
+            nonfinite = isinstance(r[key], float) and not np.isfinite(r[key])
+            assert _same(b[key], r[key]) or (b[key] is None and nonfinite), key
+    # Again into the same folder: every chunk is there, nothing runs, the rows are the same.
+    before = (out / "results.csv").read_bytes()
+    assert towfleet.sweep(spec, out=out, plots=False) == back
+    assert (out / "results.csv").read_bytes() == before
+    with pytest.raises(ValueError):
+        towfleet.sweep(spec, runs=[0], out=out)
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "notes.txt").write_text("mine")
+    with pytest.raises(ValueError, match="not a towfleet sweep folder"):
+        towfleet.sweep(spec, out=other)
+    if BIN.exists():
+        cli = tmp_path / "cli"
+        subprocess.run([str(BIN), "sweep", str(spec), "--out", str(cli), "--no-plots"],
+                       check=True, capture_output=True)
+        assert (cli / "results.csv").read_bytes() == before
+        assert (cli / "aggregate.csv").read_bytes() == (out / "aggregate.csv").read_bytes()
+
+
+def test_long_calls_release_the_gil(tmp_path):
+    """While `step`, `run` and `sweep` run on another thread, this one keeps running Python."""
+    import threading
+
+    def endless(duration):  # Case 3 going on after the target: `duration` s of steps
+        return case3_text(duration=duration).replace(
+            "formed_threshold = 0.05  # m", "formed_threshold = 0.05  # m\nstop_at_target = false")
+
+    spec = _gain_spec(tmp_path, values=(0.5, 1.0, 1.5, 2.0), repetitions=10)
+    sim = towfleet.Simulation(endless(2000.0))  # 200,000 steps, about 0.4 s
+    calls = [lambda: sim.step(10**6), lambda: towfleet.run(endless(600.0)),
+             lambda: towfleet.sweep(spec, threads=1)]
+    for call in calls:
+        t = threading.Thread(target=call)
+        count = 0
+        t.start()
+        while t.is_alive():
+            count += 1
+        t.join()
+        assert count > 1000, count
+    # The simulation was stepped on the other thread: it is usable on this one.
+    assert sim.finished and sim.steps == 200_000 and sim.step() == 0
+    assert sim.state().shape == (3, 6)
+
+
+def test_parse_and_type_errors_name_their_key():
+    bad = case3_text().replace("gain = 1.0               # 1/s\ntie", "gain = \"x\"\ntie")
+    with pytest.raises(towfleet.ConfigError) as e:
+        towfleet.run(bad)
+    assert e.value.field == "avoidance.gain"
+    bad = case3_text().replace("radius = 0.4             # m", "radius = 0.4.0")
+    with pytest.raises(towfleet.ConfigError) as e:
+        towfleet.check(bad)
+    assert e.value.field == "obstacles[0].radius"
+    assert e.value.line == bad.splitlines().index("radius = 0.4.0") + 1
+    bad = case3_text().replace("speed = 1.0              # m/s,", "speeed = 1.0  # m/s,")
+    with pytest.raises(towfleet.ConfigError) as e:
+        towfleet.check(bad)
+    assert e.value.field == "mission.speeed"
+
+
+def test_sweep_spec_parse_errors_name_their_key(tmp_path):
+    spec = tmp_path / "bad.toml"
+    spec.write_text(f'base = "{CASE3}"\nseed = "one"\n')
+    with pytest.raises(towfleet.ConfigError) as e:
+        towfleet.sweep_runs(spec)
+    assert e.value.field == "seed" and e.value.line == 2
