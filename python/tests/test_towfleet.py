@@ -332,3 +332,25 @@ def test_sweep_spec_parse_errors_name_their_key(tmp_path):
     with pytest.raises(towfleet.ConfigError) as e:
         towfleet.sweep_runs(spec)
     assert e.value.field == "seed" and e.value.line == 2
+
+
+def test_ctrl_c_stops_a_sweep():
+    """A KeyboardInterrupt (here `_thread.interrupt_main`, as Ctrl-C) during a sweep stops it
+    after the runs under way and is raised from `sweep`."""
+    import _thread
+    import threading
+    import time
+
+    spec = ROOT / "python" / "tests" / "data" / "dask-sweep.toml"  # 200 runs, 0.5 s or more
+    timer = threading.Timer(0.1, _thread.interrupt_main)
+    start = time.perf_counter()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        towfleet.sweep(spec, threads=1)
+    timer.join()
+    stopped = time.perf_counter() - start
+    start = time.perf_counter()
+    whole = towfleet.sweep(spec, threads=1)
+    assert len(whole) == 200
+    whole_s = time.perf_counter() - start
+    assert stopped < 0.8 * whole_s, f"stopped after {stopped:.2f} s, the whole takes {whole_s:.2f} s"
