@@ -3,14 +3,16 @@
 //! avoided from the next step on (the clearance to the obstacle where it is stays above −5 mm
 //! after every step, the default skin keeping the obstacle lists otherwise unchanged for many
 //! steps), and the summary's clearance is the one measured here against the moved disc; a
-//! moving obstacle goes on from its new centre; setting an obstacle where it is leaves the
+//! moving obstacle (at a velocity, or along a path, which is shifted) goes on from its new
+//! centre; setting an obstacle where it is leaves the
 //! paper's Case 3 bit-identical to a run without the set; bad indices, non-finite or negative
 //! values and a disc set over a vehicle are refused with a typed error and change nothing.
 
 use towfleet_dynamics::nalgebra::Vector2;
 use towfleet_dynamics::{KinematicParams, VehicleModel, VehicleState};
 use towfleet_sim::{
-    Obstacle, ObstacleMotion, Role, Scenario, SimError, Simulation, VehicleSpec, config, scenarios,
+    Obstacle, ObstacleMotion, ObstaclePath, Role, Scenario, SimError, Simulation, VehicleSpec,
+    config, scenarios,
 };
 
 /// How far a vehicle may come inside a safety distance (m): the tolerance of 5 mm.
@@ -111,6 +113,34 @@ fn a_moving_obstacle_goes_on_from_its_new_centre() -> Result<(), SimError> {
     sim.step_n(100)?;
     let expect = centre + 100.0 * sc.numerics.dt * v;
     assert!((sim.obstacle_centres()[0] - expect).norm() < 1e-9);
+    Ok(())
+}
+
+#[test]
+fn a_path_obstacle_is_shifted_with_its_path() -> Result<(), SimError> {
+    let mut sc = lone();
+    let points = vec![Vector2::new(0.0, 50.0), Vector2::new(10.0, 50.0)];
+    let path = ObstaclePath::new(points, 0.5, false).map_err(|e| SimError::InvalidField {
+        field: format!("{e:?}"),
+        reason: "a valid path",
+    })?;
+    sc.obstacles[0].motion = ObstacleMotion::Path(path);
+    let mut sim = Simulation::new(&sc)?;
+    sim.step_n(100)?; // 1 s: the centre at (0.5, 50)
+    let centre = Vector2::new(-5.0, 30.0);
+    sim.set_obstacle(0, centre, None)?;
+    assert!((sim.obstacle_centres()[0] - centre).norm() < 1e-12);
+    sim.step_n(200)?; // 2 s more along +x at 0.5 m/s
+    let expect = centre + Vector2::new(1.0, 0.0);
+    assert!(
+        (sim.obstacle_centres()[0] - expect).norm() < 1e-9,
+        "{}",
+        sim.obstacle_centres()[0]
+    );
+    let ObstacleMotion::Path(p) = &sim.scenario().obstacles[0].motion else {
+        panic!("still a path");
+    };
+    assert_eq!(p.points()[1], Vector2::new(10.0 - 5.5, 30.0));
     Ok(())
 }
 
