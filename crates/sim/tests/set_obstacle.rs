@@ -4,9 +4,9 @@
 //! after every step, the default skin keeping the obstacle lists otherwise unchanged for many
 //! steps), and the summary's clearance is the one measured here against the moved disc; a
 //! moving obstacle (at a velocity, or along a path, which is shifted) goes on from its new
-//! centre; setting an obstacle where it is leaves the
-//! paper's Case 3 bit-identical to a run without the set; bad indices, non-finite or negative
-//! values and a disc set over a vehicle are refused with a typed error and change nothing.
+//! centre; setting an obstacle where it is leaves the paper's Case 3 bit-identical to a run
+//! without the set; bad indices, non-finite or negative values and a disc set over a vehicle
+//! are refused with a typed error and change nothing.
 
 use towfleet_dynamics::nalgebra::Vector2;
 use towfleet_dynamics::{KinematicParams, VehicleModel, VehicleState};
