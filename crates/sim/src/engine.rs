@@ -663,9 +663,10 @@ impl Simulation {
     /// stays there; a moving one goes on from there (its velocity or path shifted with it).
     /// From the next step on, its barriers and the clearance metrics (the summary's
     /// `min_safety_margin_m`, `finish`'s scene) use the new disc: every task source is
-    /// initialised again, so the obstacle lists and grids are rebuilt from the new centres at
-    /// the next step and no vehicle misses the obstacle, however little it moved since their
-    /// last build. The step itself is unchanged, and setting an obstacle where it is changes
+    /// initialised again ([`TaskSource::init`](crate::TaskSource::init), custom sources
+    /// included), so the obstacle lists and grids are rebuilt from the new centres at the next
+    /// step and no vehicle misses the obstacle, however little it moved since their last
+    /// build. The step itself is unchanged, and setting an obstacle where it is changes
     /// nothing (bit for bit).
     ///
     /// # Errors

@@ -395,8 +395,11 @@ pub trait TaskSource: Send + Sync {
         "task"
     }
 
-    /// Called once when a simulation starts, before the first step (default: nothing). An
-    /// error stops [`crate::Simulation::new`].
+    /// Called when a simulation starts, before the first step (default: nothing), and again
+    /// after [`crate::Simulation::set_obstacle`] changed an obstacle between steps: it must
+    /// (re)build from `world` whatever it derives from the obstacles, and a source that keeps
+    /// state across steps must tolerate being initialised again. An error stops
+    /// [`crate::Simulation::new`] (or is `set_obstacle`'s).
     fn init(&mut self, _world: &WorldView<'_>) -> Result<(), SimError> {
         Ok(())
     }
