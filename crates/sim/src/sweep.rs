@@ -207,6 +207,8 @@ pub enum SweepError {
         column: usize,
         /// The parser's message.
         message: String,
+        /// The key path the parser's span falls on, if any ([`config::key_at`]).
+        field: Option<String>,
     },
     /// A value of the spec is wrong: an unknown or non-numeric path, bad distribution
     /// parameters, an empty axis, …
@@ -265,6 +267,7 @@ impl SweepError {
             SweepError::Invalid { field, .. }
             | SweepError::Base { field, .. }
             | SweepError::Axis { field, .. } => Some(field),
+            SweepError::Parse { field, .. } => field.as_deref(),
             _ => None,
         }
     }
@@ -870,6 +873,7 @@ impl SweepSpec {
                 line,
                 column,
                 message: e.message().trim().to_string(),
+                field: e.span().and_then(|s| config::key_at(text, s.start)),
             }
         })
     }
@@ -944,6 +948,7 @@ impl SweepSpec {
                         line: 1,
                         column: 1,
                         message: "not a TOML document".into(),
+                        field: None,
                     });
                 return Err(spec.base_error("base", e));
             }
@@ -1022,6 +1027,7 @@ impl SweepSpec {
             line: 1,
             column: 1,
             message: e.to_string(),
+            field: None,
         })?;
         self.load_text(&text)
     }
@@ -1977,6 +1983,48 @@ impl SweepSpec {
             Ok(Some(e)) => Err(e),
             _ => Ok(()),
         }
+    }
+
+    /// Runs the runs `runs` (any indices, in any order) on a pool of `threads` threads (0: the
+    /// machine's parallelism), every run on one thread; returns their rows in the order of
+    /// `runs`, each bit-identical to the same run computed alone or in [`SweepSpec::run_chunks`].
+    /// Runs not started when `control.stop` is set are left out; `control.runs_done` counts
+    /// the finished ones.
+    ///
+    /// # Errors
+    ///
+    /// [`SweepError::NoSuchRun`] for an index beyond the sweep (checked before any run).
+    pub fn run_list(
+        &self,
+        runs: &[u64],
+        threads: usize,
+        control: &Control,
+    ) -> Result<Vec<Row>, SweepError> {
+        use rayon::prelude::*;
+        if let Some(&run) = runs.iter().find(|&&k| k >= self.runs()) {
+            return Err(SweepError::NoSuchRun {
+                run,
+                runs: self.runs(),
+            });
+        }
+        let work = || -> Result<Vec<Option<Row>>, SweepError> {
+            // An indexed collect: the rows come in the order of `runs`.
+            runs.par_iter()
+                .map(|&k| {
+                    if control.stop.load(Ordering::Relaxed) {
+                        return Ok(None);
+                    }
+                    let row = self.run(k)?;
+                    control.runs_done.fetch_add(1, Ordering::Relaxed);
+                    Ok(Some(row))
+                })
+                .collect()
+        };
+        let rows = match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
+            Ok(pool) => pool.install(work),
+            Err(_) => work(),
+        }?;
+        Ok(rows.into_iter().flatten().collect())
     }
 
     // -----------------------------------------------------------------------------------------
