@@ -2,8 +2,11 @@
 
 - the generated scene is bit for bit the one of ``bench::workload("large", Some(N))``: starts,
   formation slots, links (in graph order), obstacles, leader and target, for several N;
-- a short run follows towfleet's trajectory: after 40 steps of N = 400 and 10 steps of
-  N = 10,000 the positions agree within ``POSITION_TOLERANCE_M``.
+- runs follow towfleet's trajectory: after 40 steps of N = 400, 10 steps of N = 10,000 and the
+  whole 300 steps of N = 1,000 the positions agree within ``POSITION_TOLERANCE_M`` and every
+  composition path is taken as often as in towfleet;
+- the scalar port of the general path (the fallback for infeasible levels) composes what the
+  vectorised one does.
 
 The reference comes from the Rust example ``dump_workload`` (crates/sim/examples), run through
 cargo in release mode (built on first use). Run with ``python3 -m pytest xtask/baselines`` or
@@ -27,10 +30,12 @@ sys.path.insert(0, str(HERE))
 
 import large_numpy as ln  # noqa: E402
 
-# Positions after the short runs agree to this (m). The scalar operations are the same IEEE
-# operations in the same order as towfleet's, so the runs agree to the last bit unless a
-# library function rounds differently; the tolerance leaves room for that, far below anything
-# visible (the vehicles move 1.2 m/s · 0.05 s = 6 cm per step).
+# Positions after the runs agree to this (m). The operations are the same IEEE operations in the
+# same order as towfleet's, so the runs agree to the last bit (measured: 0.0 m after 40 steps of
+# N = 400, 10 and 300 steps of N = 10,000, 300 steps of N = 1,000, with numpy 2.4.6 and scipy
+# 1.17.1 on x86-64 Linux); the tolerance leaves room for a C library whose sine or cosine (the
+# blocked turn's) rounds differently, far below anything visible (a vehicle moves up to
+# 1.2 m/s · 0.05 s = 6 cm per step).
 POSITION_TOLERANCE_M = 1e-9
 
 
@@ -107,6 +112,14 @@ def test_trajectory_n400():
 def test_trajectory_n10000():
     dev, rust_mix, np_mix = run_deviation(10_000, 10)
     print(f"N = 10,000, 10 steps: max |Δp| = {dev:.3e} m; towfleet paths {rust_mix['paths']}, numpy {np_mix['paths']}")
+    assert dev <= POSITION_TOLERANCE_M, dev
+    assert paths(rust_mix) == paths(np_mix)
+
+
+def test_full_run_n1000():
+    """The whole 300-step run at N = 1,000 (about 10 s)."""
+    dev, rust_mix, np_mix = run_deviation(1_000, 300)
+    print(f"N = 1,000, 300 steps: max |Δp| = {dev:.3e} m")
     assert dev <= POSITION_TOLERANCE_M, dev
     assert paths(rust_mix) == paths(np_mix)
 
