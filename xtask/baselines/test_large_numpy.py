@@ -150,6 +150,18 @@ def test_scalar_port_agrees_with_the_vectorised_general_path():
         assert (vx, vy) == (float(gx[g]), float(gy[g])), (i, (vx, vy), (gx[g], gy[g]))
 
 
+def test_infeasible_level_is_relaxed_as_planar_rs_does():
+    """planar.rs's `infeasible_pair_splits_the_violation`: y ≥ 1 and −y ≥ 1, preferred
+    (0.4, 0.7): relaxed by t* = 1 to (0.4, 0); the vectorised program hands it to the scalar
+    port. (The scene itself never met an infeasible level in the runs checked here.)"""
+    planes = [(0.0, 1.0, 1.0), (0.0, -1.0, 1.0)]
+    v, _, t = ln._s_project(planes, (0.4, 0.7), float("inf"))
+    assert abs(t - 1.0) < 1e-6 and abs(v[0] - 0.4) < 1e-6 and abs(v[1]) < 1e-6, (v, t)
+    a = lambda *x: np.array([x])  # noqa: E731
+    *_, failed = ln._program(a(0.0, 0.0), a(1.0, -1.0), a(1.0, 1.0), np.ones((1, 2), bool), np.array([0.4]), np.array([0.7]), np.array([np.inf]))
+    assert failed[0]
+
+
 if __name__ == "__main__":
     failures = 0
     for name, fn in list(globals().items()):

@@ -4,8 +4,9 @@
 //! writes docs/benchmarks.md: the figures, the scaling ratios, the targets, the machine and the
 //! commands, keeping the instruction counts (`cargo xtask instructions`) and the sections
 //! measured by other commands, between [`KEEP_BEGIN`] and [`KEEP_END`] lines (the coast notes,
-//! the sweep throughput, the tow cable's cost). `--quick` shortens criterion's warm-up and
-//! measurement (for CI-sized checks).
+//! the sweep throughput, the tow cable's cost), and refreshing the numpy/scipy baseline's
+//! section ([`crate::baseline`]). `--quick` shortens criterion's warm-up and measurement (for
+//! CI-sized checks).
 
 use std::path::Path;
 use std::process::Command;
@@ -69,6 +70,11 @@ pub(crate) fn run(quick: bool) -> Result<()> {
         md.push_str(section);
         md.push('\n');
     }
+    // The numpy/scipy baseline of `large`, timed in pairs against towfleet (its section is
+    // refreshed; without a Python with numpy and scipy it says so).
+    let python = crate::baseline::python();
+    let baseline = crate::baseline::section(crate::baseline::PAIRS, python.as_deref())?;
+    md = crate::baseline::splice(&md, &baseline);
     write_atomic(path, &md)?;
     eprintln!("wrote docs/benchmarks.md");
     Ok(())
@@ -177,7 +183,7 @@ fn collect(dir: &Path, rows: &mut Vec<(String, f64, Option<u64>)>) -> Result<()>
     Ok(())
 }
 
-fn machine() -> String {
+pub(crate) fn machine() -> String {
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
         .and_then(|t| {

@@ -10,7 +10,11 @@
 //!   docs/benchmarks.md.
 //! - `cargo xtask instructions [--baseline BIN]`: instruction counts of the workloads
 //!   under callgrind, against another binary's in the same run; written to docs/benchmarks.md.
+//! - `cargo xtask baseline [--pairs P] [--check]`: towfleet against the numpy/scipy baseline
+//!   of `large` (xtask/baselines/), interleaved pairs on one thread each; its section of
+//!   docs/benchmarks.md.
 
+mod baseline;
 mod bench;
 mod instructions;
 mod tidy;
@@ -26,6 +30,22 @@ fn main() -> Result<()> {
         Some("tidy") => tidy::run(),
         Some("proptest") => proptest(args.get(1).map(String::as_str)),
         Some("bench") => bench::run(args.iter().any(|a| a == "--quick")),
+        Some("baseline") => {
+            let pairs = match args.iter().position(|a| a == "--pairs") {
+                None => baseline::PAIRS,
+                Some(i) => match args.get(i + 1).and_then(|p| p.parse::<usize>().ok()) {
+                    Some(p) if p > 0 => p,
+                    _ => bail!("--pairs needs a positive integer"),
+                },
+            };
+            if let Some(other) = args[1..].iter().enumerate().find_map(|(k, a)| {
+                let value = k > 0 && args[k] == "--pairs";
+                (!value && a != "--pairs" && a != "--check").then_some(a)
+            }) {
+                bail!("unknown argument {other:?} (expected --pairs P, --check)");
+            }
+            baseline::run(pairs, args.iter().any(|a| a == "--check"))
+        }
         Some("instructions") => {
             let baseline = match args.get(1).map(String::as_str) {
                 None => None,
@@ -40,7 +60,7 @@ fn main() -> Result<()> {
         _ => {
             eprintln!(
                 "usage: cargo xtask <ci | tidy | proptest [CASES] | bench [--quick] | \
-                 instructions [--baseline BIN]>"
+                 instructions [--baseline BIN] | baseline [--pairs P] [--check]>"
             );
             bail!("unknown or missing subcommand")
         }
