@@ -21,9 +21,10 @@ What it replicates (each piece names the Rust it follows):
   corrections of the closed-form projector, the line search ``keep_inside``), and the kinematic
   vehicle step (speed cap 1.2 m/s, heading along the command, ground velocity through the body
   frame as ``Vehicle::ground_velocity`` reads it);
-- neighbour and obstacle look-ups through ``scipy.spatial.cKDTree`` (rebuilt every step for the
-  vehicles, built once for the fixed obstacles) instead of towfleet's grids and Verlet lists,
-  which by construction do not change the result.
+- neighbour and obstacle look-ups through ``scipy.spatial.cKDTree`` instead of towfleet's grids:
+  candidate pairs within reach + skin (the same skins as towfleet's Verlet lists), re-queried
+  from a fresh tree of the vehicles only when a pair may have come within reach unlisted, then
+  filtered exactly every step; like towfleet's lists, this cannot change the result.
 
 Everything is vectorised over vehicles; the level problems of the general path are solved for
 all the vehicles that need one at once (a loop over constraint slots, not over vehicles).
@@ -40,7 +41,8 @@ What it does not replicate:
 
 The blocked turn's sine and cosine use ``math.sin``/``math.cos`` (the C library's, as Rust's
 ``f64::sin_cos`` on Linux); everything else is the same IEEE operations in the same order, so a
-run follows towfleet's trajectory to rounding (see test_large_numpy.py for the stated tolerance).
+run follows towfleet's trajectory to the last bit in every run checked (test_large_numpy.py
+states the tolerance it allows).
 
 Usage::
 
@@ -110,6 +112,10 @@ UNBOUNDED_RADIUS_FACTOR = 1e6
 PINV_RTOL = 1e-9
 PINV_ATOL = 1e-12
 MIN_POSITIVE = sys.float_info.min
+# The candidate lists (engine.rs, sources/barriers.rs): skin = SKIN_STEPS·dt·(factor·v_max).
+SKIN_STEPS = 4.0
+SPEED_BOUND_FACTOR = 2.0
+OBSTACLE_SKIN_FACTOR = 2.0
 HEADING_SPEED_THRESHOLD_MPS = 1e-6
 
 DISC = -2  # a level solution's bound: the speed disc
@@ -303,6 +309,37 @@ def _blocked_turn(sx, sy, cx, cy):
     return has, dx, dy
 
 
+def _closed_interval(nx, ny, b, valid, dirx, diry, qx, qy, lo, hi):
+    """planar.rs `on_line`'s loop over the earlier lines, one constraint at a time, for the
+    vehicles whose interval closes: (lo, hi, lo_by, hi_by, infeasible)."""
+    lo_by = np.full(len(lo), DISC)
+    hi_by = np.full(len(lo), DISC)
+    bad = np.zeros(len(lo), dtype=bool)
+    for j in range(nx.shape[1]):
+        vj = valid[:, j]
+        jnx, jny, jb = nx[:, j], ny[:, j], b[:, j]
+        denom = jnx * dirx + jny * diry
+        numer = jb - (jnx * qx + jny * qy)
+        par = vj & (np.abs(denom) <= PARALLEL_EPSILON)
+        bad |= par & (numer > FEASIBILITY_EPSILON * (1.0 + np.abs(jb)))
+        use = vj & ~par
+        s = numer / np.where(use, denom, 1.0)
+        up = use & (denom > 0.0) & (s > lo)
+        lo = np.where(up, s, lo)
+        lo_by = np.where(up, j, lo_by)
+        down = use & ~(denom > 0.0) & (s < hi)
+        hi = np.where(down, s, hi)
+        hi_by = np.where(down, j, hi_by)
+        cross = use & (lo > hi)
+        if cross.any():
+            close = cross & (lo - hi <= FEASIBILITY_EPSILON * (1.0 + np.maximum(np.abs(lo), np.abs(hi))))
+            midv = 0.5 * (lo + hi)
+            lo = np.where(close, midv, lo)
+            hi = np.where(close, midv, hi)
+            bad |= cross & ~close
+    return lo, hi, lo_by, hi_by, bad
+
+
 def _program(nx, ny, b, valid, px, py, radius):
     """planar.rs `program` with Goal::Closest(p), vectorised over vehicles (rows of the padded
     plane arrays, constraints in column order). Returns (vx, vy, tight0, tight1, failed):
@@ -328,7 +365,6 @@ def _program(nx, ny, b, valid, px, py, radius):
         n_x, n_y, bb = cnx[sel], cny[sel], cb[sel]
         dirx, diry = -n_y, n_x
         qx, qy = n_x * bb, n_y * bb
-        rr = radius[sel]
         fin = finite_r[sel]
         disc = r2[sel] - bb * bb
         bad = fin & (disc < -FEASIBILITY_EPSILON * (1.0 + r2[sel]))
@@ -337,28 +373,37 @@ def _program(nx, ny, b, valid, px, py, radius):
         hi = np.where(fin, rdisc, np.inf)
         lo_by = np.full(len(sel), DISC)
         hi_by = np.full(len(sel), DISC)
-        for j in range(i):
-            vj = valid[sel, j]
-            jnx, jny, jb = nx[sel, j], ny[sel, j], b[sel, j]
-            denom = jnx * dirx + jny * diry
-            numer = jb - (jnx * qx + jny * qy)
+        if i > 0:
+            # The earlier lines at once: the running maximum (minimum) of the sequential loop
+            # and the first constraint attaining it are a maximum and an argmax. Only where the
+            # interval closes (lo > hi at the end, hence possibly on the way, where on_line
+            # collapses a near-empty interval to its midpoint) is the sequential loop replayed.
+            vj = valid[sel, :i]
+            jnx, jny, jb = nx[sel, :i], ny[sel, :i], b[sel, :i]
+            denom = jnx * dirx[:, None] + jny * diry[:, None]
+            numer = jb - (jnx * qx[:, None] + jny * qy[:, None])
             par = vj & (np.abs(denom) <= PARALLEL_EPSILON)
-            bad |= par & (numer > FEASIBILITY_EPSILON * (1.0 + np.abs(jb)))
+            bad |= (par & (numer > FEASIBILITY_EPSILON * (1.0 + np.abs(jb)))).any(axis=1)
             use = vj & ~par
             s = numer / np.where(use, denom, 1.0)
-            up = use & (denom > 0.0) & (s > lo)
-            lo = np.where(up, s, lo)
-            lo_by = np.where(up, j, lo_by)
-            down = use & ~(denom > 0.0) & (s < hi)
-            hi = np.where(down, s, hi)
-            hi_by = np.where(down, j, hi_by)
-            cross = lo > hi
-            if cross.any():
-                close = cross & (lo - hi <= FEASIBILITY_EPSILON * (1.0 + np.maximum(np.abs(lo), np.abs(hi))))
-                midv = 0.5 * (lo + hi)
-                lo = np.where(close, midv, lo)
-                hi = np.where(close, midv, hi)
-                bad |= cross & ~close
+            pos = use & (denom > 0.0)
+            s_lo = np.where(pos, s, -np.inf)
+            s_hi = np.where(use & ~pos, s, np.inf)
+            a_lo, a_hi = s_lo.argmax(axis=1), s_hi.argmin(axis=1)
+            ar = np.arange(len(sel))
+            m_lo, m_hi = s_lo[ar, a_lo], s_hi[ar, a_hi]
+            up, down = m_lo > lo, m_hi < hi
+            lo, lo_by = np.where(up, m_lo, lo), np.where(up, a_lo, lo_by)
+            hi, hi_by = np.where(down, m_hi, hi), np.where(down, a_hi, hi_by)
+            closed = np.nonzero(lo > hi)[0]
+            if len(closed):
+                lo[closed], hi[closed], lo_by[closed], hi_by[closed], extra = _closed_interval(
+                    nx[sel[closed], :i], ny[sel[closed], :i], b[sel[closed], :i],
+                    valid[sel[closed], :i], dirx[closed], diry[closed], qx[closed], qy[closed],
+                    np.where(fin[closed], -rdisc[closed], -np.inf),
+                    np.where(fin[closed], rdisc[closed], np.inf),
+                )
+                bad[closed] |= extra
         s = dirx * (px[sel] - qx) + diry * (py[sel] - qy)
         below, above = s < lo, s > hi
         s = np.where(below, lo, np.where(above, hi, s))
@@ -778,6 +823,12 @@ class Simulation:
         self.kept = 0  # constraints kept, summed over vehicle-steps
         self.constrained = 0  # vehicle-steps with a constraint kept
         self.scalar_fallbacks = 0  # general-path vehicles composed by the scalar port
+        # The lists' skin s (m): 4 steps at twice the speed cap (engine.rs SKIN_STEPS,
+        # SPEED_BOUND_FACTOR); the obstacle lists use 2 s.
+        self.skin = SKIN_STEPS * self.dt * (SPEED_BOUND_FACTOR * SPEED_MAX_MPS + 0.0)
+        self._sep_at = self._obs_at = None
+        self._sep_pairs = self._obs_pairs = None
+        self.list_builds = 0
 
     # Stage 1: the formation feedback.
     def feedback(self):
@@ -805,16 +856,47 @@ class Simulation:
         ry[l] = 0.0 + TARGET_GAIN * (self.target[1] - P[l, 1])
         return rx, ry
 
+    # Candidate lists (Verlet, as towfleet's sources keep them): the pairs within reach + skin at
+    # the last build, rebuilt with a fresh cKDTree once a pair may have come within reach
+    # unlisted. The exact filters below make the result that of a fresh query at every step.
+    def _neighbour_candidates(self):
+        P = self.P
+        if self._sep_at is not None:
+            d = P - self._sep_at
+            span = d.max(axis=0) - d.min(axis=0)
+            # No two vehicles moved more than the displacements' bounding-box diagonal
+            # relative to each other (engine.rs `Moved`).
+            if not _norm(span[0], span[1]) > self.skin:
+                return self._sep_pairs
+        self._sep_at = P.copy()
+        radius = (SEPARATION_REACH_M + self.skin) * (1.0 + 1e-9)
+        self._sep_pairs = cKDTree(P).query_pairs(radius, output_type="ndarray")
+        self.list_builds += 1
+        return self._sep_pairs
+
+    def _obstacle_candidates(self):
+        P = self.P
+        skin = OBSTACLE_SKIN_FACTOR * self.skin
+        if self._obs_at is not None:
+            d = P - self._obs_at
+            if not (d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]).max() > skin * skin:
+                return self._obs_pairs
+        self._obs_at = P.copy()
+        radius = (OBSTACLE_REACH_M + skin) * (1.0 + 1e-9)
+        m = cKDTree(P).sparse_distance_matrix(self.obstacle_tree, radius, output_type="ndarray")
+        self._obs_pairs = (m["i"].astype(np.int64), m["j"].astype(np.int64))
+        self.list_builds += 1
+        return self._obs_pairs
+
     # Stage 3a: the safety level's rows, per vehicle in stack order.
     def barriers(self):
         P, n = self.P, self.n
-        tree = cKDTree(P)
         crowded = np.zeros(n, dtype=bool)
         parts = []  # (vehicle, sort key, rx, ry, ρ)
         nobs = len(self.obstacles)
         stride = nobs + n
         reach2 = SEPARATION_REACH_M * SEPARATION_REACH_M
-        pairs = tree.query_pairs(SEPARATION_REACH_M * (1.0 + 1e-9), output_type="ndarray")
+        pairs = self._neighbour_candidates() if n > 1 else np.zeros((0, 2), dtype=np.int64)
         if len(pairs):
             a, b = pairs[:, 0], pairs[:, 1]
             dx = P[b, 0] - P[a, 0]
@@ -834,12 +916,8 @@ class Simulation:
             parts.append((a, a * stride + nobs + b, nx, ny, rho))
             parts.append((b, b * stride + nobs + a, -nx, -ny, rho))
         if self.obstacle_tree is not None:
-            m = tree.sparse_distance_matrix(
-                self.obstacle_tree, OBSTACLE_REACH_M * (1.0 + 1e-9), output_type="ndarray"
-            )
-            if len(m):
-                i = m["i"].astype(np.int64)
-                k = m["j"].astype(np.int64)
+            i, k = self._obstacle_candidates()
+            if len(i):
                 cx, cy = self.obstacles[k, 0], self.obstacles[k, 1]
                 ex, ey = cx - P[i, 0], cy - P[i, 1]
                 near = ex * ex + ey * ey <= OBSTACLE_REACH_M * OBSTACLE_REACH_M
@@ -994,6 +1072,7 @@ class Simulation:
             "constrained_share": self.constrained / steps,
             "kept_per_vehicle_step": self.kept / steps,
             "scalar_fallbacks": self.scalar_fallbacks,
+            "list_builds": self.list_builds,
         }
 
 

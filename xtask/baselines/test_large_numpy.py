@@ -150,6 +150,37 @@ def test_scalar_port_agrees_with_the_vectorised_general_path():
         assert (vx, vy) == (float(gx[g]), float(gy[g])), (i, (vx, vy), (gx[g], gy[g]))
 
 
+def test_vectorised_program_matches_the_scalar_port():
+    """Random level problems (1–6 planes, with and without a speed disc, feasible or not): the
+    vectorised program gives the scalar port's solution and tight set bit for bit, and fails
+    exactly where it does. Includes planes through one point (the closing interval)."""
+    rng = np.random.default_rng(17)
+    g, m = 3000, 6
+    ang = rng.uniform(-np.pi, np.pi, (g, m))
+    nx, ny = np.cos(ang), np.sin(ang)
+    b = rng.normal(0.0, 0.6, (g, m))
+    # Every 5th problem: all its lines through one point (an interval closing to a point).
+    q = rng.normal(0.0, 0.3, (g, 2))
+    through = np.arange(g) % 5 == 0
+    b[through] = (nx * q[:, :1] + ny * q[:, 1:])[through]
+    count = rng.integers(1, m + 1, g)
+    valid = np.arange(m)[None, :] < count[:, None]
+    px, py = rng.normal(0.0, 1.0, g), rng.normal(0.0, 1.0, g)
+    radius = np.where(np.arange(g) % 2 == 0, 1.2, np.inf)
+    vx, vy, t0, t1, failed = ln._program(nx, ny, b, valid, px, py, radius)
+    for k in range(g):
+        planes = [(float(nx[k, i]), float(ny[k, i]), float(b[k, i])) for i in range(count[k])]
+        res = ln._s_program(planes, float(radius[k]), ("closest", (float(px[k]), float(py[k]))))
+        if res[0] == "fail":
+            assert failed[k], k
+            continue
+        assert not failed[k], k
+        (sx, sy), tight = res
+        assert (sx, sy) == (float(vx[k]), float(vy[k])), (k, (sx, sy), (vx[k], vy[k]))
+        assert list(tight) == [int(t0[k]), int(t1[k])], (k, tight, t0[k], t1[k])
+    assert failed.any() and not failed.all()
+
+
 def test_infeasible_level_is_relaxed_as_planar_rs_does():
     """planar.rs's `infeasible_pair_splits_the_violation`: y ≥ 1 and −y ≥ 1, preferred
     (0.4, 0.7): relaxed by t* = 1 to (0.4, 0); the vectorised program hands it to the scalar
