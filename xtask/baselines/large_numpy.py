@@ -1026,8 +1026,10 @@ class Simulation:
             for g in np.nonzero(failed)[0].tolist():
                 i = int(gidx[g])
                 lo = int(first[i])
-                rows = list(zip(rx[lo : lo + count[i]].tolist(), ry[lo : lo + count[i]].tolist(), rho[lo : lo + count[i]].tolist()))
-                (vx, vy), k = _general_scalar(rows, (float(fx[i]), float(fy[i])), float(bound[i]), bool(crowded[i]))
+                hi = lo + int(count[i])
+                rows = list(zip(rx[lo:hi].tolist(), ry[lo:hi].tolist(), rho[lo:hi].tolist()))
+                v_free = (float(fx[i]), float(fy[i]))
+                (vx, vy), k = _general_scalar(rows, v_free, float(bound[i]), bool(crowded[i]))
                 ox[i], oy[i], kept[i] = vx, vy, k
                 self.scalar_fallbacks += 1
         self.kept += int(kept.sum())
@@ -1079,8 +1081,12 @@ class Simulation:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--vehicles", type=int, default=10_000)
-    ap.add_argument("--steps", type=int, default=None, help="steps to run (default: the scene's 300)")
-    ap.add_argument("--write-state", metavar="FILE", help="write the final positions and velocities as JSON")
+    ap.add_argument(
+        "--steps", type=int, default=None, help="steps to run (default: the scene's 300)"
+    )
+    ap.add_argument(
+        "--write-state", metavar="FILE", help="write the final positions and velocities as JSON"
+    )
     args = ap.parse_args(argv)
     if not 1 <= args.vehicles <= 100_000:
         ap.error("--vehicles must be between 1 and 100,000")

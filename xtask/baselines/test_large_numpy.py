@@ -102,6 +102,13 @@ def test_scene_is_bitwise_equal():
         check_scene(n)
 
 
+def test_trajectory_small_scenes():
+    for n in (1, 2, 3, 7, 30):
+        dev, rust_mix, np_mix = run_deviation(n, 60)
+        assert dev <= POSITION_TOLERANCE_M, (n, dev)
+        assert paths(rust_mix) == paths(np_mix), n
+
+
 def test_trajectory_n400():
     dev, rust_mix, np_mix = run_deviation(400, 40)
     print(f"N = 400, 40 steps: max |Δp| = {dev:.3e} m; towfleet paths {rust_mix['paths']}, numpy {np_mix['paths']}")
@@ -189,7 +196,9 @@ def test_infeasible_level_is_relaxed_as_planar_rs_does():
     v, _, t = ln._s_project(planes, (0.4, 0.7), float("inf"))
     assert abs(t - 1.0) < 1e-6 and abs(v[0] - 0.4) < 1e-6 and abs(v[1]) < 1e-6, (v, t)
     a = lambda *x: np.array([x])  # noqa: E731
-    *_, failed = ln._program(a(0.0, 0.0), a(1.0, -1.0), a(1.0, 1.0), np.ones((1, 2), bool), np.array([0.4]), np.array([0.7]), np.array([np.inf]))
+    one = np.ones((1, 2), bool)
+    p, inf = (np.array([0.4]), np.array([0.7])), np.array([np.inf])
+    *_, failed = ln._program(a(0.0, 0.0), a(1.0, -1.0), a(1.0, 1.0), one, *p, inf)
     assert failed[0]
 
 
