@@ -113,8 +113,12 @@ pub(crate) fn section(pairs: usize, python: Option<&Path>) -> Result<String> {
          `bench::workload(\"large\", Some(N))`; the same stack, gates, tie-break, blocked turn \
          and closed-form projector, the general path's level problems solved by the same \
          incremental program vectorised over the vehicles that need one; cKDTree look-ups \
-         (rebuilt every step) instead of grids and Verlet lists. Short runs follow towfleet's \
-         trajectory (`cargo xtask baseline --check`, {CHECKS}). Pairs are interleaved: \
+         (candidate pairs within reach + towfleet's skins, re-queried when stale) instead of grids. \
+         `cargo xtask baseline --check` ({CHECKS}) fails unless the scene is bit for bit \
+         towfleet's and the positions after 40 steps of 400 vehicles, 10 of 10,000 and all \
+         300 of 1,000 agree within 1e-9 m with the same composition paths taken (they agreed \
+         to the last bit when this was written; the paths below compare the timed runs). \
+         Pairs are interleaved: \
          `towfleet bench --workload large --vehicles N --threads 1 --repeat {TOWFLEET_REPEAT}` \
          (the median of {TOWFLEET_REPEAT} runs in one process), then \
          `python3 {SCRIPT} --vehicles N` (one run); both time the stepping loop only, on one \
