@@ -148,9 +148,10 @@ class Rng:
 
 
 def _round_half_away(x: float) -> int:
-    """Rust's f64::round (half away from zero), as an int."""
+    """Rust's f64::round (half away from zero), as an int (Python's round() rounds half to
+    even). floor(|x| + 0.5) differs from it only for the largest double below 0.5 (and below
+    other halves at 2⁵² and up), values this scene never rounds."""
     r = math.floor(abs(x) + 0.5)
-    # floor(|x| + 0.5) is wrong only for |x| = 0.5 − ulp/2-ish values, which never occur here.
     return int(math.copysign(r, x)) if x != 0 else 0
 
 
