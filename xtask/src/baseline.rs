@@ -121,8 +121,9 @@ pub(crate) fn section(pairs: usize, python: Option<&Path>) -> Result<String> {
          Pairs are interleaved: \
          `towfleet bench --workload large --vehicles N --threads 1 --repeat {TOWFLEET_REPEAT}` \
          (the median of {TOWFLEET_REPEAT} runs in one process), then \
-         `python3 {SCRIPT} --vehicles N` (one run); both time the stepping loop only, on one \
-         thread each. The ratio is towfleet's vehicle-steps/s over numpy's.\n"
+         `{} {SCRIPT} --vehicles N` (one run); both time the stepping loop only, on one \
+         thread each. The ratio is towfleet's vehicle-steps/s over numpy's.\n",
+        python.map_or_else(|| "python3".into(), |p| p.display().to_string())
     )?;
     let Some(py) = python else {
         writeln!(
