@@ -249,7 +249,7 @@ fn install_steps(s: &mut String) -> Result<()> {
     use std::fmt::Write;
     writeln!(
         s,
-        "Install steps (any Python ≥ 3.10 with numpy and scipy works; these pin the versions \
+        "Install steps (tested with Python 3.11; these pin the numpy and scipy versions \
          measured):\n\n\
          ```sh\n\
          python3 -m venv .venv-baseline\n\
