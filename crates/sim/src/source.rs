@@ -231,12 +231,19 @@ impl WorldView<'_> {
     /// over the reaction ([`current_drift`](Self::current_drift)). The built-in barriers keep
     /// it on top of every safety distance (0 for kinematic vehicles, and with
     /// `avoidance.reaction_margin` off).
-    #[inline]
+    #[inline(always)]
     pub fn reaction_margin(&self, i: usize, centre: Vector2<f64>) -> f64 {
         let e = &self.envelopes[i];
+        // Kinematic vehicles (most of a swarm) stop here, inlined in the barrier loops.
         if e.u_max <= 0.0 {
             return 0.0;
         }
+        self.marine_reaction_margin(e, i, centre)
+    }
+
+    /// [`reaction_margin`](Self::reaction_margin) of a vehicle with a lag (`e.u_max > 0`).
+    #[inline(never)]
+    fn marine_reaction_margin(&self, e: &ReactionEnvelope, i: usize, centre: Vector2<f64>) -> f64 {
         let to = centre - self.positions[i];
         let n = to.norm();
         let approach = if n > 0.0 {
