@@ -335,8 +335,8 @@ fn render(
         s,
         "\n## What each workload exercises (its mix)\n\n\
         Shares of vehicle-steps (from the bench JSON's `mix`): with an obstacle or shape barrier \
-        within its reach (`obstacle`), with two (`2 obst.`), with a separation barrier within \
-        its reach (`separation`), with a constraint kept by the gating (`kept`), and composed by \
+        active, i.e. within its band (`obstacle`), with two (`2 obst.`), with an active \
+        separation barrier (`separation`), with a constraint kept by the gating (`kept`), and composed by \
         the general path (`general`; the others are the one-task `single` path and the exact \
         method's `closed_form`); counts of tie-breaks, rank-deficient compositions and \
         candidate-list rebuilds. Each workload states bounds on these shares \
