@@ -234,7 +234,8 @@ impl WorldView<'_> {
     #[inline(always)]
     pub fn reaction_margin(&self, i: usize, centre: Vector2<f64>) -> f64 {
         let e = &self.envelopes[i];
-        // Kinematic vehicles (most of a swarm) stop here, inlined in the barrier loops.
+        // Kinematic vehicles (most of a swarm) stop here, always inlined in the barrier loops
+        // (the marine part is left to the compiler: out of line it cost `medium` 6 %).
         if e.u_max <= 0.0 {
             return 0.0;
         }
@@ -242,7 +243,7 @@ impl WorldView<'_> {
     }
 
     /// [`reaction_margin`](Self::reaction_margin) of a vehicle with a lag (`e.u_max > 0`).
-    #[inline(never)]
+    #[inline]
     fn marine_reaction_margin(&self, e: &ReactionEnvelope, i: usize, centre: Vector2<f64>) -> f64 {
         let to = centre - self.positions[i];
         let n = to.norm();
