@@ -19,8 +19,8 @@ What it replicates (each piece names the Rust it follows):
   the general exact path: the level problem of task/planar.rs solved by the same incremental
   (Seidel) program in the same constraint order, the blocked turn, the tie-break, the minimal
   corrections of the closed-form projector, the line search ``keep_inside``), and the kinematic
-  vehicle step (speed cap 1.2 m/s, heading along the command, ground velocity through the body
-  frame as ``Vehicle::ground_velocity`` reads it);
+  vehicle step (speed cap 1.2 m/s, heading along the command, the ground velocity it moved
+  with, as ``Vehicle::step_over_ground`` returns it);
 - neighbour and obstacle look-ups through ``scipy.spatial.cKDTree`` instead of towfleet's grids:
   candidate pairs within reach + skin (the same skins as towfleet's Verlet lists), re-queried
   from a fresh tree of the vehicles only when a pair may have come within reach unlisted, then
@@ -1050,13 +1050,12 @@ class Simulation:
         vn_ = np.where(turn, vn, 1.0)
         s = np.where(turn, vy / vn_, self.sin)
         c = np.where(turn, vx / vn_, self.cos)
-        bx = c * gx + s * gy
-        by = -s * gx + c * gy
         self.P[:, 0] += self.dt * gx
         self.P[:, 1] += self.dt * gy
         self.sin, self.cos = s, c
-        self.V[:, 0] = c * bx - s * by
-        self.V[:, 1] = s * bx + c * by
+        # The velocity over ground it moved with (``Vehicle::step_over_ground``).
+        self.V[:, 0] = gx
+        self.V[:, 1] = gy
 
     def step(self):
         ux, uy = self.feedback()

@@ -244,7 +244,7 @@ impl GuidanceController {
         } else {
             (along, across)
         };
-        let e = ey.atan2(ex);
+        let e = crate::atan2(ey, ex);
         let norm = (ex * ex + ey * ey).sqrt();
         let psi_d = wrap_angle(psi + e);
         let n = self.params.heading_slowdown;
@@ -287,7 +287,7 @@ impl GuidanceController {
     ) -> Vector3<f64> {
         let g = self.params;
         let lim = params.limits;
-        let observe = g.current_observer > 0.0 && dt > 0.0 && dt.is_finite();
+        let observe = g.current_observer > 0.0 && dt > 0.0 && dt < f64::INFINITY;
         // The observer's correction from this step's prediction error ẽ = ν − ν̂.
         let (sn, cs) = trig;
         let mut injection = Vector3::zeros();
@@ -364,7 +364,7 @@ impl GuidanceController {
             let next = p + dt * (f.nu + injection);
             self.predicted = next.iter().all(|x| x.is_finite()).then_some(next);
         }
-        if dt > 0.0 && dt.is_finite() {
+        if dt > 0.0 && dt < f64::INFINITY {
             if e_u.abs() < g.surge_integral_band && tau_u.abs() < lim.tau_u_max {
                 self.surge_integral += e_u * dt;
             }

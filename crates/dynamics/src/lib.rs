@@ -70,6 +70,7 @@
 
 #![deny(missing_docs)]
 
+mod angle;
 pub mod cable;
 mod current;
 mod envelope;
@@ -80,6 +81,7 @@ mod maneuver;
 mod model;
 mod vehicle;
 
+pub use angle::{ATAN2_DIRECT_LIMIT, ATAN2_DIRECT_MIN, atan2};
 pub use cable::{
     CableParams, EndBody, EndState, GRAVITY, LowerEnd, LumpedCable, MAX_ACTIVE_SET_PASSES,
     MIN_SEGMENT, SEA_WATER_DENSITY,
@@ -102,7 +104,7 @@ pub use model::{
     Axis, Limits, MarineParams, Preset, SMALL_ANGLE, VehicleState, rotate, rotate_small,
     rotate_to_body,
 };
-pub use vehicle::{KinematicParams, Vehicle, VehicleModel};
+pub use vehicle::{KinematicParams, TRIG_REFRESH_STEPS, Vehicle, VehicleModel};
 
 /// The linear-algebra crate of the public API (re-exported so versions always match).
 pub use nalgebra;

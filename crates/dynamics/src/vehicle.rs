@@ -6,8 +6,15 @@ use nalgebra::{Vector2, Vector3};
 use crate::error::{self, DynamicsError};
 use crate::guidance::{GuidanceController, GuidanceParams};
 use crate::integrate::Integrator;
-use crate::model::{MarineParams, VehicleState};
+use crate::model::{MarineParams, VehicleState, rotate_small};
 use crate::wrap_angle;
+
+/// A marine [`Vehicle::step`] updates its cached (sin ψ, cos ψ) by rotating the last one by
+/// the step's heading increment ([`rotate_small`], about 30 instructions against `sin_cos`'s
+/// 100) and recomputes it by `sin_cos` every this many steps (default 32). Each rotation is
+/// within 4·10⁻¹⁶ of `sin_cos` of the new heading, so the cache never drifts more than
+/// 32 · 4·10⁻¹⁶ ≈ 1.3·10⁻¹⁴ from it (`tests/model.rs` checks it along a long turning run).
+pub const TRIG_REFRESH_STEPS: u32 = 32;
 
 /// A single integrator ẋ = sat(v_d, speed_max) (+ current), heading along the velocity.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -80,11 +87,14 @@ pub struct Vehicle {
     last_force: Vector3<f64>,
     /// (sin ψ, cos ψ) of the heading `trig_psi` it was computed for, to rounding: [`Vehicle::step`]
     /// computes it once per step for the next step's guidance, integration and ground velocity
-    /// (`sin_cos(ψ)` for a marine vehicle; v/|v| of the commanded velocity for a kinematic one,
-    /// whose heading is atan2 of it). It is used only while `state.eta.z == trig_psi`
+    /// (for a marine vehicle the last one rotated by the step's increment, see
+    /// [`TRIG_REFRESH_STEPS`]; v/|v| of the commanded velocity for a kinematic one, whose heading
+    /// is atan2 of it). It is used only while `state.eta.z == trig_psi`
     /// (bitwise), so a user's edit of `state` can never read a stale value.
     trig: (f64, f64),
     trig_psi: f64,
+    /// Marine steps since `trig` was last computed by `sin_cos` (see [`TRIG_REFRESH_STEPS`]).
+    trig_age: u32,
     /// An external force on a marine vehicle (N, earth frame, at its centre of gravity), e.g. a
     /// tow cable's pull; see [`Vehicle::set_external_force`].
     external: Vector2<f64>,
@@ -140,6 +150,7 @@ impl Vehicle {
             last_force: Vector3::zeros(),
             trig: state.eta.z.sin_cos(),
             trig_psi: state.eta.z,
+            trig_age: 0,
             external: Vector2::zeros(),
         })
     }
@@ -158,8 +169,9 @@ impl Vehicle {
         self.external
     }
 
-    /// (sin ψ, cos ψ) of the current heading, to rounding: the value cached by the last step,
-    /// or `sin_cos` if the state was changed since.
+    /// (sin ψ, cos ψ) of the current heading: the value cached by the last step (within
+    /// 1.3·10⁻¹⁴ of `sin_cos`, see [`TRIG_REFRESH_STEPS`]), or `sin_cos` if the state was
+    /// changed since.
     #[inline]
     pub fn heading_sin_cos(&self) -> (f64, f64) {
         if self.trig_psi.to_bits() == self.state.eta.z.to_bits() {
@@ -197,63 +209,121 @@ impl Vehicle {
         dt: f64,
         integrator: Integrator,
     ) {
-        if !(dt > 0.0 && dt.is_finite()) {
-            return;
+        self.step_over_ground(v_desired, current, dt, integrator);
+    }
+
+    /// [`step`](Self::step), returning the velocity over ground after it (m/s): for a marine
+    /// vehicle [`ground_velocity`](Self::ground_velocity), R(ψ)ν of the new state; for a
+    /// kinematic one the velocity it moved with, sat(v_desired, speed_max) + current, exactly
+    /// (`ground_velocity` gives it back through the body frame, to rounding). The engine's
+    /// loop takes this, which saves rotating a kinematic velocity into the body frame and
+    /// back. Zero when the step is a no-op.
+    #[inline]
+    pub fn step_over_ground(
+        &mut self,
+        v_desired: Vector2<f64>,
+        current: Vector2<f64>,
+        dt: f64,
+        integrator: Integrator,
+    ) -> Vector2<f64> {
+        // `dt < ∞` rather than `is_finite`: two comparisons (NaN fails both), where
+        // `is_finite` compiled to some thirty instructions of bit tests here.
+        if !(dt > 0.0 && dt < f64::INFINITY) {
+            return Vector2::zeros();
         }
         let v_desired = finite_or_zero(v_desired);
         let current = finite_or_zero(current);
-        match &self.model {
-            VehicleModel::Kinematic(k) => {
-                let speed = v_desired.norm();
-                let v = if speed > k.speed_max {
-                    v_desired * (k.speed_max / speed)
-                } else {
-                    v_desired
-                };
-                let ground = v + current;
-                let psi_old = self.state.eta.z;
-                let vn = v.norm();
-                let (psi, (s, c)) = if vn > KinematicParams::HEADING_SPEED_THRESHOLD {
-                    // Heading along v: cos ψ = vₓ/|v|, sin ψ = v_y/|v|, no trigonometry needed.
-                    (v.y.atan2(v.x), (v.y / vn, v.x / vn))
-                } else {
-                    (psi_old, self.heading_sin_cos())
-                };
-                let body = Vector2::new(c * ground.x + s * ground.y, -s * ground.x + c * ground.y);
-                self.state.eta.x += dt * ground.x;
-                self.state.eta.y += dt * ground.y;
-                self.state.eta.z = wrap_angle(psi);
-                self.trig = (s, c);
-                self.trig_psi = self.state.eta.z;
-                self.state.nu = Vector3::new(body.x, body.y, wrap_angle(psi - psi_old) / dt);
-                self.last_force = Vector3::zeros();
-            }
-            VehicleModel::Marine { params, guidance } => {
-                self.controller.set_params(*guidance);
-                let trig = self.heading_sin_cos();
-                let mut tau = self
-                    .controller
-                    .force_trig(params, &self.state, trig, v_desired, dt);
-                let guidance_force = tau;
-                if self.external != Vector2::zeros() {
-                    let (s, c) = trig;
-                    let f = self.external;
-                    tau.x += c * f.x + s * f.y;
-                    tau.y += -s * f.x + c * f.y;
-                }
-                let mut next = match integrator {
-                    Integrator::Rk4 => params.rk4_step_trig(&self.state, trig, tau, current, dt),
-                    Integrator::Euler => {
-                        integrator.step(&self.state, dt, |x| params.derivative(x, tau, current))
-                    }
-                };
-                next.eta.z = wrap_angle(next.eta.z);
-                self.state = next;
-                self.last_force = guidance_force;
-                self.trig = next.eta.z.sin_cos();
-                self.trig_psi = next.eta.z;
-            }
+        if let VehicleModel::Kinematic(k) = &self.model {
+            let speed_max = k.speed_max;
+            return self.step_kinematic(speed_max, v_desired, current, dt);
         }
+        self.step_marine(v_desired, current, dt, integrator)
+    }
+
+    /// The marine step of [`step_over_ground`](Self::step_over_ground) (inputs finite, `dt`
+    /// positive).
+    #[inline]
+    fn step_marine(
+        &mut self,
+        v_desired: Vector2<f64>,
+        current: Vector2<f64>,
+        dt: f64,
+        integrator: Integrator,
+    ) -> Vector2<f64> {
+        let VehicleModel::Marine { params, guidance } = &self.model else {
+            return Vector2::zeros();
+        };
+        self.controller.set_params(*guidance);
+        let trig = self.heading_sin_cos();
+        let mut tau = self
+            .controller
+            .force_trig(params, &self.state, trig, v_desired, dt);
+        let guidance_force = tau;
+        if self.external != Vector2::zeros() {
+            let (s, c) = trig;
+            let f = self.external;
+            tau.x += c * f.x + s * f.y;
+            tau.y += -s * f.x + c * f.y;
+        }
+        let psi = self.state.eta.z;
+        let mut next = match integrator {
+            Integrator::Rk4 => params.rk4_step_trig(&self.state, trig, tau, current, dt),
+            Integrator::Euler => {
+                integrator.step(&self.state, dt, |x| params.derivative(x, tau, current))
+            }
+        };
+        // The next heading's (sin, cos): this one's rotated by the step's increment,
+        // re-anchored by `sin_cos` every TRIG_REFRESH_STEPS steps.
+        let delta = next.eta.z - psi;
+        next.eta.z = wrap_angle(next.eta.z);
+        self.state = next;
+        self.last_force = guidance_force;
+        self.trig = if self.trig_age < TRIG_REFRESH_STEPS {
+            self.trig_age += 1;
+            rotate_small(trig, psi, delta)
+        } else {
+            self.trig_age = 0;
+            next.eta.z.sin_cos()
+        };
+        self.trig_psi = next.eta.z;
+        self.ground_velocity()
+    }
+
+    /// The kinematic step of [`step_over_ground`](Self::step_over_ground) (inputs finite,
+    /// `dt` positive).
+    #[inline(always)]
+    fn step_kinematic(
+        &mut self,
+        speed_max: f64,
+        v_desired: Vector2<f64>,
+        current: Vector2<f64>,
+        dt: f64,
+    ) -> Vector2<f64> {
+        let speed = v_desired.norm();
+        let v = if speed > speed_max {
+            v_desired * (speed_max / speed)
+        } else {
+            v_desired
+        };
+        let ground = v + current;
+        let psi_old = self.state.eta.z;
+        let vn = v.norm();
+        let (psi, (s, c)) = if vn > KinematicParams::HEADING_SPEED_THRESHOLD {
+            // Heading along v: cos ψ = vₓ/|v|, sin ψ = v_y/|v|, no trigonometry needed
+            // (atan2 gives −π for v = (−1, −0), which the wrap maps to π).
+            (wrap_angle(crate::atan2(v.y, v.x)), (v.y / vn, v.x / vn))
+        } else {
+            (psi_old, self.heading_sin_cos())
+        };
+        let body = Vector2::new(c * ground.x + s * ground.y, -s * ground.x + c * ground.y);
+        self.state.eta.x += dt * ground.x;
+        self.state.eta.y += dt * ground.y;
+        self.state.eta.z = psi;
+        self.trig = (s, c);
+        self.trig_psi = psi;
+        self.state.nu = Vector3::new(body.x, body.y, wrap_angle(psi - psi_old) / dt);
+        self.last_force = Vector3::zeros();
+        ground
     }
 
     /// Planar position [x, y] (m).
@@ -300,6 +370,7 @@ impl Vehicle {
     }
 }
 
+#[inline]
 fn finite_or_zero(a: Vector2<f64>) -> Vector2<f64> {
     if a.x.is_finite() && a.y.is_finite() {
         a

@@ -143,11 +143,42 @@ fn heading_trig_cache_follows_state_edits() {
             }
             let (s, c) = v.heading_sin_cos();
             let (s0, c0) = v.state.eta.z.sin_cos();
-            assert!((s - s0).abs() < 1e-15 && (c - c0).abs() < 1e-15, "step {k}");
+            assert!(
+                (s - s0).abs() < 1.3e-14 && (c - c0).abs() < 1.3e-14,
+                "step {k}"
+            );
             let g = v.ground_velocity() - v.state.ground_velocity();
-            assert!(g.norm() < 1e-15, "step {k}: ground velocity off by {g}");
+            assert!(g.norm() < 1e-14, "step {k}: ground velocity off by {g}");
         }
     }
+}
+
+/// Along 20,000 steps of a marine vehicle turning at its full yaw rate and wrapping through
+/// ±π many times, the cached (sin ψ, cos ψ), rotated step by step and re-anchored every
+/// `TRIG_REFRESH_STEPS`, stays within its documented 1.3e-14 of `sin_cos(ψ)`.
+#[test]
+fn rotated_heading_trig_stays_within_its_bound() {
+    let model = VehicleModel::Marine {
+        params: MarineParams::preset(Preset::PaperDefault),
+        guidance: GuidanceParams::default(),
+    };
+    let mut v = Vehicle::new(model, VehicleState::at_rest(0.0, 0.0, 0.3)).unwrap();
+    let mut worst = 0.0f64;
+    for k in 0..20_000 {
+        // A desired velocity a quarter-turn ahead of the bow: the vehicle turns all the time.
+        let a = v.state.eta.z + std::f64::consts::FRAC_PI_2;
+        v.step(
+            0.8 * Vector2::new(a.cos(), a.sin()),
+            Vector2::zeros(),
+            0.01,
+            Integrator::Rk4,
+        );
+        let (s, c) = v.heading_sin_cos();
+        let (s0, c0) = v.state.eta.z.sin_cos();
+        worst = worst.max((s - s0).abs()).max((c - c0).abs());
+        assert!(worst < 1.3e-14, "step {k}: off by {worst:e}");
+    }
+    assert!(v.state.nu.z.abs() > 0.1, "the vehicle must be turning");
 }
 
 #[test]

@@ -1018,11 +1018,10 @@ impl Simulation {
                     VehicleModel::Kinematic(_) => *d - current,
                     VehicleModel::Marine { .. } => *d,
                 };
-                v.step(command, current, dt, integrator);
+                *w = v.step_over_ground(command, current, dt, integrator);
                 let q = v.position();
                 moved.add(q - *p);
                 *p = q;
-                *w = v.ground_velocity();
                 *h = v.state.eta.z;
                 if bad.is_none() && !v.is_finite() {
                     bad = Some(k);
