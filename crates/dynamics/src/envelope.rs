@@ -99,7 +99,15 @@ impl ReactionEnvelope {
         } else {
             self.u_max
         };
-        let k = ((speed / self.u_max) * ENVELOPE_SAMPLES as f64).ceil() as usize;
+        // ⌈x⌉ for x ≥ 0 without `ceil`, a libm call on the x86-64 baseline (no SSE4.1 round):
+        // `as usize` truncates (saturating), one more when a fraction is left.
+        let x = (speed / self.u_max) * ENVELOPE_SAMPLES as f64;
+        let t = x as usize;
+        let k = if (t as f64) < x {
+            t.saturating_add(1)
+        } else {
+            t
+        };
         let sample = self.samples[k.clamp(1, ENVELOPE_SAMPLES) - 1];
         sample + speed * dt.max(0.0)
     }
@@ -290,6 +298,21 @@ mod tests {
                 .all(|(a, b)| (a - b).abs() <= 1e-9 * (1.0 + b.abs()));
             assert!(same, "{p:?}: PRESET_ENVELOPES[{k}] must be {fresh:?}");
         }
+    }
+
+    /// `at` picks the sample ⌈8·speed/u_max⌉ (clamped to 1..8) without `ceil`: the same index
+    /// as `ceil` for every speed, at and between the sample speeds, beyond u_max and at 0.
+    #[test]
+    fn sample_index_is_the_ceiling() {
+        let e = ReactionEnvelope::of(&marine(Preset::PaperDefault));
+        for k in 0..=20_000 {
+            let speed = e.u_max * 1.25 * k as f64 / 20_000.0;
+            let x = (speed / e.u_max) * ENVELOPE_SAMPLES as f64;
+            let i = (x.ceil() as usize).clamp(1, ENVELOPE_SAMPLES) - 1;
+            assert_eq!(e.at(speed, 0.0), e.samples[i], "speed {speed}");
+        }
+        assert_eq!(e.at(f64::INFINITY, 0.0), e.samples[ENVELOPE_SAMPLES - 1]);
+        assert_eq!(e.at(1e300, 0.0), e.samples[ENVELOPE_SAMPLES - 1]);
     }
 
     #[test]

@@ -239,14 +239,32 @@ impl WorldView<'_> {
         if e.u_max <= 0.0 {
             return 0.0;
         }
-        self.marine_reaction_margin(e, i, centre)
+        let to = centre - self.positions[i];
+        self.marine_reaction_margin(e, i, to, to.norm())
     }
 
-    /// [`reaction_margin`](Self::reaction_margin) of a vehicle with a lag (`e.u_max > 0`).
+    /// [`reaction_margin`](Self::reaction_margin) with the offset `to` = centre − positions[i]
+    /// (m) and its length `dist` = |to| (m, `to.norm()`) at hand, as a barrier source has them
+    /// after filtering its candidates: the same value, bit for bit.
+    #[inline(always)]
+    pub fn reaction_margin_towards(&self, i: usize, to: Vector2<f64>, dist: f64) -> f64 {
+        let e = &self.envelopes[i];
+        if e.u_max <= 0.0 {
+            return 0.0;
+        }
+        self.marine_reaction_margin(e, i, to, dist)
+    }
+
+    /// [`reaction_margin`](Self::reaction_margin) of a vehicle with a lag (`e.u_max > 0`),
+    /// towards `to` (m, from the vehicle) of length `n`.
     #[inline]
-    fn marine_reaction_margin(&self, e: &ReactionEnvelope, i: usize, centre: Vector2<f64>) -> f64 {
-        let to = centre - self.positions[i];
-        let n = to.norm();
+    fn marine_reaction_margin(
+        &self,
+        e: &ReactionEnvelope,
+        i: usize,
+        to: Vector2<f64>,
+        n: f64,
+    ) -> f64 {
         let approach = if n > 0.0 {
             (self.velocities[i].dot(&to) / n).max(0.0)
         } else {

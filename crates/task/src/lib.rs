@@ -73,5 +73,5 @@ pub use stack::Stack;
 pub use task::{Task, TaskContext, TaskEval, TaskJacobian, TaskKind, TaskVector};
 pub use tasks::{
     BarrierParams, FormationTask, MovingObstacleTask, ObstacleTask, SeparationTask, TargetTask,
-    TetherTask,
+    TetherTask, barrier_eval,
 };

@@ -90,6 +90,27 @@ fn barrier_jacobian(n: &Vector2<f64>) -> TaskJacobian {
     Matrix2::new(n.x, n.y, 0.0, 0.0)
 }
 
+/// The evaluation of a distance barrier σ = |r| ≥ d ([`ObstacleTask`], [`SeparationTask`])
+/// from the offset `r` = η − centre (m) and its length `dist` = |r| (m, `r.norm()`) already at
+/// hand, bit for bit what their `evaluate` gives (which computes them first). For sources
+/// that measured the distance to filter their candidates: no third square root per pair.
+#[inline]
+pub fn barrier_eval(r: Vector2<f64>, dist: f64, params: &BarrierParams, heading: f64) -> TaskEval {
+    let (n, dist) = if dist.is_finite() && dist >= CENTRE_EPSILON {
+        (r / dist, dist)
+    } else {
+        at_centre(heading, dist)
+    };
+    TaskEval {
+        jacobian: barrier_jacobian(&n),
+        rate: Vector2::new(params.gain * (params.safety_distance - dist), 0.0),
+        activation: barrier_activation(dist, params),
+        kind: TaskKind::SetBased,
+        speed_limit: f64::INFINITY,
+        weight: 1.0,
+    }
+}
+
 /// Obstacle avoidance (eq. 37-42): σ₁ = |η − P₀|, J₁ = r̂ᵀ, v₁ = J₁†Λ₁(d − σ₁), N₁ = I − r̂r̂ᵀ.
 /// Set-based: it acts only inside d or when the lower tasks would cross d.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -143,21 +164,11 @@ macro_rules! barrier_task {
                 let (_, dist) = barrier_normal(&ctx.position, &self.$centre, ctx.heading);
                 barrier_activation(dist, &self.params)
             }
-            /// Same as the default, with r̂ and σ computed once.
+            /// Same as the default, with r̂ and σ computed once ([`barrier_eval`]).
             #[inline]
             fn evaluate(&self, ctx: &TaskContext) -> TaskEval {
-                let (n, dist) = barrier_normal(&ctx.position, &self.$centre, ctx.heading);
-                TaskEval {
-                    jacobian: barrier_jacobian(&n),
-                    rate: Vector2::new(
-                        self.params.gain * (self.params.safety_distance - dist),
-                        0.0,
-                    ),
-                    activation: barrier_activation(dist, &self.params),
-                    kind: TaskKind::SetBased,
-                    speed_limit: f64::INFINITY,
-                    weight: 1.0,
-                }
+                let r = ctx.position - self.$centre;
+                barrier_eval(r, r.norm(), &self.params, ctx.heading)
             }
         }
     };
@@ -387,6 +398,48 @@ impl Task for FormationTask {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// What the barrier sources rely on to share one square root per candidate: the squared
+    /// distance's root is `norm()`, a negated offset has the same norm, and `barrier_eval` on
+    /// them is the task's own `evaluate`, bit for bit (also at the centre).
+    #[test]
+    fn barrier_eval_from_a_measured_distance_is_evaluate_bit_for_bit() {
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64 * 20.0 - 10.0
+        };
+        for k in 0..10_000 {
+            let p = Vector2::new(next(), next());
+            let c = if k % 100 == 0 {
+                p
+            } else {
+                Vector2::new(next(), next())
+            };
+            let params = BarrierParams {
+                safety_distance: next().abs(),
+                activation_band: next().abs(),
+                gain: next().abs(),
+            };
+            let mut ctx = TaskContext::at(p);
+            ctx.heading = next();
+            let r = p - c;
+            let dist = r.norm_squared().sqrt();
+            assert_eq!(dist.to_bits(), r.norm().to_bits());
+            assert_eq!((-r).norm().to_bits(), dist.to_bits());
+            let want = ObstacleTask { centre: c, params }.evaluate(&ctx);
+            let got = barrier_eval(r, dist, &params, ctx.heading);
+            assert_eq!(format!("{got:?}"), format!("{want:?}"), "case {k}");
+            let sep = SeparationTask {
+                neighbour: c,
+                params,
+            }
+            .evaluate(&ctx);
+            assert_eq!(format!("{sep:?}"), format!("{want:?}"), "case {k}");
+        }
+    }
 
     #[test]
     fn eq39_jacobian_hand_value() {

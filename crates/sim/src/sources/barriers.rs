@@ -8,9 +8,7 @@
 //! the skin (`tests/verlet.rs`); per step a vehicle only filters its few candidates.
 
 use nalgebra::Vector2;
-use towfleet_task::{
-    BarrierParams, MovingObstacleTask, ObstacleTask, SeparationTask, Task, TaskContext,
-};
+use towfleet_task::{BarrierParams, MovingObstacleTask, Task, TaskContext, barrier_eval};
 
 use super::lists::{ChunkedLists, LIST_RADIUS_SLACK};
 use super::shapes::ShapeBarriers;
@@ -228,27 +226,26 @@ impl TaskSource for ObstacleSource {
         // In obstacle order: the candidates are sorted, so filtering keeps the order.
         for &k in self.lists.get(i) {
             let o = &obstacles[k as usize];
-            if (o.centre - p).norm_squared() > reach2 {
+            // One offset and one square root per candidate: the filter, the margin, the
+            // reaction margin and the barrier share them (bit for bit what each computed).
+            let r = p - o.centre;
+            let dist2 = r.norm_squared();
+            if dist2 > reach2 {
                 continue;
             }
             let d = o.safety_distance + radius;
-            let dist = (p - o.centre).norm();
+            let dist = dist2.sqrt();
             out.report_obstacle_margin(dist - d);
-            let margin = world.reaction_margin(i, o.centre);
+            let margin = world.reaction_margin_towards(i, -r, dist);
             // Beyond its band (the reach allows for the largest margin) the barrier is off.
             if dist >= d + margin + self.params.activation_band {
                 continue;
             }
-            out.push(
-                ObstacleTask {
-                    centre: o.centre,
-                    params: BarrierParams {
-                        safety_distance: d + margin,
-                        ..self.params
-                    },
-                }
-                .evaluate(ctx),
-            );
+            let params = BarrierParams {
+                safety_distance: d + margin,
+                ..self.params
+            };
+            out.push(barrier_eval(r, dist, &params, ctx.heading));
         }
         if !self.moving.index.is_empty() {
             self.push_moving(world, i, ctx, out);
@@ -431,23 +428,23 @@ impl TaskSource for SeparationSource {
         for &j in self.lists.get(i) {
             let j = j as usize;
             let q = world.positions[j];
-            if (q - p).norm_squared() > reach2 {
+            // One offset and one square root per candidate (see the obstacles' loop).
+            let r = p - q;
+            let dist2 = r.norm_squared();
+            if dist2 > reach2 {
                 continue;
             }
             let bodies = ri + world.radii[j];
-            let dist = (q - p).norm();
+            let dist = dist2.sqrt();
             out.report_vehicle_distance(dist, dist - bodies);
-            let mut e = SeparationTask {
-                neighbour: q,
-                params: BarrierParams {
-                    safety_distance: self.separation
-                        + bodies
-                        + world.reaction_margin(i, q)
-                        + world.reaction_margin(j, p),
-                    ..self.params
-                },
-            }
-            .evaluate(ctx);
+            let params = BarrierParams {
+                safety_distance: self.separation
+                    + bodies
+                    + world.reaction_margin_towards(i, -r, dist)
+                    + world.reaction_margin_towards(j, r, dist),
+                ..self.params
+            };
+            let mut e = barrier_eval(r, dist, &params, ctx.heading);
             if self.shared {
                 let mean = (ctx.velocity + world.velocities[j]) * 0.5;
                 e.rate.x += e.jacobian[(0, 0)] * mean.x + e.jacobian[(0, 1)] * mean.y;
