@@ -207,6 +207,24 @@ pub struct BenchReport {
     /// The smallest centre distance between two vehicles over the run (m; `null` when none
     /// came within the separation barriers' reach in a large scene).
     pub min_vehicle_separation_m: Option<f64>,
+    /// FNV-1a (64 bit) of the bits of every vehicle's final state (η, ν), in hexadecimal: equal
+    /// digests mean the same trajectory end, bit for bit, whatever the thread count (the check
+    /// of an optimisation that must not change results).
+    pub final_state_digest: String,
+}
+
+/// FNV-1a (64 bit) of the bits of every vehicle's state (η then ν), in vehicle order.
+pub fn state_digest(vehicles: &[towfleet_dynamics::Vehicle]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for v in vehicles {
+        for x in v.state.eta.iter().chain(v.state.nu.iter()) {
+            for b in x.to_bits().to_le_bytes() {
+                h ^= u64::from(b);
+                h = h.wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        }
+    }
+    format!("{h:016x}")
 }
 
 /// A small seeded generator (xorshift64*), so workloads are reproducible without a dependency.
@@ -857,6 +875,7 @@ pub fn run_workload(
         mix_violations: Vec::new(),
         min_safety_margin_m: finite(margin),
         min_vehicle_separation_m: finite(separation),
+        final_state_digest: state_digest(sim.vehicles()),
     })
 }
 
@@ -929,6 +948,19 @@ pub fn run_workload_repeated(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The final-state digest is the same on one thread and on two (runs are bit-identical
+    /// whatever the thread count), and it changes with the trajectory.
+    #[test]
+    fn final_state_digest_is_thread_independent_and_not_constant() {
+        let one = run_workload("large", Some(600), Some(1)).unwrap();
+        let two = run_workload("large", Some(600), Some(2)).unwrap();
+        assert_eq!(one.final_state_digest, two.final_state_digest);
+        let sc = workload("large", Some(600)).unwrap();
+        let start = Simulation::new(&sc).unwrap();
+        assert_ne!(state_digest(start.vehicles()), one.final_state_digest);
+        assert_eq!(one.final_state_digest.len(), 16);
+    }
 
     /// Every vehicle count from 1 to the cap builds a valid scene (0 once panicked on an index);
     /// 0, the cap + 1 and a count for case3 are typed errors.

@@ -444,6 +444,12 @@ impl TaskSource for SeparationSource {
                     + world.reaction_margin_towards(j, r, dist),
                 ..self.params
             };
+            // Beyond its band the barrier is inactive (`barrier_activation` is 0 exactly
+            // there), which composes to nothing: not pushed, as the obstacles' are not. The
+            // pair still counts as a neighbour above (the composition's speed bound).
+            if dist >= params.safety_distance + params.activation_band.max(0.0) {
+                continue;
+            }
             let mut e = barrier_eval(r, dist, &params, ctx.heading);
             if self.shared {
                 let mean = (ctx.velocity + world.velocities[j]) * 0.5;
