@@ -953,11 +953,11 @@ mod tests {
     /// whatever the thread count), and it changes with the trajectory.
     #[test]
     fn final_state_digest_is_thread_independent_and_not_constant() {
-        let one = run_workload("large", Some(600), Some(1)).unwrap();
-        let two = run_workload("large", Some(600), Some(2)).unwrap();
+        let one = run_workload("large", Some(600), Some(1)).expect("runs");
+        let two = run_workload("large", Some(600), Some(2)).expect("runs");
         assert_eq!(one.final_state_digest, two.final_state_digest);
-        let sc = workload("large", Some(600)).unwrap();
-        let start = Simulation::new(&sc).unwrap();
+        let sc = workload("large", Some(600)).expect("builds");
+        let start = Simulation::new(&sc).expect("builds");
         assert_ne!(state_digest(start.vehicles()), one.final_state_digest);
         assert_eq!(one.final_state_digest.len(), 16);
     }
