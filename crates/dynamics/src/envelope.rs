@@ -133,20 +133,27 @@ impl ReactionEnvelope {
     }
 }
 
+/// Relative amount (default 1e-9, i.e. a nanometre per metre) by which [`PRESET_ENVELOPES`]
+/// exceed the measurement they were made from: the tables stay at or above a fresh
+/// measurement whose last bits differ (another libm's `sin_cos`, a reordered sum), as a
+/// margin must.
+pub const PRESET_ENVELOPE_ROUNDING: f64 = 1e-9;
+
 /// [`ReactionEnvelope::measure`] of each [`Preset`] (in [`Preset::ALL`] order) with the default
-/// guidance, in metres at k/8 of its u_max: measured once, kept here so that a simulation of
-/// preset vehicles does not repeat the measurement; the test
-/// `preset_envelopes_are_current` fails if the model or the guidance changes them.
+/// guidance, in metres at k/8 of its u_max: measured once and rounded up by a relative
+/// [`PRESET_ENVELOPE_ROUNDING`], kept here so that a simulation of preset vehicles does not
+/// repeat the measurement; the test `preset_envelopes_are_current` fails if the model or the
+/// guidance changes them.
 #[rustfmt::skip]
 pub const PRESET_ENVELOPES: [[f64; ENVELOPE_SAMPLES]; 4] = [
     // CyberShip2
-    [0.664907913571528, 1.5297049879208204, 1.905666546120971, 1.9213088834173075, 2.7273624669568814, 3.5925189834249704, 4.4974029520239736, 5.4297632388056885],
+    [0.664907914236436, 1.5297049894505255, 1.9056665480266377, 1.9213088853386167, 2.7273624696842442, 3.5925189870174896, 4.497402956521377, 5.429763244235452],
     // SmallAuv
-    [0.4929508096337105, 0.98858582656898, 1.3718889091880837, 1.5840393511405755, 1.8104905040694301, 2.0493980562727074, 2.346021596511574, 2.8290850442617237],
+    [0.49295081012666137, 0.9885858275575656, 1.3718889105599728, 1.584039352724615, 1.8104905058799206, 2.049398058322106, 2.3460215988575954, 2.829085047090809],
     // Towfish
-    [0.11979813667182379, 0.24299398102162365, 0.3718590382627059, 0.49344222013270606, 0.6131987254815443, 0.733383594082263, 0.8722467538692572, 1.0057666121977589],
+    [0.11979813679162193, 0.24299398126461766, 0.37185903863456504, 0.4934422206261484, 0.6131987260947431, 0.7333835948156466, 0.872246754741504, 1.0057666132035257],
     // PaperDefault
-    [0.24395909327662738, 0.4929508096337105, 0.662747632621492, 0.7517548199232795, 0.8514445098853256, 0.9602208241784537, 1.0699396928871154, 1.2551401349730942],
+    [0.24395909352058637, 0.49295081012666137, 0.6627476332842397, 0.7517548206750347, 0.8514445107367702, 0.960220825138675, 1.0699396939570551, 1.2551401362282344],
 ];
 
 /// Longest a single reaction is followed (s, default 120): every preset stops advancing well
@@ -281,9 +288,10 @@ mod tests {
             assert!(per.contains(&t), "{p:?}");
             assert!(t > 0.0 && t.is_finite(), "{p:?}: {t}");
         }
-        // paper_default (u_max = 1 m/s): 0.493 m from 0.25 m/s reacts longest (1.97 s).
+        // paper_default (u_max = 1 m/s): 0.493 m from 0.25 m/s reacts longest (1.97 s), to the
+        // tables' rounding.
         let t = ReactionEnvelope::of(&marine(Preset::PaperDefault)).drift_time();
-        assert!((t - 0.49295080963371063 / 0.25).abs() < 1e-12, "{t}");
+        assert!((t - 0.49295080963371063 / 0.25).abs() < 1e-8, "{t}");
         assert_eq!(ReactionEnvelope::NONE.drift_time(), 0.0);
     }
 
@@ -295,7 +303,7 @@ mod tests {
             let same = fresh
                 .iter()
                 .zip(&PRESET_ENVELOPES[k])
-                .all(|(a, b)| (a - b).abs() <= 1e-9 * (1.0 + b.abs()));
+                .all(|(a, b)| b >= a && (a - b).abs() <= 2.0 * PRESET_ENVELOPE_ROUNDING * b.abs());
             assert!(same, "{p:?}: PRESET_ENVELOPES[{k}] must be {fresh:?}");
         }
     }

@@ -88,8 +88,8 @@ pub use cable::{
 };
 pub use current::{Current, GaussMarkovCurrent, GaussMarkovDefaults};
 pub use envelope::{
-    ENVELOPE_DT, ENVELOPE_SAMPLES, PRESET_ENVELOPES, REACTION_CREEP, REACTION_HORIZON,
-    ReactionEnvelope, SETTLED_COURSE, reaction_distance,
+    ENVELOPE_DT, ENVELOPE_SAMPLES, PRESET_ENVELOPE_ROUNDING, PRESET_ENVELOPES, REACTION_CREEP,
+    REACTION_HORIZON, ReactionEnvelope, SETTLED_COURSE, reaction_distance,
 };
 pub use error::{DynamicsError, PRESET_NAMES};
 pub use guidance::{GuidanceController, GuidanceParams};
@@ -101,8 +101,8 @@ pub use maneuver::{
     ZigZag, simulate_open_loop, steady_turn, steady_turn_with, turning_circle, zigzag,
 };
 pub use model::{
-    Axis, Limits, MarineParams, Preset, SMALL_ANGLE, VehicleState, rotate, rotate_small,
-    rotate_to_body,
+    Axis, Limits, MarineParams, Preset, SMALL_ANGLE, SMALLER_ANGLE, VehicleState, rotate,
+    rotate_small, rotate_to_body,
 };
 pub use vehicle::{KinematicParams, TRIG_REFRESH_STEPS, Vehicle, VehicleModel};
 

@@ -75,19 +75,37 @@ pub fn rotate(psi: f64, a: Vector2<f64>) -> Vector2<f64> {
 /// |δ|¹⁰/10! ≈ 2.7·10⁻²⁰ for cos, are far below one ulp; larger increments call `sin_cos`.
 pub const SMALL_ANGLE: f64 = 0.05;
 
+/// Largest angle increment (rad) for which [`rotate_small`] uses its shorter series (default
+/// 0.0125, the increments h·r of a 0.01 s step at 1.25 rad/s): δ − δ³/3! + δ⁵/5! and
+/// 1 − δ²/2! + δ⁴/4! − δ⁶/6!, whose truncation errors, below |δ|⁷/7! ≈ 9.5·10⁻¹⁸ and
+/// |δ|⁸/8! ≈ 1.5·10⁻²⁰, are still far below one ulp of 1.
+pub const SMALLER_ANGLE: f64 = 0.0125;
+
 /// (sin(ψ + δ), cos(ψ + δ)) from `trig` = (sin ψ, cos ψ) by the angle-sum formulas, with sin δ
-/// and cos δ from their Taylor series when |δ| ≤ [`SMALL_ANGLE`]; otherwise (or for a
+/// and cos δ from their Taylor series when |δ| ≤ [`SMALL_ANGLE`] (shorter ones up to
+/// [`SMALLER_ANGLE`]); otherwise (or for a
 /// non-finite δ) `(psi + delta).sin_cos()`. The absolute error is a few ulp of 1 (within
 /// 4·10⁻¹⁶ of `sin_cos(ψ + δ)`, property-tested), not a relative error near a zero crossing.
 #[inline]
 pub fn rotate_small((s, c): (f64, f64), psi: f64, delta: f64) -> (f64, f64) {
-    if delta.is_nan() || delta.abs() > SMALL_ANGLE {
+    let size = delta.abs();
+    if delta.is_nan() || size > SMALL_ANGLE {
         return (psi + delta).sin_cos();
     }
     let d2 = delta * delta;
-    // Horner forms of δ − δ³/3! + … + δ⁹/9! and 1 − δ²/2! + … + δ⁸/8!.
-    let sd = delta * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0 * (1.0 - d2 / 72.0))));
-    let cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)));
+    let (sd, cd) = if size <= SMALLER_ANGLE {
+        // δ − δ³/3! + δ⁵/5! and 1 − δ²/2! + δ⁴/4! − δ⁶/6! (see SMALLER_ANGLE).
+        (
+            delta * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0)),
+            1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0)),
+        )
+    } else {
+        // Horner forms of δ − δ³/3! + … + δ⁹/9! and 1 − δ²/2! + … + δ⁸/8!.
+        (
+            delta * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0 * (1.0 - d2 / 72.0)))),
+            1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0))),
+        )
+    };
     (s * cd + c * sd, c * cd - s * sd)
 }
 

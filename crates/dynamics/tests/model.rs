@@ -79,6 +79,17 @@ proptest! {
         prop_assert!((s - s0).abs() <= 4e-16 && (c - c0).abs() <= 4e-16, "{s} {c} vs {s0} {c0}");
     }
 
+    /// The same within the shorter series' range (|δ| ≤ SMALLER_ANGLE, every step's increment
+    /// at 0.01 s) and across its edge.
+    #[test]
+    fn rotate_small_is_sin_cos_of_the_sum_for_small_steps(
+        psi in -4.0..4.0f64, delta in -0.014..0.014f64,
+    ) {
+        let (s, c) = rotate_small(psi.sin_cos(), psi, delta);
+        let (s0, c0) = (psi + delta).sin_cos();
+        prop_assert!((s - s0).abs() <= 4e-16 && (c - c0).abs() <= 4e-16, "{s} {c} vs {s0} {c0}");
+    }
+
     /// The yaw row of derivative() is the paper's C matrix: m33 ṙ = (m11 − m22)uv − d33 r + τ_r,
     /// and the whole of M ν̇ equals −C(ν)ν − Dν + τ with C built entry by entry from eq. 2.
     #[test]
