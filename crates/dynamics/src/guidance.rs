@@ -362,7 +362,10 @@ impl GuidanceController {
                 c,
             );
             let next = p + dt * (f.nu + injection);
-            self.predicted = next.iter().all(|x| x.is_finite()).then_some(next);
+            // A finite sum means finite terms (the common case in one test); else look at each.
+            let finite =
+                (next.x + next.y + next.z).is_finite() || next.iter().all(|x| x.is_finite());
+            self.predicted = finite.then_some(next);
         }
         if dt > 0.0 && dt < f64::INFINITY {
             if e_u.abs() < g.surge_integral_band && tau_u.abs() < lim.tau_u_max {

@@ -893,8 +893,7 @@ impl Simulation {
     /// observe.
     pub fn step(&mut self) -> Result<(), SimError> {
         self.feedback()?;
-        self.prepare();
-        let clearance = self.plan();
+        let clearance = self.prepare_and_plan();
         self.metrics.clearance(clearance);
         self.integrate()?;
         self.tow()?;
@@ -940,14 +939,29 @@ impl Simulation {
         Ok(())
     }
 
-    /// Stage 2: the mission's goals of this step, and every source's `prepare`.
-    #[inline(never)] // a stage of its own in profiles (`cargo xtask instructions`)
-    fn prepare(&mut self) {
+    /// Stages 2 and 3 with one view of the world (built once a step, not once a stage): the
+    /// mission's goals of this step, every source's `prepare`, then the plan.
+    #[inline]
+    fn prepare_and_plan(&mut self) -> Clearance {
         self.mission.plan_goals(&self.state.velocities);
         let world = world!(self);
-        for level in &mut self.levels {
+        Self::prepare(&mut self.levels, &world);
+        Self::plan(
+            &mut self.planners,
+            &self.levels,
+            &world,
+            &mut self.desired,
+            &mut self.stats,
+            self.pool.as_deref(),
+        )
+    }
+
+    /// Stage 2: every source's `prepare` (their candidate lists).
+    #[inline(never)] // a stage of its own in profiles (`cargo xtask instructions`)
+    fn prepare(levels: &mut [Vec<SourceBox>], world: &WorldView<'_>) {
+        for level in levels {
             for s in level {
-                s.get_mut().prepare(&world);
+                s.get_mut().prepare(world);
             }
         }
     }
@@ -956,26 +970,28 @@ impl Simulation {
     /// vehicles. Each vehicle's plan reads only the state at the start of the step, so the
     /// result does not depend on the number of threads.
     #[inline(never)] // a stage of its own in profiles (`cargo xtask instructions`)
-    fn plan(&mut self) -> Clearance {
-        let world = world!(self);
-        let levels = &self.levels;
-        match &self.pool {
-            None => self.planners[0].plan(&world, levels, 0, &mut self.desired, &mut self.stats),
+    fn plan(
+        planners: &mut [Planner],
+        levels: &[Vec<SourceBox>],
+        world: &WorldView<'_>,
+        desired: &mut [Vector2<f64>],
+        stats: &mut [CompositionStats],
+        pool: Option<&rayon::ThreadPool>,
+    ) -> Clearance {
+        match pool {
+            None => planners[0].plan(world, levels, 0, desired, stats),
             Some(pool) => {
                 use rayon::prelude::*;
                 // More chunks than threads (CHUNKS_PER_THREAD each), so that rayon can balance
                 // vehicles with long stacks (near obstacles) across threads.
-                let chunk = self.desired.len().div_ceil(self.planners.len()).max(1);
-                let planners = &mut self.planners;
-                let desired = &mut self.desired;
-                let stats = &mut self.stats;
+                let chunk = desired.len().div_ceil(planners.len()).max(1);
                 pool.install(|| {
                     desired
                         .par_chunks_mut(chunk)
                         .zip(stats.par_chunks_mut(chunk))
                         .zip(planners.par_iter_mut())
                         .enumerate()
-                        .map(|(t, ((out, st), pl))| pl.plan(&world, levels, t * chunk, out, st))
+                        .map(|(t, ((out, st), pl))| pl.plan(world, levels, t * chunk, out, st))
                         .reduce(Clearance::default, Clearance::merge)
                 })
             }

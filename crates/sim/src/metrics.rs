@@ -284,21 +284,35 @@ impl Metrics {
         let n = positions.len();
         // Clearances: exactly over all pairs in small scenes; large scenes take them from the
         // barrier sources (pairs within the barriers' reach), see `clearance`.
+        // `<` rather than `f64::min`: the same here (a NaN candidate is skipped either way and
+        // the minima start at ∞ and stay numbers) without min's NaN handling.
         if self.exact_obstacles {
+            let mut m = self.min_margin;
             for (p, r) in positions.iter().zip(radii) {
                 for (o, c) in scenario.obstacles.iter().zip(obstacle_centres) {
-                    self.min_margin = self.min_margin.min((p - c).norm() - o.safety_distance - r);
+                    let margin = (p - c).norm() - o.safety_distance - r;
+                    if margin < m {
+                        m = margin;
+                    }
                 }
             }
+            self.min_margin = m;
         }
         if self.exact_pairs {
+            let (mut sep, mut gap) = (self.min_separation, self.min_gap);
             for i in 0..n {
                 for j in i + 1..n {
                     let d = (positions[i] - positions[j]).norm();
-                    self.min_separation = self.min_separation.min(d);
-                    self.min_gap = self.min_gap.min(d - radii[i] - radii[j]);
+                    if d < sep {
+                        sep = d;
+                    }
+                    let g = d - radii[i] - radii[j];
+                    if g < gap {
+                        gap = g;
+                    }
                 }
             }
+            (self.min_separation, self.min_gap) = (sep, gap);
         }
         // Formation history, from the mission's events.
         for (t, e) in mission.events().iter().enumerate() {
