@@ -94,21 +94,24 @@ impl ReactionEnvelope {
         if self.u_max <= 0.0 {
             return 0.0;
         }
-        let speed = if speed.is_finite() {
-            speed.abs()
+        // |speed|, or u_max when it is not finite (NaN fails the comparison).
+        let speed = speed.abs();
+        let speed = if speed < f64::INFINITY {
+            speed
         } else {
             self.u_max
         };
-        // ⌈x⌉ for x ≥ 0 without `ceil`, a libm call on the x86-64 baseline (no SSE4.1 round):
-        // `as usize` truncates (saturating), one more when a fraction is left.
+        // The sample ⌈x⌉ (clamped to 1..=8) without `ceil`, a libm call on the x86-64
+        // baseline (no SSE4.1 round): x ≥ 0 here, so below 8 a truncation (one instruction)
+        // and one more when a fraction is left is the ceiling; at or above 8 it is the last.
         let x = (speed / self.u_max) * ENVELOPE_SAMPLES as f64;
-        let t = x as usize;
-        let k = if (t as f64) < x {
-            t.saturating_add(1)
+        let k = if x >= ENVELOPE_SAMPLES as f64 {
+            ENVELOPE_SAMPLES
         } else {
-            t
+            let t = x as i32 as usize;
+            if (t as f64) < x { t + 1 } else { t.max(1) }
         };
-        let sample = self.samples[k.clamp(1, ENVELOPE_SAMPLES) - 1];
+        let sample = self.samples[k - 1];
         sample + speed * dt.max(0.0)
     }
 
