@@ -495,6 +495,9 @@ impl MarineParams {
         h: f64,
     ) -> VehicleState {
         let inv_m = Vector3::new(1.0 / self.m11, 1.0 / self.m22, 1.0 / self.m33);
+        if current == Vector2::zeros() {
+            return self.rk4_still_water(s, trig, tau, h, inv_m);
+        }
         let f = |x: &VehicleState, (sn, cs): (f64, f64)| {
             let nu = x.nu;
             let eta_dot = Vector3::new(cs * nu.x - sn * nu.y, sn * nu.x + cs * nu.y, nu.z);
@@ -505,6 +508,42 @@ impl MarineParams {
             VehicleState {
                 eta: eta_dot,
                 nu: force.component_mul(&inv_m) + Vector3::new(nu.z * vc, -nu.z * uc, 0.0),
+            }
+        };
+        let psi = s.eta.z;
+        let k1 = f(s, trig);
+        let k2 = f(
+            &s.add_scaled(0.5 * h, &k1),
+            rotate_small(trig, psi, 0.5 * h * k1.eta.z),
+        );
+        let k3 = f(
+            &s.add_scaled(0.5 * h, &k2),
+            rotate_small(trig, psi, 0.5 * h * k2.eta.z),
+        );
+        let k4 = f(&s.add_scaled(h, &k3), rotate_small(trig, psi, h * k3.eta.z));
+        s.add_scaled(h / 6.0, &k1)
+            .add_scaled(h / 3.0, &k2)
+            .add_scaled(h / 3.0, &k3)
+            .add_scaled(h / 6.0, &k4)
+    }
+
+    /// [`MarineParams::rk4_step_trig`] in still water (V_c = 0): the same stages without the
+    /// current's terms (ν_r = ν, ν̇_c = 0), which in still water only add and subtract zeros.
+    #[inline]
+    fn rk4_still_water(
+        &self,
+        s: &VehicleState,
+        trig: (f64, f64),
+        tau: Vector3<f64>,
+        h: f64,
+        inv_m: Vector3<f64>,
+    ) -> VehicleState {
+        let f = |x: &VehicleState, (sn, cs): (f64, f64)| {
+            let nu = x.nu;
+            let force = self.coriolis_force(&nu) - self.damping_force(&nu) + tau;
+            VehicleState {
+                eta: Vector3::new(cs * nu.x - sn * nu.y, sn * nu.x + cs * nu.y, nu.z),
+                nu: force.component_mul(&inv_m),
             }
         };
         let psi = s.eta.z;

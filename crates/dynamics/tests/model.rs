@@ -57,12 +57,13 @@ proptest! {
         p in any_preset(),
         u in -2.0..2.0f64, v in -1.0..1.0f64, r in -3.0..3.0f64, psi in -PI..PI,
         tu in -100.0..100.0f64, tr in -50.0..50.0f64,
-        cx in -0.5..0.5f64, cy in -0.5..0.5f64,
+        cx in -0.5..0.5f64, cy in -0.5..0.5f64, still in any::<bool>(),
         h in 0.001..0.2f64,
     ) {
         let s = VehicleState { eta: Vector3::new(3.0, -1.0, psi), nu: Vector3::new(u, v, r) };
         let tau = Vector3::new(tu, 0.0, tr);
-        let c = Vector2::new(cx, cy);
+        // Half the cases in still water (the fast path's own branch).
+        let c = if still { Vector2::zeros() } else { Vector2::new(cx, cy) };
         let fast = p.rk4_step(&s, tau, c, h);
         let slow = rk4_step(&s, h, |x| p.derivative(x, tau, c));
         for i in 0..6 {

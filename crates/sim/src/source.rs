@@ -434,7 +434,11 @@ impl TaskOut<'_> {
     /// distance or margin).
     #[inline]
     pub fn report_obstacle_margin(&mut self, margin: f64) {
-        self.clearance.obstacle_margin = self.clearance.obstacle_margin.min(margin);
+        // `<` rather than `f64::min` (here and below): the same minima (a NaN report is
+        // skipped either way; they start at ∞), without min's NaN handling in the loops.
+        if margin < self.clearance.obstacle_margin {
+            self.clearance.obstacle_margin = margin;
+        }
     }
 
     /// Reports the centre distance and body gap to another vehicle (m). A vehicle with another
@@ -443,8 +447,12 @@ impl TaskOut<'_> {
     #[inline]
     pub fn report_vehicle_distance(&mut self, distance: f64, gap: f64) {
         self.neighbours += 1;
-        self.clearance.separation = self.clearance.separation.min(distance);
-        self.clearance.gap = self.clearance.gap.min(gap);
+        if distance < self.clearance.separation {
+            self.clearance.separation = distance;
+        }
+        if gap < self.clearance.gap {
+            self.clearance.gap = gap;
+        }
     }
 }
 
