@@ -270,7 +270,15 @@ impl WorldView<'_> {
         } else {
             self.velocities[i].norm()
         };
-        e.at(approach, self.dt) + self.current_drift(e, to, n)
+        // Moving away (or not at all): the envelope at speed 0, its first sample, exactly what
+        // `at(0, dt)` gives, without the look-up (half the pairs of a formation); a NaN speed
+        // still goes to `at`.
+        let reaction = if approach <= 0.0 {
+            e.samples[0]
+        } else {
+            e.at(approach, self.dt)
+        };
+        reaction + self.current_drift(e, to, n)
     }
 
     /// The drift a current adds to a reaction towards `to` (m, from the vehicle; `n` its
