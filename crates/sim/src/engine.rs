@@ -295,7 +295,10 @@ impl Default for Moved {
 impl Moved {
     #[inline]
     fn add(&mut self, d: Vector2<f64>) {
-        if d.x.is_finite() && d.y.is_finite() {
+        // A finite sum means finite components (`s − s == 0`: `s.is_finite()` in two
+        // instructions); else each is looked at.
+        let sum = d.x + d.y;
+        if sum - sum == 0.0 || (d.x.is_finite() && d.y.is_finite()) {
             self.max2 = self.max2.max(d.norm_squared());
             self.lo = self.lo.inf(&d);
             self.hi = self.hi.sup(&d);

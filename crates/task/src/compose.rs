@@ -663,7 +663,9 @@ fn finite_eval(e: &TaskEval) -> bool {
     // One test for the common case: a sum of finite numbers is finite unless it overflows, and
     // a NaN or infinity anywhere makes it non-finite; only then look entry by entry.
     let sum = j[(0, 0)] + j[(0, 1)] + j[(1, 0)] + j[(1, 1)] + e.rate.x + e.rate.y + e.activation;
-    sum.is_finite()
+    // `sum − sum == 0` is `sum.is_finite()` in two instructions (∞ − ∞ and NaN − NaN are NaN),
+    // where `is_finite` compiles to bit tests.
+    sum - sum == 0.0
         || (j.iter().all(|x| x.is_finite())
             && e.rate.iter().all(|x| x.is_finite())
             && e.activation.is_finite())
