@@ -364,8 +364,7 @@ impl GuidanceController {
             let next = p + dt * (f.nu + injection);
             // A finite sum means finite terms (the common case in one test); else look at each.
             let finite =
-                // (`s − s == 0`: `s.is_finite()` in two instructions.)
-                { let sum = next.x + next.y + next.z; sum - sum == 0.0 } || next.iter().all(|x| x.is_finite());
+                crate::finite(next.x + next.y + next.z) || next.iter().all(|x| x.is_finite());
             self.predicted = finite.then_some(next);
         }
         if dt > 0.0 && dt < f64::INFINITY {

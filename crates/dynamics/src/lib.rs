@@ -132,3 +132,12 @@ pub fn wrap_angle(a: f64) -> f64 {
     let w = a.rem_euclid(TAU); // [0, 2π], 2π only by rounding
     if w > PI { w - TAU } else { w }
 }
+
+/// Whether `x` is finite, as `x.is_finite()`, in two instructions: x − x is 0 exactly when x
+/// is finite (∞ − ∞ and NaN − NaN are NaN), where `is_finite` compiles to integer bit tests.
+/// For the step's loops, on sums of several components (a finite sum means finite terms).
+#[inline(always)]
+#[allow(clippy::eq_op, reason = "x − x is the test: NaN unless x is finite")]
+pub(crate) fn finite(x: f64) -> bool {
+    x - x == 0.0
+}

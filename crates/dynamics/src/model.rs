@@ -46,9 +46,7 @@ impl VehicleState {
         // One test for the common case (called every step): a sum of finite numbers is finite
         // unless it overflows, and any NaN or infinity makes it non-finite; only then look at
         // the six components.
-        // `s − s == 0` is `s.is_finite()` in two instructions (∞ − ∞ and NaN − NaN are NaN).
-        let sum = e.x + e.y + e.z + n.x + n.y + n.z;
-        sum - sum == 0.0
+        crate::finite(e.x + e.y + e.z + n.x + n.y + n.z)
             || (e.x.is_finite()
                 & e.y.is_finite()
                 & e.z.is_finite()

@@ -374,8 +374,7 @@ impl Vehicle {
 fn finite_or_zero(a: Vector2<f64>) -> Vector2<f64> {
     // One test for the common case: x + y is finite when both are (or, rarely, it overflows,
     // and then each is looked at).
-    let sum = a.x + a.y;
-    if sum - sum == 0.0 || (a.x.is_finite() && a.y.is_finite()) {
+    if crate::finite(a.x + a.y) || (a.x.is_finite() && a.y.is_finite()) {
         a
     } else {
         Vector2::zeros()

@@ -271,6 +271,15 @@ impl Planner {
     }
 }
 
+/// Whether `x` is finite, as `x.is_finite()`, in two instructions: x − x is 0 exactly when x
+/// is finite (∞ − ∞ and NaN − NaN are NaN), where `is_finite` compiles to integer bit tests.
+/// For the step's loops, on sums of several components (a finite sum means finite terms).
+#[inline(always)]
+#[allow(clippy::eq_op, reason = "x − x is the test: NaN unless x is finite")]
+fn finite(x: f64) -> bool {
+    x - x == 0.0
+}
+
 /// How a chunk of vehicles moved in one step: the largest squared displacement and the
 /// displacements' bounding box (exact across chunks: maxima, minima and ors).
 #[derive(Clone, Copy, Debug)]
@@ -295,10 +304,8 @@ impl Default for Moved {
 impl Moved {
     #[inline]
     fn add(&mut self, d: Vector2<f64>) {
-        // A finite sum means finite components (`s − s == 0`: `s.is_finite()` in two
-        // instructions); else each is looked at.
-        let sum = d.x + d.y;
-        if sum - sum == 0.0 || (d.x.is_finite() && d.y.is_finite()) {
+        // A finite sum means finite components (one test, see `finite`); else each is looked at.
+        if finite(d.x + d.y) || (d.x.is_finite() && d.y.is_finite()) {
             self.max2 = self.max2.max(d.norm_squared());
             self.lo = self.lo.inf(&d);
             self.hi = self.hi.sup(&d);

@@ -657,6 +657,15 @@ fn rows_of(j: &Matrix2<f64>) -> usize {
     }
 }
 
+/// Whether `x` is finite, as `x.is_finite()`, in two instructions: x − x is 0 exactly when x
+/// is finite (∞ − ∞ and NaN − NaN are NaN), where `is_finite` compiles to integer bit tests.
+/// For the step's loops, on sums of several components (a finite sum means finite terms).
+#[inline(always)]
+#[allow(clippy::eq_op, reason = "x − x is the test: NaN unless x is finite")]
+fn finite(x: f64) -> bool {
+    x - x == 0.0
+}
+
 #[inline]
 fn finite_eval(e: &TaskEval) -> bool {
     let j = &e.jacobian;
@@ -665,7 +674,7 @@ fn finite_eval(e: &TaskEval) -> bool {
     let sum = j[(0, 0)] + j[(0, 1)] + j[(1, 0)] + j[(1, 1)] + e.rate.x + e.rate.y + e.activation;
     // `sum − sum == 0` is `sum.is_finite()` in two instructions (∞ − ∞ and NaN − NaN are NaN),
     // where `is_finite` compiles to bit tests.
-    sum - sum == 0.0
+    finite(sum)
         || (j.iter().all(|x| x.is_finite())
             && e.rate.iter().all(|x| x.is_finite())
             && e.activation.is_finite())
