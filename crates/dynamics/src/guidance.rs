@@ -213,7 +213,8 @@ impl GuidanceController {
             p.hover_speed * u_max,
             p.reverse_below * u_max,
         );
-        if !speed.is_finite() || speed < threshold {
+        // Not finite, or below the threshold (NaN fails both comparisons).
+        if !(speed >= threshold && speed < f64::INFINITY) {
             return (0.0, held);
         }
         let psi = s.eta.z;
@@ -303,10 +304,13 @@ impl GuidanceController {
             let (gu, gv) = (gain(a_u) * e.x, gain(a_v) * e.y);
             let mut c = self.current + dt * Vector2::new(cs * gu - sn * gv, sn * gu + cs * gv);
             let n = c.norm();
-            if !n.is_finite() {
+            // `n < ∞`: finite (a norm is ≥ 0 or NaN, which fails the comparison).
+            if n < f64::INFINITY {
+                if n > lim.u_max {
+                    c *= lim.u_max / n;
+                }
+            } else {
                 c = Vector2::zeros();
-            } else if n > lim.u_max {
-                c *= lim.u_max / n;
             }
             self.current = c;
             injection = Vector3::new(
