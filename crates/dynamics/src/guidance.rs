@@ -214,7 +214,7 @@ impl GuidanceController {
             p.reverse_below * u_max,
         );
         // Not finite, or below the threshold (NaN fails both comparisons).
-        if !(speed >= threshold && speed < f64::INFINITY) {
+        if !(threshold..f64::INFINITY).contains(&speed) {
             return (0.0, held);
         }
         let psi = s.eta.z;

@@ -96,9 +96,9 @@ fn barrier_jacobian(n: &Vector2<f64>) -> TaskJacobian {
 /// that measured the distance to filter their candidates: no third square root per pair.
 #[inline]
 pub fn barrier_eval(r: Vector2<f64>, dist: f64, params: &BarrierParams, heading: f64) -> TaskEval {
-    // `dist < ∞` with `dist >= ε` is `is_finite() && dist >= ε` in two comparisons (NaN
-    // fails both), where `is_finite` compiles to bit tests.
-    let (n, dist) = if dist >= CENTRE_EPSILON && dist < f64::INFINITY {
+    // ε ≤ dist < ∞ is `is_finite() && dist >= ε` in two comparisons (NaN fails both), where
+    // `is_finite` compiles to bit tests.
+    let (n, dist) = if (CENTRE_EPSILON..f64::INFINITY).contains(&dist) {
         (r / dist, dist)
     } else {
         at_centre(heading, dist)
