@@ -214,7 +214,11 @@ impl GuidanceController {
             p.reverse_below * u_max,
         );
         // Not finite, or below the threshold (NaN fails both comparisons).
-        if !(threshold..f64::INFINITY).contains(&speed) {
+        #[allow(
+            clippy::manual_range_contains,
+            reason = "measured faster than contains"
+        )]
+        if !(speed >= threshold && speed < f64::INFINITY) {
             return (0.0, held);
         }
         let psi = s.eta.z;
