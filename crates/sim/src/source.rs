@@ -243,7 +243,7 @@ impl WorldView<'_> {
         self.marine_reaction_margin(e, i, to, to.norm())
     }
 
-    /// [`reaction_margin`](Self::reaction_margin) with the offset `to` = centre − positions[i]
+    /// [`reaction_margin`](Self::reaction_margin) with the offset `to` = centre − `positions[i]`
     /// (m) and its length `dist` = |to| (m, `to.norm()`) at hand, as a barrier source has them
     /// after filtering its candidates: the same value, bit for bit.
     #[inline(always)]
