@@ -519,6 +519,33 @@ impl Projector {
         self.push(jacobian, a, opts);
     }
 
+    /// Adds the equality task `e` of activation `a` to the composition `v` (v ← v + N·vₑ·a,
+    /// vₑ its own velocity) and removes its row space from N: what
+    /// `*v += self.p * task_velocity(e, pinv) * a` then `self.push(&e.jacobian, a, pinv)` do,
+    /// bit for bit. The commonest case, a fully active J = I task (go-to-target, formation) on
+    /// the whole plane without damping, is closed-form: N = I before and N = 0 after, rank 2,
+    /// σ = 1, and I·c·1 for c = cap(ρ) is (cₓ + 0·c_y, 0·cₓ + c_y), the product's own sums
+    /// (signed zeros included), without the pseudoinverse and projector updates.
+    #[inline]
+    fn add_equality(&mut self, e: &TaskEval, a: f64, v: &mut Vector2<f64>, pinv: &PinvOptions) {
+        if a == 1.0
+            && matches!(self.null, Null::Plane)
+            && pinv.damping == Damping::None
+            && e.jacobian == Matrix2::identity()
+        {
+            let c = cap(e.rate, e.speed_limit);
+            *v += Vector2::new(c.x + 0.0 * c.y, 0.0 * c.x + c.y);
+            self.null = Null::Nothing;
+            self.p = Matrix2::zeros();
+            self.p_full = self.p;
+            self.sigma_min = self.sigma_min.min(1.0);
+            self.rank += 2;
+            return;
+        }
+        *v += self.p * task_velocity(e, pinv) * a;
+        self.push(&e.jacobian, a, pinv);
+    }
+
     /// Removes the row space of J·N (scaled by activation `a`) from N. Singular values of J·N
     /// are truncated relative to σ_max(J), not σ_max(J·N): a row of J that is (numerically)
     /// in the span of the rows above leaves a round-off residue in J·N that must not count as
@@ -1006,8 +1033,7 @@ impl Composer {
                         && *a > 0.0
                     {
                         active += eq_tasks(evals, effective, stack.level_range(l));
-                        velocity += proj.p * task_velocity(e, &opts.pinv) * *a;
-                        proj.push(&e.jacobian, *a, &opts.pinv);
+                        proj.add_equality(e, *a, &mut velocity, &opts.pinv);
                     }
                 }
             }
@@ -1206,8 +1232,7 @@ impl Composer {
                 && *a > 0.0
             {
                 active += eq_tasks(evals, &self.effective, range);
-                velocity += proj.p * task_velocity(e, &opts.pinv) * *a;
-                proj.push(&e.jacobian, *a, &opts.pinv);
+                proj.add_equality(e, *a, &mut velocity, &opts.pinv);
             }
         }
         if !velocity.iter().all(|x| x.is_finite()) {
@@ -1403,8 +1428,7 @@ fn fast_exact(stack: &Stack, opts: &ComposeOptions) -> Option<Composition> {
         if let Some(e) = eq {
             let a = e.activation.clamp(0.0, 1.0);
             eqs_total += 1;
-            v_free += proj.p * task_velocity(e, &opts.pinv) * a;
-            proj.push(&e.jacobian, a, &opts.pinv);
+            proj.add_equality(e, a, &mut v_free, &opts.pinv);
         }
     }
     // Beyond the speed bound the level problems must bring the velocity into its disc.
@@ -1497,8 +1521,7 @@ fn fast_exact(stack: &Stack, opts: &ComposeOptions) -> Option<Composition> {
         if let Some(e) = eq {
             let a = e.activation.clamp(0.0, 1.0);
             active += 1;
-            velocity += proj.p * task_velocity(e, &opts.pinv) * a;
-            proj.push(&e.jacobian, a, &opts.pinv);
+            proj.add_equality(e, a, &mut velocity, &opts.pinv);
         }
     }
     if !velocity.iter().all(|x| x.is_finite()) {
@@ -1985,6 +2008,65 @@ mod tests {
         assert_eq!(Method::from_name("nope"), None);
         for s in PassingSide::ALL {
             assert_eq!(PassingSide::from_name(s.name()), Some(s));
+        }
+    }
+
+    /// `Projector::add_equality`'s closed form for a fully active J = I task is the general
+    /// lines (`v += N·v_task·a`, then `push`) bit for bit: the composition (signed zeros and
+    /// all, from any starting v) and every field of the projector, for rates and speed limits
+    /// that cap or do not, zeros of both signs, and with a rank-0 task pushed before (N = I
+    /// still).
+    #[test]
+    fn add_equality_closed_form_is_the_general_update_bit_for_bit() {
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            match x % 8 {
+                0 => 0.0,
+                1 => -0.0,
+                _ => (x >> 11) as f64 / (1u64 << 53) as f64 * 6.0 - 3.0,
+            }
+        };
+        let opts = PinvOptions::default();
+        let bits = |v: Vector2<f64>| [v.x.to_bits(), v.y.to_bits()];
+        for k in 0..20_000 {
+            let mut e = TaskEval::velocity(Vector2::new(next(), next()));
+            e.speed_limit = if k % 3 == 0 {
+                f64::INFINITY
+            } else {
+                next().abs()
+            };
+            let v0 = Vector2::new(next(), next());
+            let mut fast = Projector::new();
+            if k % 5 == 0 {
+                // A rank-0 task first: N stays the plane.
+                fast.push(&Matrix2::zeros(), 1.0, &opts);
+            }
+            let mut general = fast;
+            let (mut v_fast, mut v_general) = (v0, v0);
+            fast.add_equality(&e, 1.0, &mut v_fast, &opts);
+            v_general += general.p * task_velocity(&e, &opts) * 1.0;
+            general.push(&e.jacobian, 1.0, &opts);
+            assert_eq!(bits(v_fast), bits(v_general), "task {e:?} from {v0}");
+            assert_eq!(fast.p, general.p);
+            assert_eq!(fast.p_full, general.p_full);
+            assert!(matches!(fast.null, Null::Nothing) && matches!(general.null, Null::Nothing));
+            assert_eq!(
+                (
+                    fast.rank,
+                    fast.rank_loss,
+                    fast.partial,
+                    fast.sigma_min.to_bits()
+                ),
+                (
+                    general.rank,
+                    general.rank_loss,
+                    general.partial,
+                    general.sigma_min.to_bits()
+                )
+            );
         }
     }
 
