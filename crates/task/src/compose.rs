@@ -934,6 +934,12 @@ impl Composer {
             c.path = ComposePath::Single;
             return c;
         }
+        if opts.method == Method::Exact
+            && opts.pinv.damping == Damping::None
+            && let Some(c) = slack_closed_form(stack)
+        {
+            return c;
+        }
         let mut c = self.compose_stack(stack, opts);
         if c.path == ComposePath::Empty {
             // The other methods' results, built from `Composition::empty()`.
@@ -1450,17 +1456,7 @@ fn fast_exact(stack: &Stack, opts: &ComposeOptions) -> Option<Composition> {
     let slack = evals
         .iter()
         .filter(|e| e.kind == TaskKind::SetBased && e.activation > 0.0)
-        .all(|e| {
-            (0..rows_of(&e.jacobian)).all(|row| {
-                let r = Vector2::new(e.jacobian[(row, 0)], e.jacobian[(row, 1)]);
-                // Slack beyond any rounding of the normalised comparison the level solver
-                // makes (n·v ≥ b with n = r/|r|): 10⁻¹² of the terms' size.
-                let slack = r.dot(&v_free) - e.rate[row];
-                let scale =
-                    e.rate[row].abs() + (r.x.abs() + r.y.abs()) * (v_free.x.abs() + v_free.y.abs());
-                slack > 1e-12 * scale + f64::MIN_POSITIVE
-            })
-        });
+        .all(|e| slack_at(e, &v_free));
     if slack {
         return free(v_free, &proj);
     }
@@ -1546,6 +1542,74 @@ fn fast_exact(stack: &Stack, opts: &ComposeOptions) -> Option<Composition> {
         rank_loss: proj.rank_loss,
         sigma_min: proj.sigma_min,
         tie_break: tie,
+        ..Composition::empty()
+    })
+}
+
+/// Whether every row of set-based task `e` holds at `v` with room to spare: Jᵢv − ρᵢ beyond
+/// any rounding of the normalised comparison the level solver makes (n·v ≥ b with
+/// n = r/|r|), [`SLACK_TOLERANCE`] of the terms' size.
+#[inline]
+fn slack_at(e: &TaskEval, v: &Vector2<f64>) -> bool {
+    (0..rows_of(&e.jacobian)).all(|row| {
+        let r = Vector2::new(e.jacobian[(row, 0)], e.jacobian[(row, 1)]);
+        let slack = r.dot(v) - e.rate[row];
+        let scale = e.rate[row].abs() + (r.x.abs() + r.y.abs()) * (v.x.abs() + v.y.abs());
+        slack > SLACK_TOLERANCE * scale + f64::MIN_POSITIVE
+    })
+}
+
+/// How far beyond rounding a set-based row must hold for the closed forms to call it slack
+/// (relative to the size of its terms, default 10⁻¹²): a row closer than that goes to the
+/// level solver, which decides whether it binds.
+pub const SLACK_TOLERANCE: f64 = 1e-12;
+
+/// The commonest stack near obstacles in closed form, ahead of [`fast_exact`]: one active
+/// equality task, fully active with J = I (go-to-target, formation), and active set-based
+/// tasks that are all slack at its velocity, so that v = v_free (the exact method without
+/// damping). The same composition as `fast_exact`'s first case, bit for bit (v_free as
+/// [`Projector::add_equality`] forms it, rank 2, σ = 1), without the general set-up. `None`
+/// for anything else: no active set-based task (the one-task path), another equality task, a
+/// non-finite task, a row that may bind, or v_free beyond the speed bound.
+#[inline]
+fn slack_closed_form(stack: &Stack) -> Option<Composition> {
+    let evals = stack.evals();
+    let mut eq: Option<&TaskEval> = None;
+    let mut barriers = false;
+    for e in evals {
+        if e.activation <= 0.0 {
+            continue;
+        }
+        if !finite_eval(e) {
+            return None;
+        }
+        match e.kind {
+            TaskKind::Equality if eq.is_none() => eq = Some(e),
+            TaskKind::Equality => return None,
+            TaskKind::SetBased => barriers = true,
+        }
+    }
+    let e = eq?;
+    if !barriers || e.activation != 1.0 || e.jacobian != Matrix2::identity() {
+        return None;
+    }
+    let c = cap(e.rate, e.speed_limit);
+    let v_free = Vector2::zeros() + Vector2::new(c.x + 0.0 * c.y, 0.0 * c.x + c.y);
+    let bound = stack.speed_bound();
+    if v_free.norm_squared() > bound * bound {
+        return None;
+    }
+    for e in evals {
+        if e.kind == TaskKind::SetBased && e.activation > 0.0 && !slack_at(e, &v_free) {
+            return None;
+        }
+    }
+    Some(Composition {
+        velocity: v_free,
+        active: 1,
+        rank: 2,
+        sigma_min: 1.0,
+        path: ComposePath::ClosedForm,
         ..Composition::empty()
     })
 }
@@ -2068,6 +2132,65 @@ mod tests {
                 )
             );
         }
+    }
+
+    /// The lean slack path ahead of `compose_stack` gives what `compose_stack` gives, bit for
+    /// bit, whenever it answers: random stacks of barriers (in band or not, partly active,
+    /// slack or binding, some at the tolerance's edge) above a J = I task that caps or not.
+    #[test]
+    fn slack_closed_form_is_compose_stack_bit_for_bit() {
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let opts = ComposeOptions::default();
+        let (mut answered, mut declined) = (0, 0);
+        for k in 0..20_000 {
+            let mut barriers = Vec::new();
+            for _ in 0..1 + k % 4 {
+                let a = next() * std::f64::consts::TAU;
+                let mut b = TaskEval {
+                    jacobian: Matrix2::new(a.cos(), a.sin(), 0.0, 0.0),
+                    rate: Vector2::new(next() * 4.0 - 3.0, 0.0),
+                    activation: [0.0, 0.5, 1.0, 1.0][(next() * 4.0) as usize],
+                    kind: TaskKind::SetBased,
+                    speed_limit: f64::INFINITY,
+                    weight: 1.0,
+                };
+                if k % 7 == 0 {
+                    // Right at the slack test's edge.
+                    b.rate.x = 0.0;
+                }
+                barriers.push(b);
+            }
+            let mut e = TaskEval::velocity(Vector2::new(next() * 4.0 - 2.0, next() * 4.0 - 2.0));
+            if k % 2 == 0 {
+                e.speed_limit = next() * 2.0;
+            }
+            if k % 11 == 0 {
+                e.rate.y = -0.0;
+            }
+            let mut stack = Stack::from_levels(&[&barriers, &[e]]);
+            if k % 5 == 0 {
+                stack.set_speed_bound(next() * 2.0);
+            }
+            let Some(lean) = slack_closed_form(&stack) else {
+                declined += 1;
+                continue;
+            };
+            answered += 1;
+            let full = Composer::new().compose_stack(&stack, &opts);
+            assert_eq!(lean, full, "stack {stack:?}");
+            let bits = |v: Vector2<f64>| [v.x.to_bits(), v.y.to_bits()];
+            assert_eq!(bits(lean.velocity), bits(full.velocity));
+        }
+        assert!(
+            answered > 2_000 && declined > 2_000,
+            "{answered} answered, {declined} declined"
+        );
     }
 
     proptest::proptest! {
