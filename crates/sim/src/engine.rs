@@ -35,7 +35,7 @@ use crate::record::{
     ObstacleInfo, Recording, RunOutput, Sample, SceneInfo, ShapeInfo, VehicleInfo,
 };
 use crate::scenario::Scenario;
-use crate::source::{Clearance, Exec, Motion, SourceBox, TaskOut, WorldView};
+use crate::source::{Clearance, Exec, Motion, SourceBox, TaskOut, TaskSource, WorldView};
 use crate::tow::Tow;
 
 /// Scenes with fewer vehicles than this are stepped on one thread (default 512): below, the
@@ -226,6 +226,12 @@ impl Planner {
         };
         let mut clearance = Clearance::default();
         let track = self.track_mix;
+        // The default stack, its sources called directly (the same pushes in the same order).
+        let default = if track {
+            None
+        } else {
+            SourceBox::default_stack(levels)
+        };
         for (r, (o, st)) in out.iter_mut().zip(stats.iter_mut()).enumerate() {
             let i = first + r;
             let ctx = world.context(i);
@@ -236,16 +242,24 @@ impl Planner {
                 neighbours: 0,
                 demands_speed: false,
             };
-            let mut k = 0;
-            for level in levels {
-                for s in level {
-                    s.push(world, i, &ctx, &mut sink);
-                    if track {
-                        self.mix.end_source(k, sink.stack.len());
-                        k += 1;
-                    }
-                }
+            if let Some((obstacles, separation, mission)) = default {
+                obstacles.push(world, i, &ctx, &mut sink);
+                separation.push(world, i, &ctx, &mut sink);
                 sink.stack.end_level();
+                mission.push(world, i, &ctx, &mut sink);
+                sink.stack.end_level();
+            } else {
+                let mut k = 0;
+                for level in levels {
+                    for s in level {
+                        s.push(world, i, &ctx, &mut sink);
+                        if track {
+                            self.mix.end_source(k, sink.stack.len());
+                            k += 1;
+                        }
+                    }
+                    sink.stack.end_level();
+                }
             }
             let crowded = sink.neighbours > 0;
             // Alone, no speed bound on the composition: the vehicle caps its speed itself,

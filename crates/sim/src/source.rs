@@ -613,6 +613,31 @@ impl SourceBox {
         }
     }
 
+    /// The built-in default stack's sources, `(obstacles + separation) / mission`, if
+    /// `levels` is exactly that stack: the planner then calls them directly, without the
+    /// per-vehicle walk over levels and the dispatch on each source's kind.
+    pub(crate) fn default_stack(
+        levels: &[Vec<SourceBox>],
+    ) -> Option<(
+        &crate::sources::ObstacleSource,
+        &crate::sources::SeparationSource,
+        &crate::sources::MissionSource,
+    )> {
+        match levels {
+            [safety, mission] => match (safety.as_slice(), mission.as_slice()) {
+                (
+                    [
+                        SourceBox(Inner::Obstacles(o)),
+                        SourceBox(Inner::Separation(s)),
+                    ],
+                    [SourceBox(Inner::Mission(m))],
+                ) => Some((o, s, m)),
+                _ => None,
+            },
+            _ => None,
+        }
+    }
+
     /// The built-in obstacle source, if this is one (for the crate's tests).
     #[cfg(test)]
     pub(crate) fn as_obstacles(&self) -> Option<&crate::sources::ObstacleSource> {
