@@ -275,9 +275,9 @@ impl Registry {
         });
         r.register("formation", |_| Ok(SourceBox::new(FormationSource)));
         r.register("mission", |p| {
-            Ok(SourceBox::new(MissionSource {
-                gain: p.within("gain", &GAIN, true)?,
-            }))
+            Ok(SourceBox::new(MissionSource::new(
+                p.within("gain", &GAIN, true)?,
+            )))
         });
         r.register("comm-range", |p| {
             Ok(SourceBox::new(CommRangeSource::new(

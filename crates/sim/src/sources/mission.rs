@@ -4,6 +4,7 @@
 
 use towfleet_task::{FormationTask, TargetTask, Task, TaskContext, TaskEval};
 
+use crate::SimError;
 use crate::mission::Goal;
 use crate::source::{TaskOut, TaskSource, WorldView};
 
@@ -25,7 +26,7 @@ impl TaskSource for TargetSource {
     fn push(&self, world: &WorldView<'_>, i: usize, ctx: &TaskContext, out: &mut TaskOut<'_>) {
         let goal = world.goal(i);
         if !matches!(goal, Goal::Formation { .. }) {
-            push_goal(goal, self.gain, world, i, ctx, out);
+            push_goal(goal, self.gain, &[], world, i, ctx, out);
         }
     }
 }
@@ -44,6 +45,7 @@ pub const APPROACH_TURN_FACTOR: f64 = 0.5;
 fn push_goal(
     goal: Goal,
     gain: Option<f64>,
+    scales: &[Option<TurnScales>],
     world: &WorldView<'_>,
     i: usize,
     ctx: &TaskContext,
@@ -73,11 +75,14 @@ fn push_goal(
         // `FormationTask::evaluate`, built directly: J = I, ρ = tᵢ (Λσ̃ = 0). The feedback of
         // an underactuated vehicle is turn-limited (see `turn_limited_feedback`).
         Goal::Formation { feedforward } => {
-            let cap = APPROACH_TURN_FACTOR * world.turn_rate(i);
-            let feedback = if cap.is_finite() {
-                turn_limited_feedback(world, i, cap)
-            } else {
-                world.formation_feedback[i]
+            // The scales from `init`, or computed here for a source that was not initialised.
+            let feedback = match scales
+                .get(i)
+                .copied()
+                .unwrap_or_else(|| turn_scales(world, i))
+            {
+                Some(s) => turn_limited_feedback(world, i, &s),
+                None => world.formation_feedback[i],
             };
             out.push(TaskEval {
                 speed_limit: world.max_speeds[i],
@@ -87,8 +92,8 @@ fn push_goal(
     }
 }
 
-/// Vehicle `i`'s formation feedback uᵢ scaled so that no mode of its team's formation
-/// dynamics is faster than `cap` = κ·r_max (1/s), the go-to-target rule of
+/// Vehicle `i`'s formation feedback uᵢ scaled by its [`TurnScales`] `s` so that no mode of its
+/// team's formation dynamics is faster than cap = κ·r_max (1/s), the go-to-target rule of
 /// [`APPROACH_TURN_FACTOR`] for a formation. uᵢ = u_L + u_F splits into the links to its team
 /// leader (who does not follow the feedback) and those to other followers; with the gain k and
 /// the link counts W_L, W_F the followers' error dynamics have row i of Gershgorin bound
@@ -98,22 +103,18 @@ fn push_goal(
 /// against each other up to (W_L + 2W_F)/deg times faster: with the paper's doubled AUV1–AUV2
 /// link, 5/3·cap, which sustained a 0.1 m limit cycle of the two AUVs at their slots.
 #[inline]
-fn turn_limited_feedback(world: &WorldView<'_>, i: usize, cap: f64) -> nalgebra::Vector2<f64> {
+fn turn_limited_feedback(
+    world: &WorldView<'_>,
+    i: usize,
+    s: &TurnScales,
+) -> nalgebra::Vector2<f64> {
     let total = world.formation_feedback[i];
-    let (Some(graph), Some(potential), Some(f)) = (
-        world.graph,
-        world.potential,
-        world.scenario.formation.as_ref(),
-    ) else {
+    if !s.leader_links {
+        return total * s.alone;
+    }
+    let (Some(graph), Some(potential)) = (world.graph, world.potential) else {
         return total;
     };
-    let k = f.gain;
-    let (w_l, w_f) = world.mission.link_counts(i);
-    let (w_l, w_f) = (f64::from(w_l), f64::from(w_f));
-    let scale = |bound: f64| if bound > cap { cap / bound } else { 1.0 };
-    if w_l == 0.0 {
-        return total * scale(2.0 * k * w_f);
-    }
     let leader = world.mission.leader_of(i);
     let xi = world.positions[i];
     let mut to_leader = nalgebra::Vector2::zeros();
@@ -128,7 +129,55 @@ fn turn_limited_feedback(world: &WorldView<'_>, i: usize, cap: f64) -> nalgebra:
             };
         }
     }
-    to_leader * scale(2.0 * k * w_l) + (total - to_leader) * scale(4.0 * k * w_f)
+    to_leader * s.leader + (total - to_leader) * s.others
+}
+
+/// The scales of [`turn_limited_feedback`] for one vehicle: s_F alone (no leader links), s_L
+/// and s_F with them. They depend only on the vehicle's turn rate, the formation gain and its
+/// link counts, so the mission sources compute them once, in `init`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct TurnScales {
+    /// Whether the vehicle has links to its team leader (W_L > 0).
+    leader_links: bool,
+    /// min(1, cap/(2k W_F)): the scale of the whole uᵢ without leader links.
+    alone: f64,
+    /// s_L = min(1, cap/(2k W_L)).
+    leader: f64,
+    /// s_F = min(1, cap/(4k W_F)).
+    others: f64,
+}
+
+/// Vehicle `i`'s [`TurnScales`] at cap = κ·r_max ([`APPROACH_TURN_FACTOR`]); `None` where its
+/// feedback is not turn-limited (a kinematic vehicle, r_max = ∞, or no formation graph).
+fn turn_scales(world: &WorldView<'_>, i: usize) -> Option<TurnScales> {
+    let cap = APPROACH_TURN_FACTOR * world.turn_rate(i);
+    if !cap.is_finite() {
+        return None;
+    }
+    let (Some(_), Some(_), Some(f)) = (
+        world.graph,
+        world.potential,
+        world.scenario.formation.as_ref(),
+    ) else {
+        return None;
+    };
+    let k = f.gain;
+    let (w_l, w_f) = world.mission.link_counts(i);
+    let (w_l, w_f) = (f64::from(w_l), f64::from(w_f));
+    let scale = |bound: f64| if bound > cap { cap / bound } else { 1.0 };
+    Some(TurnScales {
+        leader_links: w_l != 0.0,
+        alone: scale(2.0 * k * w_f),
+        leader: scale(2.0 * k * w_l),
+        others: scale(4.0 * k * w_f),
+    })
+}
+
+/// Every vehicle's [`turn_scales`].
+fn all_turn_scales(world: &WorldView<'_>) -> Vec<Option<TurnScales>> {
+    (0..world.vehicle_count())
+        .map(|i| turn_scales(world, i))
+        .collect()
 }
 
 /// The mission of every vehicle: [`TargetSource`] and [`FormationSource`] in one (each vehicle
@@ -138,6 +187,20 @@ fn turn_limited_feedback(world: &WorldView<'_>, i: usize, cap: f64) -> nalgebra:
 pub struct MissionSource {
     /// Gain Λ₂ of the go-to-target task (1/s; default: `mission.target_gain`).
     pub gain: Option<f64>,
+    /// Every vehicle's turn-limited feedback scales, from `init` (empty before: computed per
+    /// push then).
+    scales: Vec<Option<TurnScales>>,
+}
+
+impl MissionSource {
+    /// The mission source with go-to-target gain Λ₂ = `gain` (1/s; `None`:
+    /// `mission.target_gain`).
+    pub fn new(gain: Option<f64>) -> Self {
+        Self {
+            gain,
+            scales: Vec::new(),
+        }
+    }
 }
 
 impl TaskSource for MissionSource {
@@ -145,9 +208,14 @@ impl TaskSource for MissionSource {
         "mission"
     }
 
+    fn init(&mut self, world: &WorldView<'_>) -> Result<(), SimError> {
+        self.scales = all_turn_scales(world);
+        Ok(())
+    }
+
     #[inline(always)]
     fn push(&self, world: &WorldView<'_>, i: usize, ctx: &TaskContext, out: &mut TaskOut<'_>) {
-        push_goal(world.goal(i), self.gain, world, i, ctx, out);
+        push_goal(world.goal(i), self.gain, &self.scales, world, i, ctx, out);
     }
 }
 
@@ -165,7 +233,7 @@ impl TaskSource for FormationSource {
     fn push(&self, world: &WorldView<'_>, i: usize, ctx: &TaskContext, out: &mut TaskOut<'_>) {
         let goal = world.goal(i);
         if matches!(goal, Goal::Formation { .. }) {
-            push_goal(goal, None, world, i, ctx, out);
+            push_goal(goal, None, &[], world, i, ctx, out);
         }
     }
 }
