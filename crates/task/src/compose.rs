@@ -934,8 +934,12 @@ impl Composer {
             c.path = ComposePath::Single;
             return c;
         }
+        // The all-slack stack without the general set-up, for stacks of at most
+        // SLACK_PATH_TASKS tasks: a longer one (a vehicle in a crowd) seldom has every barrier
+        // slack, and the attempt would only add to the general path's work.
         if opts.method == Method::Exact
             && opts.pinv.damping == Damping::None
+            && evals.len() <= SLACK_PATH_TASKS
             && let Some(c) = slack_closed_form(stack)
         {
             return c;
@@ -969,8 +973,6 @@ impl Composer {
 
     /// [`compose`](Self::compose) beyond its one-task fast path.
     fn compose_stack(&mut self, stack: &Stack, opts: &ComposeOptions) -> Composition {
-        let evals = stack.evals();
-        let n = evals.len();
         // The exact method with no constraint binding at v_free (barriers in their band but
         // slack: the commonest stack near obstacles) composes to v_free, which the equality
         // parts give by themselves.
@@ -980,6 +982,13 @@ impl Composer {
             c.path = ComposePath::ClosedForm;
             return c;
         }
+        self.general(stack, opts)
+    }
+
+    /// [`compose_stack`](Self::compose_stack) without its closed forms: the general path.
+    fn general(&mut self, stack: &Stack, opts: &ComposeOptions) -> Composition {
+        let evals = stack.evals();
+        let n = evals.len();
         self.effective.clear();
         self.effective.resize(n, 0.0);
         self.active_rows.clear();
@@ -1391,16 +1400,19 @@ impl Composer {
 ///
 /// - every active set-based row holds at v_free with room to spare (barriers in their band
 ///   but slack, so the level problems would find none binding): the result is v_free;
-/// - exactly one active set-based task, of one row (a vehicle at one obstacle): the level
-///   problem with one plane binds iff v_free violates it; then the tie-break, the minimal
-///   correction and the lower levels in its null space, as in the general path.
+/// - one level of set-based tasks of which exactly one, of one row, is not slack at v_free
+///   (a vehicle at one obstacle, others in their band but clear): the level problem binds
+///   that plane iff v_free violates it; then the tie-break, the minimal correction and the
+///   lower levels in its null space, as in the general path. With other barriers in the level,
+///   only while they stay [`CLEAR_MARGIN`] clear of the level's solution (before and after
+///   the tie-break) and of the composed velocity.
 ///
-/// `None` for any other stack (several barriers that may bind, a level with several equality
-/// tasks, a non-finite task), which the general path handles.
+/// `None` for any other stack (several barriers that may bind, barriers in several levels, a
+/// level with several equality tasks, a non-finite task), which the general path handles.
 fn fast_exact(stack: &Stack, opts: &ComposeOptions) -> Option<Composition> {
     let evals = stack.evals();
-    let mut barrier: Option<usize> = None;
-    let mut barriers = 0;
+    let mut barrier_level: Option<usize> = None;
+    let mut barrier_levels = 0;
     let mut barrier_below_equality = false;
     let mut proj = Projector::new();
     let mut v_free = Vector2::zeros();
@@ -1423,8 +1435,10 @@ fn fast_exact(stack: &Stack, opts: &ComposeOptions) -> Option<Composition> {
                     eq = Some(e);
                 }
                 TaskKind::SetBased => {
-                    barriers += 1;
-                    barrier = Some(k);
+                    if barrier_level != Some(l) {
+                        barrier_levels += 1;
+                        barrier_level = Some(l);
+                    }
                     // An equality task above the barrier: its level problem lives in that
                     // task's null space (the general path).
                     barrier_below_equality |= eqs_total > 0;
@@ -1452,19 +1466,44 @@ fn fast_exact(stack: &Stack, opts: &ComposeOptions) -> Option<Composition> {
             ..Composition::empty()
         })
     };
-    // All slack (or no barrier): v_free.
-    let slack = evals
-        .iter()
-        .filter(|e| e.kind == TaskKind::SetBased && e.activation > 0.0)
-        .all(|e| slack_at(e, &v_free));
-    if slack {
-        return free(v_free, &proj);
+    // The barriers not slack at v_free: none (v_free), or exactly one, in the only level of
+    // barriers.
+    let mut binding = None;
+    for (k, e) in evals.iter().enumerate() {
+        if e.kind == TaskKind::SetBased && e.activation > 0.0 && !slack_at(e, &v_free) {
+            if binding.is_some() {
+                return None;
+            }
+            binding = Some(k);
+        }
     }
-    if barriers != 1 || barrier_below_equality {
+    let Some(kb) = binding else {
+        return free(v_free, &proj);
+    };
+    if barrier_levels != 1 || barrier_below_equality {
         return None;
     }
-    let kb = barrier?;
     let b = &evals[kb];
+    // The level's solution, the projection onto the binding plane, must lie inside the speed
+    // bound's disc (else the level solver relaxes the plane), and the other barriers of the
+    // level (slack at v_free) must stay clear of it by more than any rounding of the level
+    // solver, so that it finds the one plane tight.
+    let inside = |at: Vector2<f64>| {
+        bound == f64::INFINITY || at.norm_squared() < bound * bound * (1.0 - CLEAR_MARGIN)
+    };
+    let others_clear = |at: Vector2<f64>| {
+        evals.iter().enumerate().all(|(k, e)| {
+            k == kb
+                || e.kind != TaskKind::SetBased
+                || e.activation <= 0.0
+                || (0..rows_of(&e.jacobian)).all(|row| {
+                    let r = Vector2::new(e.jacobian[(row, 0)], e.jacobian[(row, 1)]);
+                    HalfPlane::from_row(r, e.rate[row]).is_none_or(|p| {
+                        p.normal.dot(&at) - p.bound > CLEAR_MARGIN * (1.0 + p.bound.abs())
+                    })
+                })
+        })
+    };
     if rows_of(&b.jacobian) != 1 {
         return None;
     }
@@ -1475,6 +1514,15 @@ fn fast_exact(stack: &Stack, opts: &ComposeOptions) -> Option<Composition> {
     // `planar::project`).
     if plane.normal.dot(&v_free) >= plane.bound {
         return free(v_free, &proj);
+    }
+    let others = evals
+        .iter()
+        .enumerate()
+        .any(|(k, e)| k != kb && e.kind == TaskKind::SetBased && e.activation > 0.0);
+    let onto_plane = |c: Vector2<f64>| c + plane.normal * (plane.bound - plane.normal.dot(&c));
+    let solution = onto_plane(v_free);
+    if !inside(solution) || (others && !others_clear(solution)) {
+        return None;
     }
     // Blocked (the projection onto the plane keeps too little of v_free): the general path
     // turns the request.
@@ -1494,9 +1542,16 @@ fn fast_exact(stack: &Stack, opts: &ComposeOptions) -> Option<Composition> {
         }
         None => false,
     };
-    // The tie-break is tangential: the plane still binds at the new candidate.
+    // The tie-break is tangential: the plane still binds at the new candidate (and the level's
+    // new solution keeps clear of the other barriers).
     if plane.normal.dot(&candidate) >= plane.bound || plane.normal.dot(&candidate).is_nan() {
         return None;
+    }
+    if tie {
+        let solution = onto_plane(candidate);
+        if !inside(solution) || (others && !others_clear(solution)) {
+            return None;
+        }
     }
     // Exact loop over the levels, as in the general path.
     let mut proj = Projector::new();
@@ -1534,6 +1589,10 @@ fn fast_exact(stack: &Stack, opts: &ComposeOptions) -> Option<Composition> {
     {
         return None;
     }
+    // Nor the other barriers' planes (the line search would act on a strict one).
+    if others && !others_clear(velocity) {
+        return None;
+    }
     Some(Composition {
         velocity,
         active,
@@ -1564,6 +1623,20 @@ fn slack_at(e: &TaskEval, v: &Vector2<f64>) -> bool {
 /// level solver, which decides whether it binds.
 pub const SLACK_TOLERANCE: f64 = 1e-12;
 
+/// The longest stack (tasks, default 6) for which [`Composer::compose`] tries the all-slack
+/// closed form before the general set-up. Measured on the bench workloads (instructions under
+/// callgrind): trying it on every stack cost `crowd` (long stacks of separation barriers,
+/// mostly binding) 2.7 % more than this limit does; on the short stacks of `large` the path
+/// saves 3 %.
+pub const SLACK_PATH_TASKS: usize = 6;
+
+/// How clear of its plane (relative to 1 + |b|, default 10⁻⁹) a barrier that does not bind
+/// must stay at the level's solution and at the composed velocity for [`fast_exact`] to
+/// compose a level of several barriers with one binding in closed form: far beyond the
+/// rounding of the level solver's comparisons, so that it too finds the one plane tight and
+/// its line search has nothing to do. Closer, the general path decides.
+pub const CLEAR_MARGIN: f64 = 1e-9;
+
 /// The commonest stack near obstacles in closed form, ahead of [`fast_exact`]: one active
 /// equality task, fully active with J = I (go-to-target, formation), and active set-based
 /// tasks that are all slack at its velocity, so that v = v_free (the exact method without
@@ -1574,23 +1647,12 @@ pub const SLACK_TOLERANCE: f64 = 1e-12;
 #[inline]
 fn slack_closed_form(stack: &Stack) -> Option<Composition> {
     let evals = stack.evals();
-    let mut eq: Option<&TaskEval> = None;
-    let mut barriers = false;
-    for e in evals {
-        if e.activation <= 0.0 {
-            continue;
-        }
-        if !finite_eval(e) {
-            return None;
-        }
-        match e.kind {
-            TaskKind::Equality if eq.is_none() => eq = Some(e),
-            TaskKind::Equality => return None,
-            TaskKind::SetBased => barriers = true,
-        }
-    }
-    let e = eq?;
-    if !barriers || e.activation != 1.0 || e.jacobian != Matrix2::identity() {
+    // The equality task: the last active one (any other active task must be set-based).
+    let e = evals
+        .iter()
+        .rev()
+        .find(|e| e.activation > 0.0 && e.kind == TaskKind::Equality)?;
+    if e.activation != 1.0 || e.jacobian != Matrix2::identity() || !finite_eval(e) {
         return None;
     }
     let c = cap(e.rate, e.speed_limit);
@@ -1599,10 +1661,20 @@ fn slack_closed_form(stack: &Stack) -> Option<Composition> {
     if v_free.norm_squared() > bound * bound {
         return None;
     }
-    for e in evals {
-        if e.kind == TaskKind::SetBased && e.activation > 0.0 && !slack_at(e, &v_free) {
+    // Every other active task: a finite barrier slack at v_free (one pass, left at the first
+    // that is not).
+    let mut barriers = false;
+    for t in evals {
+        if t.activation <= 0.0 || core::ptr::eq(t, e) {
+            continue;
+        }
+        if t.kind == TaskKind::Equality || !finite_eval(t) || !slack_at(t, &v_free) {
             return None;
         }
+        barriers = true;
+    }
+    if !barriers {
+        return None;
     }
     Some(Composition {
         velocity: v_free,
@@ -2190,6 +2262,93 @@ mod tests {
         assert!(
             answered > 2_000 && declined > 2_000,
             "{answered} answered, {declined} declined"
+        );
+    }
+
+    /// The exact method's closed form (`fast_exact`) gives what the general path gives, bit
+    /// for bit, whenever it answers: random levels of one to five barriers (in band or not,
+    /// partly active, slack, binding, clear of the projection or close to it, head-on for the
+    /// tie-break) above a J = I task that caps or not, with and without a speed bound and the
+    /// blocked turn.
+    #[test]
+    fn fast_exact_is_the_general_path_bit_for_bit() {
+        let mut x = 0x853c_49e6_748f_ea9bu64;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut answered, mut declined, mut several) = (0, 0, 0);
+        for k in 0..60_000 {
+            let mut opts = ComposeOptions::default();
+            if k % 3 == 0 {
+                opts.blocked_turn = 0.5;
+            }
+            let v = Vector2::new(next() * 4.0 - 2.0, next() * 4.0 - 2.0);
+            let mut barriers = Vec::new();
+            for b in 0..1 + k % 5 {
+                // Normals spread round the circle, or (every 4th) against the request: the
+                // head-on case of the tie-break.
+                let a = if b == 0 && k % 4 == 0 {
+                    v.y.atan2(v.x) + std::f64::consts::PI + (next() - 0.5) * 0.1
+                } else {
+                    next() * std::f64::consts::TAU
+                };
+                let n = Vector2::new(a.cos(), a.sin());
+                // Rates about n·v: binding (above), slack (below), and some right at it.
+                let rate = match (next() * 4.0) as usize {
+                    0 => n.dot(&v) + next(),
+                    1 => n.dot(&v) - next() * 3.0,
+                    2 => n.dot(&v) * (1.0 - 1e-10),
+                    _ => next() * 4.0 - 3.0,
+                };
+                barriers.push(TaskEval {
+                    jacobian: Matrix2::new(n.x, n.y, 0.0, 0.0),
+                    rate: Vector2::new(rate, 0.0),
+                    activation: [0.0, 0.5, 1.0, 1.0][(next() * 4.0) as usize],
+                    kind: TaskKind::SetBased,
+                    speed_limit: f64::INFINITY,
+                    weight: 1.0,
+                });
+            }
+            let mut e = TaskEval::velocity(v);
+            if k % 2 == 0 {
+                e.speed_limit = next() * 2.0;
+            }
+            let mut stack = Stack::from_levels(&[&barriers, &[e]]);
+            if k % 5 == 0 {
+                stack.set_speed_bound(0.5 + next() * 2.0);
+            }
+            let Some(fast) = fast_exact(&stack, &opts) else {
+                declined += 1;
+                continue;
+            };
+            answered += 1;
+            if barriers.iter().filter(|b| b.activation > 0.0).count() > 1
+                && fast.constraints_active == 1
+            {
+                several += 1;
+            }
+            let general = Composer::new().general(&stack, &opts);
+            let bits = |v: Vector2<f64>| [v.x.to_bits(), v.y.to_bits()];
+            assert_eq!(
+                bits(fast.velocity),
+                bits(general.velocity),
+                "stack {stack:?}, {fast:?}, {general:?}"
+            );
+            assert_eq!(
+                Composition {
+                    path: general.path,
+                    ..fast
+                },
+                general,
+                "stack {stack:?}"
+            );
+        }
+        assert!(
+            answered > 10_000 && declined > 5_000 && several > 2_000,
+            "{answered} answered, {declined} declined, {several} with one of several binding"
         );
     }
 
