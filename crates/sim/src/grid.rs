@@ -73,8 +73,10 @@ impl Grid {
         let mut side = cell;
         // Grow the side until the box fits the cell budget.
         loop {
-            let nx = (extent.x / side).floor() as usize + 1;
-            let ny = (extent.y / side).floor() as usize + 1;
+            // Saturating: far-apart points or a tiny side give `usize::MAX`, which the budget
+            // rejects (the side grows).
+            let nx = ((extent.x / side).floor() as usize).saturating_add(1);
+            let ny = ((extent.y / side).floor() as usize).saturating_add(1);
             if nx.saturating_mul(ny) <= max_cells {
                 self.nx = nx;
                 self.ny = ny;
@@ -215,6 +217,26 @@ mod tests {
                 found.sort_unstable();
                 assert_eq!(found, vec![0, 1, 2], "cell {cell}, radius {r}");
             }
+        }
+    }
+
+    #[test]
+    fn a_tiny_side_or_far_points_do_not_overflow_the_cell_count() {
+        // 2 m / 5e-324 m and 2e308 m / 1 m are infinite: the count saturates, the budget grows
+        // the side.
+        for (pts, cell) in [
+            (vec![Vector2::new(0.0, 0.0), Vector2::new(1.0, 2.0)], 5e-324),
+            (
+                vec![Vector2::new(-1e308, 0.0), Vector2::new(1e308, 1e308)],
+                1.0,
+            ),
+        ] {
+            let mut g = Grid::new();
+            g.rebuild(&pts, cell);
+            assert!(g.nx * g.ny <= MAX_CELLS_PER_POINT * 2 + 64, "cell {cell}");
+            let mut found = Vec::new();
+            g.for_each_near(&pts[1], 0.5, |i| found.push(i));
+            assert!(found.contains(&1), "cell {cell}");
         }
     }
 

@@ -236,8 +236,10 @@ impl ShapeIndex {
     fn set_side(&mut self, side: f64, extent: Vector2<f64>) {
         self.cell = side;
         self.inv_cell = 1.0 / side;
-        self.nx = (extent.x * self.inv_cell).floor() as usize + 1;
-        self.ny = (extent.y * self.inv_cell).floor() as usize + 1;
+        // Saturating: a tiny side (a margin of 5e-324 m) makes 1/side infinite and the count
+        // `usize::MAX`, which the cell budget then rejects (the side grows).
+        self.nx = ((extent.x * self.inv_cell).floor() as usize).saturating_add(1);
+        self.ny = ((extent.y * self.inv_cell).floor() as usize).saturating_add(1);
     }
 
     /// Entries the edges' boxes would make with the current side.
@@ -608,7 +610,9 @@ mod tests {
     #[test]
     fn near_queries_are_the_brute_force_set_once_each() {
         let shapes = scene(7);
-        for cell in [0.3, 1.0, 4.0, f64::INFINITY] {
+        // 5e-324: 1/side is infinite, the cell count saturates and the side grows (a margin
+        // of 5e-324 m in a config once overflowed the count).
+        for cell in [0.3, 1.0, 4.0, f64::INFINITY, 5e-324] {
             let index = ShapeIndex::new(&shapes, cell);
             let mut r = rng(99);
             for _ in 0..300 {
