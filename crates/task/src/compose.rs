@@ -1631,10 +1631,10 @@ pub const SLACK_TOLERANCE: f64 = 1e-12;
 pub const SLACK_PATH_TASKS: usize = 6;
 
 /// How clear of its plane (relative to 1 + |b|, default 10⁻⁹) a barrier that does not bind
-/// must stay at the level's solution and at the composed velocity for [`fast_exact`] to
-/// compose a level of several barriers with one binding in closed form: far beyond the
-/// rounding of the level solver's comparisons, so that it too finds the one plane tight and
-/// its line search has nothing to do. Closer, the general path decides.
+/// must stay at the level's solution and at the composed velocity for the exact method's
+/// closed form (`fast_exact`, private) to compose a level of several barriers with one binding:
+/// far beyond the rounding of the level solver's comparisons, so that it too finds the one
+/// plane tight and its line search has nothing to do. Closer, the general path decides.
 pub const CLEAR_MARGIN: f64 = 1e-9;
 
 /// The commonest stack near obstacles in closed form, ahead of [`fast_exact`]: one active
