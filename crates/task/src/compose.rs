@@ -2211,13 +2211,8 @@ mod tests {
     /// slack or binding, some at the tolerance's edge) above a J = I task that caps or not.
     #[test]
     fn slack_closed_form_is_compose_stack_bit_for_bit() {
-        let mut x = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = || {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            (x >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = towfleet_testkit::Rng(0x9e37_79b9_7f4a_7c15);
+        let mut next = || rng.uniform(0.0, 1.0);
         let opts = ComposeOptions::default();
         let (mut answered, mut declined) = (0, 0);
         for k in 0..20_000 {
@@ -2272,13 +2267,8 @@ mod tests {
     /// blocked turn.
     #[test]
     fn fast_exact_is_the_general_path_bit_for_bit() {
-        let mut x = 0x853c_49e6_748f_ea9bu64;
-        let mut next = || {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            (x >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = towfleet_testkit::Rng(0x853c_49e6_748f_ea9b);
+        let mut next = || rng.uniform(0.0, 1.0);
         let (mut answered, mut declined, mut several) = (0, 0, 0);
         for k in 0..60_000 {
             let mut opts = ComposeOptions::default();
