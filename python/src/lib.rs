@@ -361,7 +361,8 @@ fn csv_cell(py: Python<'_>, column: &str, text: &str) -> PyResult<PyObject> {
 
 /// Runs `work` with the GIL released on a thread of its own, checking for Python signals
 /// (Ctrl-C) every 50 ms: on one, `control.stop` is set (the runs under way finish) and the
-/// signal's exception is returned once `work` has ended.
+/// signal's exception is returned once `work` has ended. Signals are checked once more when
+/// `work` has ended, so that a Ctrl-C in its last 50 ms is raised by this call too.
 fn interruptible<T: Send>(
     py: Python<'_>,
     control: &Control,
@@ -386,6 +387,7 @@ fn interruptible<T: Send>(
     if let Some(e) = signal {
         return Err(e);
     }
+    py.check_signals()?;
     out.map_err(|_| SimulationError::new_err("a sweep worker panicked"))
 }
 

@@ -341,14 +341,41 @@ def test_ctrl_c_stops_a_sweep():
     import threading
     import time
 
-    spec = ROOT / "python" / "tests" / "data" / "dask-sweep.toml"  # 200 runs, 0.5 s or more
-    timer = threading.Timer(0.1, _thread.interrupt_main)
-    start = time.perf_counter()
-    timer.start()
-    with pytest.raises(KeyboardInterrupt):
-        towfleet.sweep(spec, threads=1)
-    timer.join()
-    stopped = time.perf_counter() - start
+    spec = ROOT / "python" / "tests" / "data" / "dask-sweep.toml"  # 200 runs, 0.4 s or more
+    # The interrupt comes from a timer thread 0.1 s in. On a loaded machine that thread can be
+    # scheduled only after the sweep has ended (once seen in CI: "DID NOT RAISE"); then the
+    # premise failed, not the sweep: the interrupt is raised by the test's next bytecodes, and
+    # the attempt is repeated. An interrupt that came during the sweep must be raised by it.
+    for attempt in range(3):
+        fired = []
+
+        def interrupt():
+            _thread.interrupt_main()
+            fired.append(time.perf_counter())
+
+        timer = threading.Timer(0.1, interrupt)
+        start = time.perf_counter()
+        timer.start()
+        try:
+            towfleet.sweep(spec, threads=1)
+        except KeyboardInterrupt:
+            timer.join()
+            stopped = time.perf_counter() - start
+            break
+        ended = None  # None: interrupted at once, so after the sweep
+        try:
+            ended = time.perf_counter()
+            timer.join()
+            time.sleep(0.2)
+        except KeyboardInterrupt:
+            pass
+        timer.join()
+        assert ended is None or fired[0] >= ended - 0.01, (
+            f"attempt {attempt}: interrupted {fired[0] - start:.3f} s in, during the sweep "
+            f"(it ended {ended - start:.3f} s in), and not raised by it"
+        )
+    else:
+        pytest.fail("in 3 attempts the timer fired only after the sweep had ended")
     start = time.perf_counter()
     whole = towfleet.sweep(spec, threads=1)
     assert len(whole) == 200
