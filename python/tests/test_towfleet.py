@@ -337,11 +337,23 @@ def test_sweep_spec_parse_errors_name_their_key(tmp_path):
 def test_ctrl_c_stops_a_sweep():
     """A KeyboardInterrupt (here `_thread.interrupt_main`, as Ctrl-C) during a sweep stops it
     after the runs under way and is raised from `sweep`."""
+    import signal
+
+    # `interrupt_main` does nothing unless SIGINT has a Python handler: make it Python's
+    # default (an earlier test's library may have replaced it), and restore it afterwards.
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        _ctrl_c_stops_a_sweep(before)
+    finally:
+        signal.signal(signal.SIGINT, before)
+
+
+def _ctrl_c_stops_a_sweep(before):
     import _thread
     import threading
     import time
 
-    spec = ROOT / "python" / "tests" / "data" / "dask-sweep.toml"  # 200 runs, 0.4 s or more
+    spec = ROOT / "python" / "tests" / "data" / "dask-sweep.toml"  # 200 runs, 0.25 s or more
     # The interrupt comes from a timer thread 0.1 s in. On a loaded machine that thread can be
     # scheduled only after the sweep has ended (once seen in CI: "DID NOT RAISE"); then the
     # premise failed, not the sweep: the interrupt is raised by the test's next bytecodes, and
@@ -372,7 +384,8 @@ def test_ctrl_c_stops_a_sweep():
         timer.join()
         assert ended is None or fired[0] >= ended - 0.01, (
             f"attempt {attempt}: interrupted {fired[0] - start:.3f} s in, during the sweep "
-            f"(it ended {ended - start:.3f} s in), and not raised by it"
+            f"(it ended {ended - start:.3f} s in), and not raised by it; SIGINT's handler "
+            f"before the test: {before!r}"
         )
     else:
         pytest.fail("in 3 attempts the timer fired only after the sweep had ended")
