@@ -194,12 +194,14 @@ impl GuidanceController {
     /// sideslip threshold). u_d is not capped at u_max here; [`GuidanceController::force`]
     /// caps it. A non-finite `v_desired` is treated as zero.
     pub fn reference(&self, v_desired: Vector2<f64>, s: &VehicleState, u_max: f64) -> (f64, f64) {
-        self.reference_trig(v_desired, s, s.eta.z.sin_cos(), u_max)
+        self.reference_trig(&self.params, v_desired, s, s.eta.z.sin_cos(), u_max)
     }
 
-    /// [`GuidanceController::reference`] with `(sn, cs)` = (sin ψ, cos ψ) of `s` given.
+    /// [`GuidanceController::reference`] with the gains `p` and `(sn, cs)` = (sin ψ, cos ψ) of
+    /// `s` given.
     pub(crate) fn reference_trig(
         &self,
+        p: &GuidanceParams,
         v_desired: Vector2<f64>,
         s: &VehicleState,
         (sn, cs): (f64, f64),
@@ -207,7 +209,6 @@ impl GuidanceController {
     ) -> (f64, f64) {
         let speed = v_desired.norm();
         let held = wrap_angle(self.held_heading.unwrap_or(s.eta.z));
-        let p = &self.params;
         let (threshold, hover, reverse) = (
             p.speed_threshold * u_max,
             p.hover_speed * u_max,
@@ -237,8 +238,8 @@ impl GuidanceController {
         // Faded in over surges from `sideslip_min_surge`·u_max to twice that: the heading is
         // turned by β_w = atan2(w·v, u), w ∈ [0, 1], so the reference has no jump at the
         // threshold (a vehicle keeping station in a current sits right at a constant surge).
-        let m = self.params.sideslip_min_surge * u_max;
-        let w = if self.params.sideslip_compensation && u > m {
+        let m = p.sideslip_min_surge * u_max;
+        let w = if p.sideslip_compensation && u > m {
             if m > 0.0 { ((u - m) / m).min(1.0) } else { 1.0 }
         } else {
             0.0
@@ -252,7 +253,7 @@ impl GuidanceController {
         let e = crate::atan2(ey, ex);
         let norm = (ex * ex + ey * ey).sqrt();
         let psi_d = wrap_angle(psi + e);
-        let n = self.params.heading_slowdown;
+        let n = p.heading_slowdown;
         // cⁿ, with the default n = 3 multiplied out (powf is the costliest call of a step).
         let pow = |c: f64| if n == 3.0 { c * c * c } else { c.powf(n) };
         // cos e = ex/|(ex, ey)|; where that norm is not a positive finite number (a non-finite
@@ -278,19 +279,22 @@ impl GuidanceController {
         v_desired: Vector2<f64>,
         dt: f64,
     ) -> Vector3<f64> {
-        self.force_trig(params, s, s.eta.z.sin_cos(), v_desired, dt)
+        let g = self.params;
+        self.force_trig(&g, params, s, s.eta.z.sin_cos(), v_desired, dt)
     }
 
-    /// [`GuidanceController::force`] with `trig` = (sin ψ, cos ψ) of `s` given.
+    /// [`GuidanceController::force`] with the gains `g` (read in place of the controller's own:
+    /// a [`crate::Vehicle`] passes its model's, which saves copying them every step) and `trig`
+    /// = (sin ψ, cos ψ) of `s` given.
     pub(crate) fn force_trig(
         &mut self,
+        g: &GuidanceParams,
         params: &MarineParams,
         s: &VehicleState,
         trig: (f64, f64),
         v_desired: Vector2<f64>,
         dt: f64,
     ) -> Vector3<f64> {
-        let g = self.params;
         let lim = params.limits;
         let observe = g.current_observer > 0.0 && dt > 0.0 && dt < f64::INFINITY;
         // The observer's correction from this step's prediction error ẽ = ν − ν̂.
@@ -335,7 +339,7 @@ impl GuidanceController {
         };
         let ground = s;
         let s = &relative;
-        let (u_ref, psi_d) = self.reference_trig(v_desired - c, s, trig, lim.u_max);
+        let (u_ref, psi_d) = self.reference_trig(g, v_desired - c, s, trig, lim.u_max);
         if psi_d.is_finite() {
             self.held_heading = Some(psi_d);
         }

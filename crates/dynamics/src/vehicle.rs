@@ -253,11 +253,10 @@ impl Vehicle {
         let VehicleModel::Marine { params, guidance } = &self.model else {
             return Vector2::zeros();
         };
-        self.controller.set_params(*guidance);
         let trig = self.heading_sin_cos();
-        let mut tau = self
-            .controller
-            .force_trig(params, &self.state, trig, v_desired, dt);
+        let mut tau =
+            self.controller
+                .force_trig(guidance, params, &self.state, trig, v_desired, dt);
         let guidance_force = tau;
         if self.external != Vector2::zeros() {
             let (s, c) = trig;
@@ -359,7 +358,9 @@ impl Vehicle {
         self.state.is_finite()
     }
 
-    /// The guidance controller's state (read only).
+    /// The guidance controller's state (read only): its integrators, held heading and current
+    /// estimate. The gains a step uses are the model's (`model`'s `guidance`, read every step);
+    /// the controller's own [`GuidanceController::params`] are those the vehicle was built with.
     pub fn controller(&self) -> &GuidanceController {
         &self.controller
     }

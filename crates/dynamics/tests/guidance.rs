@@ -282,3 +282,45 @@ fn step_ignores_bad_input_without_panicking() {
     assert!(v.is_finite());
     assert!(v.position().norm() < 1e-12);
 }
+
+/// The gains are the model's, read every step: a vehicle whose model's guidance is edited after
+/// it was built steps bit for bit as one built with the edited gains, and differently from one
+/// left with the old gains.
+#[test]
+fn edited_guidance_gains_take_effect_on_the_next_step() {
+    let params = MarineParams::preset(Preset::PaperDefault);
+    let edited = GuidanceParams {
+        surge_gain: 0.7,
+        heading_gain: 0.4,
+        current_observer: 1.5,
+        ..GuidanceParams::default()
+    };
+    let build = |guidance| {
+        Vehicle::new(
+            VehicleModel::Marine { params, guidance },
+            VehicleState::at_rest(0.0, 0.0, 0.3),
+        )
+        .unwrap()
+    };
+    let (mut changed, mut reference, mut old) = (
+        build(GuidanceParams::default()),
+        build(edited),
+        build(GuidanceParams::default()),
+    );
+    changed.model = VehicleModel::Marine {
+        params,
+        guidance: edited,
+    };
+    let current = Vector2::new(0.1, -0.05);
+    for _ in 0..200 {
+        for v in [&mut changed, &mut reference, &mut old] {
+            v.step(Vector2::new(0.6, 0.8), current, 0.05, Integrator::Rk4);
+        }
+    }
+    assert_eq!(changed.state, reference.state);
+    assert_eq!(
+        changed.controller().current_estimate(),
+        reference.controller().current_estimate()
+    );
+    assert_ne!(changed.state, old.state);
+}
