@@ -172,8 +172,11 @@ pub struct BenchReport {
     pub vehicles: usize,
     /// Steps taken.
     pub steps: u64,
-    /// Stepping threads used.
+    /// Stepping threads of the simulation's pool (1 without one).
     pub threads: usize,
+    /// Share of the steps that ran on the pool (0 to 1; 0 without one): a step whose estimated
+    /// work is below [`crate::PARALLEL_MIN_WORK`] runs on the calling thread.
+    pub parallel_share: f64,
     /// Vehicle-steps per second of the stepping loop.
     pub vehicle_steps_per_s: f64,
     /// Wall time per vehicle-step (ns).
@@ -862,6 +865,7 @@ pub fn run_workload(
         vehicles: n,
         steps,
         threads: sim.threads(),
+        parallel_share: sim.parallel_steps() as f64 / (steps.max(1) as f64),
         vehicle_steps_per_s: vehicle_steps / wall.max(1e-12),
         ns_per_vehicle_step: wall * 1e9 / vehicle_steps.max(1.0),
         wall_time_s: wall,

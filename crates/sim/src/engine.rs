@@ -67,6 +67,34 @@ const STACK_CAPACITY: usize = 32;
 /// Initial capacity of a vehicle's stack in levels (default 8).
 const LEVEL_CAPACITY: usize = 8;
 
+/// Estimated work of one step (instructions, default 3·10⁶) from which a simulation with a
+/// worker pool runs the step on it; a lighter step runs on the calling thread, whose result is
+/// the same bit for bit. The estimate, made before every step from the scene and the last
+/// step's stacks: [`KINEMATIC_STEP_WORK`] or [`MARINE_STEP_WORK`] per vehicle plus
+/// [`TASK_WORK`] per task composed. Measured on this project's 2-core host (`towfleet bench
+/// --workload large --vehicles N`, two threads against one in interleaved pairs): the fork and
+/// join of the step's five parallel passes outweighed splitting the work up to about
+/// 1,500 kinematic vehicles (2.2·10⁶ estimated), and two threads were faster from 2,000
+/// (3.0·10⁶). [`Simulation::with_exact_threads`] always runs on its pool.
+pub const PARALLEL_MIN_WORK: f64 = 3.0e6;
+
+/// A simulation whose steps run on its pool keeps them there while their estimated work stays
+/// above this fraction of [`PARALLEL_MIN_WORK`] (default 0.8, dimensionless): a run whose work
+/// hovers about the threshold does not switch threads every step.
+pub const PARALLEL_HYSTERESIS: f64 = 0.8;
+
+/// A kinematic vehicle-step's instructions beyond its tasks (default 320): the fit of the
+/// bench workloads' callgrind counts per vehicle-step against their tasks per vehicle-step
+/// (`cruise` 1,018 at 1.10 tasks, `large` 1,496 at 1.85).
+pub const KINEMATIC_STEP_WORK: f64 = 320.0;
+
+/// A marine vehicle-step's instructions beyond its tasks (default 1,300; `cruise-marine`:
+/// 2,345 at 1.61 tasks): the guidance, the current observer and four RK4 stages.
+pub const MARINE_STEP_WORK: f64 = 1300.0;
+
+/// Instructions per task composed (default 640), the slope of the same fit.
+pub const TASK_WORK: f64 = 640.0;
+
 /// Vehicles per stepping thread (default 512): a scene of N vehicles runs on at most
 /// ⌈N / 512⌉ threads (1 up to 512 vehicles, 2 up to 1,024, ...). More threads fork each step's
 /// work into pieces too small to pay for the fork (600 vehicles on 600 threads ran 90 times
@@ -196,6 +224,8 @@ struct Planner {
     /// `track_mix`.
     mix: MixCounters,
     track_mix: bool,
+    /// Tasks composed since the engine last took the count (for [`PARALLEL_MIN_WORK`]).
+    tasks: usize,
 }
 
 impl Planner {
@@ -205,6 +235,7 @@ impl Planner {
             composer: Composer::with_capacity(STACK_CAPACITY, LEVEL_CAPACITY),
             mix: MixCounters::new(sources),
             track_mix: false,
+            tasks: 0,
         }
     }
 
@@ -276,6 +307,7 @@ impl Planner {
                 self.composer.compose(&self.stack, opts)
             };
             *o = c.velocity;
+            self.tasks += self.stack.len();
             st.record(&c);
             if track {
                 self.mix.composed(&c, crowded, self.stack.evals());
@@ -409,6 +441,18 @@ fn envelopes(scenario: &Scenario) -> Vec<ReactionEnvelope> {
         .collect()
 }
 
+/// The worker pool when this step runs on it (see [`PARALLEL_MIN_WORK`]), borrowing only the
+/// two fields (a method would borrow the whole simulation).
+macro_rules! pool_now {
+    ($s:expr) => {
+        if $s.parallel {
+            $s.pool.as_deref()
+        } else {
+            None
+        }
+    };
+}
+
 /// The read-only view of the world of `$s` (a `&Simulation` or `&mut Simulation`), borrowing
 /// its fields one by one so that the sources can be borrowed mutably beside it.
 macro_rules! world {
@@ -436,7 +480,7 @@ macro_rules! world {
             skin: $s.skin,
             motion: $s.motion,
             exec: Exec {
-                pool: $s.pool.as_deref(),
+                pool: pool_now!($s),
                 chunks: $s.planners.len(),
             },
         }
@@ -470,6 +514,20 @@ pub struct Simulation {
     planners: Vec<Planner>,
     /// The worker pool for scenes of [`PARALLEL_MIN_VEHICLES`] or more vehicles, built once.
     pool: Option<Arc<rayon::ThreadPool>>,
+    /// Whether this step runs on the pool (see [`PARALLEL_MIN_WORK`]).
+    parallel: bool,
+    /// The estimated work from which a step runs on the pool (instructions; see
+    /// [`Simulation::set_parallel_min_work`]).
+    min_work: f64,
+    /// The last step's estimated work (instructions).
+    work: f64,
+    /// The vehicles' share of a step's estimated work (instructions, [`KINEMATIC_STEP_WORK`]
+    /// and [`MARINE_STEP_WORK`] summed).
+    vehicle_work: f64,
+    /// Tasks composed in the last step (every vehicle's stack length, summed).
+    last_tasks: usize,
+    /// Steps that ran on the pool.
+    parallel_steps: u64,
     current: Current,
     /// The current sampled for the last step (m/s).
     current_now: Vector2<f64>,
@@ -486,7 +544,7 @@ impl Simulation {
     /// [`ThreadPlan`] (`numerics.threads` capped at the machine's parallelism and at one thread
     /// per [`VEHICLES_PER_THREAD`] vehicles).
     pub fn new(scenario: &Scenario) -> Result<Self, SimError> {
-        Self::build(scenario, ThreadPlan::new(scenario).used)
+        Self::build(scenario, ThreadPlan::new(scenario).used, PARALLEL_MIN_WORK)
     }
 
     /// As [`Simulation::new`], but stepping on exactly `threads` threads (at least 1) for a
@@ -507,10 +565,10 @@ impl Simulation {
                 reason: "an exact thread count must be between 1 and MAX_EXACT_THREADS (256)",
             });
         }
-        Self::build(scenario, threads)
+        Self::build(scenario, threads, 0.0)
     }
 
-    fn build(scenario: &Scenario, threads: usize) -> Result<Self, SimError> {
+    fn build(scenario: &Scenario, threads: usize, min_work: f64) -> Result<Self, SimError> {
         scenario.validate()?;
         let n = scenario.vehicles.len();
         let mut vehicles = Vec::with_capacity(n);
@@ -615,6 +673,19 @@ impl Simulation {
             })
                 .map(|_| Planner::new(scenario.stack.levels.iter().map(|l| l.sources.len()).sum()))
                 .collect(),
+            parallel: false,
+            min_work,
+            work: 0.0,
+            vehicle_work: scenario
+                .vehicles
+                .iter()
+                .map(|v| match v.model {
+                    VehicleModel::Kinematic(_) => KINEMATIC_STEP_WORK,
+                    VehicleModel::Marine { .. } => MARINE_STEP_WORK,
+                })
+                .sum(),
+            last_tasks: n,
+            parallel_steps: 0,
             pool,
             current: scenario.current,
             current_now: Vector2::zeros(),
@@ -867,6 +938,51 @@ impl Simulation {
         self.pool.as_ref().map_or(1, |p| p.current_num_threads())
     }
 
+    /// Steps that ran on the worker pool (the others, whose estimated work was below
+    /// [`PARALLEL_MIN_WORK`], ran on the calling thread); 0 without a pool.
+    pub fn parallel_steps(&self) -> u64 {
+        self.parallel_steps
+    }
+
+    /// Decides whether the next step runs on the pool, from its estimated work: from
+    /// [`PARALLEL_MIN_WORK`] (the threshold set) on, and, once on it, while the work stays
+    /// above [`PARALLEL_HYSTERESIS`] times that (so that a run near the threshold does not
+    /// switch every step). The same decision however often it is made before the step.
+    #[inline]
+    fn choose_threads(&mut self) {
+        if self.pool.is_none() {
+            return;
+        }
+        self.work = self.vehicle_work + TASK_WORK * self.last_tasks as f64;
+        let threshold = if self.parallel {
+            PARALLEL_HYSTERESIS * self.min_work
+        } else {
+            self.min_work
+        };
+        self.parallel = self.work >= threshold;
+    }
+
+    /// Steps whose estimated work (instructions, see [`PARALLEL_MIN_WORK`]) is below `work`
+    /// run on the calling thread from the next step on, the others on the worker pool (if the
+    /// simulation has one): 0 runs every step on the pool (what
+    /// [`Simulation::with_exact_threads`] starts with), ∞ none; [`Simulation::new`] starts
+    /// with [`PARALLEL_MIN_WORK`]. For tuning to another machine and for tests; the result is
+    /// the same bit for bit whichever thread each step runs on. NaN is taken as the default.
+    pub fn set_parallel_min_work(&mut self, work: f64) {
+        self.min_work = if work.is_nan() {
+            PARALLEL_MIN_WORK
+        } else {
+            work
+        };
+    }
+
+    /// The last step's estimated work (instructions; 0 before the first step or without a
+    /// worker pool): [`KINEMATIC_STEP_WORK`] or [`MARINE_STEP_WORK`] per vehicle plus
+    /// [`TASK_WORK`] per task of the step before.
+    pub fn estimated_step_work(&self) -> f64 {
+        self.work
+    }
+
     /// The phase of the leader's team (of the first team without a leader).
     pub fn phase(&self) -> Phase {
         let t = self
@@ -916,6 +1032,13 @@ impl Simulation {
     /// Advances one time step: [`feedback`](Self::feedback), prepare, plan, integrate,
     /// observe.
     pub fn step(&mut self) -> Result<(), SimError> {
+        self.choose_threads();
+        self.run_stages()
+    }
+
+    /// The stages of one step, on the threads [`choose_threads`](Self::choose_threads) chose.
+    fn run_stages(&mut self) -> Result<(), SimError> {
+        self.parallel_steps += u64::from(self.parallel);
         self.feedback()?;
         let clearance = self.prepare_and_plan();
         self.metrics.clearance(clearance);
@@ -941,7 +1064,7 @@ impl Simulation {
             return Ok(());
         };
         let x = &self.state.positions;
-        match &self.pool {
+        match pool_now!(self) {
             None => g.formation_feedback(p, x, &mut self.state.feedback)?,
             Some(pool) => {
                 use rayon::prelude::*;
@@ -970,14 +1093,22 @@ impl Simulation {
         self.mission.plan_goals(&self.state.velocities);
         let world = world!(self);
         Self::prepare(&mut self.levels, &world);
-        Self::plan(
+        let clearance = Self::plan(
             &mut self.planners,
             &self.levels,
             &world,
             &mut self.desired,
             &mut self.stats,
-            self.pool.as_deref(),
-        )
+            pool_now!(self),
+        );
+        if self.pool.is_some() {
+            self.last_tasks = self
+                .planners
+                .iter_mut()
+                .map(|p| std::mem::take(&mut p.tasks))
+                .sum();
+        }
+        clearance
     }
 
     /// Stage 2: every source's `prepare` (their candidate lists).
@@ -1069,8 +1200,9 @@ impl Simulation {
             }
             (bad, moved)
         };
+        let pool = pool_now!(self);
         let s = &mut self.state;
-        let (bad, moved) = match &self.pool {
+        let (bad, moved) = match pool {
             None => step_chunk(
                 &mut self.vehicles,
                 &self.desired,
@@ -1175,7 +1307,7 @@ impl Simulation {
         self.mission
             .update(self.time, &self.state.positions, &self.link_errors);
         let exec = Exec {
-            pool: self.pool.as_deref(),
+            pool: pool_now!(self),
             chunks: self.planners.len(),
         };
         self.metrics.observe(
@@ -1200,7 +1332,7 @@ impl Simulation {
             return 0.0;
         };
         let exec = Exec {
-            pool: self.pool.as_deref(),
+            pool: pool_now!(self),
             chunks: self.planners.len(),
         };
         let worst = link_error_pass(
@@ -1251,23 +1383,37 @@ impl Simulation {
         }
     }
 
-    /// Advances up to `n` steps, stopping early when [`finished`](Self::finished). With a
-    /// worker pool the whole batch runs inside it, so the per-step parallel loops are forked
-    /// from a worker (no job is injected from outside, which would allocate in rayon's queue).
+    /// Advances up to `n` steps, stopping early when [`finished`](Self::finished). Each run
+    /// of consecutive steps on the worker pool (see [`PARALLEL_MIN_WORK`]) goes inside it, so
+    /// that their parallel loops are forked from a worker (a job injected from outside
+    /// allocates in rayon's queue now and then); the steps on one thread run on the calling
+    /// thread, outside the pool (on a worker they ran 5-7 % slower, measured).
     pub fn step_n(&mut self, n: u64) -> Result<(), SimError> {
-        let batch = |sim: &mut Self| {
-            for _ in 0..n {
-                if sim.finished() {
-                    break;
+        let mut left = n;
+        while left > 0 && !self.finished() {
+            self.choose_threads();
+            match self.pool.clone() {
+                Some(pool) if self.parallel => pool.install(|| -> Result<(), SimError> {
+                    loop {
+                        self.run_stages()?;
+                        left -= 1;
+                        if left == 0 || self.finished() {
+                            return Ok(());
+                        }
+                        // The next step's choice; made again (the same) outside if it leaves.
+                        self.choose_threads();
+                        if !self.parallel {
+                            return Ok(());
+                        }
+                    }
+                })?,
+                _ => {
+                    self.run_stages()?;
+                    left -= 1;
                 }
-                sim.step()?;
             }
-            Ok(())
-        };
-        match self.pool.clone() {
-            Some(pool) => pool.install(|| batch(self)),
-            None => batch(self),
         }
+        Ok(())
     }
 
     /// Runs to the end, calling `progress(step, total_steps, time)` after every batch of steps.

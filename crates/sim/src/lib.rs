@@ -48,7 +48,8 @@ pub mod tow;
 
 pub use config::ConfigError;
 pub use engine::{
-    MAX_EXACT_THREADS, PARALLEL_MIN_VEHICLES, Simulation, ThreadCap, ThreadPlan,
+    KINEMATIC_STEP_WORK, MARINE_STEP_WORK, MAX_EXACT_THREADS, PARALLEL_HYSTERESIS,
+    PARALLEL_MIN_VEHICLES, PARALLEL_MIN_WORK, Simulation, TASK_WORK, ThreadCap, ThreadPlan,
     VEHICLES_PER_THREAD, run, run_interruptible,
 };
 pub use error::SimError;

@@ -1,6 +1,7 @@
 //! A simulation step allocates nothing after warm-up, on the bench workloads (`case3`,
 //! `medium`, `large`, `crowd`, and `coast` with its polygons and 10,000-edge polyline), a scene
-//! of moving obstacles and a tow, proven with a counting global allocator. Warm-up lets the reusable
+//! of moving obstacles and a tow, and steps switching between the worker pool and the calling
+//! thread, proven with a counting global allocator. Warm-up lets the reusable
 //! buffers (task stacks, grid cells, candidate lists, rayon's queues) reach their working
 //! size; the counted window then covers nearly all of each run (a short window once hid a
 //! candidate list outgrowing its headroom in a later, denser part of `large`).
@@ -117,6 +118,22 @@ fn main() {
         "large, two threads",
         allocations("large", None, Some(2), 10, 280),
     );
+    // Steps switching between the pool and the calling thread (threshold at the work of the
+    // warm-up's last step, so that some steps of the window run on each).
+    let mut sc = bench::workload("large", Some(1_000)).expect("workload builds");
+    sc.numerics.duration = 300.0 * sc.numerics.dt;
+    let mut sim = Simulation::with_exact_threads(&sc, 2).expect("valid");
+    sim.step_n(10).expect("steps");
+    sim.set_parallel_min_work(sim.estimated_step_work());
+    let before = sim.parallel_steps();
+    let (stepped, count) = count_allocations(|| sim.step_n(280));
+    stepped.expect("steps");
+    let parallel = sim.parallel_steps() - before;
+    assert!(
+        parallel > 0 && parallel < 280,
+        "switching: {parallel} of 280 on the pool"
+    );
+    check("large, switching threads", (count, sim));
     // Crowds: separation levels of many constraints solved together, blocked turns.
     check(
         "crowd, two threads",
@@ -133,6 +150,6 @@ fn main() {
     check("tow", allocations_of("tow", &tow_scene(), None, 20, 3000));
     drop(alive);
     println!(
-        "no_alloc: 6 workloads, a scene of moving obstacles and a tow, 0 allocations after warm-up"
+        "no_alloc: 6 workloads, one switching threads, a scene of moving obstacles and a tow, 0 allocations after warm-up"
     );
 }

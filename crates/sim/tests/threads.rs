@@ -80,3 +80,87 @@ fn the_thread_cap_follows_the_plan_and_changes_no_bit() {
     assert!(Simulation::with_exact_threads(&sc, 0).is_err());
     assert!(Simulation::with_exact_threads(&sc, towfleet_sim::MAX_EXACT_THREADS + 1).is_err());
 }
+
+/// The bits of every vehicle's state.
+fn state_bits(sim: &Simulation) -> Vec<u64> {
+    sim.vehicles()
+        .iter()
+        .flat_map(|v| {
+            v.state
+                .eta
+                .iter()
+                .chain(v.state.nu.iter())
+                .map(|x| x.to_bits())
+                .collect::<Vec<_>>()
+        })
+        .collect()
+}
+
+/// Steps switch between the pool and the calling thread by their estimated work, and the
+/// switching changes no bit: with the threshold at the median of a run's estimates, some steps
+/// run on two threads and some on one, and every step's state equals a one-thread run's.
+#[test]
+fn switching_between_the_pool_and_one_thread_changes_no_bit() {
+    let mut sc = bench::workload("large", Some(1_000)).expect("workload builds");
+    sc.numerics.duration = 60.0 * sc.numerics.dt;
+    let mut probe = Simulation::with_exact_threads(&sc, 2).expect("valid");
+    let mut work = Vec::new();
+    while !probe.finished() {
+        probe.step().expect("steps");
+        work.push(probe.estimated_step_work());
+    }
+    // Kinematic vehicles: 320 instructions each plus 640 per task, at least one task each.
+    let floor = 1_000.0 * (towfleet_sim::KINEMATIC_STEP_WORK + towfleet_sim::TASK_WORK);
+    assert!(work.iter().all(|&w| w >= floor), "{work:?}");
+    let mut sorted = work.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[sorted.len() / 2];
+    assert!(
+        sorted[0] < median,
+        "the work must vary for the test to switch"
+    );
+    let mut one = Simulation::with_exact_threads(&sc, 1).expect("valid");
+    let mut two = Simulation::with_exact_threads(&sc, 2).expect("valid");
+    two.set_parallel_min_work(median);
+    while !one.finished() {
+        one.step().expect("steps");
+        two.step().expect("steps");
+        assert!(state_bits(&one) == state_bits(&two), "step {}", one.steps());
+    }
+    let parallel = two.parallel_steps();
+    assert!(
+        parallel > 0 && parallel < two.steps(),
+        "{parallel} of {}",
+        two.steps()
+    );
+    assert_eq!(one.parallel_steps(), 0);
+    let (mut a, mut b) = (one.finish(0.0).summary, two.finish(0.0).summary);
+    (a.wall_time_s, b.wall_time_s) = (0.0, 0.0);
+    assert!(a == b);
+}
+
+/// `Simulation::new` runs a light scene's steps on the calling thread even with a pool: 1,000
+/// kinematic vehicles estimate about 1.5·10⁶ instructions a step, below `PARALLEL_MIN_WORK`;
+/// forced threads run every step on the pool, and an infinite threshold none.
+#[test]
+fn light_steps_stay_on_the_calling_thread() {
+    let mut sc = bench::workload("large", Some(1_000)).expect("workload builds");
+    sc.numerics.duration = 10.0 * sc.numerics.dt;
+    sc.numerics.threads = 2;
+    let mut sim = Simulation::new(&sc).expect("valid");
+    sim.step_n(u64::MAX).expect("steps");
+    if sim.threads() > 1 {
+        assert_eq!(sim.parallel_steps(), 0);
+        let w = sim.estimated_step_work();
+        assert!(w > 0.0 && w < towfleet_sim::PARALLEL_MIN_WORK, "{w}");
+    }
+    let mut forced = Simulation::with_exact_threads(&sc, 2).expect("valid");
+    forced.step_n(u64::MAX).expect("steps");
+    assert_eq!(forced.parallel_steps(), forced.steps());
+    assert!(state_bits(&forced) == state_bits(&sim));
+    let mut none = Simulation::with_exact_threads(&sc, 2).expect("valid");
+    none.set_parallel_min_work(f64::INFINITY);
+    none.step_n(u64::MAX).expect("steps");
+    assert_eq!(none.parallel_steps(), 0);
+    assert!(state_bits(&none) == state_bits(&sim));
+}
