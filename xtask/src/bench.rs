@@ -43,20 +43,28 @@ pub(crate) fn run(quick: bool) -> Result<()> {
         }
     }
     let rows: Vec<Value> = batches.into_iter().map(median_batch).collect();
-    // One thread against two, interleaved pair by pair (the machine's drift hits both alike).
+    // One thread against two, interleaved pair by pair (the machine's drift hits both alike),
+    // the order swapped every pair; then the control: one thread against one thread.
     let mut threads = Vec::new();
-    for &n in THREAD_SIZES {
+    for &(name, n, two_threads) in THREAD_CASES {
         let mut ratios = Vec::new();
-        for _ in 0..THREAD_PAIRS {
-            let one = workload("large", Some(n), Some(1), REPEAT_PAIR)?;
-            let two = workload("large", Some(n), Some(2), REPEAT_PAIR)?;
-            ratios.push((
-                num(&one, "vehicle_steps_per_s"),
-                num(&two, "vehicle_steps_per_s"),
-                two["threads"].as_u64().unwrap_or(0),
-            ));
+        for k in 0..THREAD_PAIRS {
+            let time = |t| workload(name, Some(n), Some(t), REPEAT_PAIR);
+            let (one, two) = if k % 2 == 0 {
+                let one = time(1)?;
+                (one, time(two_threads)?)
+            } else {
+                let two = time(two_threads)?;
+                (time(1)?, two)
+            };
+            ratios.push(ThreadPair {
+                one: num(&one, "vehicle_steps_per_s"),
+                two: num(&two, "vehicle_steps_per_s"),
+                used: two["threads"].as_u64().unwrap_or(0),
+                parallel: two["parallel_share"].as_f64().unwrap_or(0.0),
+            });
         }
-        threads.push((n, ratios));
+        threads.push((name, n, two_threads, ratios));
     }
     let criterion = criterion_rows()?;
     let mut md = render(&criterion, &rows, &threads, quick)?;
@@ -95,11 +103,22 @@ const SPECS: &[(&str, Option<usize>, usize)] = &[
     ("cruise-marine", None, REPEAT_SWARM),
 ];
 
-/// `large` sizes at which one thread is timed against two (vehicles).
-const THREAD_SIZES: &[usize] = &[1_000, 3_000, 10_000];
+/// The scenes at which one thread is timed against `--threads T` (workload, vehicles, T): two
+/// threads on kinematic (`large`) and marine (`medium`) scenes on both sides of the work
+/// threshold of `towfleet_sim::PARALLEL_MIN_WORK`, then the control, one thread against one,
+/// which shows the noise of the measurement.
+const THREAD_CASES: &[(&str, usize, usize)] = &[
+    ("large", 1_000, 2),
+    ("large", 2_000, 2),
+    ("large", 3_000, 2),
+    ("large", 10_000, 2),
+    ("medium", 1_000, 2),
+    ("medium", 2_000, 2),
+    ("large", 1_000, 1),
+];
 
-/// Interleaved pairs (one thread, then two) per size (default 5).
-const THREAD_PAIRS: usize = 5;
+/// Interleaved pairs (one thread and two, in turn first) per scene (default 7).
+const THREAD_PAIRS: usize = 7;
 
 /// Runs per measurement of a thread pair (default 3).
 const REPEAT_PAIR: usize = 3;
@@ -272,8 +291,17 @@ fn row<'a>(rows: &'a [Value], name: &str) -> &'a Value {
     &rows[k]
 }
 
-/// One `large` size's interleaved (one thread, two threads, threads used) rates.
-type ThreadPairs = (usize, Vec<(f64, f64, u64)>);
+/// One interleaved pair: the rates (vehicle-steps/s) with one thread and with T, the threads
+/// the plan granted, and the share of steps that ran on the pool.
+struct ThreadPair {
+    one: f64,
+    two: f64,
+    used: u64,
+    parallel: f64,
+}
+
+/// One scene's pairs: (workload, vehicles, T, pairs).
+type ThreadPairs = (&'static str, usize, usize, Vec<ThreadPair>);
 
 fn render(
     criterion: &[(String, f64, Option<u64>)],
@@ -386,29 +414,36 @@ fn render(
     // One thread against two.
     writeln!(
         s,
-        "\n## One thread against two (`large`, `--threads 1` and `--threads 2`)\n\n\
-        {THREAD_PAIRS} interleaved pairs per size, each run `--repeat {REPEAT_PAIR}`; the ratio \
-        is two threads' rate over one's (above 1: two are faster). The machine's two cores are \
-        one core's two hyperthreads. `threads used` is what the thread plan granted for \
-        `--threads 2` (one thread per 512 vehicles at most).\n"
+        "\n## One thread against two (`--threads 1` and `--threads 2`)\n\n\
+        {THREAD_PAIRS} interleaved pairs per scene (in turn one thread first and two threads \
+        first), each run `--repeat {REPEAT_PAIR}`; the ratio is two threads' rate over one's \
+        (above 1: two are faster). The machine's two cores are one core's two hyperthreads. \
+        `threads used` is what the thread plan granted for `--threads 2` (one thread per 512 \
+        vehicles at most); `on the pool` is the share of its steps whose estimated work reached \
+        `PARALLEL_MIN_WORK` (the others ran on one thread). The last row is the control: one \
+        thread against one thread, the same run twice, whose spread is the measurement's noise.\n"
     )?;
     writeln!(
         s,
-        "| vehicles | one thread (median /s) | two threads (median /s) | threads used | ratio median | ratio range |\n|---|---|---|---|---|---|"
+        "| workload | vehicles | one thread (median /s) | T threads (median /s) | T | threads used | on the pool | ratio median | ratio range |\n|---|---|---|---|---|---|---|---|---|"
     )?;
     let mut slowest_ratio = f64::INFINITY;
-    for (n, pairs) in threads {
-        let mut one: Vec<f64> = pairs.iter().map(|p| p.0).collect();
-        let mut two: Vec<f64> = pairs.iter().map(|p| p.1).collect();
-        let mut ratio: Vec<f64> = pairs.iter().map(|p| p.1 / p.0).collect();
-        let used = pairs.iter().map(|p| p.2).max().unwrap_or(0);
+    for (name, n, t, pairs) in threads {
+        let mut one: Vec<f64> = pairs.iter().map(|p| p.one).collect();
+        let mut two: Vec<f64> = pairs.iter().map(|p| p.two).collect();
+        let mut ratio: Vec<f64> = pairs.iter().map(|p| p.two / p.one).collect();
+        let used = pairs.iter().map(|p| p.used).max().unwrap_or(0);
+        let parallel = pairs.iter().map(|p| p.parallel).fold(0.0, f64::max);
         let (r, lo, hi) = median_range(&mut ratio);
-        slowest_ratio = slowest_ratio.min(r);
+        if *t > 1 {
+            slowest_ratio = slowest_ratio.min(r);
+        }
         writeln!(
             s,
-            "| {n} | {:.3e} | {:.3e} | {used} | {r:.2} | {lo:.2}–{hi:.2} |",
+            "| `{name}` | {n} | {:.3e} | {:.3e} | {t} | {used} | {:.0} % | {r:.2} | {lo:.2}–{hi:.2} |",
             median_range(&mut one).0,
             median_range(&mut two).0,
+            100.0 * parallel,
         )?;
     }
     let (case3, large, large_1k, cruise) = (
@@ -468,7 +503,7 @@ fn render(
     )?;
     writeln!(
         s,
-        "| two threads never slower than one (`large`, every size above) | slowest median ratio {slowest_ratio:.2} | — | {} |",
+        "| two threads never slower than one (every two-thread scene above) | slowest median ratio {slowest_ratio:.2} | — | {} |",
         verdict(slowest_ratio >= 1.0)
     )?;
     writeln!(
