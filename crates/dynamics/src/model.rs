@@ -89,7 +89,8 @@ pub const SMALLER_ANGLE: f64 = 0.0125;
 #[inline]
 pub fn rotate_small((s, c): (f64, f64), psi: f64, delta: f64) -> (f64, f64) {
     let size = delta.abs();
-    if delta.is_nan() || size > SMALL_ANGLE {
+    // `!(size <= …)`: beyond the small angle, or NaN (which fails the comparison).
+    if !(size <= SMALL_ANGLE) {
         return (psi + delta).sin_cos();
     }
     let d2 = delta * delta;
@@ -191,10 +192,17 @@ impl Limits {
 /// Clip `x` to [−bound, bound]; NaN becomes 0.
 #[inline]
 pub(crate) fn clip(x: f64, bound: f64) -> f64 {
-    if x.is_nan() {
+    // Comparisons rather than `f64::clamp`, whose check of its bounds (a panic on a NaN or
+    // negative `bound`) and NaN handling cost more than the clip itself here: the same value
+    // for every `bound` ≥ 0, and no panic for the others.
+    if x > bound {
+        bound
+    } else if x < -bound {
+        -bound
+    } else if x.is_nan() {
         0.0
     } else {
-        x.clamp(-bound, bound)
+        x
     }
 }
 
@@ -495,7 +503,8 @@ impl MarineParams {
         h: f64,
     ) -> VehicleState {
         let inv_m = Vector3::new(1.0 / self.m11, 1.0 / self.m22, 1.0 / self.m33);
-        if current == Vector2::zeros() {
+        // Component by component: nalgebra's `==` folds an iterator (the same test).
+        if current.x == 0.0 && current.y == 0.0 {
             return self.rk4_still_water(s, trig, tau, h, inv_m);
         }
         let f = |x: &VehicleState, (sn, cs): (f64, f64)| {
@@ -574,5 +583,44 @@ impl MarineParams {
     /// water: d11·u + d_uu·|u|·u (N).
     pub fn steady_surge_force(&self, u: f64) -> f64 {
         (self.d11 + self.quadratic[0] * u.abs()) * u
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::clip;
+
+    /// `clip` is `f64::clamp(−b, b)` bit for bit for every b ≥ 0 (signed zeros and infinities
+    /// included), NaN becomes 0, and a NaN or negative bound (which `clamp` panics on) does not
+    /// panic.
+    #[test]
+    fn clip_is_clamp_for_valid_bounds_and_never_panics() {
+        let values = [
+            0.0,
+            -0.0,
+            1e-300,
+            -1e-300,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            2.0,
+            -2.0,
+            1e300,
+            -1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        for &b in &[0.0, 0.5, 1.0, 3.0, f64::INFINITY] {
+            for &x in &values {
+                assert_eq!(clip(x, b).to_bits(), x.clamp(-b, b).to_bits(), "{x} {b}");
+            }
+            assert_eq!(clip(f64::NAN, b), 0.0);
+        }
+        for &b in &[-1.0, f64::NAN] {
+            for &x in &values {
+                assert!(!clip(x, b).is_nan() || x.is_nan());
+            }
+        }
     }
 }

@@ -258,7 +258,7 @@ impl Vehicle {
             self.controller
                 .force_trig(guidance, params, &self.state, trig, v_desired, dt);
         let guidance_force = tau;
-        if self.external != Vector2::zeros() {
+        if self.external.x != 0.0 || self.external.y != 0.0 {
             let (s, c) = trig;
             let f = self.external;
             tau.x += c * f.x + s * f.y;

@@ -283,7 +283,11 @@ impl<const P: usize> TargetPotential<P> {
                 let desired = p.desired.get(first..first + out.len()).unwrap_or(&[]);
                 for ((e, &(t, h)), d) in out.iter_mut().zip(ends).zip(desired) {
                     *e = (positions[t] - positions[h] - d).norm_squared();
-                    worst = worst.max(*e);
+                    // `>`, not `f64::max`: the same here (a NaN error is skipped either way;
+                    // squares are never −0) without max's NaN handling.
+                    if *e > worst {
+                        worst = *e;
+                    }
                 }
             }
             Self::Distance(p) => {
@@ -291,7 +295,11 @@ impl<const P: usize> TargetPotential<P> {
                 for ((e, &(t, h)), d) in out.iter_mut().zip(ends).zip(desired) {
                     let r = (positions[t] - positions[h]).norm() - d;
                     *e = r * r;
-                    worst = worst.max(*e);
+                    // `>`, not `f64::max`: the same here (a NaN error is skipped either way;
+                    // squares are never −0) without max's NaN handling.
+                    if *e > worst {
+                        worst = *e;
+                    }
                 }
             }
         }

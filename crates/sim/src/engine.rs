@@ -352,9 +352,20 @@ impl Moved {
     fn add(&mut self, d: Vector2<f64>) {
         // A finite sum means finite components (one test, see `finite`); else each is looked at.
         if finite(d.x + d.y) || (d.x.is_finite() && d.y.is_finite()) {
-            self.max2 = self.max2.max(d.norm_squared());
-            self.lo = self.lo.inf(&d);
-            self.hi = self.hi.sup(&d);
+            // Comparisons rather than `f64::max`/`min` (finite values here: the same results,
+            // but for the sign of a zero corner, which no length of the box sees).
+            let n2 = d.norm_squared();
+            if n2 > self.max2 {
+                self.max2 = n2;
+            }
+            for k in 0..2 {
+                if d[k] < self.lo[k] {
+                    self.lo[k] = d[k];
+                }
+                if d[k] > self.hi[k] {
+                    self.hi[k] = d[k];
+                }
+            }
         } else {
             self.invalid = true;
         }

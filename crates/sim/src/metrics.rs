@@ -64,7 +64,11 @@ impl CompositionStats {
     /// Folds in one step's composition.
     #[inline]
     pub fn record(&mut self, c: &Composition) {
-        self.min_sigma = self.min_sigma.min(c.sigma_min);
+        // `<`, not `f64::min`: the same minimum (a NaN is skipped either way; σ is never −0)
+        // without min's NaN handling.
+        if c.sigma_min < self.min_sigma {
+            self.min_sigma = c.sigma_min;
+        }
         // The common step (nothing degenerate, no constraint kept) stops here.
         if c.rank_loss
             | c.tie_break
@@ -373,7 +377,11 @@ impl Metrics {
                 let mut r2 = f64::NEG_INFINITY;
                 for (i, t) in (first..).zip(ts.iter_mut()) {
                     t.update(i, &ctx);
-                    r2 = r2.max(leader_range(i));
+                    // `>`: `f64::max` without its NaN handling (squares, never NaN or −0).
+                    let d2 = leader_range(i);
+                    if d2 > r2 {
+                        r2 = d2;
+                    }
                 }
                 r2
             },

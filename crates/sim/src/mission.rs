@@ -485,10 +485,13 @@ impl MissionState {
             } else {
                 &self.teams[t].links
             };
+            // `>`, not `f64::max`: the same maximum (NaN errors skipped either way; squares are
+            // never −0) without max's NaN handling.
+            let larger = |m: f64, e: f64| if e > m { e } else { m };
             let error = if linked_teams == 1 {
-                link_errors_sq.iter().copied().fold(0.0, f64::max)
+                link_errors_sq.iter().copied().fold(0.0, larger)
             } else {
-                links.iter().map(|&k| link_errors_sq[k]).fold(0.0, f64::max)
+                links.iter().map(|&k| link_errors_sq[k]).fold(0.0, larger)
             }
             .sqrt();
             let slot = self.leader_slot_error(t, positions);

@@ -338,10 +338,17 @@ enum Shape {
     General,
 }
 
+/// Whether `j` is the identity, entry by entry (`==` on nalgebra matrices folds an iterator,
+/// which cost the fast paths several instructions more; the same result, −0 equal to 0).
+#[inline(always)]
+fn is_identity(j: &Matrix2<f64>) -> bool {
+    j[(0, 0)] == 1.0 && j[(1, 1)] == 1.0 && j[(0, 1)] == 0.0 && j[(1, 0)] == 0.0
+}
+
 fn shape(j: &Matrix2<f64>) -> Shape {
     if j[(1, 0)] == 0.0 && j[(1, 1)] == 0.0 {
         Shape::Row(Vector2::new(j[(0, 0)], j[(0, 1)]))
-    } else if *j == Matrix2::identity() {
+    } else if is_identity(j) {
         Shape::Identity
     } else {
         Shape::General
@@ -531,7 +538,7 @@ impl Projector {
         if a == 1.0
             && matches!(self.null, Null::Plane)
             && pinv.damping == Damping::None
-            && e.jacobian == Matrix2::identity()
+            && is_identity(&e.jacobian)
         {
             let c = cap(e.rate, e.speed_limit);
             *v += Vector2::new(c.x + 0.0 * c.y, 0.0 * c.x + c.y);
@@ -623,7 +630,7 @@ impl Projector {
                     Some(0)
                 }
             }
-            (Null::Plane, None) if *j == Matrix2::identity() => {
+            (Null::Plane, None) if is_identity(j) => {
                 self.null = Null::Nothing;
                 self.p = Matrix2::zeros();
                 self.sigma_min = self.sigma_min.min(1.0);
@@ -1652,7 +1659,7 @@ fn slack_closed_form(stack: &Stack) -> Option<Composition> {
         .iter()
         .rev()
         .find(|e| e.activation > 0.0 && e.kind == TaskKind::Equality)?;
-    if e.activation != 1.0 || e.jacobian != Matrix2::identity() || !finite_eval(e) {
+    if e.activation != 1.0 || !is_identity(&e.jacobian) || !finite_eval(e) {
         return None;
     }
     let c = cap(e.rate, e.speed_limit);
@@ -1784,7 +1791,7 @@ fn single(e: &TaskEval, opts: &ComposeOptions) -> Option<Composition> {
     if e.activation == 1.0
         && opts.pinv.damping == Damping::None
         && opts.method != Method::WeightedSum
-        && e.jacobian == Matrix2::identity()
+        && is_identity(&e.jacobian)
     {
         let n = e.rate.norm();
         if !n.is_finite() {
