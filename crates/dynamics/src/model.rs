@@ -89,7 +89,11 @@ pub const SMALLER_ANGLE: f64 = 0.0125;
 #[inline]
 pub fn rotate_small((s, c): (f64, f64), psi: f64, delta: f64) -> (f64, f64) {
     let size = delta.abs();
-    // `!(size <= …)`: beyond the small angle, or NaN (which fails the comparison).
+    // `!(size <= …)`: beyond the small angle, or NaN (which fails the comparison), in one test.
+    #[allow(
+        clippy::neg_cmp_op_on_partial_ord,
+        reason = "the negation is the NaN test"
+    )]
     if !(size <= SMALL_ANGLE) {
         return (psi + delta).sin_cos();
     }
