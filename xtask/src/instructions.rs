@@ -27,14 +27,15 @@ const WORKLOADS: [&str; 7] = [
     "cruise-marine",
 ];
 
-/// The stages of `Simulation::step` (each `#[inline(never)]` in crates/sim/src/engine.rs, so
+/// The stages of a step (`Simulation::run_stages`, called by `step` and `step_n`; each
+/// `#[inline(never)]` in crates/sim/src/engine.rs, so
 /// that callgrind attributes its instructions to it), and the symbols whose inclusive counts
 /// they are. With one thread the planning pass runs in `Planner::plan` and the integration in
 /// the `integrate` closure, both called from their stage.
 const STAGES: [(&str, &str); 8] = [
     (
         "step (all stages)",
-        "towfleet_sim::engine::Simulation::step",
+        "towfleet_sim::engine::Simulation::run_stages",
     ),
     ("feedback", "towfleet_sim::engine::Simulation::feedback"),
     (

@@ -1048,6 +1048,7 @@ impl Simulation {
     }
 
     /// The stages of one step, on the threads [`choose_threads`](Self::choose_threads) chose.
+    #[inline(never)] // the whole step in profiles (`cargo xtask instructions`)
     fn run_stages(&mut self) -> Result<(), SimError> {
         self.parallel_steps += u64::from(self.parallel);
         self.feedback()?;
