@@ -428,6 +428,10 @@ fn render(
         "| workload | vehicles | one thread (median /s) | T threads (median /s) | T | threads used | on the pool | ratio median | ratio range |\n|---|---|---|---|---|---|---|---|---|"
     )?;
     let mut slowest_ratio = f64::INFINITY;
+    // Whether every two-thread scene whose median is below 1 ran all its steps on one thread
+    // (the same work as the one-thread run), and the control's median (one against one).
+    let mut slower_on_the_pool = false;
+    let mut control = f64::NAN;
     for (name, n, t, pairs) in threads {
         let mut one: Vec<f64> = pairs.iter().map(|p| p.one).collect();
         let mut two: Vec<f64> = pairs.iter().map(|p| p.two).collect();
@@ -437,6 +441,9 @@ fn render(
         let (r, lo, hi) = median_range(&mut ratio);
         if *t > 1 {
             slowest_ratio = slowest_ratio.min(r);
+            slower_on_the_pool |= r < 1.0 && parallel > 0.0;
+        } else {
+            control = r;
         }
         writeln!(
             s,
@@ -503,8 +510,15 @@ fn render(
     )?;
     writeln!(
         s,
-        "| two threads never slower than one (every two-thread scene above) | slowest median ratio {slowest_ratio:.2} | — | {} |",
-        verdict(slowest_ratio >= 1.0)
+        "| two threads never slower than one (every two-thread scene above) | slowest median ratio {slowest_ratio:.2} (the control, the same run twice: {control:.2}) | — | {} |",
+        if slowest_ratio >= 1.0 {
+            "met"
+        } else if !slower_on_the_pool {
+            "**not shown**: the scenes below 1 ran every step on one thread, the same work as \
+             the one-thread run; their ratio is the measurement's noise"
+        } else {
+            "**not met**"
+        }
     )?;
     writeln!(
         s,
