@@ -216,18 +216,29 @@ pub struct BenchReport {
     pub final_state_digest: String,
 }
 
-/// FNV-1a (64 bit) of the bits of every vehicle's state (η then ν), in vehicle order.
+/// FNV-1a (64 bit) of the bits of every vehicle's state (η then ν), in vehicle order: of
+/// [`state_bits`].
 pub fn state_digest(vehicles: &[towfleet_dynamics::Vehicle]) -> String {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for v in vehicles {
-        for x in v.state.eta.iter().chain(v.state.nu.iter()) {
-            for b in x.to_bits().to_le_bytes() {
-                h ^= u64::from(b);
-                h = h.wrapping_mul(0x0000_0100_0000_01b3);
-            }
+    for x in state_bits(vehicles) {
+        for b in x.to_le_bytes() {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
         }
     }
     format!("{h:016x}")
+}
+
+/// The bits of every vehicle's state (η then ν, six per vehicle), in vehicle order: what two
+/// runs that must agree bit for bit compare.
+pub fn state_bits(vehicles: &[towfleet_dynamics::Vehicle]) -> impl Iterator<Item = u64> + '_ {
+    vehicles.iter().flat_map(|v| {
+        v.state
+            .eta
+            .iter()
+            .chain(v.state.nu.iter())
+            .map(|x| x.to_bits())
+    })
 }
 
 /// A small seeded generator (xorshift64*), so workloads are reproducible without a dependency.

@@ -570,17 +570,7 @@ fn coast_bits(sc: &Scenario, skin: Option<f64>) -> (Vec<u64>, u64) {
         sim.set_skin(s);
     }
     sim.step_n(u64::MAX).unwrap();
-    let bits = sim
-        .vehicles()
-        .iter()
-        .flat_map(|v| {
-            v.state
-                .eta
-                .iter()
-                .chain(v.state.nu.iter())
-                .map(|x| x.to_bits())
-        })
-        .collect();
+    let bits = towfleet_sim::bench::state_bits(sim.vehicles()).collect();
     (bits, sim.list_builds())
 }
 

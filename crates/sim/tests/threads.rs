@@ -15,18 +15,7 @@ fn results_are_bit_identical_whatever_the_thread_count() {
         let mut sim = Simulation::with_exact_threads(&sc, threads).expect("valid");
         sim.step_n(u64::MAX).expect("steps");
         assert_eq!(sim.threads(), threads);
-        let states: Vec<u64> = sim
-            .vehicles()
-            .iter()
-            .flat_map(|v| {
-                v.state
-                    .eta
-                    .iter()
-                    .chain(v.state.nu.iter())
-                    .map(|x| x.to_bits())
-                    .collect::<Vec<_>>()
-            })
-            .collect();
+        let states = state_bits(&sim);
         let mut summary = sim.finish(0.0).summary;
         summary.wall_time_s = 0.0;
         (states, summary)
@@ -83,17 +72,7 @@ fn the_thread_cap_follows_the_plan_and_changes_no_bit() {
 
 /// The bits of every vehicle's state.
 fn state_bits(sim: &Simulation) -> Vec<u64> {
-    sim.vehicles()
-        .iter()
-        .flat_map(|v| {
-            v.state
-                .eta
-                .iter()
-                .chain(v.state.nu.iter())
-                .map(|x| x.to_bits())
-                .collect::<Vec<_>>()
-        })
-        .collect()
+    bench::state_bits(sim.vehicles()).collect()
 }
 
 /// Steps switch between the pool and the calling thread by their estimated work, and the

@@ -13,17 +13,7 @@ fn run(sc: &Scenario, skin: Option<f64>) -> (Vec<u64>, String, u64, u64) {
         sim.set_skin(s);
     }
     sim.step_n(u64::MAX).expect("steps");
-    let bits = sim
-        .vehicles()
-        .iter()
-        .flat_map(|v| {
-            v.state
-                .eta
-                .iter()
-                .chain(v.state.nu.iter())
-                .map(|x| x.to_bits())
-        })
-        .collect();
+    let bits = towfleet_sim::bench::state_bits(sim.vehicles()).collect();
     let (builds, steps) = (sim.list_builds(), sim.steps());
     let mut summary = sim.finish(0.0).summary;
     summary.wall_time_s = 0.0;
