@@ -510,7 +510,7 @@ fn render(
     )?;
     writeln!(
         s,
-        "| two threads never slower than one (every two-thread scene above) | slowest median ratio {slowest_ratio:.2} (the control, the same run twice: {control:.2}) | — | {} |",
+        "| two threads never slower than one (every two-thread scene above) | slowest median ratio {slowest_ratio:.3} (the control, the same run twice: {control:.3}) | — | {} |",
         if slowest_ratio >= 1.0 {
             "met"
         } else if !slower_on_the_pool {
