@@ -15,11 +15,11 @@
 use core::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 
 /// tan(3π/8) = 1 + √2: above it the argument is reduced by −x/y.
-const T3P8: f64 = 2.414_213_562_373_095;
+pub(crate) const T3P8: f64 = 2.414_213_562_373_095;
 /// Between 0.66 and tan(3π/8), (y − x)/(y + x) about π/4 (Cephes' split).
-const SPLIT: f64 = 0.66;
+pub(crate) const SPLIT: f64 = 0.66;
 /// The low part of π/2 (π/2 − fl(π/2)), added back after the reduction by −x/y.
-const PIO2_LO: f64 = 6.123_233_995_736_766e-17;
+pub(crate) const PIO2_LO: f64 = 6.123_233_995_736_766e-17;
 
 /// A component at or above this magnitude (or a NaN, an infinity) sends [`atan2`] to
 /// `f64::atan2`: below it y + x and tan(3π/8)·x cannot overflow.
@@ -30,16 +30,16 @@ pub const ATAN2_DIRECT_LIMIT: f64 = 1e300;
 pub const ATAN2_DIRECT_MIN: f64 = 1e-300;
 
 // Cephes atan.c, P(z)/Q(z) with z = t²: atan t = t + t·z·P(z)/Q(z) on |t| ≤ 0.66.
-const P0: f64 = -8.750_608_600_031_904e-1;
-const P1: f64 = -1.615_753_718_733_365e1;
-const P2: f64 = -7.500_855_792_314_705e1;
-const P3: f64 = -1.228_866_684_490_136e2;
-const P4: f64 = -6.485_021_904_942_025e1;
-const Q0: f64 = 2.485_846_490_142_306e1;
-const Q1: f64 = 1.650_270_098_316_988_5e2;
-const Q2: f64 = 4.328_810_604_912_903e2;
-const Q3: f64 = 4.853_903_996_359_137e2;
-const Q4: f64 = 1.945_506_571_482_614e2;
+pub(crate) const P0: f64 = -8.750_608_600_031_904e-1;
+pub(crate) const P1: f64 = -1.615_753_718_733_365e1;
+pub(crate) const P2: f64 = -7.500_855_792_314_705e1;
+pub(crate) const P3: f64 = -1.228_866_684_490_136e2;
+pub(crate) const P4: f64 = -6.485_021_904_942_025e1;
+pub(crate) const Q0: f64 = 2.485_846_490_142_306e1;
+pub(crate) const Q1: f64 = 1.650_270_098_316_988_5e2;
+pub(crate) const Q2: f64 = 4.328_810_604_912_903e2;
+pub(crate) const Q3: f64 = 4.853_903_996_359_137e2;
+pub(crate) const Q4: f64 = 1.945_506_571_482_614e2;
 
 /// atan2(y, x) (rad, in (−π, π]): the angle of the vector (x, y), as `f64::atan2`, within two
 /// ulp of it (property-tested over random and special arguments, `tests/angle.rs`), and

@@ -146,14 +146,14 @@ impl GuidanceParams {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GuidanceController {
     params: GuidanceParams,
-    surge_integral: f64,
-    heading_integral: f64,
-    held_heading: Option<f64>,
+    pub(crate) surge_integral: f64,
+    pub(crate) heading_integral: f64,
+    pub(crate) held_heading: Option<f64>,
     /// The current observer's estimate V̂_c (m/s, earth frame).
-    current: Vector2<f64>,
+    pub(crate) current: Vector2<f64>,
     /// The observer's prediction ν̂ of this step's body-frame velocity over ground (m/s, m/s,
     /// rad/s); `None` before the first step.
-    predicted: Option<Vector3<f64>>,
+    pub(crate) predicted: Option<Vector3<f64>>,
 }
 
 impl GuidanceController {
@@ -267,7 +267,7 @@ impl GuidanceController {
         if c < 0.0 && speed < reverse {
             return (-speed * pow(-c), wrap_angle(psi_d + std::f64::consts::PI));
         }
-        (speed * pow(c.max(0.0)), psi_d)
+        (speed * pow(positive_part(c)), psi_d)
     }
 
     /// Bounded force τ = [τ_u, 0, τ_r] (N, N, N·m) for this step, updating the integrators over
@@ -306,8 +306,8 @@ impl GuidanceController {
             let ur = s.nu.x - (cs * self.current.x + sn * self.current.y);
             let vr = s.nu.y - (-sn * self.current.x + cs * self.current.y);
             // Damping slopes per unit mass at the present water speed (1/s).
-            let a_u = (params.d11 + params.quadratic[0] * ur.abs()).max(0.0) / params.m11;
-            let a_v = (params.d22 + params.quadratic[1] * vr.abs()).max(0.0) / params.m22;
+            let a_u = positive_part(params.d11 + params.quadratic[0] * ur.abs()) / params.m11;
+            let a_v = positive_part(params.d22 + params.quadratic[1] * vr.abs()) / params.m22;
             let gain = |a: f64| if a > 0.0 { w * w / a } else { 0.0 };
             let (gu, gv) = (gain(a_u) * e.x, gain(a_v) * e.y);
             let mut c = self.current + dt * Vector2::new(cs * gu - sn * gv, sn * gu + cs * gv);
@@ -322,8 +322,8 @@ impl GuidanceController {
             }
             self.current = c;
             injection = Vector3::new(
-                (2.0 * w - a_u).max(0.0) * e.x,
-                (2.0 * w - a_v).max(0.0) * e.y,
+                positive_part(2.0 * w - a_u) * e.x,
+                positive_part(2.0 * w - a_v) * e.y,
                 2.0 * w * e.z,
             );
         }
@@ -389,4 +389,12 @@ impl GuidanceController {
         }
         tau
     }
+}
+
+/// max(x, 0) by a comparison: x where x > 0, else +0 (NaN and −0 included). The same value as
+/// `x.max(0.0)` but for the sign of a zero, and the same operation in every lane of the batched
+/// guidance (`f64::max` does not specify which zero it returns).
+#[inline(always)]
+pub(crate) fn positive_part(x: f64) -> f64 {
+    if x > 0.0 { x } else { 0.0 }
 }

@@ -71,6 +71,7 @@
 #![deny(missing_docs)]
 
 mod angle;
+mod batch;
 pub mod cable;
 mod current;
 mod envelope;
@@ -82,6 +83,7 @@ mod model;
 mod vehicle;
 
 pub use angle::{ATAN2_DIRECT_LIMIT, ATAN2_DIRECT_MIN, atan2};
+pub use batch::LANES as BATCH_LANES;
 pub use cable::{
     CableParams, EndBody, EndState, GRAVITY, LowerEnd, LumpedCable, MAX_ACTIVE_SET_PASSES,
     MIN_SEGMENT, SEA_WATER_DENSITY,

@@ -3,6 +3,9 @@
 
 use nalgebra::{Vector2, Vector3};
 
+use crate::batch::{Batch, GuidanceLanes, LANES as BATCH_LANES, Stepped, rk4_batch};
+#[cfg(target_arch = "x86_64")]
+use crate::batch::{GuidanceBatch, guidance_batch};
 use crate::error::{self, DynamicsError};
 use crate::guidance::{GuidanceController, GuidanceParams};
 use crate::integrate::Integrator;
@@ -250,33 +253,103 @@ impl Vehicle {
         dt: f64,
         integrator: Integrator,
     ) -> Vector2<f64> {
-        let VehicleModel::Marine { params, guidance } = &self.model else {
+        let Some((tau, trig)) = self.marine_force(v_desired, dt) else {
             return Vector2::zeros();
         };
-        let trig = self.heading_sin_cos();
-        let mut tau =
-            self.controller
-                .force_trig(guidance, params, &self.state, trig, v_desired, dt);
-        let guidance_force = tau;
-        if self.external.x != 0.0 || self.external.y != 0.0 {
-            let (s, c) = trig;
-            let f = self.external;
-            tau.x += c * f.x + s * f.y;
-            tau.y += -s * f.x + c * f.y;
-        }
-        let psi = self.state.eta.z;
-        let mut next = match integrator {
+        let VehicleModel::Marine { params, .. } = &self.model else {
+            return Vector2::zeros();
+        };
+        let next = match integrator {
             Integrator::Rk4 => params.rk4_step_trig(&self.state, trig, tau, current, dt),
             Integrator::Euler => {
                 integrator.step(&self.state, dt, |x| params.derivative(x, tau, current))
             }
         };
+        self.finish_marine(trig, next)
+    }
+
+    /// The guidance half of a marine step: τ for this step (the guidance force, kept as
+    /// [`last_force`](Self::last_force), plus the external force in the body frame) and the
+    /// heading's (sin ψ, cos ψ); `None` for a kinematic vehicle.
+    #[inline]
+    fn marine_force(
+        &mut self,
+        v_desired: Vector2<f64>,
+        dt: f64,
+    ) -> Option<(Vector3<f64>, (f64, f64))> {
+        let VehicleModel::Marine { params, guidance } = &self.model else {
+            return None;
+        };
+        let trig = self.heading_sin_cos();
+        let tau = self
+            .controller
+            .force_trig(guidance, params, &self.state, trig, v_desired, dt);
+        self.last_force = tau;
+        Some((self.with_external(tau, trig), trig))
+    }
+
+    /// τ plus the external force in the body frame (R(ψ)ᵀF with `trig` = (sin ψ, cos ψ)), when
+    /// there is one.
+    #[inline]
+    fn with_external(&self, mut tau: Vector3<f64>, (s, c): (f64, f64)) -> Vector3<f64> {
+        if self.external.x != 0.0 || self.external.y != 0.0 {
+            let f = self.external;
+            tau.x += c * f.x + s * f.y;
+            tau.y += -s * f.x + c * f.y;
+        }
+        tau
+    }
+
+    /// The batched guidance of the marine vehicles `pending[..n]` (unused lanes repeating the
+    /// first), or `None` where the batched kernels do not run.
+    #[inline]
+    fn guidance_lanes(
+        vehicles: &[Vehicle],
+        pending: &[usize; BATCH_LANES],
+        n: usize,
+        trig: &[(f64, f64); BATCH_LANES],
+        desired: &[Vector2<f64>; BATCH_LANES],
+        dt: f64,
+    ) -> Option<GuidanceLanes> {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let vehicle = |lane: usize| &vehicles[pending[if lane < n { lane } else { 0 }]];
+            let model = |lane: usize| match &vehicle(lane).model {
+                VehicleModel::Marine { params, guidance } => Some((params, guidance)),
+                VehicleModel::Kinematic(_) => None,
+            };
+            let [Some(a), Some(b), Some(c), Some(d)] = [model(0), model(1), model(2), model(3)]
+            else {
+                return None;
+            };
+            let batch = GuidanceBatch {
+                gains: [a.1, b.1, c.1, d.1],
+                params: [a.0, b.0, c.0, d.0],
+                states: core::array::from_fn(|lane| &vehicle(lane).state),
+                trig: *trig,
+                desired: *desired,
+                controllers: core::array::from_fn(|lane| &vehicle(lane).controller),
+            };
+            guidance_batch(&batch, dt)
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let _ = (vehicles, pending, n, trig, desired, dt);
+            None
+        }
+    }
+
+    /// The state half of a marine step: takes the integrated state `next` (ψ wrapped here),
+    /// updates the cached trigonometry from `trig` of the old heading, and returns the velocity
+    /// over ground.
+    #[inline]
+    fn finish_marine(&mut self, trig: (f64, f64), mut next: VehicleState) -> Vector2<f64> {
+        let psi = self.state.eta.z;
         // The next heading's (sin, cos): this one's rotated by the step's increment,
         // re-anchored by `sin_cos` every TRIG_REFRESH_STEPS steps.
         let delta = next.eta.z - psi;
         next.eta.z = wrap_angle(next.eta.z);
         self.state = next;
-        self.last_force = guidance_force;
         self.trig = if self.trig_age < TRIG_REFRESH_STEPS {
             self.trig_age += 1;
             rotate_small(trig, psi, delta)
@@ -286,6 +359,175 @@ impl Vehicle {
         };
         self.trig_psi = next.eta.z;
         self.ground_velocity()
+    }
+
+    /// [`step_over_ground`](Self::step_over_ground) for every vehicle of `vehicles`, vehicle
+    /// `i` following `commands[i]` (m/s, earth frame; a missing command counts as zero) and
+    /// its velocity over ground written to `ground[i]` (where `ground` is long enough): the
+    /// same results bit for bit, in less work. Marine vehicles integrated by RK4 are stepped
+    /// [`BATCH_LANES`] at a time, one per lane of an AVX register, guidance and RK4 step
+    /// alike (a lane whose guidance leaves the common path, e.g. to keep station, runs the
+    /// scalar controller); kinematic vehicles, Euler steps, a lone marine vehicle and CPUs
+    /// without AVX run one by one. Measured by `cargo xtask instructions`: 22 % fewer
+    /// instructions for the marine `cruise-marine` workload (docs/benchmarks.md).
+    ///
+    /// ```
+    /// use nalgebra::Vector2;
+    /// use towfleet_dynamics::*;
+    /// let model = VehicleModel::Marine {
+    ///     params: MarineParams::preset(Preset::SmallAuv),
+    ///     guidance: GuidanceParams::default(),
+    /// };
+    /// let start = |y| Vehicle::new(model, VehicleState::at_rest(0.0, y, 0.0)).unwrap();
+    /// let mut fleet: Vec<Vehicle> = (0..5).map(|i| start(i as f64)).collect();
+    /// let mut alone = fleet.clone();
+    /// let commands = [Vector2::new(0.5, 0.1); 5];
+    /// let mut ground = [Vector2::zeros(); 5];
+    /// Vehicle::step_all_over_ground(&mut fleet, &commands, Vector2::zeros(), 0.05, Integrator::Rk4, &mut ground);
+    /// for (v, w) in alone.iter_mut().zip(&ground) {
+    ///     assert_eq!(v.step_over_ground(commands[0], Vector2::zeros(), 0.05, Integrator::Rk4), *w);
+    /// }
+    /// assert_eq!(alone, fleet);
+    /// ```
+    pub fn step_all_over_ground(
+        vehicles: &mut [Vehicle],
+        commands: &[Vector2<f64>],
+        current: Vector2<f64>,
+        dt: f64,
+        integrator: Integrator,
+        ground: &mut [Vector2<f64>],
+    ) {
+        let command = |i: usize| commands.get(i).copied().unwrap_or_else(Vector2::zeros);
+        let mut put = |ground: &mut [Vector2<f64>], i: usize, w: Vector2<f64>| {
+            if let Some(g) = ground.get_mut(i) {
+                *g = w;
+            }
+        };
+        let batched = dt > 0.0 && dt < f64::INFINITY && integrator == Integrator::Rk4;
+        let current = finite_or_zero(current);
+        // Indices of marine vehicles waiting for a full batch.
+        let mut pending = [0usize; BATCH_LANES];
+        let mut waiting = 0;
+        for i in 0..vehicles.len() {
+            let v = &mut vehicles[i];
+            if !batched || !matches!(v.model, VehicleModel::Marine { .. }) {
+                let w = v.step_over_ground(command(i), current, dt, integrator);
+                put(ground, i, w);
+                continue;
+            }
+            pending[waiting] = i;
+            waiting += 1;
+            if waiting == BATCH_LANES {
+                Self::step_batch(
+                    vehicles, &pending, waiting, &command, current, dt, &mut put, ground,
+                );
+                waiting = 0;
+            }
+        }
+        match waiting {
+            0 => {}
+            // One vehicle: the scalar step is cheaper than a batch of copies.
+            1 => {
+                let i = pending[0];
+                let w = vehicles[i].step_over_ground(command(i), current, dt, integrator);
+                put(ground, i, w);
+            }
+            n => Self::step_batch(
+                vehicles, &pending, n, &command, current, dt, &mut put, ground,
+            ),
+        }
+    }
+
+    /// Steps the marine vehicles `pending[..n]` (n ≥ 1; RK4, `dt` positive and finite,
+    /// `current` finite) as one batch, the unused lanes repeating the first vehicle.
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "the private body of step_all_over_ground"
+    )]
+    #[inline]
+    fn step_batch(
+        vehicles: &mut [Vehicle],
+        pending: &[usize; BATCH_LANES],
+        n: usize,
+        command: &impl Fn(usize) -> Vector2<f64>,
+        current: Vector2<f64>,
+        dt: f64,
+        put: &mut impl FnMut(&mut [Vector2<f64>], usize, Vector2<f64>),
+        ground: &mut [Vector2<f64>],
+    ) {
+        // The unused lanes repeat lane 0.
+        let lane_of = |lane: usize| if lane < n { lane } else { 0 };
+        let desired: [Vector2<f64>; BATCH_LANES] =
+            core::array::from_fn(|lane| finite_or_zero(command(pending[lane_of(lane)])));
+        let trig: [(f64, f64); BATCH_LANES] =
+            core::array::from_fn(|lane| vehicles[pending[lane_of(lane)]].heading_sin_cos());
+        // The guidance in lanes where it takes its common path, the scalar controller in the
+        // others (and everywhere without AVX).
+        let lanes = Self::guidance_lanes(vehicles, pending, n, &trig, &desired, dt);
+        let mut tau = [Vector3::zeros(); BATCH_LANES];
+        for lane in 0..n {
+            let v = &mut vehicles[pending[lane]];
+            tau[lane] = match &lanes {
+                Some(l) if l.ok[lane] => {
+                    let c = &mut v.controller;
+                    c.current = l.current[lane];
+                    c.held_heading = Some(l.held[lane]);
+                    c.predicted = l.predicted[lane];
+                    c.surge_integral = l.surge_integral[lane];
+                    c.heading_integral = l.heading_integral[lane];
+                    v.last_force = l.tau[lane];
+                    v.with_external(l.tau[lane], trig[lane])
+                }
+                _ => v
+                    .marine_force(desired[lane], dt)
+                    .map_or(Vector3::zeros(), |(t, _)| t),
+            };
+        }
+        for lane in n..BATCH_LANES {
+            tau[lane] = tau[0];
+        }
+        let vehicle = |lane: usize| &vehicles[pending[lane_of(lane)]];
+        let params = |lane: usize| match &vehicle(lane).model {
+            VehicleModel::Marine { params, .. } => Some(params),
+            VehicleModel::Kinematic(_) => None,
+        };
+        let [Some(a), Some(b), Some(c), Some(d)] = [params(0), params(1), params(2), params(3)]
+        else {
+            // Not reached: only marine vehicles are batched.
+            return;
+        };
+        let batch = Batch {
+            params: [a, b, c, d],
+            states: core::array::from_fn(|lane| &vehicle(lane).state),
+            trig,
+            tau,
+        };
+        let stepped = rk4_batch(&batch, current, dt);
+        for (lane, out) in stepped.iter().enumerate().take(n) {
+            let i = pending[lane];
+            let w = vehicles[i].finish_batched(out);
+            put(ground, i, w);
+        }
+    }
+
+    /// [`finish_marine`](Self::finish_marine) from a batch's result, which has the rotated
+    /// trigonometry and the velocity over ground computed in its lanes: the same state and
+    /// cache, bit for bit.
+    #[inline]
+    fn finish_batched(&mut self, out: &Stepped) -> Vector2<f64> {
+        let mut next = out.state;
+        next.eta.z = wrap_angle(next.eta.z);
+        self.state = next;
+        self.trig_psi = next.eta.z;
+        if self.trig_age < TRIG_REFRESH_STEPS {
+            self.trig_age += 1;
+            self.trig = out.trig;
+            out.ground
+        } else {
+            self.trig_age = 0;
+            self.trig = next.eta.z.sin_cos();
+            self.ground_velocity()
+        }
     }
 
     /// The kinematic step of [`step_over_ground`](Self::step_over_ground) (inputs finite,

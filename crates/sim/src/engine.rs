@@ -23,7 +23,9 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use nalgebra::Vector2;
-use towfleet_dynamics::{Current, ReactionEnvelope, Vehicle, VehicleModel};
+use towfleet_dynamics::{
+    BATCH_LANES, Current, Integrator, ReactionEnvelope, Vehicle, VehicleModel,
+};
 use towfleet_graph::{Formation, Graph, TargetPotential};
 use towfleet_task::{ComposeOptions, Composer, Stack};
 
@@ -347,6 +349,75 @@ impl Default for Moved {
     }
 }
 
+/// A vehicle's command for its step: for a kinematic agent its velocity through the water,
+/// v_d − V_c, so that its velocity over ground is v_d (within its speed cap), as an AUV that
+/// measures its ground velocity (DVL) does; the marine guidance already regulates the
+/// measured velocity over ground, so it gets v_d.
+#[inline(always)]
+fn command(v: &Vehicle, d: &Vector2<f64>, current: Vector2<f64>) -> Vector2<f64> {
+    match v.model {
+        VehicleModel::Kinematic(_) => *d - current,
+        VehicleModel::Marine { .. } => *d,
+    }
+}
+
+/// The integrate stage's loop over a chunk with marine vehicles integrated by RK4: groups of
+/// [`BATCH_LANES`] vehicles, whose marine steps run side by side in SIMD lanes
+/// ([`Vehicle::step_all_over_ground`], bit for bit the one-by-one steps). Returns what the
+/// plain loop returns: the first vehicle whose state became non-finite, and how the chunk moved.
+#[inline(never)]
+fn step_grouped(
+    vehicles: &mut [Vehicle],
+    desired: &[Vector2<f64>],
+    positions: &mut [Vector2<f64>],
+    velocities: &mut [Vector2<f64>],
+    headings: &mut [f64],
+    current: Vector2<f64>,
+    dt: f64,
+) -> (Option<usize>, Moved) {
+    let mut bad = None;
+    let mut moved = Moved::default();
+    for (g, ((((vs, ds), ps), ws), hs)) in vehicles
+        .chunks_mut(BATCH_LANES)
+        .zip(desired.chunks(BATCH_LANES))
+        .zip(positions.chunks_mut(BATCH_LANES))
+        .zip(velocities.chunks_mut(BATCH_LANES))
+        .zip(headings.chunks_mut(BATCH_LANES))
+        .enumerate()
+    {
+        let mut commands = [Vector2::zeros(); BATCH_LANES];
+        for ((c, v), d) in commands.iter_mut().zip(vs.iter()).zip(ds) {
+            *c = command(v, d, current);
+        }
+        Vehicle::step_all_over_ground(vs, &commands, current, dt, Integrator::Rk4, ws);
+        for (k, ((v, p), h)) in vs.iter().zip(ps.iter_mut()).zip(hs.iter_mut()).enumerate() {
+            after_step(g * BATCH_LANES + k, v, p, h, &mut moved, &mut bad);
+        }
+    }
+    (bad, moved)
+}
+
+/// The integrate stage's bookkeeping after vehicle `k`'s step: its displacement into `moved`,
+/// its position `p` and heading `h` refreshed, and `k` kept in `bad` if its state is the first
+/// to turn non-finite.
+#[inline(always)]
+fn after_step(
+    k: usize,
+    v: &Vehicle,
+    p: &mut Vector2<f64>,
+    h: &mut f64,
+    moved: &mut Moved,
+    bad: &mut Option<usize>,
+) {
+    let q = v.position();
+    moved.add(q - *p);
+    *p = q;
+    *h = v.state.eta.z;
+    if bad.is_none() && !v.is_finite() {
+        *bad = Some(k);
+    }
+}
+
 impl Moved {
     #[inline]
     fn add(&mut self, d: Vector2<f64>) {
@@ -539,6 +610,10 @@ pub struct Simulation {
     last_tasks: usize,
     /// Steps that ran on the pool.
     parallel_steps: u64,
+    /// Whether the integrate stage steps its vehicles in groups of [`BATCH_LANES`] (marine
+    /// vehicles integrated by RK4 are present): scenes of kinematic vehicles keep the plain
+    /// loop, which the grouping would only slow (measured: +6 % instructions for `cruise`).
+    grouped: bool,
     current: Current,
     /// The current sampled for the last step (m/s).
     current_now: Vector2<f64>,
@@ -657,6 +732,10 @@ impl Simulation {
                 .filter(|&k| scenario.obstacles[k].is_moving())
                 .collect(),
         };
+        let grouped = scenario.numerics.integrator == Integrator::Rk4
+            && vehicles
+                .iter()
+                .any(|v| matches!(v.model, VehicleModel::Marine { .. }));
         let mut sim = Self {
             scenario: scenario.clone(),
             vehicles,
@@ -697,6 +776,7 @@ impl Simulation {
                 .sum(),
             last_tasks: n,
             parallel_steps: 0,
+            grouped,
             pool,
             current: scenario.current,
             current_now: Vector2::zeros(),
@@ -1174,6 +1254,7 @@ impl Simulation {
         let current = self.current.sample(dt);
         self.current_now = current;
         let integrator = self.scenario.numerics.integrator;
+        let grouped = self.grouped;
         // Steps a chunk of vehicles and refreshes their state; returns the first vehicle whose
         // state became non-finite and how the chunk moved (largest displacement, displacement
         // bounding box).
@@ -1183,6 +1264,11 @@ impl Simulation {
                           velocities: &mut [Vector2<f64>],
                           headings: &mut [f64]|
          -> (Option<usize>, Moved) {
+            if grouped {
+                return step_grouped(
+                    vehicles, desired, positions, velocities, headings, current, dt,
+                );
+            }
             let mut bad = None;
             let mut moved = Moved::default();
             for (k, ((((v, d), p), w), h)) in vehicles
@@ -1193,22 +1279,8 @@ impl Simulation {
                 .zip(headings.iter_mut())
                 .enumerate()
             {
-                // A kinematic agent's command is its velocity through the water: ask for
-                // v_d − V_c so that its velocity over ground is v_d (within its speed cap), as
-                // an AUV that measures its ground velocity (DVL) does. The marine guidance
-                // already regulates the measured velocity over ground.
-                let command = match v.model {
-                    VehicleModel::Kinematic(_) => *d - current,
-                    VehicleModel::Marine { .. } => *d,
-                };
-                *w = v.step_over_ground(command, current, dt, integrator);
-                let q = v.position();
-                moved.add(q - *p);
-                *p = q;
-                *h = v.state.eta.z;
-                if bad.is_none() && !v.is_finite() {
-                    bad = Some(k);
-                }
+                *w = v.step_over_ground(command(v, d, current), current, dt, integrator);
+                after_step(k, v, p, h, &mut moved, &mut bad);
             }
             (bad, moved)
         };
