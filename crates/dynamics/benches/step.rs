@@ -1,5 +1,7 @@
-//! Criterion benches: one RK4 step of one marine vehicle, and 10 000 vehicles stepped once;
-//! one step of a lumped-mass tow cable of 20 and 200 segments (throughput in nodes).
+//! Criterion benches: one RK4 step of one marine vehicle, and 10 000 vehicles stepped once,
+//! one by one and batched (`Vehicle::step_all_over_ground`), from a fleet that has stepped 20
+//! times already (its current observers running, as in a simulation); one step of a
+//! lumped-mass tow cable of 20 and 200 segments (throughput in nodes).
 //!
 //! Inputs are seeded and built outside the timed closures. Run with
 //! `cargo bench -p towfleet-dynamics -- --warm-up-time 1 --measurement-time 3`.
@@ -54,7 +56,12 @@ fn bench(c: &mut Criterion) {
             );
         })
     });
-    let (many, cmds) = fleet(10_000);
+    let (mut many, cmds) = fleet(10_000);
+    for _ in 0..20 {
+        for (v, c) in many.iter_mut().zip(&cmds) {
+            v.step(*c, Vector2::zeros(), 0.05, Integrator::Rk4);
+        }
+    }
     g.throughput(Throughput::Elements(10_000));
     g.bench_function("marine_rk4_10000", |b| {
         b.iter_batched_ref(
@@ -63,6 +70,23 @@ fn bench(c: &mut Criterion) {
                 for (v, c) in vs.iter_mut().zip(&cmds) {
                     v.step(*c, Vector2::zeros(), 0.05, Integrator::Rk4);
                 }
+            },
+            BatchSize::LargeInput,
+        )
+    });
+    let mut ground = vec![Vector2::zeros(); 10_000];
+    g.bench_function("marine_rk4_10000_batched", |b| {
+        b.iter_batched_ref(
+            || many.clone(),
+            |vs| {
+                Vehicle::step_all_over_ground(
+                    vs,
+                    &cmds,
+                    Vector2::zeros(),
+                    0.05,
+                    Integrator::Rk4,
+                    &mut ground,
+                );
             },
             BatchSize::LargeInput,
         )

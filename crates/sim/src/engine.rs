@@ -90,9 +90,11 @@ pub const PARALLEL_HYSTERESIS: f64 = 0.8;
 /// (`cruise` 1,018 at 1.10 tasks, `large` 1,496 at 1.85).
 pub const KINEMATIC_STEP_WORK: f64 = 320.0;
 
-/// A marine vehicle-step's instructions beyond its tasks (default 1,300; `cruise-marine`:
-/// 2,345 at 1.61 tasks): the guidance, the current observer and four RK4 stages.
-pub const MARINE_STEP_WORK: f64 = 1300.0;
+/// A marine vehicle-step's instructions beyond its tasks (default 750; `cruise-marine`: 1,775
+/// at 1.61 tasks, 1,775 − 640 × 1.61 ≈ 750): the guidance, the current observer and four RK4
+/// stages, batched four vehicles to an AVX register (`Vehicle::step_all_over_ground`; about
+/// 1,300 one by one, where the CPU has no AVX).
+pub const MARINE_STEP_WORK: f64 = 750.0;
 
 /// Instructions per task composed (default 640), the slope of the same fit.
 pub const TASK_WORK: f64 = 640.0;
