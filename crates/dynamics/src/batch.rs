@@ -95,10 +95,6 @@ pub(crate) fn rk4_batch(b: &Batch<'_>, current: Vector2<f64>, h: f64) -> [Steppe
 }
 
 /// [`rk4_batch`] lane by lane with the scalar step (without AVX, or off x86-64).
-#[cfg_attr(
-    target_arch = "x86_64",
-    allow(dead_code, reason = "used where AVX is missing")
-)]
 fn rk4_scalar(b: &Batch<'_>, current: Vector2<f64>, h: f64) -> [Stepped; LANES] {
     core::array::from_fn(|i| {
         let (s, t) = (b.states[i], b.trig[i]);
