@@ -26,6 +26,29 @@ fn results_are_bit_identical_whatever_the_thread_count() {
     }
 }
 
+/// The same for marine vehicles, which the integrate stage steps in groups of four (one per
+/// SIMD lane): 522 vehicles (at least `PARALLEL_MIN_VEHICLES`) make chunks of 522, 261 and 174
+/// on 1, 2 and 3 threads, so the groups of four (and the part-filled last group of a chunk)
+/// differ with the thread count, and the result must not.
+#[test]
+fn marine_results_are_bit_identical_whatever_the_thread_count() {
+    let run = |threads: usize| {
+        let mut sc = bench::workload("medium", Some(522)).expect("workload builds");
+        sc.numerics.duration = 60.0 * sc.numerics.dt;
+        let mut sim = Simulation::with_exact_threads(&sc, threads).expect("valid");
+        sim.step_n(u64::MAX).expect("steps");
+        assert_eq!(sim.threads(), threads);
+        let states = state_bits(&sim);
+        let mut summary = sim.finish(0.0).summary;
+        summary.wall_time_s = 0.0;
+        (states, summary)
+    };
+    let one = run(1);
+    for threads in [2, 3] {
+        assert!(run(threads) == one, "{threads} threads differ from one");
+    }
+}
+
 /// The capped plan runs the same bits as any forced count, and `Simulation::new` follows it.
 #[test]
 fn the_thread_cap_follows_the_plan_and_changes_no_bit() {
