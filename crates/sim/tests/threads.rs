@@ -2,16 +2,12 @@
 
 use towfleet_sim::{Simulation, ThreadCap, ThreadPlan, bench};
 
-/// The thread count does not change a single bit of the result: each vehicle's plan reads only
-/// the state at the start of the step.
-#[test]
-fn results_are_bit_identical_whatever_the_thread_count() {
+/// Runs `workload` with `vehicles` for `steps` steps on exactly 1, 2 and 3 threads and asserts
+/// that the final states and summaries (but for the wall time) are the same bits.
+fn assert_same_bits_on_1_2_3_threads(workload: &str, vehicles: usize, steps: f64) {
     let run = |threads: usize| {
-        let mut sc = bench::workload("large", Some(1_000)).expect("workload builds");
-        sc.numerics.duration = 40.0 * sc.numerics.dt;
-        // 1,000 vehicles run on at most 2 threads under the cap of one thread per 512
-        // vehicles (`ThreadPlan`), and on 1 on a one-core machine; the thread count is forced
-        // so that the test compares 1, 2 and 3 real threads on any machine.
+        let mut sc = bench::workload(workload, Some(vehicles)).expect("workload builds");
+        sc.numerics.duration = steps * sc.numerics.dt;
         let mut sim = Simulation::with_exact_threads(&sc, threads).expect("valid");
         sim.step_n(u64::MAX).expect("steps");
         assert_eq!(sim.threads(), threads);
@@ -22,8 +18,20 @@ fn results_are_bit_identical_whatever_the_thread_count() {
     };
     let one = run(1);
     for threads in [2, 3] {
-        assert!(run(threads) == one, "{threads} threads differ from one");
+        assert!(
+            run(threads) == one,
+            "{workload}: {threads} threads differ from one"
+        );
     }
+}
+
+/// The thread count does not change a single bit of the result: each vehicle's plan reads only
+/// the state at the start of the step. 1,000 vehicles run on at most 2 threads under the cap
+/// of one thread per 512 vehicles (`ThreadPlan`), and on 1 on a one-core machine; the thread
+/// count is forced so that the test compares 1, 2 and 3 real threads on any machine.
+#[test]
+fn results_are_bit_identical_whatever_the_thread_count() {
+    assert_same_bits_on_1_2_3_threads("large", 1_000, 40.0);
 }
 
 /// The same for marine vehicles, which the integrate stage steps in groups of four (one per
@@ -32,21 +40,7 @@ fn results_are_bit_identical_whatever_the_thread_count() {
 /// differ with the thread count, and the result must not.
 #[test]
 fn marine_results_are_bit_identical_whatever_the_thread_count() {
-    let run = |threads: usize| {
-        let mut sc = bench::workload("medium", Some(522)).expect("workload builds");
-        sc.numerics.duration = 60.0 * sc.numerics.dt;
-        let mut sim = Simulation::with_exact_threads(&sc, threads).expect("valid");
-        sim.step_n(u64::MAX).expect("steps");
-        assert_eq!(sim.threads(), threads);
-        let states = state_bits(&sim);
-        let mut summary = sim.finish(0.0).summary;
-        summary.wall_time_s = 0.0;
-        (states, summary)
-    };
-    let one = run(1);
-    for threads in [2, 3] {
-        assert!(run(threads) == one, "{threads} threads differ from one");
-    }
+    assert_same_bits_on_1_2_3_threads("medium", 522, 60.0);
 }
 
 /// The capped plan runs the same bits as any forced count, and `Simulation::new` follows it.
