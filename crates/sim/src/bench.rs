@@ -862,6 +862,9 @@ pub fn run_workload(
         sc.numerics.threads = t;
     }
     let mut sim = Simulation::new(&sc)?;
+    // The report reads the clearances and the final state, not the summary's per-vehicle
+    // tracks: the run skips them (the numpy baseline computes none either).
+    sim.set_track_metrics(false);
     let setup = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     sim.step_n(u64::MAX)?;

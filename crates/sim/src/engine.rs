@@ -840,6 +840,20 @@ impl Simulation {
         }
     }
 
+    /// Whether the following steps update the summary's per-vehicle tracks: each vehicle's
+    /// path length and stall clock, and the follower–leader distance (`max_comm_range_m`).
+    /// On by default. Off, a step skips them (about 100 instructions per vehicle-step in the
+    /// `large` benchmark, of its 1,460) and nothing else: the trajectory, the mission, the
+    /// safety margins and separations ([`closest`](Self::closest)) and every other bit of the
+    /// run are the same. For a caller that reads none of them, as `towfleet bench` (which
+    /// reads `closest` and the final state) or a planner stepping the simulation itself. The
+    /// summary of a run that skipped them in any step says so
+    /// ([`Summary::tracks_skipped`](crate::Summary::tracks_skipped)) and reports them as not
+    /// measured.
+    pub fn set_track_metrics(&mut self, on: bool) {
+        self.metrics.set_tracks(on);
+    }
+
     /// What the stacks were made of over the steps taken with
     /// [`set_mix_tracking`](Self::set_mix_tracking) on: active barriers and separations, kept
     /// constraints, composition paths, tie-breaks, rank loss, list rebuilds (see [`Mix`]);

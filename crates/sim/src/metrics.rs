@@ -207,6 +207,10 @@ pub(crate) struct Metrics {
     leader_when_formed: Option<[f64; 2]>,
     /// Per-vehicle tracks, updated in parallel for large scenes.
     tracks: Vec<Track>,
+    /// Whether the next steps update the tracks (see [`Metrics::set_tracks`]).
+    tracks_on: bool,
+    /// Whether some step ran without them: the summary then reports them as not measured.
+    tracks_skipped: bool,
 }
 
 impl Metrics {
@@ -245,7 +249,15 @@ impl Metrics {
                     stalled: None,
                 })
                 .collect(),
+            tracks_on: true,
+            tracks_skipped: false,
         }
+    }
+
+    /// Whether the following steps update the per-vehicle tracks (path lengths, stall
+    /// detection, the follower–leader range); on by default.
+    pub(crate) fn set_tracks(&mut self, on: bool) {
+        self.tracks_on = on;
     }
 
     /// The smallest safety margin to any obstacle (m; negative inside a safety distance) and
@@ -335,6 +347,10 @@ impl Metrics {
         let main_formed = self.formation_time.get(self.main_team).copied().flatten();
         if has_graph && main_formed.is_some() {
             self.max_error_after = Some(self.max_error_after.unwrap_or(0.0).max(formation_error));
+        }
+        if !self.tracks_on {
+            self.tracks_skipped = true;
+            return;
         }
         // A team that starts moving changes its leader's goal: restart its members' clocks.
         for (t, e) in mission.events().iter().enumerate() {
@@ -438,7 +454,7 @@ impl Metrics {
             min_vehicle_gap_m: finite(self.min_gap),
             final_formation_error_m: final_error,
             max_formation_error_after_formed_m: self.max_error_after,
-            max_comm_range_m: self.max_comm,
+            max_comm_range_m: self.max_comm.filter(|_| !self.tracks_skipped),
             arrived: mission.arrivals().iter().filter(|a| a.is_some()).count(),
             with_target: (0..scenario.vehicles.len())
                 .filter(|&i| mission.target(i).is_some())
@@ -447,6 +463,7 @@ impl Metrics {
                 .vehicles
                 .iter()
                 .zip(&self.tracks)
+                .filter(|_| !self.tracks_skipped)
                 .filter_map(|(v, t)| {
                     t.stalled.map(|s| StallReport {
                         vehicle: v.name.clone(),
@@ -457,7 +474,7 @@ impl Metrics {
                     })
                 })
                 .collect(),
-            path_length_m: self.tracks.iter().map(|t| t.path).collect(),
+            path_length_m: self.tracks.iter().map(|t| self.path(t)).collect(),
             leader_position_when_formed_m: self.leader_when_formed,
             composition: total,
             teams: mission
@@ -481,7 +498,7 @@ impl Metrics {
                     name: v.name.clone(),
                     target_m: mission.target(i).map(|t| [t.x, t.y]),
                     arrival_time_s: mission.arrival(i),
-                    path_length_m: self.tracks[i].path,
+                    path_length_m: self.path(&self.tracks[i]),
                     composition: stats[i],
                 })
                 .collect(),
@@ -489,6 +506,12 @@ impl Metrics {
             simulated_time_s: time,
             wall_time_s: wall,
             tow: None,
+            tracks_skipped: self.tracks_skipped,
         }
+    }
+
+    /// A track's path length (m), NaN when some step skipped the tracks (not measured).
+    fn path(&self, t: &Track) -> f64 {
+        if self.tracks_skipped { f64::NAN } else { t.path }
     }
 }

@@ -267,6 +267,12 @@ pub struct Summary {
     /// The tow (cable tensions, the towfish's tracking), with a `[tow]`; absent otherwise.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tow: Option<crate::tow::TowSummary>,
+    /// True when some step ran without the per-vehicle tracks
+    /// ([`Simulation::set_track_metrics`](crate::Simulation::set_track_metrics)): `stalled` is
+    /// then empty, `max_comm_range_m` null and the path lengths NaN (null in JSON), as not
+    /// measured. Absent from JSON when false (every TOML run).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub tracks_skipped: bool,
 }
 
 /// Everything a run returns.

@@ -115,13 +115,8 @@ fn the_crossing_vessel_is_kept_clear_of() {
     );
 }
 
-/// A follower still has its slot to reach after its leader arrives: one held away from it (an
-/// obstacle on its slot at the target) is reported stalled, not left out because its team's
-/// mission counts as done (regression: the summary said "stalled none" with the follower
-/// 0.9 m from its slot for the rest of the run).
-#[test]
-fn a_follower_stuck_after_its_leader_arrived_is_reported_stalled() {
-    let text = r#"
+/// A leader that arrives and a follower held 0.9 m off its slot at the target by an obstacle.
+const FOLLOWER_STUCK: &str = r#"
 name = "follower-stuck"
 [simulation]
 dt = 0.05
@@ -151,7 +146,14 @@ model = "kinematic"
 speed_max = 1.0
 initial = [-2.0, 0.0, 0.0]
 "#;
-    let sc = towfleet_sim::config::load_str(text, "follower-stuck").expect("valid");
+
+/// A follower still has its slot to reach after its leader arrives: one held away from it (an
+/// obstacle on its slot at the target) is reported stalled, not left out because its team's
+/// mission counts as done (regression: the summary said "stalled none" with the follower
+/// 0.9 m from its slot for the rest of the run).
+#[test]
+fn a_follower_stuck_after_its_leader_arrived_is_reported_stalled() {
+    let sc = towfleet_sim::config::load_str(FOLLOWER_STUCK, "follower-stuck").expect("valid");
     let s = towfleet_sim::run(&sc, &mut |_, _, _| {})
         .expect("runs")
         .summary;
@@ -168,4 +170,54 @@ initial = [-2.0, 0.0, 0.0]
     assert!(report.time_s > arrived, "{report:?} before {arrived}");
     assert!(report.recovered_s.is_none(), "{report:?}");
     assert!(s.final_formation_error_m > 0.5, "{s:?}");
+}
+
+/// Without the per-vehicle tracks (`set_track_metrics(false)`) the run is the same to the bit
+/// (trajectory, clearances, every other summary field), and its summary says the tracks were
+/// not measured instead of reporting no stall and zero paths.
+#[test]
+fn skipping_the_tracks_changes_nothing_else_and_says_so() {
+    let sc = towfleet_sim::config::load_str(FOLLOWER_STUCK, "follower-stuck").expect("valid");
+    let run = |tracks: bool| {
+        let mut sim = Simulation::new(&sc).unwrap();
+        sim.set_track_metrics(tracks);
+        while !sim.finished() {
+            sim.step().unwrap();
+        }
+        let closest = sim.closest();
+        (closest, sim.finish(0.0))
+    };
+    let (c_on, on) = run(true);
+    let (c_off, off) = run(false);
+    assert_eq!(format!("{c_on:?}"), format!("{c_off:?}"));
+    assert_eq!(on.recording, off.recording);
+    assert_eq!(on.scene, off.scene);
+    // Measured with the tracks: the follower's stall, the paths, the follower-leader range.
+    assert!(!on.summary.tracks_skipped);
+    assert!(!on.summary.stalled.is_empty());
+    assert!(on.summary.path_length_m.iter().all(|p| *p > 1.0));
+    assert!(on.summary.max_comm_range_m.is_some());
+    // Not measured without them, and said so.
+    let s = &off.summary;
+    assert!(s.tracks_skipped);
+    assert!(s.stalled.is_empty() && s.max_comm_range_m.is_none());
+    assert!(s.path_length_m.iter().all(|p| p.is_nan()));
+    assert!(s.vehicles.iter().all(|v| v.path_length_m.is_nan()));
+    let json = serde_json::to_value(s).unwrap();
+    assert_eq!(json["tracks_skipped"], serde_json::Value::Bool(true));
+    assert!(json["path_length_m"][0].is_null());
+    assert!(
+        serde_json::to_value(&on.summary).unwrap().get("tracks_skipped").is_none(),
+        "absent when measured"
+    );
+    // Everything else is the same, field by field.
+    let same = towfleet_sim::Summary {
+        stalled: on.summary.stalled.clone(),
+        max_comm_range_m: on.summary.max_comm_range_m,
+        path_length_m: on.summary.path_length_m.clone(),
+        vehicles: on.summary.vehicles.clone(),
+        tracks_skipped: false,
+        ..s.clone()
+    };
+    assert_eq!(same, on.summary);
 }
