@@ -1,4 +1,5 @@
-//! Marine steps of several vehicles at once, one vehicle per SIMD lane.
+//! Steps of several vehicles at once, one vehicle per SIMD lane: marine (guidance and RK4) and
+//! kinematic.
 //!
 //! A marine [`crate::Vehicle::step`] is the guidance ([`crate::GuidanceController`]: the
 //! current observer, the references, the surge and heading controllers) and then an RK4 step
@@ -15,6 +16,10 @@
 //!   reversing, a non-finite value, a stage rotation beyond [`crate::SMALL_ANGLE`]), that lane, or
 //!   that part of it, is computed by the scalar code instead.
 //!
+//! A kinematic step (`kinematic.rs`: the speed cap, the heading along the command by
+//! [`crate::atan2`], the pose and body velocity) goes through its lanes the same way; a vehicle
+//! at rest keeping its heading runs the scalar step.
+//!
 //! Property tests hold the batch to the scalar step bit for bit (`tests/batch.rs` over random
 //! fleets, and the unit tests here). The kernels need AVX, detected at run time
 //! (`is_x86_feature_detected!`); without it, or off x86-64, every lane runs the scalar code.
@@ -27,12 +32,30 @@ use crate::model::{MarineParams, VehicleState, rotate_small};
 #[cfg(target_arch = "x86_64")]
 mod guidance;
 #[cfg(target_arch = "x86_64")]
+mod kinematic;
+#[cfg(target_arch = "x86_64")]
 mod lanes;
 #[cfg(target_arch = "x86_64")]
 mod rk4;
 
 #[cfg(target_arch = "x86_64")]
 pub(crate) use guidance::{GuidanceBatch, guidance_batch};
+#[cfg(target_arch = "x86_64")]
+pub(crate) use kinematic::kinematic_batch;
+
+/// Whether this CPU runs the batched kernels (AVX on x86-64): without them
+/// [`Vehicle::step_all_over_ground`](crate::Vehicle::step_all_over_ground) steps every vehicle
+/// one by one, with the same results, so that a caller can keep its plain loop.
+pub fn simd_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        has_avx()
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
 
 /// Vehicles per batch: the lanes of an AVX register of f64.
 pub const LANES: usize = 4;

@@ -83,7 +83,7 @@ mod model;
 mod vehicle;
 
 pub use angle::{ATAN2_DIRECT_LIMIT, ATAN2_DIRECT_MIN, atan2};
-pub use batch::LANES as BATCH_LANES;
+pub use batch::{LANES as BATCH_LANES, simd_available};
 pub use cable::{
     CableParams, EndBody, EndState, GRAVITY, LowerEnd, LumpedCable, MAX_ACTIVE_SET_PASSES,
     MIN_SEGMENT, SEA_WATER_DENSITY,

@@ -87,15 +87,15 @@ pub struct Vehicle {
     /// Current state; ψ is kept in (−π, π].
     pub state: VehicleState,
     controller: GuidanceController,
-    last_force: Vector3<f64>,
+    pub(crate) last_force: Vector3<f64>,
     /// (sin ψ, cos ψ) of the heading `trig_psi` it was computed for, to rounding: [`Vehicle::step`]
     /// computes it once per step for the next step's guidance, integration and ground velocity
     /// (for a marine vehicle the last one rotated by the step's increment, see
     /// [`TRIG_REFRESH_STEPS`]; v/|v| of the commanded velocity for a kinematic one, whose heading
     /// is atan2 of it). It is used only while `state.eta.z == trig_psi`
     /// (bitwise), so a user's edit of `state` can never read a stale value.
-    trig: (f64, f64),
-    trig_psi: f64,
+    pub(crate) trig: (f64, f64),
+    pub(crate) trig_psi: f64,
     /// Marine steps since `trig` was last computed by `sin_cos` (see [`TRIG_REFRESH_STEPS`]).
     trig_age: u32,
     /// An external force on a marine vehicle (N, earth frame, at its centre of gravity), e.g. a
@@ -367,9 +367,13 @@ impl Vehicle {
     /// same results bit for bit, in less work. Marine vehicles integrated by RK4 are stepped
     /// [`BATCH_LANES`] at a time, one per lane of an AVX register, guidance and RK4 step
     /// alike (a lane whose guidance leaves the common path, e.g. to keep station, runs the
-    /// scalar controller); kinematic vehicles, Euler steps, a lone marine vehicle and CPUs
-    /// without AVX run one by one. Measured by `cargo xtask instructions`: 22 % fewer
-    /// instructions for the marine `cruise-marine` workload (docs/benchmarks.md).
+    /// scalar controller); so are runs of [`BATCH_LANES`] consecutive kinematic vehicles (a
+    /// lane at rest, keeping its heading, runs the scalar step). Euler steps of marine
+    /// vehicles, a lone marine vehicle, other kinematic vehicles and CPUs without AVX
+    /// ([`simd_available`](crate::simd_available)) run one by one. Measured by `cargo xtask
+    /// instructions` (docs/benchmarks.md): 22 % fewer instructions for the marine
+    /// `cruise-marine` workload; the integrate stage of the kinematic `large` from 274 to 190
+    /// instructions per vehicle-step.
     ///
     /// ```
     /// use nalgebra::Vector2;
@@ -403,16 +407,23 @@ impl Vehicle {
                 *g = w;
             }
         };
-        let batched = dt > 0.0 && dt < f64::INFINITY && integrator == Integrator::Rk4;
+        let dt_ok = dt > 0.0 && dt < f64::INFINITY;
+        let batched = dt_ok && integrator == Integrator::Rk4;
         let current = finite_or_zero(current);
         // Indices of marine vehicles waiting for a full batch.
         let mut pending = [0usize; BATCH_LANES];
         let mut waiting = 0;
-        for i in 0..vehicles.len() {
+        let mut i = 0;
+        while i < vehicles.len() {
+            if dt_ok && Self::step_kinematic_lanes(vehicles, commands, current, dt, ground, i) {
+                i += BATCH_LANES;
+                continue;
+            }
             let v = &mut vehicles[i];
             if !batched || !matches!(v.model, VehicleModel::Marine { .. }) {
                 let w = v.step_over_ground(command(i), current, dt, integrator);
                 put(ground, i, w);
+                i += 1;
                 continue;
             }
             pending[waiting] = i;
@@ -423,6 +434,7 @@ impl Vehicle {
                 );
                 waiting = 0;
             }
+            i += 1;
         }
         match waiting {
             0 => {}
@@ -435,6 +447,47 @@ impl Vehicle {
             n => Self::step_batch(
                 vehicles, &pending, n, &command, current, dt, &mut put, ground,
             ),
+        }
+    }
+
+    /// Steps vehicles `first..first + BATCH_LANES` in the lanes of one kinematic batch when
+    /// they are all kinematic (with commands and room for their ground velocities), `dt`
+    /// positive and finite, `current` finite; a lane off the batch's path runs the scalar
+    /// step. False, with nothing done, where there is no such batch (or no AVX).
+    #[inline]
+    fn step_kinematic_lanes(
+        vehicles: &mut [Vehicle],
+        commands: &[Vector2<f64>],
+        current: Vector2<f64>,
+        dt: f64,
+        ground: &mut [Vector2<f64>],
+        first: usize,
+    ) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let range = first..first + BATCH_LANES;
+            let (Some(vs), Some(cs), Some(ws)) = (
+                vehicles.get_mut(range.clone()),
+                commands.get(range.clone()),
+                ground.get_mut(range),
+            ) else {
+                return false;
+            };
+            let Some(done) = crate::batch::kinematic_batch(vs, cs, current, dt, ws) else {
+                return false;
+            };
+            for (lane, (v, w)) in vs.iter_mut().zip(ws.iter_mut()).enumerate() {
+                if done & (1 << lane) == 0 {
+                    // The integrator does not matter to a kinematic step.
+                    *w = v.step_over_ground(cs[lane], current, dt, Integrator::Euler);
+                }
+            }
+            true
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let _ = (vehicles, commands, current, dt, ground, first);
+            false
         }
     }
 

@@ -1,4 +1,4 @@
-//! `Vehicle::step_all_over_ground` (marine RK4 steps batched across SIMD lanes) against
+//! `Vehicle::step_all_over_ground` (marine RK4 and kinematic steps batched across SIMD lanes) against
 //! `Vehicle::step_over_ground` one vehicle at a time: the same states, controller memory,
 //! cached trigonometry and ground velocities, bit for bit, over random fleets of every kind.
 
@@ -142,6 +142,68 @@ proptest! {
             }
             // Everything else (controller memory, model), by the exact `Debug` text: `==` would
             // fail on the NaNs of a diverged vehicle, which must diverge identically too.
+            prop_assert_eq!(format!("{alone:?}"), format!("{batched:?}"));
+        }
+    }
+}
+
+/// A kinematic command: ordinary, beyond the speed cap, below the heading threshold, zero,
+/// along −x with a signed zero (atan2 at ±π), non-finite, or too large for atan2's reduction.
+fn kinematic_command() -> impl Strategy<Value = [f64; 2]> {
+    prop_oneof![
+        6 => (-3.0..3.0f64, -3.0..3.0f64).prop_map(|(x, y)| [x, y]),
+        1 => (-1e-6..1e-6f64, -1e-6..1e-6f64).prop_map(|(x, y)| [x, y]),
+        1 => Just([0.0, 0.0]),
+        1 => (-3.0..-0.1f64, prop::bool::ANY).prop_map(|(x, neg)| [x, if neg { -0.0 } else { 0.0 }]),
+        1 => prop_oneof![Just(f64::NAN), Just(f64::INFINITY), Just(1e301), Just(-1e-301)]
+            .prop_map(|x| [x, 0.5]),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 128,
+        failure_persistence: Some(Box::new(FileFailurePersistence::WithSource("regressions"))),
+        ..ProptestConfig::default()
+    })]
+
+    /// Kinematic fleets (full batches of four and a partial one, each vehicle with its own
+    /// speed cap and command, headings near ±π, so that the heading's step wraps), still water or
+    /// a current, 20 steps with commands that change every step: the batched kinematic steps are
+    /// the one-by-one steps bit for bit.
+    #[test]
+    fn batched_kinematic_steps_are_the_scalar_steps_bit_for_bit(
+        fleet in prop::collection::vec(
+            (0.1..3.0f64, (-50.0..50.0f64, -50.0..50.0f64, prop_oneof![-PI..PI, Just(PI), 3.0..PI]),
+             prop::collection::vec(kinematic_command(), 20)),
+            0..11,
+        ),
+        current in prop_oneof![Just([0.0, 0.0]), (-0.4..0.4f64, -0.4..0.4f64).prop_map(|(x, y)| [x, y])],
+        dt in prop_oneof![Just(0.05), 0.001..0.1f64],
+    ) {
+        let current = Vector2::from(current);
+        let mut batched: Vec<Vehicle> = fleet
+            .iter()
+            .map(|(cap, (x, y, psi), _)| {
+                let model = VehicleModel::Kinematic(KinematicParams { speed_max: *cap });
+                Vehicle::new(model, VehicleState::at_rest(*x, *y, *psi)).unwrap()
+            })
+            .collect();
+        let mut alone = batched.clone();
+        let mut ground = vec![Vector2::new(f64::NAN, f64::NAN); fleet.len()];
+        for step in 0..20 {
+            let commands: Vec<Vector2<f64>> =
+                fleet.iter().map(|(_, _, c)| Vector2::from(c[step])).collect();
+            Vehicle::step_all_over_ground(&mut batched, &commands, current, dt, Integrator::Rk4, &mut ground);
+            for (i, v) in alone.iter_mut().enumerate() {
+                let w = v.step_over_ground(commands[i], current, dt, Integrator::Rk4);
+                prop_assert_eq!(bits(v), bits(&batched[i]), "vehicle {} at step {}", i, step);
+                prop_assert_eq!(
+                    (w.x.to_bits(), w.y.to_bits()),
+                    (ground[i].x.to_bits(), ground[i].y.to_bits()),
+                    "ground velocity of vehicle {} at step {}", i, step
+                );
+            }
             prop_assert_eq!(format!("{alone:?}"), format!("{batched:?}"));
         }
     }

@@ -363,11 +363,15 @@ fn command(v: &Vehicle, d: &Vector2<f64>, current: Vector2<f64>) -> Vector2<f64>
     }
 }
 
-/// The integrate stage's loop over a chunk with marine vehicles integrated by RK4: groups of
-/// [`BATCH_LANES`] vehicles, whose marine steps run side by side in SIMD lanes
+/// The integrate stage's loop over a chunk, in groups of [`BATCH_LANES`] vehicles, whose
+/// kinematic steps, and marine steps integrated by RK4, run side by side in SIMD lanes
 /// ([`Vehicle::step_all_over_ground`], bit for bit the one-by-one steps). Returns what the
 /// plain loop returns: the first vehicle whose state became non-finite, and how the chunk moved.
 #[inline(never)]
+#[allow(
+    clippy::too_many_arguments,
+    reason = "the integrate stage's chunk, its arrays split by field, and the step's constants"
+)]
 fn step_grouped(
     vehicles: &mut [Vehicle],
     desired: &[Vector2<f64>],
@@ -376,6 +380,7 @@ fn step_grouped(
     headings: &mut [f64],
     current: Vector2<f64>,
     dt: f64,
+    integrator: Integrator,
 ) -> (Option<usize>, Moved) {
     let mut bad = None;
     let mut moved = Moved::default();
@@ -391,7 +396,7 @@ fn step_grouped(
         for ((c, v), d) in commands.iter_mut().zip(vs.iter()).zip(ds) {
             *c = command(v, d, current);
         }
-        Vehicle::step_all_over_ground(vs, &commands, current, dt, Integrator::Rk4, ws);
+        Vehicle::step_all_over_ground(vs, &commands, current, dt, integrator, ws);
         for (k, ((v, p), h)) in vs.iter().zip(ps.iter_mut()).zip(hs.iter_mut()).enumerate() {
             after_step(g * BATCH_LANES + k, v, p, h, &mut moved, &mut bad);
         }
@@ -612,9 +617,10 @@ pub struct Simulation {
     last_tasks: usize,
     /// Steps that ran on the pool.
     parallel_steps: u64,
-    /// Whether the integrate stage steps its vehicles in groups of [`BATCH_LANES`] (marine
-    /// vehicles integrated by RK4 are present): scenes of kinematic vehicles keep the plain
-    /// loop, which the grouping would only slow (measured: +6 % instructions for `cruise`).
+    /// Whether the integrate stage steps its vehicles in groups of [`BATCH_LANES`]: the CPU
+    /// has SIMD lanes, and the scene has kinematic vehicles or marine ones integrated by RK4.
+    /// Otherwise (marine vehicles by Euler, or no AVX) nothing would be batched, and the plain
+    /// loop is cheaper.
     grouped: bool,
     current: Current,
     /// The current sampled for the last step (m/s).
@@ -734,10 +740,14 @@ impl Simulation {
                 .filter(|&k| scenario.obstacles[k].is_moving())
                 .collect(),
         };
-        let grouped = scenario.numerics.integrator == Integrator::Rk4
-            && vehicles
-                .iter()
-                .any(|v| matches!(v.model, VehicleModel::Marine { .. }));
+        // Batches need the CPU's SIMD lanes, and something to batch: kinematic vehicles (any
+        // integrator), or marine ones integrated by RK4.
+        let rk4 = scenario.numerics.integrator == Integrator::Rk4;
+        let grouped = towfleet_dynamics::simd_available()
+            && vehicles.iter().any(|v| match v.model {
+                VehicleModel::Kinematic(_) => true,
+                VehicleModel::Marine { .. } => rk4,
+            });
         let mut sim = Self {
             scenario: scenario.clone(),
             vehicles,
@@ -1282,7 +1292,7 @@ impl Simulation {
          -> (Option<usize>, Moved) {
             if grouped {
                 return step_grouped(
-                    vehicles, desired, positions, velocities, headings, current, dt,
+                    vehicles, desired, positions, velocities, headings, current, dt, integrator,
                 );
             }
             let mut bad = None;

@@ -512,6 +512,10 @@ impl Metrics {
 
     /// A track's path length (m), NaN when some step skipped the tracks (not measured).
     fn path(&self, t: &Track) -> f64 {
-        if self.tracks_skipped { f64::NAN } else { t.path }
+        if self.tracks_skipped {
+            f64::NAN
+        } else {
+            t.path
+        }
     }
 }

@@ -207,7 +207,10 @@ fn skipping_the_tracks_changes_nothing_else_and_says_so() {
     assert_eq!(json["tracks_skipped"], serde_json::Value::Bool(true));
     assert!(json["path_length_m"][0].is_null());
     assert!(
-        serde_json::to_value(&on.summary).unwrap().get("tracks_skipped").is_none(),
+        serde_json::to_value(&on.summary)
+            .unwrap()
+            .get("tracks_skipped")
+            .is_none(),
         "absent when measured"
     );
     // Everything else is the same, field by field.

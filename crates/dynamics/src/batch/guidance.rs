@@ -5,16 +5,14 @@
 //! [`crate::atan2`]'s reduced range. A lane off that path is reported not `ok`; the caller
 //! computes it with the scalar controller (nothing here writes any state).
 
-use core::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
+use core::f64::consts::PI;
 
 use nalgebra::{Vector2, Vector3};
 
-use super::lanes::{L, M};
+use super::lanes::{L, M, atan2, wrap};
 use super::{GuidanceLanes, LANES};
-use crate::angle::{P0, P1, P2, P3, P4, PIO2_LO, Q0, Q1, Q2, Q3, Q4, SPLIT, T3P8};
 use crate::guidance::{GuidanceController, GuidanceParams};
 use crate::model::{MarineParams, VehicleState};
-use crate::{ATAN2_DIRECT_LIMIT, ATAN2_DIRECT_MIN, wrap_angle};
 
 /// The inputs of a batched guidance step, per lane: the gains and the model the step reads, the
 /// state, (sin ψ, cos ψ), the desired velocity over ground (m/s, finite) and the controller.
@@ -66,38 +64,6 @@ fn clip(x: L, b: L) -> L {
 fn clamp(x: L, lo: L, hi: L) -> L {
     let x = x.lt(lo).select(lo, x);
     x.gt(hi).select(hi, x)
-}
-
-/// [`wrap_angle`] in every lane: unchanged inside (−π, π], else the scalar function.
-#[inline(always)]
-fn wrap(a: L) -> L {
-    let inside = a.gt(L::splat(-PI)) & a.le(L::splat(PI));
-    if inside.all() {
-        return a;
-    }
-    let v = a.to_array();
-    L::from_fn(|i| wrap_angle(v[i]))
-}
-
-/// [`crate::atan2`] in every lane where it reduces the argument itself (both components below
-/// [`ATAN2_DIRECT_LIMIT`], not both below [`ATAN2_DIRECT_MIN`]); the mask says where.
-#[inline(always)]
-fn atan2(y: L, x: L) -> (L, M) {
-    let (ax, ay) = (x.abs(), y.abs());
-    let (limit, min) = (L::splat(ATAN2_DIRECT_LIMIT), L::splat(ATAN2_DIRECT_MIN));
-    let reduced = ax.lt(limit) & ay.lt(limit) & !(ax.lt(min) & ay.lt(min));
-    let above = ay.gt(L::splat(T3P8) * ax);
-    let below = ay.le(L::splat(SPLIT) * ax);
-    let k = L::splat;
-    let t = above.select(-ax / ay, below.select(ay / ax, (ay - ax) / (ay + ax)));
-    let base = above.select(k(FRAC_PI_2), below.select(k(0.0), k(FRAC_PI_4)));
-    let lo = above.select(k(PIO2_LO), below.select(k(0.0), k(0.5 * PIO2_LO)));
-    let z = t * t;
-    let p = (((k(P0) * z + k(P1)) * z + k(P2)) * z + k(P3)) * z + k(P4);
-    let q = ((((z + k(Q0)) * z + k(Q1)) * z + k(Q2)) * z + k(Q3)) * z + k(Q4);
-    let a = base + (t + (t * (z * p / q) + lo));
-    let a = M::select_by_sign(x, k(PI) - a, a);
-    (M::select_by_sign(y, -a, a), reduced)
 }
 
 /// [`guidance_batch`]'s body, compiled with AVX.

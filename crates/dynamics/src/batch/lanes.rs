@@ -19,7 +19,11 @@ use core::arch::x86_64::{
     _mm256_set_pd, _mm256_set1_pd, _mm256_sqrt_pd, _mm256_storeu_pd, _mm256_sub_pd, _mm256_xor_pd,
 };
 
+use core::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
+
 use super::LANES;
+use crate::angle::{P0, P1, P2, P3, P4, PIO2_LO, Q0, Q1, Q2, Q3, Q4, SPLIT, T3P8};
+use crate::{ATAN2_DIRECT_LIMIT, ATAN2_DIRECT_MIN, wrap_angle};
 
 /// One f64 per lane.
 #[derive(Clone, Copy)]
@@ -221,4 +225,36 @@ impl core::ops::Not for M {
             )
         })
     }
+}
+
+/// [`wrap_angle`] in every lane: unchanged inside (−π, π], else the scalar function.
+#[inline(always)]
+pub(super) fn wrap(a: L) -> L {
+    let inside = a.gt(L::splat(-PI)) & a.le(L::splat(PI));
+    if inside.all() {
+        return a;
+    }
+    let v = a.to_array();
+    L::from_fn(|i| wrap_angle(v[i]))
+}
+
+/// [`crate::atan2`] in every lane where it reduces the argument itself (both components below
+/// [`ATAN2_DIRECT_LIMIT`], not both below [`ATAN2_DIRECT_MIN`]); the mask says where.
+#[inline(always)]
+pub(super) fn atan2(y: L, x: L) -> (L, M) {
+    let (ax, ay) = (x.abs(), y.abs());
+    let (limit, min) = (L::splat(ATAN2_DIRECT_LIMIT), L::splat(ATAN2_DIRECT_MIN));
+    let reduced = ax.lt(limit) & ay.lt(limit) & !(ax.lt(min) & ay.lt(min));
+    let above = ay.gt(L::splat(T3P8) * ax);
+    let below = ay.le(L::splat(SPLIT) * ax);
+    let k = L::splat;
+    let t = above.select(-ax / ay, below.select(ay / ax, (ay - ax) / (ay + ax)));
+    let base = above.select(k(FRAC_PI_2), below.select(k(0.0), k(FRAC_PI_4)));
+    let lo = above.select(k(PIO2_LO), below.select(k(0.0), k(0.5 * PIO2_LO)));
+    let z = t * t;
+    let p = (((k(P0) * z + k(P1)) * z + k(P2)) * z + k(P3)) * z + k(P4);
+    let q = ((((z + k(Q0)) * z + k(Q1)) * z + k(Q2)) * z + k(Q3)) * z + k(Q4);
+    let a = base + (t + (t * (z * p / q) + lo));
+    let a = M::select_by_sign(x, k(PI) - a, a);
+    (M::select_by_sign(y, -a, a), reduced)
 }
