@@ -415,7 +415,11 @@ impl Vehicle {
         let mut waiting = 0;
         let mut i = 0;
         while i < vehicles.len() {
-            if dt_ok && Self::step_kinematic_lanes(vehicles, commands, current, dt, ground, i) {
+            let kinematic = matches!(vehicles[i].model, VehicleModel::Kinematic(_));
+            if kinematic
+                && dt_ok
+                && Self::step_kinematic_lanes(vehicles, commands, current, dt, ground, i)
+            {
                 i += BATCH_LANES;
                 continue;
             }

@@ -76,8 +76,10 @@ const LEVEL_CAPACITY: usize = 8;
 /// [`TASK_WORK`] per task composed. Measured on this project's 2-core host (`towfleet bench
 /// --workload large --vehicles N`, two threads against one in interleaved pairs): the fork and
 /// join of the step's five parallel passes outweighed splitting the work up to about
-/// 1,500 kinematic vehicles (2.2·10⁶ estimated), and two threads were faster from 2,000
-/// (3.0·10⁶). [`Simulation::with_exact_threads`] always runs on its pool.
+/// 1,500 kinematic vehicles (2.2·10⁶ instructions then), and two threads were faster from
+/// 2,000 (3.0·10⁶). The fork-join cost is a time, so the threshold is one of work: since
+/// session 12's cheaper step (1,280 instructions per `large` vehicle-step, not 1,500) it is
+/// about 2,300 `large` vehicles. [`Simulation::with_exact_threads`] always runs on its pool.
 pub const PARALLEL_MIN_WORK: f64 = 3.0e6;
 
 /// A simulation whose steps run on its pool keeps them there while their estimated work stays
@@ -85,19 +87,20 @@ pub const PARALLEL_MIN_WORK: f64 = 3.0e6;
 /// hovers about the threshold does not switch threads every step.
 pub const PARALLEL_HYSTERESIS: f64 = 0.8;
 
-/// A kinematic vehicle-step's instructions beyond its tasks (default 320): the fit of the
+/// A kinematic vehicle-step's instructions beyond its tasks (default 60): the fit of the
 /// bench workloads' callgrind counts per vehicle-step against their tasks per vehicle-step
-/// (`cruise` 1,018 at 1.10 tasks, `large` 1,496 at 1.85).
-pub const KINEMATIC_STEP_WORK: f64 = 320.0;
+/// (session 12: `cruise` 786 at 1.10 tasks, `large` 1,280 at 1.85), the step batched four
+/// vehicles to an AVX register. Nearly all of a kinematic vehicle's work is its tasks'.
+pub const KINEMATIC_STEP_WORK: f64 = 60.0;
 
-/// A marine vehicle-step's instructions beyond its tasks (default 750; `cruise-marine`: 1,775
-/// at 1.61 tasks, 1,775 − 640 × 1.61 ≈ 750): the guidance, the current observer and four RK4
+/// A marine vehicle-step's instructions beyond its tasks (default 600; `cruise-marine`: 1,674
+/// at 1.61 tasks, 1,674 − 660 × 1.61 ≈ 610): the guidance, the current observer and four RK4
 /// stages, batched four vehicles to an AVX register (`Vehicle::step_all_over_ground`; about
-/// 1,300 one by one, where the CPU has no AVX).
-pub const MARINE_STEP_WORK: f64 = 750.0;
+/// 1,150 one by one, where the CPU has no AVX).
+pub const MARINE_STEP_WORK: f64 = 600.0;
 
-/// Instructions per task composed (default 640), the slope of the same fit.
-pub const TASK_WORK: f64 = 640.0;
+/// Instructions per task composed (default 660), the slope of the same fit.
+pub const TASK_WORK: f64 = 660.0;
 
 /// Vehicles per stepping thread (default 512): a scene of N vehicles runs on at most
 /// ⌈N / 512⌉ threads (1 up to 512 vehicles, 2 up to 1,024, ...). More threads fork each step's

@@ -105,7 +105,8 @@ fn switching_between_the_pool_and_one_thread_changes_no_bit() {
         probe.step().expect("steps");
         work.push(probe.estimated_step_work());
     }
-    // Kinematic vehicles: 320 instructions each plus 640 per task, at least one task each.
+    // Kinematic vehicles: KINEMATIC_STEP_WORK each plus TASK_WORK per task, at least one task
+    // each.
     let floor = 1_000.0 * (towfleet_sim::KINEMATIC_STEP_WORK + towfleet_sim::TASK_WORK);
     assert!(work.iter().all(|&w| w >= floor), "{work:?}");
     let mut sorted = work.clone();
