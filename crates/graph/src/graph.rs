@@ -5,7 +5,7 @@
 use nalgebra::{DMatrix, SVector};
 
 use crate::GraphError;
-use crate::potential::Potential;
+use crate::potential::{Potential, TargetPotential};
 
 /// Index of a node (vehicle) of a [`Graph`], `0..node_count()`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -320,6 +320,63 @@ impl Graph {
             u[h] += p;
         }
         Ok(())
+    }
+
+    /// [`Graph::formation_feedback`] with `potential` a [`TargetPotential`], and every link's
+    /// squared error ([`TargetPotential::link_errors_squared`]) into `errors`, in one pass over
+    /// the links: each link's relative position z_k (and, for a displacement target,
+    /// z_k − z_kᵈ) is formed once for both. Bit for bit the two separate passes' results
+    /// (`tests/properties.rs`). Returns the largest squared error (0 without links).
+    ///
+    /// # Errors
+    /// [`GraphError::LengthMismatch`] on slice lengths (`errors` one per link), and whatever
+    /// [`Potential::check`] reports for this graph's link count.
+    pub fn formation_feedback_with_errors<const P: usize>(
+        &self,
+        potential: &TargetPotential<P>,
+        x: &[SVector<f64, P>],
+        u: &mut [SVector<f64, P>],
+        errors: &mut [f64],
+    ) -> Result<f64, GraphError> {
+        self.check_len("x (node values)", x.len(), self.nodes)?;
+        self.check_len("u (node values)", u.len(), self.nodes)?;
+        self.check_len("errors (link values)", errors.len(), self.links.len())?;
+        potential.check(self.links.len())?;
+        u.fill(SVector::zeros());
+        let mut worst = 0.0f64;
+        match potential {
+            TargetPotential::Displacement(p) => {
+                let links = self.links.iter().zip(&p.desired).zip(errors.iter_mut());
+                for ((&(t, h), d), e) in links {
+                    // ψ_k = g (z_k − z_kᵈ) as `DisplacementPotential::psi`, |z_k − z_kᵈ|² as
+                    // `link_errors_squared`: the same difference for both.
+                    let w = x[t] - x[h] - d;
+                    *e = w.norm_squared();
+                    let psi = w * p.gain;
+                    u[t] -= psi;
+                    u[h] += psi;
+                    // `>`, not `f64::max`, as `link_errors_squared`.
+                    if *e > worst {
+                        worst = *e;
+                    }
+                }
+            }
+            TargetPotential::Distance(p) => {
+                let links = self.links.iter().zip(&p.desired).zip(errors.iter_mut());
+                for (k, ((&(t, h), d), e)) in links.enumerate() {
+                    let z = x[t] - x[h];
+                    let r = z.norm() - d;
+                    *e = r * r;
+                    let psi = Potential::<P>::psi(p, LinkId(k), &z);
+                    u[t] -= psi;
+                    u[h] += psi;
+                    if *e > worst {
+                        worst = *e;
+                    }
+                }
+            }
+        }
+        Ok(worst)
     }
 
     /// [`Graph::formation_feedback`] for the nodes `first..first + u.len()` only, into `u`:

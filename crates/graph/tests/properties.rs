@@ -6,7 +6,8 @@
 use nalgebra::{DMatrix, SVector, Vector2, Vector3};
 use proptest::prelude::*;
 use towfleet_graph::{
-    DisplacementPotential, Formation, Graph, GraphError, LinkId, NodeId, check_feasible,
+    DisplacementPotential, DistancePotential, Formation, Graph, GraphError, LinkId, NodeId,
+    TargetPotential, check_feasible,
 };
 
 /// Eigenvalues of `L` below this count as zero. Safe: every nonzero Laplacian eigenvalue of a
@@ -171,6 +172,45 @@ proptest! {
         // A range past the last node is an error, not a panic.
         let mut extra = vec![Vector2::zeros(); 2];
         prop_assert!(g.formation_feedback_nodes(&pot, &x, n, &mut extra).is_err());
+    }
+
+    /// The fused pass (feedback and link errors together) is the two separate passes bit for
+    /// bit, for displacement and distance targets; wrong lengths are errors, not panics.
+    #[test]
+    fn feedback_with_errors_is_the_separate_passes_bit_for_bit(
+        g in multigraph(),
+        seed in prop::collection::vec(-5.0f64..5.0, 124),
+        distance in any::<bool>(),
+    ) {
+        let n = g.node_count();
+        let l = g.link_count();
+        let x: Vec<Vector2<f64>> = (0..n).map(|i| Vector2::new(seed[2 * i], seed[2 * i + 1])).collect();
+        let pot = if distance {
+            let d = (0..l).map(|k| seed[60 + k % 30].abs()).collect();
+            TargetPotential::Distance(DistancePotential::new(d, 0.7).expect("valid"))
+        } else {
+            let d = (0..l)
+                .map(|k| Vector2::new(seed[60 + k % 30], seed[90 + k % 30]))
+                .collect();
+            TargetPotential::Displacement(DisplacementPotential::new(d, 0.7).expect("valid"))
+        };
+        let mut u = vec![Vector2::zeros(); n];
+        g.formation_feedback(&pot, &x, &mut u).expect("sizes");
+        let ends: Vec<(usize, usize)> = g.links().collect();
+        let mut errors = vec![0.0; l];
+        let worst = pot.link_errors_squared(&ends, &x, 0, &mut errors);
+        let mut fused_u = vec![Vector2::new(f64::NAN, f64::NAN); n];
+        let mut fused_errors = vec![f64::NAN; l];
+        let fused_worst = g
+            .formation_feedback_with_errors(&pot, &x, &mut fused_u, &mut fused_errors)
+            .expect("sizes");
+        let bits = |v: &[Vector2<f64>]| v.iter().flat_map(|p| [p.x.to_bits(), p.y.to_bits()]).collect::<Vec<_>>();
+        prop_assert_eq!(bits(&fused_u), bits(&u));
+        let ebits = |v: &[f64]| v.iter().map(|e| e.to_bits()).collect::<Vec<_>>();
+        prop_assert_eq!(ebits(&fused_errors), ebits(&errors));
+        prop_assert_eq!(fused_worst.to_bits(), worst.to_bits());
+        let mut short = vec![0.0; l + 1];
+        prop_assert!(g.formation_feedback_with_errors(&pot, &x, &mut fused_u, &mut short).is_err());
     }
 
     #[test]

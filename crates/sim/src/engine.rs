@@ -625,6 +625,10 @@ pub struct Simulation {
     /// Otherwise (marine vehicles by Euler, or no AVX) nothing would be batched, and the plain
     /// loop is cheaper.
     grouped: bool,
+    /// Whether `state.feedback` already holds the feedback of the current positions: the
+    /// observe stage computed it with the link errors (one pass over the links on one
+    /// thread), so the next step's feedback stage has nothing to do.
+    feedback_fresh: bool,
     current: Current,
     /// The current sampled for the last step (m/s).
     current_now: Vector2<f64>,
@@ -792,6 +796,7 @@ impl Simulation {
             last_tasks: n,
             parallel_steps: 0,
             grouped,
+            feedback_fresh: false,
             pool,
             current: scenario.current,
             current_now: Vector2::zeros(),
@@ -1184,6 +1189,11 @@ impl Simulation {
         let (Some(g), Some(p)) = (&self.graph, &self.potential) else {
             return Ok(());
         };
+        // Computed by the last observe stage for these positions, bit for bit what this pass
+        // gives (`Graph::formation_feedback_with_errors`).
+        if std::mem::take(&mut self.feedback_fresh) {
+            return Ok(());
+        }
         let x = &self.state.positions;
         match pool_now!(self) {
             None => g.formation_feedback(p, x, &mut self.state.feedback)?,
@@ -1444,17 +1454,37 @@ impl Simulation {
         let Some(p) = &self.potential else {
             return 0.0;
         };
-        let exec = Exec {
-            pool: pool_now!(self),
-            chunks: self.planners.len(),
+        let pool = pool_now!(self);
+        // On one thread, the next step's feedback in the same pass over the links (the
+        // positions do not change before it); on the pool, the link errors alone, in parallel.
+        let fused = match (&self.graph, pool) {
+            (Some(g), None) => g
+                .formation_feedback_with_errors(
+                    p,
+                    &self.state.positions,
+                    &mut self.state.feedback,
+                    &mut self.link_errors,
+                )
+                .ok(),
+            _ => None,
         };
-        let worst = link_error_pass(
-            p,
-            &self.state.positions,
-            &self.link_ends,
-            &exec,
-            &mut self.link_errors,
-        );
+        self.feedback_fresh = fused.is_some();
+        let worst = match fused {
+            Some(worst) => worst,
+            None => {
+                let exec = Exec {
+                    pool,
+                    chunks: self.planners.len(),
+                };
+                link_error_pass(
+                    p,
+                    &self.state.positions,
+                    &self.link_ends,
+                    &exec,
+                    &mut self.link_errors,
+                )
+            }
+        };
         // Scatter to the vehicles: two loads and stores per link, cheaper than gathering over
         // each vehicle's incident links. The maxima are of squares; √ of a maximum is the
         // maximum of the √, bit for bit.
