@@ -142,8 +142,11 @@ fn count(binary: &str, workload: &str) -> Result<Count> {
         .args(no_mix)
         .output()
         .with_context(|| format!("running valgrind on {binary}"))?;
+    // Every function, however small (the default lists those making up 99 % of the total, so
+    // a stage with little work, e.g. the feedback computed by the observe stage, went missing).
     let annotated = Command::new("callgrind_annotate")
         .arg("--inclusive=yes")
+        .arg("--threshold=100")
         .arg(&out_file)
         .output()
         .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
