@@ -1,7 +1,8 @@
 //! Criterion benches: one RK4 step of one marine vehicle, and 10 000 vehicles stepped once,
 //! one by one and batched (`Vehicle::step_all_over_ground`), from a fleet that has stepped 20
-//! times already (its current observers running, as in a simulation); one step of a
-//! lumped-mass tow cable of 20 and 200 segments (throughput in nodes).
+//! times already (its current observers running, as in a simulation); 10 000 kinematic
+//! vehicles, one by one and batched; one step of a lumped-mass tow cable of 20 and 200
+//! segments (throughput in nodes).
 //!
 //! Inputs are seeded and built outside the timed closures. Run with
 //! `cargo bench -p towfleet-dynamics -- --warm-up-time 1 --measurement-time 3`.
@@ -102,6 +103,20 @@ fn bench(c: &mut Criterion) {
             for (v, c) in kins.iter_mut().zip(&cmds) {
                 v.step(*c, Vector2::zeros(), 0.05, Integrator::Euler);
             }
+        })
+    });
+    // The same fleet through `step_all_over_ground`: four kinematic vehicles to an AVX
+    // register (the same results bit for bit).
+    g.bench_function("kinematic_10000_batched", |b| {
+        b.iter(|| {
+            Vehicle::step_all_over_ground(
+                &mut kins,
+                &cmds,
+                Vector2::zeros(),
+                0.05,
+                Integrator::Euler,
+                &mut ground,
+            );
         })
     });
     g.finish();
