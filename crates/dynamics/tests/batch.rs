@@ -106,6 +106,53 @@ fn bits(v: &Vehicle) -> Vec<u64> {
         .collect()
 }
 
+/// A kinematic command: ordinary, beyond the speed cap, below the heading threshold, zero,
+/// along −x with a signed zero (atan2 at ±π), non-finite, or too large for atan2's reduction.
+fn kinematic_command() -> impl Strategy<Value = [f64; 2]> {
+    prop_oneof![
+        6 => (-3.0..3.0f64, -3.0..3.0f64).prop_map(|(x, y)| [x, y]),
+        1 => (-1e-6..1e-6f64, -1e-6..1e-6f64).prop_map(|(x, y)| [x, y]),
+        1 => Just([0.0, 0.0]),
+        1 => (-3.0..-0.1f64, prop::bool::ANY).prop_map(|(x, neg)| [x, if neg { -0.0 } else { 0.0 }]),
+        1 => prop_oneof![Just(f64::NAN), Just(f64::INFINITY), Just(1e301), Just(-1e-301)]
+            .prop_map(|x| [x, 0.5]),
+    ]
+}
+
+/// One step of `batched` (all at once) and of `alone` (one by one) with the same commands:
+/// every vehicle's bits and ground velocity the same, and everything else (controller memory,
+/// model) by the exact `Debug` text: `==` would fail on the NaNs of a diverged vehicle, which
+/// must diverge identically too.
+#[allow(
+    clippy::too_many_arguments,
+    reason = "a test helper: the step's arguments and its index"
+)]
+fn one_step_compared(
+    batched: &mut [Vehicle],
+    alone: &mut [Vehicle],
+    commands: &[Vector2<f64>],
+    current: Vector2<f64>,
+    dt: f64,
+    integrator: Integrator,
+    ground: &mut [Vector2<f64>],
+    step: usize,
+) -> Result<(), TestCaseError> {
+    Vehicle::step_all_over_ground(batched, commands, current, dt, integrator, ground);
+    for (i, v) in alone.iter_mut().enumerate() {
+        let w = v.step_over_ground(commands[i], current, dt, integrator);
+        prop_assert_eq!(bits(v), bits(&batched[i]), "vehicle {} at step {}", i, step);
+        prop_assert_eq!(
+            (w.x.to_bits(), w.y.to_bits()),
+            (ground[i].x.to_bits(), ground[i].y.to_bits()),
+            "ground velocity of vehicle {} at step {}",
+            i,
+            step
+        );
+    }
+    prop_assert_eq!(format!("{alone:?}"), format!("{batched:?}"));
+    Ok(())
+}
+
 proptest! {
     #![proptest_config(ProptestConfig {
         cases: 128,
@@ -130,42 +177,9 @@ proptest! {
         let commands: Vec<Vector2<f64>> = fleet.iter().map(|s| Vector2::from(s.command)).collect();
         let mut ground = vec![Vector2::new(f64::NAN, f64::NAN); fleet.len()];
         for step in 0..30 {
-            Vehicle::step_all_over_ground(&mut batched, &commands, current, dt, integrator, &mut ground);
-            for (i, v) in alone.iter_mut().enumerate() {
-                let w = v.step_over_ground(commands[i], current, dt, integrator);
-                prop_assert_eq!(bits(v), bits(&batched[i]), "vehicle {} at step {}", i, step);
-                prop_assert_eq!(
-                    (w.x.to_bits(), w.y.to_bits()),
-                    (ground[i].x.to_bits(), ground[i].y.to_bits()),
-                    "ground velocity of vehicle {} at step {}", i, step
-                );
-            }
-            // Everything else (controller memory, model), by the exact `Debug` text: `==` would
-            // fail on the NaNs of a diverged vehicle, which must diverge identically too.
-            prop_assert_eq!(format!("{alone:?}"), format!("{batched:?}"));
+            one_step_compared(&mut batched, &mut alone, &commands, current, dt, integrator, &mut ground, step)?;
         }
     }
-}
-
-/// A kinematic command: ordinary, beyond the speed cap, below the heading threshold, zero,
-/// along −x with a signed zero (atan2 at ±π), non-finite, or too large for atan2's reduction.
-fn kinematic_command() -> impl Strategy<Value = [f64; 2]> {
-    prop_oneof![
-        6 => (-3.0..3.0f64, -3.0..3.0f64).prop_map(|(x, y)| [x, y]),
-        1 => (-1e-6..1e-6f64, -1e-6..1e-6f64).prop_map(|(x, y)| [x, y]),
-        1 => Just([0.0, 0.0]),
-        1 => (-3.0..-0.1f64, prop::bool::ANY).prop_map(|(x, neg)| [x, if neg { -0.0 } else { 0.0 }]),
-        1 => prop_oneof![Just(f64::NAN), Just(f64::INFINITY), Just(1e301), Just(-1e-301)]
-            .prop_map(|x| [x, 0.5]),
-    ]
-}
-
-proptest! {
-    #![proptest_config(ProptestConfig {
-        cases: 128,
-        failure_persistence: Some(Box::new(FileFailurePersistence::WithSource("regressions"))),
-        ..ProptestConfig::default()
-    })]
 
     /// Kinematic fleets (full batches of four and a partial one, each vehicle with its own
     /// speed cap and command, headings near ±π, so that the heading's step wraps), still water or
@@ -194,17 +208,7 @@ proptest! {
         for step in 0..20 {
             let commands: Vec<Vector2<f64>> =
                 fleet.iter().map(|(_, _, c)| Vector2::from(c[step])).collect();
-            Vehicle::step_all_over_ground(&mut batched, &commands, current, dt, Integrator::Rk4, &mut ground);
-            for (i, v) in alone.iter_mut().enumerate() {
-                let w = v.step_over_ground(commands[i], current, dt, Integrator::Rk4);
-                prop_assert_eq!(bits(v), bits(&batched[i]), "vehicle {} at step {}", i, step);
-                prop_assert_eq!(
-                    (w.x.to_bits(), w.y.to_bits()),
-                    (ground[i].x.to_bits(), ground[i].y.to_bits()),
-                    "ground velocity of vehicle {} at step {}", i, step
-                );
-            }
-            prop_assert_eq!(format!("{alone:?}"), format!("{batched:?}"));
+            one_step_compared(&mut batched, &mut alone, &commands, current, dt, Integrator::Rk4, &mut ground, step)?;
         }
     }
 }
