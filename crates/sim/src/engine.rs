@@ -861,7 +861,7 @@ impl Simulation {
     /// Whether the following steps update the summary's per-vehicle tracks: each vehicle's
     /// path length and stall clock, and the follower–leader distance (`max_comm_range_m`).
     /// On by default. Off, a step skips them (about 100 instructions per vehicle-step in the
-    /// `large` benchmark, of its 1,460) and nothing else: the trajectory, the mission, the
+    /// `large` benchmark, 98 of 1,462 when this was measured) and nothing else: the trajectory, the mission, the
     /// safety margins and separations ([`closest`](Self::closest)) and every other bit of the
     /// run are the same. For a caller that reads none of them, as `towfleet bench` (which
     /// reads `closest` and the final state) or a planner stepping the simulation itself. The
