@@ -15,7 +15,8 @@ What it replicates (each piece names the Rust it follows):
   safety level (obstacle barriers within their band, then separation barriers to every vehicle
   within reach, both in index order; sources/barriers.rs, task/tasks.rs), the composition
   (task/compose.rs: the lone-equality path with the crowd's speed bound, ``fast_exact`` with its
-  slack test and its one-binding-row closed form with the tie-break and the blocked turn, and
+  slack test and its one-binding-row closed form (the other rows clear of the solutions by
+  ``CLEAR_MARGIN``) with the tie-break and the blocked turn, and
   the general exact path: the level problem of task/planar.rs solved by the same incremental
   (Seidel) program in the same constraint order, the blocked turn, the tie-break, the minimal
   corrections of the closed-form projector, the line search ``keep_inside``), and the kinematic
@@ -105,6 +106,7 @@ TIE_ZERO_RATIO = 1e-9
 BLOCKED_TURN_RAD = math.pi / 2.0  # avoidance.crowd_turn
 BLOCKED_PROGRESS = 0.5
 CONSTRAINT_TOLERANCE = 1e-9
+CLEAR_MARGIN = 1e-9  # compose.rs CLEAR_MARGIN
 PARALLEL_EPSILON = 1e-12
 FEASIBILITY_EPSILON = 1e-12
 RELAXATION_MARGIN = 1e-9
@@ -957,18 +959,46 @@ class Simulation:
         slack = rx * vfx + ry * vfy - rho
         scale = np.abs(rho) + (np.abs(rx) + np.abs(ry)) * (np.abs(vfx) + np.abs(vfy))
         tight_rows = ~(slack > 1e-12 * scale + MIN_POSITIVE)
-        tight = np.bincount(rv, weights=tight_rows, minlength=n) > 0
-        closed = has & ~general & ~tight
+        ntight = np.bincount(rv, weights=tight_rows, minlength=n)
+        closed = has & ~general & (ntight == 0)
         kept = np.zeros(n, dtype=np.int64)
-        # fast_exact: one binding row.
-        one = np.nonzero(has & ~general & tight & (count == 1))[0]
-        general |= has & ~general & tight & (count != 1)
+        # fast_exact: exactly one binding row (the vehicle's others slack at v_free); two or
+        # more, the general path.
+        one = np.nonzero(has & ~general & (ntight == 1))[0]
+        general |= has & ~general & (ntight > 1)
         if len(one):
-            k = first[one]
+            # The binding row of each (rows are sorted by vehicle, `one` ascending).
+            in_one = np.zeros(n, dtype=bool)
+            in_one[one] = True
+            k = np.nonzero(tight_rows & in_one[rv])[0]
             r_x, r_y, r_rho = rx[k], ry[k], rho[k]
             v_x, v_y = fx[one], fy[one]
             nrm = _norm(r_x, r_y)
             nx, ny, bb = r_x / nrm, r_y / nrm, r_rho / nrm
+            bd = bound[one]
+            # The other rows of these vehicles (all slack at v_free), as HalfPlane::from_row
+            # has them (a zero or non-finite row is no plane, so never in the way).
+            orow = np.nonzero(in_one[rv] & ~tight_rows)[0]
+            slot = np.full(n, -1, dtype=np.int64)
+            slot[one] = np.arange(len(one))
+            og = slot[rv[orow]]
+            on = _norm(rx[orow], ry[orow])
+            oplane = (on > 0.0) & np.isfinite(on) & np.isfinite(rho[orow])
+            on_ = np.where(oplane, on, 1.0)
+            onx, ony, ob = rx[orow] / on_, ry[orow] / on_, rho[orow] / on_
+
+            def in_the_way(ax, ay):
+                """fast_exact's `others_clear` failing: some other plane of the vehicle not
+                clear of (ax, ay) by CLEAR_MARGIN (relative to 1 + |b|; NaN is not clear)."""
+                clear = onx * ax[og] + ony * ay[og] - ob > CLEAR_MARGIN * (1.0 + np.abs(ob))
+                fail = oplane & ~clear
+                return np.bincount(og[fail], minlength=len(one)) > 0
+
+            def outside(ax, ay):
+                """fast_exact's `inside` failing: not inside the speed bound's disc by the
+                relative CLEAR_MARGIN."""
+                return ~(np.isinf(bd) | (ax * ax + ay * ay < bd * bd * (1.0 - CLEAR_MARGIN)))
+
             holds = nx * v_x + ny * v_y >= bb
             closed[one[holds]] = True
             busy = ~holds
@@ -976,6 +1006,7 @@ class Simulation:
             crowd = crowded[one]
             sx = v_x + nx * (bb - (nx * v_x + ny * v_y))
             sy = v_y + ny * (bb - (nx * v_x + ny * v_y))
+            gen |= busy & (outside(sx, sy) | in_the_way(sx, sy))
             blocked, _, _ = _blocked_turn(sx, sy, v_x, v_y)
             gen |= busy & crowd & blocked
             has_tie, tdx, tdy = _tie_break(r_x, r_y, v_x, v_y)
@@ -985,6 +1016,9 @@ class Simulation:
             c_y = np.where(has_tie, v_y + tdy, v_y)
             at = nx * c_x + ny * c_y
             gen |= busy & ((at >= bb) | np.isnan(at))
+            tx_ = c_x + nx * (bb - (nx * c_x + ny * c_y))
+            ty_ = c_y + ny * (bb - (nx * c_x + ny * c_y))
+            gen |= busy & has_tie & (outside(tx_, ty_) | in_the_way(tx_, ty_))
             s2 = r_x * r_x + r_y * r_y
             s = np.sqrt(s2)
             ok = (s > _threshold(s)) & (s > 0.0)
@@ -1001,9 +1035,10 @@ class Simulation:
             wy = wy + (p01 * dlx + p11 * dly)
             wx = wx + (p00 * v_x + p01 * v_y) * 1.0
             wy = wy + (p01 * v_x + p11 * v_y) * 1.0
-            bd = bound[one]
+            gen |= busy & ~(np.isfinite(wx) & np.isfinite(wy))
             gen |= busy & (wx * wx + wy * wy > bd * bd)
             gen |= busy & (nx * wx + ny * wy - bb < -CONSTRAINT_TOLERANCE * (1.0 + np.abs(bb)))
+            gen |= busy & in_the_way(wx, wy)
             done = busy & ~gen
             ox[one[done]] = wx[done]
             oy[one[done]] = wy[done]

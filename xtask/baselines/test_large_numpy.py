@@ -3,7 +3,7 @@
 - the generated scene is bit for bit the one of ``bench::workload("large", Some(N))``: starts,
   formation slots, links (in graph order), obstacles, leader and target, for several N;
 - runs follow towfleet's trajectory: after 40 steps of N = 400, 10 steps of N = 10,000 and the
-  whole 300 steps of N = 1,000 the positions agree within ``POSITION_TOLERANCE_M`` and every
+  whole 300 steps of N = 1,000 and of N = 10,000 (the timed run) the positions agree within ``POSITION_TOLERANCE_M`` and every
   composition path is taken as often as in towfleet;
 - the scalar port of the general path (the fallback for infeasible levels) composes what the
   vectorised one does.
@@ -127,6 +127,15 @@ def test_full_run_n1000():
     """The whole 300-step run at N = 1,000 (about 10 s)."""
     dev, rust_mix, np_mix = run_deviation(1_000, 300)
     print(f"N = 1,000, 300 steps: max |Δp| = {dev:.3e} m")
+    assert dev <= POSITION_TOLERANCE_M, dev
+    assert paths(rust_mix) == paths(np_mix)
+
+
+def test_full_run_n10000():
+    """The timed run itself: all 300 steps at N = 10,000 (about 10 s), the same trajectory and
+    the same composition paths (the closed form of one binding row among several included)."""
+    dev, rust_mix, np_mix = run_deviation(10_000, 300)
+    print(f"N = 10,000, 300 steps: max |Δp| = {dev:.3e} m; paths {np_mix['paths']}")
     assert dev <= POSITION_TOLERANCE_M, dev
     assert paths(rust_mix) == paths(np_mix)
 

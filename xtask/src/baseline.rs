@@ -116,7 +116,7 @@ pub(crate) fn section(pairs: usize, python: Option<&Path>) -> Result<String> {
          (candidate pairs within reach + towfleet's skins, re-queried when stale) instead of grids. \
          `cargo xtask baseline --check` ({CHECKS}) fails unless the scene is bit for bit \
          towfleet's and the positions after 40 steps of 400 vehicles, 10 of 10,000 and all \
-         300 of 1,000 agree within 1e-9 m with the same composition paths taken (they agreed \
+         300 of 1,000 and of 10,000 agree within 1e-9 m with the same composition paths taken (they agreed \
          to the last bit when this was written; the paths below compare the timed runs). \
          Pairs are interleaved: \
          `towfleet bench --workload large --vehicles N --threads 1 --repeat {TOWFLEET_REPEAT}` \
