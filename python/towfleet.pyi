@@ -71,6 +71,11 @@ class Simulation:
         """Every vehicle's state now, shape (N, 6): x, y, psi, u, v, r."""
     def set_target(self, vehicle: Union[int, str], target: Sequence[float]) -> None:
         """Sets a vehicle's target (m) for the next steps."""
+    def set_track_metrics(self, on: bool) -> None:
+        """Whether the following steps update the summary's per-vehicle tracks (path
+        lengths, stall clocks, the follower-leader range); on by default. Off, the
+        trajectory and every other metric are unchanged, and the summary has
+        ``tracks_skipped: True`` with those fields ``None`` (not measured)."""
     def set_obstacle(
         self, index: int, centre: Sequence[float], radius: Optional[float] = None
     ) -> None:

@@ -287,6 +287,15 @@ impl PySimulation {
             .map_err(|e| from_sim(&e))
     }
 
+    /// Whether the following steps update the summary's per-vehicle tracks (path lengths,
+    /// stall clocks, the follower–leader range); on by default
+    /// (`towfleet_sim::Simulation::set_track_metrics`). Off, nothing else changes, and the
+    /// summary says `tracks_skipped` and reports those fields as not measured.
+    fn set_track_metrics(&mut self, on: bool) -> PyResult<()> {
+        self.get_mut()?.set_track_metrics(on);
+        Ok(())
+    }
+
     /// Moves disc obstacle `index` to `centre` (m), with a new `radius` (m) if given (its
     /// safety distance keeps its margin over the radius), for the next steps
     /// (`towfleet_sim::Simulation::set_obstacle`).

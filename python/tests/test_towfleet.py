@@ -91,6 +91,32 @@ def test_stepping_equals_run():
         sim.step()
 
 
+def test_skipping_the_tracks_changes_only_the_tracks():
+    text = case3_text(duration=5.0)
+    runs = []
+    for on in (True, False):
+        sim = towfleet.Simulation(text)
+        sim.set_track_metrics(on)
+        while not sim.finished:
+            sim.step(100)
+        runs.append(sim.finish())
+    full, bare = runs
+    assert np.array_equal(full["states"], bare["states"])
+    assert "tracks_skipped" not in full["summary"] and bare["summary"]["tracks_skipped"] is True
+    assert full["summary"]["max_comm_range_m"] > 0.0 and bare["summary"]["max_comm_range_m"] is None
+    assert all(p > 0.0 for p in full["summary"]["path_length_m"])
+    assert all(p is None for p in bare["summary"]["path_length_m"])
+
+    def untracked(d):
+        """The summary without the tracks (at any depth) and the wall time."""
+        if isinstance(d, dict):
+            skip = ("path_length_m", "stalled", "max_comm_range_m", "tracks_skipped", "wall_time_s")
+            return {k: untracked(v) for k, v in d.items() if k not in skip}
+        return [untracked(v) for v in d] if isinstance(d, list) else d
+
+    assert untracked(full["summary"]) == untracked(bare["summary"])
+
+
 def test_set_target_moves_the_leader():
     text = case3_text(duration=60.0)
     sim = towfleet.Simulation(text)
