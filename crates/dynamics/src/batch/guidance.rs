@@ -1,9 +1,10 @@
 //! The batched guidance: [`GuidanceController::force`](crate::GuidanceController::force) for
 //! four vehicles on [`L`] lanes, operation for operation, on its common path: the current
-//! observer running (ω > 0, a prediction from the last step), a desired speed through the
-//! water at or above the hover speed, cⁿ with the default n = 3, and an arctangent inside
-//! [`crate::atan2`]'s reduced range. A lane off that path is reported not `ok`; the caller
-//! computes it with the scalar controller (nothing here writes any state).
+//! observer running (ω > 0, a prediction from the last step), a finite desired speed through
+//! the water, and, steering (at or above the hover speed), cⁿ with the default n = 3 and an
+//! arctangent inside [`crate::atan2`]'s reduced range; below the hover speed (keeping station)
+//! or the threshold (stopping), the held heading. A lane off that path is reported not `ok`;
+//! the caller computes it with the scalar controller (nothing here writes any state).
 
 use core::f64::consts::PI;
 
@@ -123,7 +124,11 @@ fn guidance_avx(b: &GuidanceBatch<'_>, dt: f64) -> GuidanceLanes {
     let threshold = gather!(g, speed_threshold) * u_max;
     let hover = gather!(g, hover_speed) * u_max;
     let reverse = gather!(g, reverse_below) * u_max;
-    ok = ok & threshold.le(speed) & speed.lt(k(f64::INFINITY)) & hover.le(speed);
+    // Not finite: the scalar code (NaN fails `lt`). Below the threshold, stop; below the hover
+    // speed, creep along the bow; both holding the last heading (`reference_trig`).
+    ok = ok & speed.lt(k(f64::INFINITY));
+    let stop = !threshold.le(speed);
+    let still = stop | !hover.le(speed);
     let along = cs * vdx + sn * vdy;
     let across = -sn * vdx + cs * vdy;
     let m = gather!(g, sideslip_min_surge) * u_max;
@@ -138,18 +143,30 @@ fn guidance_avx(b: &GuidanceBatch<'_>, dt: f64) -> GuidanceLanes {
     let norm = (ex * ex + ey * ey).sqrt();
     let psi_d = wrap(psi + e);
     ok = ok
-        & reduced
-        & gather!(g, heading_slowdown).eq(k(3.0))
-        & norm.gt(zero)
-        & norm.lt(k(f64::INFINITY));
+        & (still
+            | (reduced
+                & gather!(g, heading_slowdown).eq(k(3.0))
+                & norm.gt(zero)
+                & norm.lt(k(f64::INFINITY))));
     let c = ex / norm;
-    let backwards = c.lt(zero) & speed.lt(reverse);
+    let backwards = !still & c.lt(zero) & speed.lt(reverse);
     let cube = |x: L| x * x * x;
     let u_ref = backwards.select(-speed * cube(-c), speed * cube(positive(c)));
     let psi_d = if backwards.any() {
         backwards.select(wrap(psi_d + k(PI)), psi_d)
     } else {
         psi_d
+    };
+    let (u_ref, psi_d) = if still.any() {
+        let held = wrap(L::from_fn(|i| {
+            ctl[i].held_heading.unwrap_or(b.states[i].eta.z)
+        }));
+        (
+            still.select(stop.select(zero, along), u_ref),
+            still.select(held, psi_d),
+        )
+    } else {
+        (u_ref, psi_d)
     };
     ok = ok & psi_d.finite();
 
