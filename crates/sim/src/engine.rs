@@ -420,9 +420,19 @@ fn after_step(
     bad: &mut Option<usize>,
 ) {
     let q = v.position();
-    moved.add(q - *p);
+    let d = q - *p;
     *p = q;
     *h = v.state.eta.z;
+    // One test for the common case: a finite displacement means finite old and new positions
+    // (an infinite or NaN end gives a non-finite difference), so a finite sum of it and the
+    // state's other four components means a finite displacement and state; else each is
+    // looked at (`Moved::add` and `Vehicle::is_finite`, as they would have been).
+    let (e, n) = (&v.state.eta, &v.state.nu);
+    if finite(d.x + d.y + e.z + n.x + n.y + n.z) {
+        moved.add_finite(d);
+        return;
+    }
+    moved.add(d);
     if bad.is_none() && !v.is_finite() {
         *bad = Some(k);
     }
@@ -433,22 +443,28 @@ impl Moved {
     fn add(&mut self, d: Vector2<f64>) {
         // A finite sum means finite components (one test, see `finite`); else each is looked at.
         if finite(d.x + d.y) || (d.x.is_finite() && d.y.is_finite()) {
-            // Comparisons rather than `f64::max`/`min` (finite values here: the same results,
-            // but for the sign of a zero corner, which no length of the box sees).
-            let n2 = d.norm_squared();
-            if n2 > self.max2 {
-                self.max2 = n2;
-            }
-            for k in 0..2 {
-                if d[k] < self.lo[k] {
-                    self.lo[k] = d[k];
-                }
-                if d[k] > self.hi[k] {
-                    self.hi[k] = d[k];
-                }
-            }
+            self.add_finite(d);
         } else {
             self.invalid = true;
+        }
+    }
+
+    /// [`Moved::add`] of a displacement known to be finite.
+    #[inline(always)]
+    fn add_finite(&mut self, d: Vector2<f64>) {
+        // Comparisons rather than `f64::max`/`min` (finite values here: the same results, but
+        // for the sign of a zero corner, which no length of the box sees).
+        let n2 = d.norm_squared();
+        if n2 > self.max2 {
+            self.max2 = n2;
+        }
+        for k in 0..2 {
+            if d[k] < self.lo[k] {
+                self.lo[k] = d[k];
+            }
+            if d[k] > self.hi[k] {
+                self.hi[k] = d[k];
+            }
         }
     }
 
