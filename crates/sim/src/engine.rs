@@ -83,9 +83,16 @@ const LEVEL_CAPACITY: usize = 8;
 pub const PARALLEL_MIN_WORK: f64 = 3.0e6;
 
 /// A simulation whose steps run on its pool keeps them there while their estimated work stays
-/// above this fraction of [`PARALLEL_MIN_WORK`] (default 0.8, dimensionless): a run whose work
-/// hovers about the threshold does not switch threads every step.
-pub const PARALLEL_HYSTERESIS: f64 = 0.8;
+/// above this fraction of [`PARALLEL_MIN_WORK`] (default 0.5, dimensionless): a run whose work
+/// hovers about the threshold does not switch between the pool and one thread. Switching
+/// costs more than either: measured in session 13 (`towfleet bench --workload large
+/// --vehicles 2000`, two threads against one in interleaved pairs, each `--repeat 5`), with
+/// 0.8 the run went to the pool in 22 % of its steps and ran at 0.85-0.93 of one thread's
+/// speed, where every step on the pool ran at 1.14 (medians of 8 and 12 pairs; the control,
+/// one thread against one, 0.95). A step on the pool was about as fast as on one thread from
+/// 1,000 to 1,500 vehicles (medians 1.02 and 1.01), about 1.5·10⁶ instructions of estimated
+/// work at 1,200: the smallest work a run stays on the pool for.
+pub const PARALLEL_HYSTERESIS: f64 = 0.5;
 
 /// A kinematic vehicle-step's instructions beyond its tasks (default 60): the fit of the
 /// bench workloads' callgrind counts per vehicle-step against their tasks per vehicle-step
