@@ -118,15 +118,23 @@ fn main() {
         "large, two threads",
         allocations("large", None, Some(2), 10, 280),
     );
-    // Steps switching between the pool and the calling thread (threshold at the work of the
-    // warm-up's last step, so that some steps of the window run on each).
+    // Steps switching between the pool and the calling thread: in four stretches of 70, the
+    // threshold at the work of the warm-up's last step (the pool once the work reaches it,
+    // and then to the stretch's end, by the hysteresis), never the pool, every step on it,
+    // never, so that the window switches both ways.
     let mut sc = bench::workload("large", Some(1_000)).expect("workload builds");
     sc.numerics.duration = 300.0 * sc.numerics.dt;
     let mut sim = Simulation::with_exact_threads(&sc, 2).expect("valid");
     sim.step_n(10).expect("steps");
-    sim.set_parallel_min_work(sim.estimated_step_work());
+    let work = sim.estimated_step_work();
     let before = sim.parallel_steps();
-    let (stepped, count) = count_allocations(|| sim.step_n(280));
+    let (stepped, count) = count_allocations(|| {
+        for threshold in [work, f64::INFINITY, 0.0, f64::INFINITY] {
+            sim.set_parallel_min_work(threshold);
+            sim.step_n(70)?;
+        }
+        Ok::<(), towfleet_sim::SimError>(())
+    });
     stepped.expect("steps");
     let parallel = sim.parallel_steps() - before;
     assert!(
