@@ -27,7 +27,7 @@ use towfleet_dynamics::{
     BATCH_LANES, Current, Integrator, ReactionEnvelope, Vehicle, VehicleModel,
 };
 use towfleet_graph::{Formation, Graph, TargetPotential};
-use towfleet_task::{ComposeOptions, Composer, Stack};
+use towfleet_task::{ComposeOptions, Composer, SlackCheck, Stack};
 
 use crate::SimError;
 use crate::metrics::{CompositionStats, Metrics};
@@ -287,11 +287,34 @@ impl Planner {
                 neighbours: 0,
                 demands_speed: false,
             };
+            // Whether the closed forms were tried already (and declined).
+            let mut checked = false;
             if let Some((obstacles, separation, mission)) = default {
+                // The vehicle's own velocity task first, so that the composer's two commonest
+                // answers (no barrier active, or every active one slack) can be checked over
+                // the barriers once they are pushed ([`SlackCheck`]), and the stack put in
+                // priority order and composed only when neither holds.
+                let own = mission.task(world, i, &ctx);
                 obstacles.push(world, i, &ctx, &mut sink);
                 separation.push(world, i, &ctx, &mut sink);
+                if let Some(check) = SlackCheck::new(&own, opts) {
+                    // The bound the composition below would have (see there).
+                    let bound = if sink.neighbours > 0 || sink.demands_speed {
+                        world.max_speeds[i]
+                    } else {
+                        f64::INFINITY
+                    };
+                    if let Some(c) = check.over(sink.stack.evals(), bound) {
+                        *o = c.velocity;
+                        self.tasks += sink.stack.len() + 1;
+                        st.record(&c);
+                        continue;
+                    }
+                    checked = true;
+                }
+                // The stack in priority order: the barriers' level, then the own task's.
                 sink.stack.end_level();
-                mission.push(world, i, &ctx, &mut sink);
+                sink.stack.push(own);
                 sink.stack.end_level();
             } else {
                 let mut k = 0;
@@ -312,14 +335,22 @@ impl Planner {
             // Among other vehicles a reciprocal barrier may demand a speed (ρ > 0), and so may
             // a moving obstacle closing in, which scaling could break: the composition then
             // keeps within the vehicle's maximum speed.
-            let c = if crowded || sink.demands_speed {
+            let bounded = crowded || sink.demands_speed;
+            let opts = if bounded {
                 self.stack.set_speed_bound(world.max_speeds[i]);
-                let c = self.composer.compose(&self.stack, &crowd);
-                self.stack.set_speed_bound(f64::INFINITY);
-                c
+                &crowd
+            } else {
+                opts
+            };
+            // A stack the check declined skips the closed forms' tests (made already).
+            let c = if checked {
+                self.composer.compose_beyond_closed_forms(&self.stack, opts)
             } else {
                 self.composer.compose(&self.stack, opts)
             };
+            if bounded {
+                self.stack.set_speed_bound(f64::INFINITY);
+            }
             *o = c.velocity;
             self.tasks += self.stack.len();
             st.record(&c);

@@ -951,9 +951,25 @@ impl Composer {
         {
             return c;
         }
+        // The other methods' results are built from `Composition::empty()`: path General.
+        self.compose_beyond_closed_forms(stack, opts)
+    }
+
+    /// [`compose`](Self::compose) without trying its closed forms first: for a stack that
+    /// neither answers (one whose [`SlackCheck::over`] returned `None`), `compose`'s result
+    /// bit for bit, without the closed forms' tests made again; for any other stack, the
+    /// general path's composition (the closed forms' up to rounding).
+    #[inline(never)]
+    pub fn compose_beyond_closed_forms(
+        &mut self,
+        stack: &Stack,
+        opts: &ComposeOptions,
+    ) -> Composition {
+        if stack.is_empty() {
+            return Composition::empty();
+        }
         let mut c = self.compose_stack(stack, opts);
         if c.path == ComposePath::Empty {
-            // The other methods' results, built from `Composition::empty()`.
             c.path = ComposePath::General;
         }
         c
@@ -1659,11 +1675,7 @@ fn slack_closed_form(stack: &Stack) -> Option<Composition> {
         .iter()
         .rev()
         .find(|e| e.activation > 0.0 && e.kind == TaskKind::Equality)?;
-    if e.activation != 1.0 || !is_identity(&e.jacobian) || !finite_eval(e) {
-        return None;
-    }
-    let c = cap(e.rate, e.speed_limit);
-    let v_free = Vector2::zeros() + Vector2::new(c.x + 0.0 * c.y, 0.0 * c.x + c.y);
+    let v_free = slack_free_velocity(e)?;
     let bound = stack.speed_bound();
     if v_free.norm_squared() > bound * bound {
         return None;
@@ -1675,7 +1687,7 @@ fn slack_closed_form(stack: &Stack) -> Option<Composition> {
         if t.activation <= 0.0 || core::ptr::eq(t, e) {
             continue;
         }
-        if t.kind == TaskKind::Equality || !finite_eval(t) || !slack_at(t, &v_free) {
+        if !slack_barrier(t, &v_free) {
             return None;
         }
         barriers = true;
@@ -1683,14 +1695,137 @@ fn slack_closed_form(stack: &Stack) -> Option<Composition> {
     if !barriers {
         return None;
     }
-    Some(Composition {
+    Some(slack_composition(v_free))
+}
+
+/// [`slack_closed_form`]'s v_free for its equality task `e`: `None` unless `e` is fully
+/// active, J = I and finite.
+#[inline]
+fn slack_free_velocity(e: &TaskEval) -> Option<Vector2<f64>> {
+    if e.activation != 1.0 || !is_identity(&e.jacobian) || !finite_eval(e) {
+        return None;
+    }
+    Some(free_velocity(cap(e.rate, e.speed_limit)))
+}
+
+/// J†ρ for J = I as [`Projector::add_equality`] forms it from the capped reference `c`: its
+/// products by 0 turn a −0 into +0.
+#[inline(always)]
+fn free_velocity(c: Vector2<f64>) -> Vector2<f64> {
+    Vector2::zeros() + Vector2::new(c.x + 0.0 * c.y, 0.0 * c.x + c.y)
+}
+
+/// Whether active task `t` leaves [`slack_closed_form`] its answer: a finite set-based task
+/// slack at `v_free`.
+#[inline]
+fn slack_barrier(t: &TaskEval, v_free: &Vector2<f64>) -> bool {
+    t.kind == TaskKind::SetBased && finite_eval(t) && slack_at(t, v_free)
+}
+
+/// [`slack_closed_form`]'s composition: v_free, one active task, rank 2, σ = 1.
+#[inline]
+fn slack_composition(v_free: Vector2<f64>) -> Composition {
+    Composition {
         velocity: v_free,
         active: 1,
         rank: 2,
         sigma_min: 1.0,
         path: ComposePath::ClosedForm,
         ..Composition::empty()
-    })
+    }
+}
+
+/// [`Composer::compose`]'s two commonest answers for a vehicle's stack of barriers (one
+/// level, any number) under its own velocity task (the next level: one equality task, fully
+/// active, J = I, as go-to-target and formation give), without the stack being built for the
+/// composer: the composition when no barrier is active (the one-task path), or when every
+/// active one is a finite barrier slack at the velocity task's capped reference v_free (the
+/// all-slack closed form), bit for bit what `compose` returns for that stack. A planner
+/// evaluates the velocity task first ([`SlackCheck::new`]), then the barriers, and asks
+/// [`SlackCheck::over`] for the composition; `None` means "compose the stack" (a barrier may
+/// bind, a task is not finite, the stack is longer than [`SLACK_PATH_TASKS`], or v_free is
+/// beyond the speed bound), and [`Composer::compose_beyond_closed_forms`] then skips the tests
+/// already made.
+#[derive(Clone, Copy, Debug)]
+pub struct SlackCheck {
+    /// The velocity task's capped reference (m/s): the one-task path's velocity, and v_free
+    /// up to the sign of a zero.
+    capped: Vector2<f64>,
+    /// |ρ| is finite: the one-task path has an answer.
+    single: bool,
+    /// ρ is finite: the all-slack closed form may have one.
+    slack: bool,
+}
+
+impl SlackCheck {
+    /// The check for a stack whose lowest level is the velocity task `e` alone, composed with
+    /// `opts`; `None` when neither closed form can apply (another method than
+    /// [`Method::Exact`], damping, or `e` not a fully active J = I equality task).
+    #[inline]
+    pub fn new(e: &TaskEval, opts: &ComposeOptions) -> Option<Self> {
+        if opts.method != Method::Exact
+            || opts.pinv.damping != Damping::None
+            || e.kind != TaskKind::Equality
+            || e.activation != 1.0
+            || !is_identity(&e.jacobian)
+        {
+            return None;
+        }
+        // `single`'s and `cap`'s capping in one: the same velocity whenever |ρ| is finite, and
+        // `cap`'s zero when it is not (ρ finite, its norm overflowing).
+        let n = e.rate.norm();
+        let single = n.is_finite();
+        let limit = e.speed_limit;
+        let capped = if !single {
+            Vector2::zeros()
+        } else if n > limit && limit >= 0.0 && n > 0.0 {
+            e.rate * (limit / n)
+        } else {
+            e.rate
+        };
+        Some(Self {
+            capped,
+            single,
+            // `finite_eval(e)`: with J = I and a = 1, whether ρ is finite, which a finite |ρ|
+            // already says.
+            slack: single || (e.rate.x.is_finite() && e.rate.y.is_finite()),
+        })
+    }
+
+    /// The composition of the stack `barriers` (one level) over the velocity task (the next)
+    /// under speed bound `bound` (m/s; as [`Stack::set_speed_bound`] takes it: NaN, a negative
+    /// value or ∞ for none), as [`Composer::compose`] returns it, if one of its two closed
+    /// forms gives it.
+    #[inline]
+    pub fn over(&self, barriers: &[TaskEval], bound: f64) -> Option<Composition> {
+        let bound = crate::stack::speed_bound(bound);
+        // Active or NaN: `compose`'s one-task path is off, and the closed form must accept it.
+        let Some(first) = barriers.iter().position(|t| !(t.activation <= 0.0)) else {
+            if !self.single {
+                return None;
+            }
+            let velocity = if bound < f64::INFINITY {
+                cap(self.capped, bound)
+            } else {
+                self.capped
+            };
+            return Some(Composition {
+                path: ComposePath::Single,
+                ..slack_composition(velocity)
+            });
+        };
+        if !self.slack || barriers.len() >= SLACK_PATH_TASKS {
+            return None;
+        }
+        let v_free = free_velocity(self.capped);
+        if v_free.norm_squared() > bound * bound {
+            return None;
+        }
+        barriers[first..]
+            .iter()
+            .all(|t| t.activation <= 0.0 || slack_barrier(t, &v_free))
+            .then(|| slack_composition(v_free))
+    }
 }
 
 /// The planes of `sol.tight` at index `hard` or beyond (this level's), in order.
@@ -2264,6 +2399,88 @@ mod tests {
         assert!(
             answered > 2_000 && declined > 2_000,
             "{answered} answered, {declined} declined"
+        );
+    }
+
+    /// `SlackCheck` answers as `Composer::compose` does, bit for bit, and when it declines,
+    /// `compose_beyond_closed_forms` does: random barrier levels of zero to seven tasks
+    /// (inactive, partly or fully active, slack, binding, right at the slack test's edge, now
+    /// and then non-finite or of the equality kind) under a velocity task that caps or not, is
+    /// now and then partly active, not J = I, of a norm that overflows or non-finite, with and
+    /// without a speed bound. Every field is compared through its `Debug` text, so that a −0
+    /// for a +0 or a NaN shows.
+    #[test]
+    fn slack_check_is_compose_bit_for_bit() {
+        let mut rng = towfleet_testkit::Rng(0x2545_f491_4f6c_dd1d);
+        let mut next = || rng.uniform(0.0, 1.0);
+        let opts = ComposeOptions::default();
+        let (mut single, mut closed, mut declined, mut refused) = (0, 0, 0, 0);
+        for k in 0..40_000 {
+            let mut barriers = Vec::new();
+            for _ in 0..k % 8 {
+                let a = next() * std::f64::consts::TAU;
+                let mut b = TaskEval {
+                    jacobian: Matrix2::new(a.cos(), a.sin(), 0.0, 0.0),
+                    rate: Vector2::new(next() * 4.0 - 3.0, 0.0),
+                    activation: [0.0, -0.0, 0.5, 1.0, 1.0][(next() * 5.0) as usize],
+                    kind: TaskKind::SetBased,
+                    speed_limit: f64::INFINITY,
+                    weight: 1.0,
+                };
+                match (next() * 40.0) as usize {
+                    0 => b.rate.x = f64::NAN,
+                    1 => b.activation = f64::NAN,
+                    2 => b.kind = TaskKind::Equality,
+                    3 => b.rate.x = 0.0,
+                    _ => {}
+                }
+                barriers.push(b);
+            }
+            let mut e = TaskEval::velocity(Vector2::new(next() * 4.0 - 2.0, next() * 4.0 - 2.0));
+            if k % 2 == 0 {
+                e.speed_limit = next() * 2.0;
+            }
+            match k % 29 {
+                0 => e.activation = 0.5,
+                1 => e.jacobian[(0, 1)] = 0.25,
+                2 => e.rate = Vector2::new(1e200, -1e200),
+                3 => e.rate.y = f64::NAN,
+                4 => e.rate = Vector2::new(-0.0, 0.0),
+                _ => {}
+            }
+            let mut stack = Stack::from_levels(&[&barriers, &[e]]);
+            // The bound as a planner hands it over: a speed, none, or a NaN or negative one
+            // (none too).
+            let bound = match k % 7 {
+                0 | 1 | 2 => next() * 2.5,
+                3 => f64::NAN,
+                4 => -1.0,
+                _ => f64::INFINITY,
+            };
+            stack.set_speed_bound(bound);
+            let want = format!("{:?}", Composer::new().compose(&stack, &opts));
+            let Some(check) = SlackCheck::new(&e, &opts) else {
+                refused += 1;
+                continue;
+            };
+            let got = match check.over(&barriers, bound) {
+                Some(c) => {
+                    match c.path {
+                        ComposePath::Single => single += 1,
+                        _ => closed += 1,
+                    }
+                    c
+                }
+                None => {
+                    declined += 1;
+                    Composer::new().compose_beyond_closed_forms(&stack, &opts)
+                }
+            };
+            assert_eq!(format!("{got:?}"), want, "stack {stack:?}");
+        }
+        assert!(
+            single > 2_000 && closed > 2_000 && declined > 2_000 && refused > 2_000,
+            "{single} one-task, {closed} all-slack, {declined} declined, {refused} refused"
         );
     }
 

@@ -107,7 +107,7 @@ impl Stack {
 
     /// Sets the speed bound (m/s); NaN or a negative value means none (∞).
     pub fn set_speed_bound(&mut self, bound: f64) {
-        self.speed_bound = if bound >= 0.0 { bound } else { f64::INFINITY };
+        self.speed_bound = speed_bound(bound);
     }
 
     /// Every task, highest level first.
@@ -145,6 +145,13 @@ impl Stack {
     pub fn levels(&self) -> impl Iterator<Item = &[TaskEval]> + '_ {
         (0..self.level_count()).map(move |l| &self.evals[self.level_range(l)])
     }
+}
+
+/// A speed bound as [`Stack::set_speed_bound`] takes it (m/s): NaN or a negative value is none
+/// (∞).
+#[inline]
+pub(crate) fn speed_bound(bound: f64) -> f64 {
+    if bound >= 0.0 { bound } else { f64::INFINITY }
 }
 
 #[cfg(test)]

@@ -39,8 +39,7 @@ impl TaskSource for TargetSource {
 /// Kinematic vehicles turn at once (r_max = ∞): no cap.
 pub const APPROACH_TURN_FACTOR: f64 = 0.5;
 
-/// The task of vehicle `i`'s goal: go-to-target for a point, a zero velocity reference (stop)
-/// for an arrived leader, the formation velocity tᵢ = uᵢ + v(t) for a formation place.
+/// Pushes the task of vehicle `i`'s goal ([`goal_task`]).
 #[inline(always)]
 fn push_goal(
     goal: Goal,
@@ -51,27 +50,37 @@ fn push_goal(
     ctx: &TaskContext,
     out: &mut TaskOut<'_>,
 ) {
+    out.push(goal_task(goal, gain, scales, world, i, ctx));
+}
+
+/// The task of vehicle `i`'s goal: go-to-target for a point, a zero velocity reference (stop)
+/// for an arrived leader, the formation velocity tᵢ = uᵢ + v(t) for a formation place.
+#[inline(always)]
+fn goal_task(
+    goal: Goal,
+    gain: Option<f64>,
+    scales: &[Option<TurnScales>],
+    world: &WorldView<'_>,
+    i: usize,
+    ctx: &TaskContext,
+) -> TaskEval {
     match goal {
-        Goal::Point { target, speed } => out.push(
-            TargetTask {
-                target,
-                // An underactuated vehicle approaches no faster than it can turn onto the
-                // target: Λ₂ ≤ κ·r_max (see APPROACH_TURN_FACTOR).
-                gain: gain
-                    .unwrap_or(world.scenario.mission.target_gain)
-                    .min(APPROACH_TURN_FACTOR * world.turn_rate(i)),
-                speed_max: speed,
-            }
-            .evaluate(ctx),
-        ),
+        Goal::Point { target, speed } => TargetTask {
+            target,
+            // An underactuated vehicle approaches no faster than it can turn onto the
+            // target: Λ₂ ≤ κ·r_max (see APPROACH_TURN_FACTOR).
+            gain: gain
+                .unwrap_or(world.scenario.mission.target_gain)
+                .min(APPROACH_TURN_FACTOR * world.turn_rate(i)),
+            speed_max: speed,
+        }
+        .evaluate(ctx),
         // A zero velocity reference: the vehicle stops.
-        Goal::Stop => out.push(
-            FormationTask {
-                velocity: nalgebra::Vector2::zeros(),
-                speed_max: world.max_speeds[i],
-            }
-            .evaluate(ctx),
-        ),
+        Goal::Stop => FormationTask {
+            velocity: nalgebra::Vector2::zeros(),
+            speed_max: world.max_speeds[i],
+        }
+        .evaluate(ctx),
         // `FormationTask::evaluate`, built directly: J = I, ρ = tᵢ (Λσ̃ = 0). The feedback of
         // an underactuated vehicle is turn-limited (see `turn_limited_feedback`).
         Goal::Formation { feedforward } => {
@@ -84,10 +93,10 @@ fn push_goal(
                 Some(s) => turn_limited_feedback(world, i, &s),
                 None => world.formation_feedback[i],
             };
-            out.push(TaskEval {
+            TaskEval {
                 speed_limit: world.max_speeds[i],
                 ..TaskEval::velocity(feedback + feedforward)
-            })
+            }
         }
     }
 }
@@ -215,7 +224,15 @@ impl TaskSource for MissionSource {
 
     #[inline(always)]
     fn push(&self, world: &WorldView<'_>, i: usize, ctx: &TaskContext, out: &mut TaskOut<'_>) {
-        push_goal(world.goal(i), self.gain, &self.scales, world, i, ctx, out);
+        out.push(self.task(world, i, ctx));
+    }
+}
+
+impl MissionSource {
+    /// The one task this source pushes for vehicle `i` (its `push` pushes exactly this).
+    #[inline(always)]
+    pub(crate) fn task(&self, world: &WorldView<'_>, i: usize, ctx: &TaskContext) -> TaskEval {
+        goal_task(world.goal(i), self.gain, &self.scales, world, i, ctx)
     }
 }
 
