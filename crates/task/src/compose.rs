@@ -1800,7 +1800,10 @@ impl SlackCheck {
     pub fn over(&self, barriers: &[TaskEval], bound: f64) -> Option<Composition> {
         let bound = crate::stack::speed_bound(bound);
         // Active or NaN: `compose`'s one-task path is off, and the closed form must accept it.
-        let Some(first) = barriers.iter().position(|t| !(t.activation <= 0.0)) else {
+        let Some(first) = barriers
+            .iter()
+            .position(|t| t.activation > 0.0 || t.activation.is_nan())
+        else {
             if !self.single {
                 return None;
             }
@@ -2452,7 +2455,7 @@ mod tests {
             // The bound as a planner hands it over: a speed, none, or a NaN or negative one
             // (none too).
             let bound = match k % 7 {
-                0 | 1 | 2 => next() * 2.5,
+                0..=2 => next() * 2.5,
                 3 => f64::NAN,
                 4 => -1.0,
                 _ => f64::INFINITY,
