@@ -43,9 +43,11 @@ const STAGES: [(&str, &str); 8] = [
         "towfleet_sim::engine::Simulation::prepare",
     ),
     ("plan", "towfleet_sim::engine::Simulation::plan"),
+    // The composition beyond its closed forms (the general set-up, `fast_exact` among it):
+    // the closed forms themselves inline into the plan (`SlackCheck`, `Composer::compose`).
     (
-        "  of which compose",
-        "towfleet_task::compose::Composer::compose",
+        "  of which compose_stack",
+        "towfleet_task::compose::Composer::compose_stack",
     ),
     ("integrate", "towfleet_sim::engine::Simulation::integrate"),
     ("tow", "towfleet_sim::engine::Simulation::tow"),
@@ -267,7 +269,8 @@ fn render(rows: &[Row<'_>], baseline: Option<&str>) -> String {
     let _ = writeln!(
         s,
         "\nBy stage (inclusive instructions per vehicle-step of the stepping loop, set-up \
-         excluded; this binary):\n"
+         excluded; this binary; `compose_stack` is the composition beyond its closed forms, \
+         which inline into the plan):\n"
     );
     let _ = write!(s, "| stage |");
     for (w, _, _) in rows {
