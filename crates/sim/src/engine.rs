@@ -425,6 +425,9 @@ fn step_grouped(
 ) -> (Option<usize>, Moved) {
     let mut bad = None;
     let mut moved = Moved::default();
+    // In still water (the current exactly +0) every command is the desired velocity itself:
+    // v_d − (+0) is v_d bit for bit, −0 and NaN included.
+    let still = current.x.to_bits() == 0 && current.y.to_bits() == 0;
     for (g, ((((vs, ds), ps), ws), hs)) in vehicles
         .chunks_mut(BATCH_LANES)
         .zip(desired.chunks(BATCH_LANES))
@@ -433,11 +436,16 @@ fn step_grouped(
         .zip(headings.chunks_mut(BATCH_LANES))
         .enumerate()
     {
-        let mut commands = [Vector2::zeros(); BATCH_LANES];
-        for ((c, v), d) in commands.iter_mut().zip(vs.iter()).zip(ds) {
-            *c = command(v, d, current);
-        }
-        Vehicle::step_all_over_ground(vs, &commands, current, dt, integrator, ws);
+        let mut through_water = [Vector2::zeros(); BATCH_LANES];
+        let commands: &[Vector2<f64>] = if still {
+            ds
+        } else {
+            for ((c, v), d) in through_water.iter_mut().zip(vs.iter()).zip(ds) {
+                *c = command(v, d, current);
+            }
+            &through_water
+        };
+        Vehicle::step_all_over_ground(vs, commands, current, dt, integrator, ws);
         for (k, ((v, p), h)) in vs.iter().zip(ps.iter_mut()).zip(hs.iter_mut()).enumerate() {
             after_step(g * BATCH_LANES + k, v, p, h, &mut moved, &mut bad);
         }

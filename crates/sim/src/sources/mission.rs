@@ -26,7 +26,7 @@ impl TaskSource for TargetSource {
     fn push(&self, world: &WorldView<'_>, i: usize, ctx: &TaskContext, out: &mut TaskOut<'_>) {
         let goal = world.goal(i);
         if !matches!(goal, Goal::Formation { .. }) {
-            push_goal(goal, self.gain, &[], world, i, ctx, out);
+            out.push(goal_task(goal, self.gain, &[], world, i, ctx));
         }
     }
 }
@@ -38,20 +38,6 @@ impl TaskSource for TargetSource {
 /// underactuated vehicle tracking Λ₂(P − η) with Λ₂ > r_max can settle on a circle round P).
 /// Kinematic vehicles turn at once (r_max = ∞): no cap.
 pub const APPROACH_TURN_FACTOR: f64 = 0.5;
-
-/// Pushes the task of vehicle `i`'s goal ([`goal_task`]).
-#[inline(always)]
-fn push_goal(
-    goal: Goal,
-    gain: Option<f64>,
-    scales: &[Option<TurnScales>],
-    world: &WorldView<'_>,
-    i: usize,
-    ctx: &TaskContext,
-    out: &mut TaskOut<'_>,
-) {
-    out.push(goal_task(goal, gain, scales, world, i, ctx));
-}
 
 /// The task of vehicle `i`'s goal: go-to-target for a point, a zero velocity reference (stop)
 /// for an arrived leader, the formation velocity tᵢ = uᵢ + v(t) for a formation place.
@@ -250,7 +236,7 @@ impl TaskSource for FormationSource {
     fn push(&self, world: &WorldView<'_>, i: usize, ctx: &TaskContext, out: &mut TaskOut<'_>) {
         let goal = world.goal(i);
         if matches!(goal, Goal::Formation { .. }) {
-            push_goal(goal, None, &[], world, i, ctx, out);
+            out.push(goal_task(goal, None, &[], world, i, ctx));
         }
     }
 }
