@@ -299,7 +299,7 @@ impl Planner {
                 separation.push(world, i, &ctx, &mut sink);
                 if let Some(check) = SlackCheck::new(&own, opts) {
                     // The bound the composition below would have (see there).
-                    let bound = if sink.neighbours > 0 || sink.demands_speed {
+                    let bound = if sink.speed_bounded() {
                         world.max_speeds[i]
                     } else {
                         f64::INFINITY
@@ -335,7 +335,7 @@ impl Planner {
             // Among other vehicles a reciprocal barrier may demand a speed (ρ > 0), and so may
             // a moving obstacle closing in, which scaling could break: the composition then
             // keeps within the vehicle's maximum speed.
-            let bounded = crowded || sink.demands_speed;
+            let bounded = sink.speed_bounded();
             let opts = if bounded {
                 self.stack.set_speed_bound(world.max_speeds[i]);
                 &crowd

@@ -438,6 +438,13 @@ impl TaskOut<'_> {
         self.stack.push(eval);
     }
 
+    /// Whether the composition of this vehicle's stack is bounded by its maximum speed: it has
+    /// another vehicle within reach, or a task that demands a speed.
+    #[inline]
+    pub(crate) fn speed_bounded(&self) -> bool {
+        self.neighbours > 0 || self.demands_speed
+    }
+
     /// Reports a clearance to an obstacle, disc or shape (m; negative inside the safety
     /// distance or margin).
     #[inline]
