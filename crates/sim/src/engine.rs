@@ -404,7 +404,14 @@ fn command(v: &Vehicle, d: &Vector2<f64>, current: Vector2<f64>) -> Vector2<f64>
     }
 }
 
-/// The integrate stage's loop over a chunk, in groups of [`BATCH_LANES`] vehicles, whose
+/// Vehicles per group of the integrate stage's loop ([`step_grouped`]; default 32, eight
+/// batches of [`BATCH_LANES`]): a group is stepped, then its bookkeeping done, while its
+/// vehicles are still in the L1 cache (about 17 KB of `Vehicle`s). Against groups of one batch, the
+/// loop's per-group work is paid once per eight batches: `large` 3,629 → 3,540 M instructions
+/// under callgrind; 128 saves another 0.3 % with four times the data between the two passes.
+const STEP_GROUP: usize = 8 * BATCH_LANES;
+
+/// The integrate stage's loop over a chunk, in groups of [`STEP_GROUP`] vehicles, whose
 /// kinematic steps, and marine steps integrated by RK4, run side by side in SIMD lanes
 /// ([`Vehicle::step_all_over_ground`], bit for bit the one-by-one steps). Returns what the
 /// plain loop returns: the first vehicle whose state became non-finite, and how the chunk moved.
@@ -428,26 +435,28 @@ fn step_grouped(
     // In still water (the current exactly +0) every command is the desired velocity itself:
     // v_d − (+0) is v_d bit for bit, −0 and NaN included.
     let still = current.x.to_bits() == 0 && current.y.to_bits() == 0;
+    // The commands through the water (m/s) of a group, in a current only.
+    let mut through_water = (!still).then(|| [Vector2::zeros(); STEP_GROUP]);
     for (g, ((((vs, ds), ps), ws), hs)) in vehicles
-        .chunks_mut(BATCH_LANES)
-        .zip(desired.chunks(BATCH_LANES))
-        .zip(positions.chunks_mut(BATCH_LANES))
-        .zip(velocities.chunks_mut(BATCH_LANES))
-        .zip(headings.chunks_mut(BATCH_LANES))
+        .chunks_mut(STEP_GROUP)
+        .zip(desired.chunks(STEP_GROUP))
+        .zip(positions.chunks_mut(STEP_GROUP))
+        .zip(velocities.chunks_mut(STEP_GROUP))
+        .zip(headings.chunks_mut(STEP_GROUP))
         .enumerate()
     {
-        let mut through_water = [Vector2::zeros(); BATCH_LANES];
-        let commands: &[Vector2<f64>] = if still {
-            ds
-        } else {
-            for ((c, v), d) in through_water.iter_mut().zip(vs.iter()).zip(ds) {
-                *c = command(v, d, current);
+        let commands: &[Vector2<f64>] = match &mut through_water {
+            None => ds,
+            Some(through_water) => {
+                for ((c, v), d) in through_water.iter_mut().zip(vs.iter()).zip(ds) {
+                    *c = command(v, d, current);
+                }
+                &through_water[..vs.len()]
             }
-            &through_water
         };
         Vehicle::step_all_over_ground(vs, commands, current, dt, integrator, ws);
         for (k, ((v, p), h)) in vs.iter().zip(ps.iter_mut()).zip(hs.iter_mut()).enumerate() {
-            after_step(g * BATCH_LANES + k, v, p, h, &mut moved, &mut bad);
+            after_step(g * STEP_GROUP + k, v, p, h, &mut moved, &mut bad);
         }
     }
     (bad, moved)
