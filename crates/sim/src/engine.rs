@@ -406,9 +406,11 @@ fn command(v: &Vehicle, d: &Vector2<f64>, current: Vector2<f64>) -> Vector2<f64>
 
 /// Vehicles per group of the integrate stage's loop ([`step_grouped`]; default 32, eight
 /// batches of [`BATCH_LANES`]): a group is stepped, then its bookkeeping done, while its
-/// vehicles are still in the L1 cache (about 17 KB of `Vehicle`s). Against groups of one batch, the
-/// loop's per-group work is paid once per eight batches: `large` 3,629 → 3,540 M instructions
-/// under callgrind; 128 saves another 0.3 % with four times the data between the two passes.
+/// vehicles are still in the L1 cache (about 17 KB of `Vehicle`s). Against groups of one
+/// batch the loop's per-group work is paid once per eight batches: `large` 3,629 → 3,540 M
+/// instructions under callgrind, and its 1,000-vehicle run about 2 % faster in wall time
+/// (paired runs); 128 saves another 0.3 % of instructions with four times the data between
+/// the two passes.
 const STEP_GROUP: usize = 8 * BATCH_LANES;
 
 /// The integrate stage's loop over a chunk, in groups of [`STEP_GROUP`] vehicles, whose
@@ -435,8 +437,10 @@ fn step_grouped(
     // In still water (the current exactly +0) every command is the desired velocity itself:
     // v_d − (+0) is v_d bit for bit, −0 and NaN included.
     let still = current.x.to_bits() == 0 && current.y.to_bits() == 0;
-    // The commands through the water (m/s) of a group, in a current only.
-    let mut through_water = (!still).then(|| [Vector2::zeros(); STEP_GROUP]);
+    // The commands through the water (m/s) of a group, in a current only. (Zeroed once per
+    // call: an `Option` of it, or zeroing it per group in a current only, ran `case3` 3-6 %
+    // slower in wall time, whatever the instruction counts, measured.)
+    let mut through_water = [Vector2::zeros(); STEP_GROUP];
     for (g, ((((vs, ds), ps), ws), hs)) in vehicles
         .chunks_mut(STEP_GROUP)
         .zip(desired.chunks(STEP_GROUP))
@@ -445,14 +449,13 @@ fn step_grouped(
         .zip(headings.chunks_mut(STEP_GROUP))
         .enumerate()
     {
-        let commands: &[Vector2<f64>] = match &mut through_water {
-            None => ds,
-            Some(through_water) => {
-                for ((c, v), d) in through_water.iter_mut().zip(vs.iter()).zip(ds) {
-                    *c = command(v, d, current);
-                }
-                &through_water[..vs.len()]
+        let commands: &[Vector2<f64>] = if still {
+            ds
+        } else {
+            for ((c, v), d) in through_water.iter_mut().zip(vs.iter()).zip(ds) {
+                *c = command(v, d, current);
             }
+            &through_water[..vs.len()]
         };
         Vehicle::step_all_over_ground(vs, commands, current, dt, integrator, ws);
         for (k, ((v, p), h)) in vs.iter().zip(ps.iter_mut()).zip(hs.iter_mut()).enumerate() {
