@@ -46,10 +46,10 @@ pub(crate) fn run(quick: bool) -> Result<()> {
     // One thread against two, interleaved pair by pair (the machine's drift hits both alike),
     // the order swapped every pair; then the control: one thread against one thread.
     let mut threads = Vec::new();
-    for &(name, n, two_threads) in THREAD_CASES {
+    for &(name, n, two_threads, repeat) in THREAD_CASES {
         let mut ratios = Vec::new();
         for k in 0..THREAD_PAIRS {
-            let time = |t| workload(name, Some(n), Some(t), REPEAT_PAIR);
+            let time = |t| workload(name, Some(n), Some(t), repeat);
             let (one, two) = if k % 2 == 0 {
                 let one = time(1)?;
                 (one, time(two_threads)?)
@@ -64,7 +64,7 @@ pub(crate) fn run(quick: bool) -> Result<()> {
                 parallel: two["parallel_share"].as_f64().unwrap_or(0.0),
             });
         }
-        threads.push((name, n, two_threads, ratios));
+        threads.push((name, n, two_threads, repeat, ratios));
     }
     let criterion = criterion_rows()?;
     let mut md = render(&criterion, &rows, &threads, quick)?;
@@ -103,25 +103,26 @@ const SPECS: &[(&str, Option<usize>, usize)] = &[
     ("cruise-marine", None, REPEAT_SWARM),
 ];
 
-/// The scenes at which one thread is timed against `--threads T` (workload, vehicles, T): two
-/// threads on kinematic (`large`) and marine (`medium`) scenes on both sides of the work
-/// threshold of `towfleet_sim::PARALLEL_MIN_WORK`, then the control, one thread against one,
-/// which shows the noise of the measurement.
-const THREAD_CASES: &[(&str, usize, usize)] = &[
-    ("large", 1_000, 2),
-    ("large", 2_000, 2),
-    ("large", 3_000, 2),
-    ("large", 10_000, 2),
-    ("medium", 1_000, 2),
-    ("medium", 2_000, 2),
-    ("large", 1_000, 1),
+/// The scenes at which one thread is timed against `--threads T` (workload, vehicles, T, runs
+/// per measurement): two threads on kinematic (`large`) and marine (`medium`) scenes on both
+/// sides of the work threshold of `towfleet_sim::PARALLEL_MIN_WORK`, then the control, one
+/// thread against one, which shows the noise of the measurement. Each measurement is
+/// `towfleet bench --repeat R`, R chosen so that it covers at least about 3·10⁶ vehicle-steps
+/// (`large` has 300 steps, `medium` 2,000): with 3 runs of the 1,000-vehicle `large` (30 ms
+/// each) the host's drift from one run to the next swung the ratio of two identical runs from
+/// 0.64 to 1.30.
+const THREAD_CASES: &[(&str, usize, usize, usize)] = &[
+    ("large", 1_000, 2, 11),
+    ("large", 2_000, 2, 5),
+    ("large", 3_000, 2, 3),
+    ("large", 10_000, 2, 3),
+    ("medium", 1_000, 2, 3),
+    ("medium", 2_000, 2, 3),
+    ("large", 1_000, 1, 11),
 ];
 
 /// Interleaved pairs (one thread and two, in turn first) per scene (default 7).
 const THREAD_PAIRS: usize = 7;
-
-/// Runs per measurement of a thread pair (default 3).
-const REPEAT_PAIR: usize = 3;
 
 /// Runs of `case3` per measurement (default 41): one run lasts a few milliseconds, so single
 /// runs are at the mercy of the machine's scheduling noise (2× swings seen on the 2-core VM).
@@ -133,6 +134,24 @@ const REPEAT_SWARM: usize = 7;
 /// Batches of measurements per workload (default 5); the batch with the median stepping
 /// time is reported, with the range over the batches.
 const BATCHES: usize = 5;
+
+/// The verdict on "two threads never slower than one": met when every scene with steps on the
+/// pool has a median ratio of at least 1, and every scene that ran all its steps on one thread
+/// (the thread plan's choice: the same work as the one-thread run, so a ratio of 1 up to the
+/// noise) a median no lower than the control's lowest ratio, the spread of the same run twice
+/// in this measurement. (∞: no such scene.)
+fn threads_verdict(on_pool: f64, off_pool: f64, control_lo: f64) -> &'static str {
+    // NaN on the pool fails the first test.
+    let pool_ok = on_pool >= 1.0;
+    if !pool_ok {
+        "**not met**"
+    } else if off_pool >= control_lo || off_pool >= 1.0 {
+        "met: at least 1 on the pool; the scenes on one thread within the control's spread"
+    } else {
+        "**not shown**: a scene that ran every step on one thread (the same work as the \
+         one-thread run) measured below the control's spread"
+    }
+}
 
 /// The batch with the median stepping wall time, with the range of the batches' end-to-end
 /// times and throughputs added (`batch_*` fields).
@@ -300,8 +319,8 @@ struct ThreadPair {
     parallel: f64,
 }
 
-/// One scene's pairs: (workload, vehicles, T, pairs).
-type ThreadPairs = (&'static str, usize, usize, Vec<ThreadPair>);
+/// One scene's pairs: (workload, vehicles, T, runs per measurement, pairs).
+type ThreadPairs = (&'static str, usize, usize, usize, Vec<ThreadPair>);
 
 fn render(
     criterion: &[(String, f64, Option<u64>)],
@@ -416,7 +435,8 @@ fn render(
         s,
         "\n## One thread against two (`--threads 1` and `--threads 2`)\n\n\
         {THREAD_PAIRS} interleaved pairs per scene (in turn one thread first and two threads \
-        first), each run `--repeat {REPEAT_PAIR}`; the ratio is two threads' rate over one's \
+        first), each measurement one `towfleet bench --repeat R` (R runs, the median taken; R in \
+        the table, enough for about 3·10⁶ vehicle-steps); the ratio is two threads' rate over one's \
         (above 1: two are faster). The machine's two cores are one core's two hyperthreads. \
         `threads used` is what the thread plan granted for `--threads 2` (one thread per 512 \
         vehicles at most); `on the pool` is the share of its steps whose estimated work reached \
@@ -425,29 +445,30 @@ fn render(
     )?;
     writeln!(
         s,
-        "| workload | vehicles | one thread (median /s) | T threads (median /s) | T | threads used | on the pool | ratio median | ratio range |\n|---|---|---|---|---|---|---|---|---|"
+        "| workload | vehicles | R | one thread (median /s) | T threads (median /s) | T | threads used | on the pool | ratio median | ratio range |\n|---|---|---|---|---|---|---|---|---|---|"
     )?;
-    let mut slowest_ratio = f64::INFINITY;
-    // Whether every two-thread scene whose median is below 1 ran all its steps on one thread
-    // (the same work as the one-thread run), and the control's median (one against one).
-    let mut slower_on_the_pool = false;
-    let mut control = f64::NAN;
-    for (name, n, t, pairs) in threads {
+    // The slowest median ratio of the two-thread scenes with steps on the pool, and of those
+    // that ran every step on one thread (the same work as the one-thread run); the control's
+    // median and lowest ratio (one thread against one: the measurement's noise).
+    let (mut slowest_on_pool, mut slowest_off_pool) = (f64::INFINITY, f64::INFINITY);
+    let (mut control, mut control_lo) = (f64::NAN, f64::NAN);
+    for (name, n, t, repeat, pairs) in threads {
         let mut one: Vec<f64> = pairs.iter().map(|p| p.one).collect();
         let mut two: Vec<f64> = pairs.iter().map(|p| p.two).collect();
         let mut ratio: Vec<f64> = pairs.iter().map(|p| p.two / p.one).collect();
         let used = pairs.iter().map(|p| p.used).max().unwrap_or(0);
         let parallel = pairs.iter().map(|p| p.parallel).fold(0.0, f64::max);
         let (r, lo, hi) = median_range(&mut ratio);
-        if *t > 1 {
-            slowest_ratio = slowest_ratio.min(r);
-            slower_on_the_pool |= r < 1.0 && parallel > 0.0;
+        if *t == 1 {
+            (control, control_lo) = (r, lo);
+        } else if parallel > 0.0 {
+            slowest_on_pool = slowest_on_pool.min(r);
         } else {
-            control = r;
+            slowest_off_pool = slowest_off_pool.min(r);
         }
         writeln!(
             s,
-            "| `{name}` | {n} | {:.3e} | {:.3e} | {t} | {used} | {:.0} % | {r:.2} | {lo:.2}–{hi:.2} |",
+            "| `{name}` | {n} | {repeat} | {:.3e} | {:.3e} | {t} | {used} | {:.0} % | {r:.2} | {lo:.2}–{hi:.2} |",
             median_range(&mut one).0,
             median_range(&mut two).0,
             100.0 * parallel,
@@ -510,15 +531,10 @@ fn render(
     )?;
     writeln!(
         s,
-        "| two threads never slower than one (every two-thread scene above) | slowest median ratio {slowest_ratio:.3} (the control, the same run twice: {control:.3}) | — | {} |",
-        if slowest_ratio >= 1.0 {
-            "met"
-        } else if !slower_on_the_pool {
-            "**not shown**: the scenes below 1 ran every step on one thread, the same work as \
-             the one-thread run; their ratio is the measurement's noise"
-        } else {
-            "**not met**"
-        }
+        "| two threads never slower than one (every two-thread scene above) | slowest median ratio {:.3} on the pool, {:.3} on one thread (the control, the same run twice: median {control:.3}, lowest {control_lo:.3}) | — | {} |",
+        slowest_on_pool,
+        slowest_off_pool,
+        threads_verdict(slowest_on_pool, slowest_off_pool, control_lo)
     )?;
     writeln!(
         s,
@@ -610,5 +626,20 @@ mod tests {
             ]
         );
         assert!(kept_sections("no sections").is_empty());
+    }
+
+    #[test]
+    fn the_threads_verdict_holds_the_pool_to_1_and_one_thread_runs_to_the_noise() {
+        let met = |v: &str| v.starts_with("met");
+        // On the pool: below 1 is slower, whatever the control.
+        assert!(!met(threads_verdict(0.99, 1.2, 0.9)));
+        assert_eq!(threads_verdict(f64::NAN, 1.0, 0.9), "**not met**");
+        // On one thread: judged against the same run twice.
+        assert!(met(threads_verdict(1.3, 0.995, 0.99)));
+        assert!(!met(threads_verdict(1.3, 0.98, 0.99)));
+        assert!(met(threads_verdict(1.3, 1.0, f64::NAN)));
+        // No scene of a kind (∞).
+        assert!(met(threads_verdict(f64::INFINITY, 1.01, 0.99)));
+        assert!(met(threads_verdict(1.1, f64::INFINITY, f64::NAN)));
     }
 }
