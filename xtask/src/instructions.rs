@@ -270,7 +270,8 @@ fn render(rows: &[Row<'_>], baseline: Option<&str>) -> String {
         s,
         "\nBy stage (inclusive instructions per vehicle-step of the stepping loop, set-up \
          excluded; this binary; `compose_stack` is the composition beyond its closed forms, \
-         which inline into the plan):\n"
+         which inline into the plan; — where the stage's function was never called in the \
+         run):\n"
     );
     let _ = write!(s, "| stage |");
     for (w, _, _) in rows {
