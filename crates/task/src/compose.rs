@@ -832,6 +832,13 @@ fn restricted(e: &TaskEval, mask: u8, rate: Vector2<f64>) -> (Matrix2<f64>, Vect
 /// The point of the segment from `anchor` (feasible) to `v` farthest towards `v` that keeps
 /// every strict plane (within [`CONSTRAINT_TOLERANCE`]) and |·| ≤ `radius`; `v` itself when it
 /// is feasible.
+///
+/// The point is `anchor + (v − anchor)·s`. When the anchor is far larger than `v` (a level's
+/// solution for an ill-conditioned lower task's candidate of 10⁸ m/s, whose components the
+/// null-space projection then removed), that sum rounds at the anchor's scale and can land
+/// outside a plane by more than the tolerance; the same point is then taken from the other
+/// end, `v + (anchor − v)·t`, t = 1 − s found directly, whose rounding is at the scale of `v`
+/// ([`keep_inside_from_v`]).
 fn keep_inside(
     planes: &[HalfPlane],
     strict: &[bool],
@@ -864,10 +871,59 @@ fn keep_inside(
         }
     }
     if s < 1.0 {
-        (anchor + (v - anchor) * s.max(0.0), true)
+        let point = anchor + (v - anchor) * s.max(0.0);
+        if outside(planes, strict, &point) {
+            return (keep_inside_from_v(planes, strict, anchor, v, radius), true);
+        }
+        (point, true)
     } else {
         (v, false)
     }
+}
+
+/// Whether `point` is outside a strict plane by more than [`CONSTRAINT_TOLERANCE`].
+fn outside(planes: &[HalfPlane], strict: &[bool], point: &Vector2<f64>) -> bool {
+    planes.iter().zip(strict).any(|(p, &s)| {
+        s && p.normal.dot(point) - p.bound < -CONSTRAINT_TOLERANCE * (1.0 + p.bound.abs())
+    })
+}
+
+/// [`keep_inside`]'s point, as `v + (anchor − v)·t` with the least t ∈ [0, 1] that keeps every
+/// strict plane and the radius: per plane t = −(n·v − b)/(n·anchor − n·v) (the same fraction
+/// as `1 − s`), for the radius the smaller root of |v + t e|² = R², e = anchor − v, in the
+/// form without cancellation, (|v|² − R²)/(−v·e + √((v·e)² − |e|²(|v|² − R²))).
+fn keep_inside_from_v(
+    planes: &[HalfPlane],
+    strict: &[bool],
+    anchor: Vector2<f64>,
+    v: Vector2<f64>,
+    radius: f64,
+) -> Vector2<f64> {
+    let mut t = 0.0f64;
+    for (p, _) in planes.iter().zip(strict).filter(|(_, s)| **s) {
+        let tol = CONSTRAINT_TOLERANCE * (1.0 + p.bound.abs());
+        let at_v = p.normal.dot(&v) - p.bound;
+        if at_v < -tol {
+            let at_anchor = (p.normal.dot(&anchor) - p.bound).max(0.0);
+            let denom = at_anchor - at_v;
+            if denom > 0.0 {
+                t = t.max(-at_v / denom);
+            }
+        }
+    }
+    let e = anchor - v;
+    if radius.is_finite() && v.norm() > radius * (1.0 + CONSTRAINT_TOLERANCE) {
+        let (c, b, a) = (
+            v.norm_squared() - radius * radius,
+            v.dot(&e),
+            e.norm_squared(),
+        );
+        let q = -b + (b * b - a * c).max(0.0).sqrt();
+        if q > 0.0 && (c / q).is_finite() {
+            t = t.max(c / q);
+        }
+    }
+    v + e * t.min(1.0)
 }
 
 /// What the gating of the set-based levels decided.
@@ -2412,6 +2468,50 @@ mod tests {
     /// now and then partly active, not J = I, of a norm that overflows or non-finite, with and
     /// without a speed bound. Every field is compared through its `Debug` text, so that a −0
     /// for a +0 or a NaN shows.
+    #[test]
+    fn keep_inside_keeps_the_planes_from_an_anchor_far_larger_than_v() {
+        // A level's solution of about 10⁸ m/s (for an ill-conditioned lower task's candidate,
+        // whose components the null-space projection then removed) and a composed velocity of
+        // 2 m/s outside the second plane by 1.5·10⁻⁷: the point anchor + (v − anchor)·s rounds
+        // at 10⁻⁸ (a proptest case of `top_level_barriers_hold_when_jointly_feasible`).
+        let planes = [
+            HalfPlane {
+                normal: Vector2::new(-0.7448692354825514, 0.6672104780589402),
+                bound: -1.5734573326860042,
+            },
+            HalfPlane {
+                normal: Vector2::new(-0.9999146116007351, 0.013067880752100495),
+                bound: -0.002928556125355369,
+            },
+        ];
+        let anchor = Vector2::new(-71391644.71196404, -79701148.49605572);
+        let v = Vector2::new(1.3084572990323604, -0.8975095032025356);
+        for radius in [f64::INFINITY, 2.5] {
+            let (k, moved) = keep_inside(&planes, &[true, true], anchor, v, radius);
+            assert!(moved);
+            for p in &planes {
+                let tol = CONSTRAINT_TOLERANCE * (1.0 + p.bound.abs());
+                assert!(p.normal.dot(&k) - p.bound >= -tol, "{k:?} outside {p:?}");
+            }
+            assert!(
+                k.norm() <= radius * (1.0 + CONSTRAINT_TOLERANCE),
+                "{k:?} beyond {radius}"
+            );
+            // Near v (the anchor is 10⁸ away), not pulled towards the anchor.
+            assert!((k - v).norm() < 3.0, "{k:?}");
+        }
+        // An anchor of the same scale as v: the common formula, unchanged.
+        let near = Vector2::new(-1.0, -1.0);
+        let (k, _) = keep_inside(&planes, &[true, true], near, v, f64::INFINITY);
+        let s = {
+            let p = &planes[1];
+            let at_v = p.normal.dot(&v) - p.bound;
+            let at_a = (p.normal.dot(&near) - p.bound).max(0.0);
+            at_a / (at_a - at_v)
+        };
+        assert_eq!(k, near + (v - near) * s);
+    }
+
     #[test]
     fn slack_check_is_compose_bit_for_bit() {
         let mut rng = towfleet_testkit::Rng(0x2545_f491_4f6c_dd1d);
