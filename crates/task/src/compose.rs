@@ -848,14 +848,8 @@ fn keep_inside(
 ) -> (Vector2<f64>, bool) {
     let mut s = 1.0f64;
     for (p, _) in planes.iter().zip(strict).filter(|(_, s)| **s) {
-        let tol = CONSTRAINT_TOLERANCE * (1.0 + p.bound.abs());
-        let at_v = p.normal.dot(&v) - p.bound;
-        if at_v < -tol {
-            let at_anchor = (p.normal.dot(&anchor) - p.bound).max(0.0);
-            let denom = at_anchor - at_v;
-            if denom > 0.0 {
-                s = s.min(at_anchor / denom);
-            }
+        if let Some((at_anchor, denom, _)) = violation(p, &anchor, &v) {
+            s = s.min(at_anchor / denom);
         }
     }
     if radius.is_finite() && v.norm() > radius * (1.0 + CONSTRAINT_TOLERANCE) {
@@ -881,6 +875,24 @@ fn keep_inside(
     }
 }
 
+/// How far `v` is outside the plane `p`, when by more than [`CONSTRAINT_TOLERANCE`]: (n·anchor
+/// − b clamped at 0, that less n·v − b, n·v − b), where the difference is positive. The
+/// fraction of the segment from the anchor to `v` that keeps the plane is the first over the
+/// second.
+#[inline(always)]
+fn violation(p: &HalfPlane, anchor: &Vector2<f64>, v: &Vector2<f64>) -> Option<(f64, f64, f64)> {
+    let tol = CONSTRAINT_TOLERANCE * (1.0 + p.bound.abs());
+    let at_v = p.normal.dot(v) - p.bound;
+    if at_v < -tol {
+        let at_anchor = (p.normal.dot(anchor) - p.bound).max(0.0);
+        let denom = at_anchor - at_v;
+        if denom > 0.0 {
+            return Some((at_anchor, denom, at_v));
+        }
+    }
+    None
+}
+
 /// Whether `point` is outside a strict plane by more than [`CONSTRAINT_TOLERANCE`].
 fn outside(planes: &[HalfPlane], strict: &[bool], point: &Vector2<f64>) -> bool {
     planes.iter().zip(strict).any(|(p, &s)| {
@@ -901,14 +913,8 @@ fn keep_inside_from_v(
 ) -> Vector2<f64> {
     let mut t = 0.0f64;
     for (p, _) in planes.iter().zip(strict).filter(|(_, s)| **s) {
-        let tol = CONSTRAINT_TOLERANCE * (1.0 + p.bound.abs());
-        let at_v = p.normal.dot(&v) - p.bound;
-        if at_v < -tol {
-            let at_anchor = (p.normal.dot(&anchor) - p.bound).max(0.0);
-            let denom = at_anchor - at_v;
-            if denom > 0.0 {
-                t = t.max(-at_v / denom);
-            }
+        if let Some((_, denom, at_v)) = violation(p, &anchor, &v) {
+            t = t.max(-at_v / denom);
         }
     }
     let e = anchor - v;
