@@ -2478,8 +2478,9 @@ mod tests {
     fn keep_inside_keeps_the_planes_from_an_anchor_far_larger_than_v() {
         // A level's solution of about 10⁸ m/s (for an ill-conditioned lower task's candidate,
         // whose components the null-space projection then removed) and a composed velocity of
-        // 2 m/s outside the second plane by 1.5·10⁻⁷: the point anchor + (v − anchor)·s rounds
-        // at 10⁻⁸ (a proptest case of `top_level_barriers_hold_when_jointly_feasible`).
+        // 2 m/s outside the second plane: the point anchor + (v − anchor)·s rounds at 10⁻⁸ and
+        // lands 1.6·10⁻⁸ outside it (a proptest case of
+        // `top_level_barriers_hold_when_jointly_feasible`).
         let planes = [
             HalfPlane {
                 normal: Vector2::new(-0.7448692354825514, 0.6672104780589402),
