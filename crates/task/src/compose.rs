@@ -594,6 +594,18 @@ impl Projector {
         }
         self.rank += r;
         self.p_full = symmetrize(&(self.p_full - full.row_space_projector_above(threshold)));
+        if self.rank >= 2 {
+            // The null space is exhausted: N₁..ₖ is 0 in exact arithmetic, where the update
+            // leaves a round-off residue (about 10⁻¹⁶). Through that residue an ill-conditioned
+            // lower task (a velocity of 10⁷ m/s) would still move v by 10⁻⁹ and break an
+            // active constraint beyond CONSTRAINT_TOLERANCE, and `keep_inside` would then
+            // return the level's solution instead: what the closed forms' exact 0 never do.
+            self.p_full = Matrix2::zeros();
+            if !self.partial {
+                self.null = Null::Nothing;
+                self.p = Matrix2::zeros();
+            }
+        }
     }
 
     /// The closed-form update for a fully active task; returns the rank it added, or `None`
@@ -2517,6 +2529,57 @@ mod tests {
             at_a / (at_a - at_v)
         };
         assert_eq!(k, near + (v - near) * s);
+    }
+
+    /// A barrier kept above two equality tasks that exhaust its null space, the lowest one
+    /// ill-conditioned (σ = 6.7·10⁻⁸, a velocity of 1.5·10⁷ m/s): strict priority gives v = 0
+    /// (the barrier and v_y = 0 leave no freedom), on every path. The general projector's
+    /// update left a round-off residue of 2·10⁻¹⁶ in N after rank 2, through which the lowest
+    /// task moved v 1.6·10⁻⁹ out of the barrier, and `keep_inside` then returned the level's
+    /// solution (−1.017, 0.0077), which breaks v_y = 0 (a proptest case of
+    /// `fast_paths_match_the_svd_path` at 20,000 cases).
+    #[test]
+    fn an_exhausted_null_space_is_exactly_zero() {
+        let mut barrier = TaskEval::equality(
+            Matrix2::new(0.007571043715450008, 1.0, 0.0, 0.0),
+            Vector2::zeros(),
+        );
+        barrier.kind = TaskKind::SetBased;
+        let still = TaskEval::equality(Matrix2::new(0.0, 0.0, 0.0, -1.0), Vector2::zeros());
+        let lowest = TaskEval::equality(
+            Matrix2::new(0.0, -6.748796728708064e-8, -1.0, 0.0),
+            Vector2::new(0.4397340128951768, 1.01732009367298),
+        );
+        let stack = [barrier, still, lowest];
+        for damping in [
+            Damping::None,
+            Damping::Constant { lambda: 0.0 },
+            Damping::Variable {
+                epsilon: 1e-12,
+                lambda_max: 0.0,
+            },
+        ] {
+            let opts = ComposeOptions {
+                pinv: PinvOptions::damped(damping),
+                ..ComposeOptions::default()
+            };
+            let c = compose(&stack, &opts);
+            assert!(c.velocity.norm() < 1e-12, "{damping:?}: {:?}", c.velocity);
+            assert_eq!((c.rank, c.constraints_active), (2, 1), "{damping:?}");
+        }
+        // The projector itself: two independent rows through the general update leave exactly
+        // nothing.
+        let mut proj = Projector::new();
+        let pinv = PinvOptions::damped(Damping::Constant { lambda: 0.0 });
+        proj.push(
+            &Matrix2::new(0.007571043715450008, 1.0, 0.0, 0.0),
+            1.0,
+            &pinv,
+        );
+        proj.push(&Matrix2::new(0.0, 0.0, 0.0, -1.0), 1.0, &pinv);
+        assert_eq!(proj.rank, 2);
+        assert_eq!(proj.p, Matrix2::zeros());
+        assert_eq!(proj.p_full, Matrix2::zeros());
     }
 
     #[test]
