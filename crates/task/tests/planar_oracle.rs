@@ -174,10 +174,14 @@ proptest! {
                 "ours {} (f = {}) oracle {} (f = {})", ours.velocity, f(ours.velocity), oracle, f(oracle));
             prop_assert!((ours.velocity - oracle).norm() < 1e-4);
         } else if matches!(status, SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible) {
-            // The hard part may be infeasible on its own: then everything is relaxed.
-            let hard_ok = oracle_projection(&planes[..hard], 0, None, p, radius)
-                .is_some_and(|(st, _)| solved(st));
-            let h = if hard_ok { hard } else { 0 };
+            // The hard part may be infeasible on its own: then everything is relaxed. Whether
+            // it is, by its own least relaxation (0 when feasible): the projection onto it can
+            // stop unsolved (clarabel's MaxIterations on a feasible set), which is no proof of
+            // infeasibility; a case the oracle cannot decide is skipped.
+            let Some(t_hard) = oracle_relaxation(&planes[..hard], 0, radius) else {
+                return Ok(());
+            };
+            let h = if t_hard <= 1e-9 { hard } else { 0 };
             let Some(t_star) = oracle_relaxation(&planes, h, radius) else { return Ok(()); };
             let scale = 1.0 + p.norm() + planes.iter().map(|c| c.bound.abs()).fold(0.0, f64::max);
             prop_assert!(!ours.feasible());
@@ -188,9 +192,17 @@ proptest! {
                 prop_assert!(c.violation(&ours.velocity) <= allowed + 1e-7,
                     "constraint {} violated by {} > {}", i, c.violation(&ours.velocity), allowed);
             }
+            // The oracle's point counts only if it keeps the set it was asked about: at its
+            // reduced accuracy (AlmostSolved) on a sliver of a relaxed set it can lie 10⁻⁶
+            // outside the disc, and so closer to p than any point of the set.
             if let Some((st, closest)) =
                 oracle_projection(&planes, h, Some(ours.relaxation), p, radius)
                 && solved(st)
+                && closest.norm() <= radius * (1.0 + 1e-9)
+                && planes.iter().enumerate().all(|(i, c)| {
+                    let allowed = if i >= h { ours.relaxation } else { 0.0 };
+                    c.violation(&closest) <= allowed + 1e-9
+                })
             {
                 let f = |v: Vector2<f64>| 0.5 * (v - p).norm_squared();
                 prop_assert!((ours.velocity - closest).norm() < 1e-6
