@@ -62,7 +62,7 @@
 use nalgebra::{Matrix2, Vector2};
 
 use crate::pinv::{Damping, PinvOptions, SmallSvd};
-use crate::planar::{Bound, HalfPlane, project};
+use crate::planar::{Bound, HalfPlane, Subspace};
 use crate::stack::Stack;
 use crate::task::{TaskEval, TaskKind};
 
@@ -670,6 +670,8 @@ pub struct Composer {
     /// Planes with activation 1 (the ones the line search keeps).
     strict: Vec<bool>,
     bisectors: Vec<HalfPlane>,
+    /// The planes relative to the speed disc's centre, when it is not 0 ([`project_about`]).
+    shifted: Vec<HalfPlane>,
     /// Per level: its equality part (one task, or the stacked least-squares task of several).
     equality: Vec<Option<(TaskEval, f64)>>,
 }
@@ -842,8 +844,8 @@ fn restricted(e: &TaskEval, mask: u8, rate: Vector2<f64>) -> (Matrix2<f64>, Vect
 }
 
 /// The point of the segment from `anchor` (feasible) to `v` farthest towards `v` that keeps
-/// every strict plane (within [`CONSTRAINT_TOLERANCE`]) and |·| ≤ `radius`; `v` itself when it
-/// is feasible.
+/// every strict plane (within [`CONSTRAINT_TOLERANCE`]) and |· − `centre`| ≤ `radius`; `v`
+/// itself when it is feasible.
 ///
 /// The point is `anchor + (v − anchor)·s`. When the anchor is far larger than `v` (a level's
 /// solution for an ill-conditioned lower task's candidate of 10⁸ m/s, whose components the
@@ -857,6 +859,7 @@ fn keep_inside(
     anchor: Vector2<f64>,
     v: Vector2<f64>,
     radius: f64,
+    centre: Vector2<f64>,
 ) -> (Vector2<f64>, bool) {
     let mut s = 1.0f64;
     for (p, _) in planes.iter().zip(strict).filter(|(_, s)| **s) {
@@ -864,10 +867,11 @@ fn keep_inside(
             s = s.min(at_anchor / denom);
         }
     }
-    if radius.is_finite() && v.norm() > radius * (1.0 + CONSTRAINT_TOLERANCE) {
-        // |a + s d| = R for the largest s ∈ [0, 1].
+    if radius.is_finite() && (v - centre).norm() > radius * (1.0 + CONSTRAINT_TOLERANCE) {
+        // |a + s d| = R for the largest s ∈ [0, 1], a the anchor about the centre.
         let d = v - anchor;
-        let (a2, ad, d2) = (anchor.norm_squared(), anchor.dot(&d), d.norm_squared());
+        let a = anchor - centre;
+        let (a2, ad, d2) = (a.norm_squared(), a.dot(&d), d.norm_squared());
         if d2 > 0.0 {
             let disc = (ad * ad - d2 * (a2 - radius * radius)).max(0.0);
             let root = (-ad + disc.sqrt()) / d2;
@@ -879,12 +883,60 @@ fn keep_inside(
     if s < 1.0 {
         let point = anchor + (v - anchor) * s.max(0.0);
         if outside(planes, strict, &point) {
-            return (keep_inside_from_v(planes, strict, anchor, v, radius), true);
+            return (
+                keep_inside_from_v(planes, strict, anchor, v, radius, centre),
+                true,
+            );
         }
         (point, true)
     } else {
         (v, false)
     }
+}
+
+/// `v` within the speed bound's disc about `centre`: the disc's closest point (`cap` about
+/// the centre; `cap` itself, bit for bit, about 0).
+#[inline(always)]
+fn cap_about(v: Vector2<f64>, centre: Vector2<f64>, bound: f64) -> Vector2<f64> {
+    if centre.x == 0.0 && centre.y == 0.0 {
+        cap(v, bound)
+    } else {
+        centre + cap(v - centre, bound)
+    }
+}
+
+/// The level problem ([`crate::planar::project_in`]) with the speed disc |v − `centre`| ≤
+/// `radius`: solved for w = v − centre against the planes about the centre (in `shifted`),
+/// then moved back. About 0, or without a disc, the problem itself, bit for bit.
+#[allow(
+    clippy::too_many_arguments,
+    reason = "the level problem's inputs and the composer's two scratch buffers"
+)]
+fn project_about(
+    planes: &[HalfPlane],
+    hard: usize,
+    preferred: Vector2<f64>,
+    radius: f64,
+    centre: Vector2<f64>,
+    subspace: Subspace,
+    bisectors: &mut Vec<HalfPlane>,
+    shifted: &mut Vec<HalfPlane>,
+) -> crate::planar::Projection {
+    if radius == f64::INFINITY || (centre.x == 0.0 && centre.y == 0.0) {
+        return crate::planar::project_in(planes, hard, preferred, radius, subspace, bisectors);
+    }
+    shifted.clear();
+    shifted.extend(planes.iter().map(|p| p.about(&centre)));
+    let mut sol = crate::planar::project_in(
+        shifted,
+        hard,
+        preferred - centre,
+        radius,
+        subspace.about(&centre),
+        bisectors,
+    );
+    sol.velocity += centre;
+    sol
 }
 
 /// How far `v` is outside the plane `p`, when by more than [`CONSTRAINT_TOLERANCE`]: (n·anchor
@@ -914,14 +966,16 @@ fn outside(planes: &[HalfPlane], strict: &[bool], point: &Vector2<f64>) -> bool 
 
 /// [`keep_inside`]'s point, as `v + (anchor − v)·t` with the least t ∈ [0, 1] that keeps every
 /// strict plane and the radius: per plane t = −(n·v − b)/(n·anchor − n·v) (the same fraction
-/// as `1 − s`), for the radius the smaller root of |v + t e|² = R², e = anchor − v, in the
-/// form without cancellation, (|v|² − R²)/(−v·e + √((v·e)² − |e|²(|v|² − R²))).
+/// as `1 − s`), for the radius the smaller root of |w + t e|² = R², w = v − `centre`,
+/// e = anchor − v, in the form without cancellation, (|w|² − R²)/(−w·e + √((w·e)² −
+/// |e|²(|w|² − R²))).
 fn keep_inside_from_v(
     planes: &[HalfPlane],
     strict: &[bool],
     anchor: Vector2<f64>,
     v: Vector2<f64>,
     radius: f64,
+    centre: Vector2<f64>,
 ) -> Vector2<f64> {
     let mut t = 0.0f64;
     for (p, _) in planes.iter().zip(strict).filter(|(_, s)| **s) {
@@ -930,10 +984,11 @@ fn keep_inside_from_v(
         }
     }
     let e = anchor - v;
-    if radius.is_finite() && v.norm() > radius * (1.0 + CONSTRAINT_TOLERANCE) {
+    let w = v - centre;
+    if radius.is_finite() && w.norm() > radius * (1.0 + CONSTRAINT_TOLERANCE) {
         let (c, b, a) = (
-            v.norm_squared() - radius * radius,
-            v.dot(&e),
+            w.norm_squared() - radius * radius,
+            w.dot(&e),
             e.norm_squared(),
         );
         let q = -b + (b * b - a * c).max(0.0).sqrt();
@@ -975,6 +1030,7 @@ impl Composer {
             owners: Vec::with_capacity(2 * tasks),
             strict: Vec::with_capacity(2 * tasks),
             bisectors: Vec::with_capacity(2 * tasks),
+            shifted: Vec::with_capacity(2 * tasks),
             equality: Vec::with_capacity(levels),
         }
     }
@@ -1010,7 +1066,7 @@ impl Composer {
             // The closest velocity within the speed bound is the capped one.
             let bound = stack.speed_bound();
             if bound < f64::INFINITY {
-                c.velocity = cap(c.velocity, bound);
+                c.velocity = cap_about(c.velocity, stack.speed_centre(), bound);
             }
             c.path = ComposePath::Single;
             return c;
@@ -1208,6 +1264,7 @@ impl Composer {
                 anchor,
                 velocity,
                 stack.speed_bound(),
+                stack.speed_centre(),
             )
             .0;
         }
@@ -1240,6 +1297,7 @@ impl Composer {
     ) -> Composition {
         let evals = stack.evals();
         let radius = stack.speed_bound();
+        let centre = stack.speed_centre();
         let levels = stack.level_count();
         let mut proj = Projector::new();
         let mut velocity = Vector2::zeros();
@@ -1285,9 +1343,12 @@ impl Composer {
                     }
                 }
                 let subspace = proj.subspace(velocity);
-                let (planes, bisectors) = (&self.planes, &mut self.bisectors);
+                let (planes, bisectors, shifted) =
+                    (&self.planes, &mut self.bisectors, &mut self.shifted);
                 let mut solve = |c: Vector2<f64>| {
-                    crate::planar::project_in(planes, hard, c, radius, subspace, bisectors)
+                    project_about(
+                        planes, hard, c, radius, centre, subspace, bisectors, shifted,
+                    )
                 };
                 let mut sol = solve(candidate);
                 let mut delta = Vector2::zeros();
@@ -1351,7 +1412,7 @@ impl Composer {
             velocity = anchor.unwrap_or_else(Vector2::zeros);
         }
         if let Some(anchor) = anchor {
-            velocity = keep_inside(&self.planes, &self.strict, anchor, velocity, radius).0;
+            velocity = keep_inside(&self.planes, &self.strict, anchor, velocity, radius, centre).0;
         }
         Composition {
             velocity,
@@ -1398,6 +1459,7 @@ impl Composer {
     fn gate(&mut self, stack: &Stack, opts: &ComposeOptions) -> Gate {
         let evals = stack.evals();
         let radius = stack.speed_bound();
+        let centre = stack.speed_centre();
         // v_free: the equality parts alone, exact composition.
         let mut proj = Projector::new();
         let mut v_free = Vector2::zeros();
@@ -1446,7 +1508,16 @@ impl Composer {
             if self.planes.len() == hard {
                 continue;
             }
-            let mut sol = project(&self.planes, hard, candidate, radius, &mut self.bisectors);
+            let mut sol = project_about(
+                &self.planes,
+                hard,
+                candidate,
+                radius,
+                centre,
+                Subspace::Plane,
+                &mut self.bisectors,
+                &mut self.shifted,
+            );
             // Tie-break on the binding single-row constraints, in their order in the level.
             let mut changed = false;
             for i in tight_planes(&sol, hard) {
@@ -1459,7 +1530,16 @@ impl Composer {
                 }
             }
             if changed {
-                sol = project(&self.planes, hard, candidate, radius, &mut self.bisectors);
+                sol = project_about(
+                    &self.planes,
+                    hard,
+                    candidate,
+                    radius,
+                    centre,
+                    Subspace::Plane,
+                    &mut self.bisectors,
+                    &mut self.shifted,
+                );
             }
             if !sol.feasible() {
                 gate.infeasible = true;
@@ -1485,7 +1565,15 @@ impl Composer {
                 gate.last_set = Some(k);
             }
             candidate = set_velocity + set_proj.p * (v_free + gate.delta);
-            candidate = keep_inside(&self.planes, &self.strict, sol.velocity, candidate, radius).0;
+            candidate = keep_inside(
+                &self.planes,
+                &self.strict,
+                sol.velocity,
+                candidate,
+                radius,
+                centre,
+            )
+            .0;
             gate.anchor = Some(sol.velocity);
         }
         gate
@@ -1550,7 +1638,8 @@ fn fast_exact(stack: &Stack, opts: &ComposeOptions) -> Option<Composition> {
     }
     // Beyond the speed bound the level problems must bring the velocity into its disc.
     let bound = stack.speed_bound();
-    if v_free.norm_squared() > bound * bound {
+    let centre = stack.speed_centre();
+    if (v_free - centre).norm_squared() > bound * bound {
         return None;
     }
     let free = |v: Vector2<f64>, p: &Projector| {
@@ -1586,7 +1675,8 @@ fn fast_exact(stack: &Stack, opts: &ComposeOptions) -> Option<Composition> {
     // level (slack at v_free) must stay clear of it by more than any rounding of the level
     // solver, so that it finds the one plane tight.
     let inside = |at: Vector2<f64>| {
-        bound == f64::INFINITY || at.norm_squared() < bound * bound * (1.0 - CLEAR_MARGIN)
+        bound == f64::INFINITY
+            || (at - centre).norm_squared() < bound * bound * (1.0 - CLEAR_MARGIN)
     };
     let others_clear = |at: Vector2<f64>| {
         evals.iter().enumerate().all(|(k, e)| {
@@ -1751,7 +1841,7 @@ fn slack_closed_form(stack: &Stack) -> Option<Composition> {
         .find(|e| e.activation > 0.0 && e.kind == TaskKind::Equality)?;
     let v_free = slack_free_velocity(e)?;
     let bound = stack.speed_bound();
-    if v_free.norm_squared() > bound * bound {
+    if (v_free - stack.speed_centre()).norm_squared() > bound * bound {
         return None;
     }
     // Every other active task: a finite barrier slack at v_free (one pass, left at the first
@@ -1872,7 +1962,24 @@ impl SlackCheck {
     /// forms gives it.
     #[inline]
     pub fn over(&self, barriers: &[TaskEval], bound: f64) -> Option<Composition> {
+        self.over_disc(barriers, Vector2::zeros(), bound)
+    }
+
+    /// As [`over`](Self::over), under the speed bound `bound` about `centre` (m/s; as
+    /// [`Stack::set_speed_disc`] takes them).
+    #[inline]
+    pub fn over_disc(
+        &self,
+        barriers: &[TaskEval],
+        centre: Vector2<f64>,
+        bound: f64,
+    ) -> Option<Composition> {
         let bound = crate::stack::speed_bound(bound);
+        let centre = if bound < f64::INFINITY && centre.x.is_finite() && centre.y.is_finite() {
+            centre
+        } else {
+            Vector2::zeros()
+        };
         // Active or NaN: `compose`'s one-task path is off, and the closed form must accept it.
         let Some(first) = barriers
             .iter()
@@ -1882,7 +1989,7 @@ impl SlackCheck {
                 return None;
             }
             let velocity = if bound < f64::INFINITY {
-                cap(self.capped, bound)
+                cap_about(self.capped, centre, bound)
             } else {
                 self.capped
             };
@@ -1895,7 +2002,7 @@ impl SlackCheck {
             return None;
         }
         let v_free = free_velocity(self.capped);
-        if v_free.norm_squared() > bound * bound {
+        if (v_free - centre).norm_squared() > bound * bound {
             return None;
         }
         barriers[first..]
@@ -2461,7 +2568,9 @@ mod tests {
             }
             let mut stack = Stack::from_levels(&[&barriers, &[e]]);
             if k % 5 == 0 {
-                stack.set_speed_bound(next() * 2.0);
+                // Every third bound about a centre (a current), drawn from k: the random
+                // sequence stays that of the bound alone.
+                stack.set_speed_disc(test_centre(k, 3), next() * 2.0);
             }
             let Some(lean) = slack_closed_form(&stack) else {
                 declined += 1;
@@ -2506,7 +2615,8 @@ mod tests {
         let anchor = Vector2::new(-71391644.71196404, -79701148.49605572);
         let v = Vector2::new(1.3084572990323604, -0.8975095032025356);
         for radius in [f64::INFINITY, 2.5] {
-            let (k, moved) = keep_inside(&planes, &[true, true], anchor, v, radius);
+            let (k, moved) =
+                keep_inside(&planes, &[true, true], anchor, v, radius, Vector2::zeros());
             assert!(moved);
             for p in &planes {
                 let tol = CONSTRAINT_TOLERANCE * (1.0 + p.bound.abs());
@@ -2521,7 +2631,14 @@ mod tests {
         }
         // An anchor of the same scale as v: the common formula, unchanged.
         let near = Vector2::new(-1.0, -1.0);
-        let (k, _) = keep_inside(&planes, &[true, true], near, v, f64::INFINITY);
+        let (k, _) = keep_inside(
+            &planes,
+            &[true, true],
+            near,
+            v,
+            f64::INFINITY,
+            Vector2::zeros(),
+        );
         let s = {
             let p = &planes[1];
             let at_v = p.normal.dot(&v) - p.bound;
@@ -2582,6 +2699,17 @@ mod tests {
         assert_eq!(proj.p_full, Matrix2::zeros());
     }
 
+    /// A speed disc's centre for test case `k`: 0 but for one case in `every`, then a current
+    /// of up to 0.5 m/s in a direction drawn from k (m/s).
+    fn test_centre(k: usize, every: usize) -> Vector2<f64> {
+        if k % every == 1 {
+            let a = k as f64 * 0.618;
+            Vector2::new(a.cos(), a.sin()) * (0.5 * ((k / every) % 7) as f64 / 6.0)
+        } else {
+            Vector2::zeros()
+        }
+    }
+
     #[test]
     fn slack_check_is_compose_bit_for_bit() {
         let mut rng = towfleet_testkit::Rng(0x2545_f491_4f6c_dd1d);
@@ -2630,13 +2758,14 @@ mod tests {
                 4 => -1.0,
                 _ => f64::INFINITY,
             };
-            stack.set_speed_bound(bound);
+            let centre = test_centre(k, 3);
+            stack.set_speed_disc(centre, bound);
             let want = format!("{:?}", Composer::new().compose(&stack, &opts));
             let Some(check) = SlackCheck::new(&e, &opts) else {
                 refused += 1;
                 continue;
             };
-            let got = match check.over(&barriers, bound) {
+            let got = match check.over_disc(&barriers, centre, bound) {
                 Some(c) => {
                     match c.path {
                         ComposePath::Single => single += 1,
@@ -2705,7 +2834,7 @@ mod tests {
             }
             let mut stack = Stack::from_levels(&[&barriers, &[e]]);
             if k % 5 == 0 {
-                stack.set_speed_bound(0.5 + next() * 2.0);
+                stack.set_speed_disc(test_centre(k, 3), 0.5 + next() * 2.0);
             }
             let Some(fast) = fast_exact(&stack, &opts) else {
                 declined += 1;

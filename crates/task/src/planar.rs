@@ -75,6 +75,16 @@ impl HalfPlane {
         self.bound - self.normal.dot(v)
     }
 
+    /// The same half-plane for the velocity relative to `centre` (m/s): n·(w + c) ≥ b is
+    /// n·w ≥ b − n·c.
+    #[inline]
+    pub fn about(&self, centre: &Vector2<f64>) -> HalfPlane {
+        HalfPlane {
+            normal: self.normal,
+            bound: self.bound - self.normal.dot(centre),
+        }
+    }
+
     /// The same half-plane relaxed by t (m/s).
     #[inline]
     pub fn relaxed(&self, t: f64) -> HalfPlane {
@@ -420,6 +430,20 @@ pub enum Subspace {
     },
     /// v = this point (m/s).
     Point(Vector2<f64>),
+}
+
+impl Subspace {
+    /// The same subspace for the velocity relative to `centre` (m/s).
+    pub fn about(self, centre: &Vector2<f64>) -> Subspace {
+        match self {
+            Subspace::Plane => Subspace::Plane,
+            Subspace::Line { point, dir } => Subspace::Line {
+                point: point - centre,
+                dir,
+            },
+            Subspace::Point(q) => Subspace::Point(q - centre),
+        }
+    }
 }
 
 /// [`project`] restricted to `subspace`: the closest velocity to `preferred` on it satisfying

@@ -15,6 +15,8 @@
 //! grown to the largest stack seen, [`Stack::clear`], [`Stack::push`] and
 //! [`Stack::end_level`] allocate nothing.
 
+use nalgebra::Vector2;
+
 use crate::task::TaskEval;
 
 /// Evaluated tasks in priority levels (highest first), and the speed bound of the vehicle
@@ -26,6 +28,7 @@ pub struct Stack {
     /// an open level.
     ends: Vec<usize>,
     speed_bound: f64,
+    speed_centre: Vector2<f64>,
 }
 
 impl Default for Stack {
@@ -46,6 +49,7 @@ impl Stack {
             evals: Vec::with_capacity(tasks),
             ends: Vec::with_capacity(levels),
             speed_bound: f64::INFINITY,
+            speed_centre: Vector2::zeros(),
         }
     }
 
@@ -99,15 +103,48 @@ impl Stack {
         }
     }
 
-    /// The upper bound on the composed speed |v| (m/s; default ∞): the vehicle's own speed
-    /// bound, so that the set-based levels are solved for a velocity it can fly.
+    /// The upper bound R on the composed speed (m/s; default ∞): the vehicle's own speed
+    /// bound, so that the set-based levels are solved for a velocity it can fly. The composed
+    /// velocity v keeps |v − c| ≤ R about the [`speed_centre`](Self::speed_centre) c.
     pub fn speed_bound(&self) -> f64 {
         self.speed_bound
     }
 
-    /// Sets the speed bound (m/s); NaN or a negative value means none (∞).
+    /// The centre c of the speed bound's disc (m/s; default 0): a vehicle whose speed is
+    /// bounded through the water, in a current V_c, flies the ground velocities
+    /// |v − V_c| ≤ R.
+    pub fn speed_centre(&self) -> Vector2<f64> {
+        self.speed_centre
+    }
+
+    /// Sets the speed bound (m/s) about 0; NaN or a negative value means none (∞).
     pub fn set_speed_bound(&mut self, bound: f64) {
+        self.set_speed_disc(Vector2::zeros(), bound);
+    }
+
+    /// Sets the speed bound R (m/s) about `centre` (m/s): the composed velocity keeps
+    /// |v − centre| ≤ R. NaN or a negative R means none (∞, and the centre is then 0); a
+    /// non-finite centre counts as 0.
+    ///
+    /// ```
+    /// use nalgebra::{Matrix2, Vector2};
+    /// use towfleet_task::{Composer, ComposeOptions, Stack, TaskEval};
+    /// // A velocity task asking for 2 m/s along x, for a vehicle of 1 m/s through the water in
+    /// // a current of 0.5 m/s along y: the closest ground velocity it can fly.
+    /// let mut stack = Stack::new();
+    /// stack.push(TaskEval::velocity(Vector2::new(2.0, 0.0)));
+    /// stack.set_speed_disc(Vector2::new(0.0, 0.5), 1.0);
+    /// let v = Composer::new().compose(&stack, &ComposeOptions::default()).velocity;
+    /// assert!(((v - Vector2::new(0.0, 0.5)).norm() - 1.0).abs() < 1e-12);
+    /// ```
+    pub fn set_speed_disc(&mut self, centre: Vector2<f64>, bound: f64) {
         self.speed_bound = speed_bound(bound);
+        self.speed_centre =
+            if self.speed_bound < f64::INFINITY && centre.x.is_finite() && centre.y.is_finite() {
+                centre
+            } else {
+                Vector2::zeros()
+            };
     }
 
     /// Every task, highest level first.
@@ -157,7 +194,6 @@ pub(crate) fn speed_bound(bound: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::Vector2;
 
     #[test]
     fn levels_close_and_skip_empty() {

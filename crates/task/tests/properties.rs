@@ -396,6 +396,49 @@ proptest! {
         }
     }
 
+    /// The same about a speed disc's centre (a vehicle bounded through the water, in a current
+    /// c): barriers jointly feasible at w inside the disc |v − c| ≤ R keep holding, and the
+    /// composed velocity keeps within the disc.
+    #[test]
+    fn top_level_barriers_hold_within_a_disc_about_a_centre(
+        barriers in proptest::collection::vec((-3.2f64..3.2, 0.0f64..1.5), 1..7),
+        w in (-1.0f64..1.0, -1.0f64..1.0),
+        centre in (-0.9f64..0.9, -0.9f64..0.9),
+        room in 0.0f64..0.5,
+        lower in proptest::collection::vec(equality_task(), 1..3),
+        nested in any::<bool>(),
+        turn in prop_oneof![Just(0.0), 0.0f64..std::f64::consts::FRAC_PI_2],
+    ) {
+        let (w, centre) = (Vector2::new(w.0, w.1), Vector2::new(centre.0, centre.1));
+        let tasks: Vec<TaskEval> = barriers.iter().map(|&(a, slack)| {
+            let n = Vector2::new(a.cos(), a.sin());
+            barrier(a, n.dot(&w) - slack)
+        }).collect();
+        let mut stack = Stack::new();
+        for t in &tasks {
+            stack.push(*t);
+        }
+        stack.end_level();
+        for t in &lower {
+            stack.push(*t);
+            stack.end_level();
+        }
+        let radius = (w - centre).norm() + room;
+        stack.set_speed_disc(centre, radius);
+        let method = if nested { Method::Nested } else { Method::Exact };
+        let opts = ComposeOptions { blocked_turn: turn, ..ComposeOptions::with_method(method) };
+        let c = Composer::new().compose(&stack, &opts);
+        prop_assert!(!c.infeasible, "a jointly feasible set was relaxed by {}", c.relaxation);
+        for t in &tasks {
+            let jv = t.jacobian.row(0).transpose().dot(&c.velocity);
+            let tol = 1e-9 * (1.0 + t.rate.x.abs()) + 1e-12 * c.velocity.norm();
+            prop_assert!(jv >= t.rate.x - tol,
+                "J·v = {} < ρ = {} (v = {})", jv, t.rate.x, c.velocity);
+        }
+        prop_assert!((c.velocity - centre).norm() <= radius * (1.0 + 1e-9) + 1e-12,
+            "|v − c| = {} > R = {}", (c.velocity - centre).norm(), radius);
+    }
+
     /// Barriers that cannot all hold are relaxed, reported, and the velocity stays finite.
     #[test]
     fn conflicting_barriers_are_reported(
