@@ -277,9 +277,19 @@ impl Planner {
         } else {
             SourceBox::default_stack(levels)
         };
+        // In a current (the one this step integrates with, m/s).
+        let current = world.current;
+        let flowing = current.x != 0.0 || current.y != 0.0;
         for (r, (o, st)) in out.iter_mut().zip(stats.iter_mut()).enumerate() {
             let i = first + r;
             let ctx = world.context(i);
+            // A kinematic vehicle in a current is commanded v_d − V_c through the water,
+            // within its speed cap: the ground velocities it can fly are the disc
+            // |v − V_c| ≤ speed_max, which its composition then keeps within (barriers kept
+            // for a ground velocity its cap would bend are not kept). In still water the disc
+            // is the plain speed bound, applied only where scaling could break a barrier.
+            let water =
+                flowing && matches!(world.scenario.vehicles[i].model, VehicleModel::Kinematic(_));
             self.stack.clear();
             let mut sink = TaskOut {
                 stack: &mut self.stack,
@@ -299,12 +309,14 @@ impl Planner {
                 separation.push(world, i, &ctx, &mut sink);
                 if let Some(check) = SlackCheck::new(&own, opts) {
                     // The bound the composition below would have (see there).
-                    let bound = if sink.speed_bounded() {
-                        world.max_speeds[i]
+                    let (centre, bound) = if water {
+                        (current, world.max_speeds[i])
+                    } else if sink.speed_bounded() {
+                        (Vector2::zeros(), world.max_speeds[i])
                     } else {
-                        f64::INFINITY
+                        (Vector2::zeros(), f64::INFINITY)
                     };
-                    if let Some(c) = check.over(sink.stack.evals(), bound) {
+                    if let Some(c) = check.over_disc(sink.stack.evals(), centre, bound) {
                         *o = c.velocity;
                         self.tasks += sink.stack.len() + 1;
                         st.record(&c);
@@ -336,19 +348,19 @@ impl Planner {
             // a moving obstacle closing in, which scaling could break: the composition then
             // keeps within the vehicle's maximum speed.
             let bounded = sink.speed_bounded();
-            let opts = if bounded {
+            if water {
+                self.stack.set_speed_disc(current, world.max_speeds[i]);
+            } else if bounded {
                 self.stack.set_speed_bound(world.max_speeds[i]);
-                &crowd
-            } else {
-                opts
-            };
+            }
+            let opts = if bounded { &crowd } else { opts };
             // A stack the check declined skips the closed forms' tests (made already).
             let c = if checked {
                 self.composer.compose_beyond_closed_forms(&self.stack, opts)
             } else {
                 self.composer.compose(&self.stack, opts)
             };
-            if bounded {
+            if bounded || water {
                 self.stack.set_speed_bound(f64::INFINITY);
             }
             *o = c.velocity;
@@ -704,7 +716,8 @@ pub struct Simulation {
     /// thread), so the next step's feedback stage has nothing to do.
     feedback_fresh: bool,
     current: Current,
-    /// The current sampled for the last step (m/s).
+    /// The current of the step being taken, sampled at its start (m/s; after it, the last
+    /// step's).
     current_now: Vector2<f64>,
     /// The two-part tow, with a `[tow]`.
     tow: Option<Tow>,
@@ -1239,6 +1252,9 @@ impl Simulation {
     #[inline(never)] // the whole step in profiles (`cargo xtask instructions`)
     fn run_stages(&mut self) -> Result<(), SimError> {
         self.parallel_steps += u64::from(self.parallel);
+        // The current of this step, for the plan (a kinematic vehicle's speed disc, the marine
+        // reaction margins' drift) and the integration alike.
+        self.current_now = self.current.sample(self.scenario.numerics.dt);
         self.feedback()?;
         let clearance = self.prepare_and_plan();
         self.metrics.clearance(clearance);
@@ -1364,8 +1380,7 @@ impl Simulation {
     #[inline(never)] // a stage of its own in profiles (`cargo xtask instructions`)
     fn integrate(&mut self) -> Result<(), SimError> {
         let dt = self.scenario.numerics.dt;
-        let current = self.current.sample(dt);
-        self.current_now = current;
+        let current = self.current_now;
         let integrator = self.scenario.numerics.integrator;
         let grouped = self.grouped;
         // Steps a chunk of vehicles and refreshes their state; returns the first vehicle whose

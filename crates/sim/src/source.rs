@@ -179,9 +179,10 @@ pub struct WorldView<'a> {
     /// lists' reach allows for the drift it adds while a vehicle reacts
     /// ([`max_reaction_margin`](Self::max_reaction_margin)).
     pub current_bound: f64,
-    /// The current of the last step (m/s, earth frame; zero in still water and at the first
-    /// step): the reaction margins allow for its drift towards what a vehicle avoids
-    /// ([`reaction_margin`](Self::reaction_margin)).
+    /// The current of the step being planned (m/s, earth frame; zero in still water), the one
+    /// the vehicles are then integrated in: the reaction margins allow for its drift towards
+    /// what a vehicle avoids ([`reaction_margin`](Self::reaction_margin)), and a kinematic
+    /// vehicle's composition keeps within its speed through the water about it.
     pub current: Vector2<f64>,
     /// Every obstacle's centre now (m), scenario order: [`Obstacle::centre`] for a fixed one,
     /// where its motion has taken it for a moving one.

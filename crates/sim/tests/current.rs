@@ -122,3 +122,71 @@ fn marine_case3_in_currents_along_the_course_past_jittered_obstacles() {
         assert!(s.reached_target, "{at}: target not reached");
     }
 }
+
+/// A kinematic vehicle (1 m/s through the water) past two obstacles on its diagonal, in a
+/// constant current of 0.5, 0.8 and 0.95 m/s from 8 directions: its composition keeps within
+/// the ground velocities it can fly, |v − V_c| ≤ speed_max, so every safety distance holds.
+/// (Regression: the speed bound about 0, or none for a vehicle alone, let the planner pick
+/// ground velocities that needed more than 1 m/s through the water, which the vehicle's speed
+/// cap then bent towards the obstacle: a 0.95 m/s current took 0.259 m of the safety
+/// distance, with no step reported infeasible.)
+#[test]
+fn kinematic_vehicle_keeps_its_safety_distances_in_currents_up_to_its_speed() {
+    for speed in [0.5, 0.8, 0.95] {
+        for k in 0..8 {
+            let a = std::f64::consts::FRAC_PI_4 * k as f64;
+            let (x, y) = (speed * a.cos(), speed * a.sin());
+            let text = format!(
+                "name = \"diagonal\"\n[simulation]\ndt = 0.01\nduration = 80.0\n\
+                 [current]\nkind = \"constant\"\nvelocity = [{x}, {y}]\n\
+                 [[vehicles]]\nname = \"v\"\nmodel = \"kinematic\"\ninitial = [0.0, 5.0, 0.0]\n\
+                 target = [20.0, -5.0]\n\
+                 [[obstacles]]\ncentre = [8.0, 0.0]\nradius = 1.0\nsafety_distance = 1.5\n\
+                 [[obstacles]]\ncentre = [12.0, -2.0]\nradius = 1.0\nsafety_distance = 1.5\n"
+            );
+            let sc = config::load_str(&text, "diagonal + current").expect("valid");
+            let s = run(&sc, &mut |_, _, _| {}).expect("runs").summary;
+            let margin = s.min_safety_margin_m.expect("obstacles");
+            assert!(
+                margin >= 0.0,
+                "{speed} m/s towards {}°: safety distance violated by {}",
+                45 * k,
+                -margin
+            );
+        }
+    }
+}
+
+/// Twelve kinematic vehicles (radius 0.4 m, 0.1 m separation) crossing an antipodal ring of
+/// 8 m radius in a constant current of 0.4 to 0.85 m/s: standing still needs less than their
+/// 1 m/s through the water, so the separation barriers stay feasible inside each vehicle's
+/// speed disc about the current, and every pair keeps its 0.9 m (regression: 0.795 m and
+/// overlapping bodies at 0.7 m/s).
+#[test]
+fn kinematic_ring_keeps_its_separation_in_a_current() {
+    let mut vehicles = String::new();
+    for i in 0..12 {
+        let a = std::f64::consts::TAU * i as f64 / 12.0;
+        let (x, y) = (8.0 * a.cos(), 8.0 * a.sin());
+        vehicles.push_str(&format!(
+            "[[vehicles]]\nname = \"c{i:02}\"\nmodel = \"kinematic\"\nradius = 0.4\n\
+             initial = [{x}, {y}, 0.0]\ntarget = [{}, {}]\n",
+            -x, -y
+        ));
+    }
+    for speed in [0.4, 0.6, 0.7, 0.85] {
+        let text = format!(
+            "name = \"ring\"\n[simulation]\ndt = 0.05\nduration = 200.0\n\
+             [avoidance]\nseparation = 0.1\n\
+             [current]\nkind = \"constant\"\nvelocity = [{speed}, 0.0]\n{vehicles}"
+        );
+        let sc = config::load_str(&text, "ring + current").expect("valid");
+        let s = run(&sc, &mut |_, _, _| {}).expect("runs").summary;
+        let closest = s.min_vehicle_separation_m.expect("vehicles");
+        assert!(
+            closest >= 0.9 - 1e-6,
+            "{speed} m/s: closest centres {closest} m, below 0.9 m"
+        );
+        assert_eq!(s.arrived, 12, "{speed} m/s: {} of 12 arrived", s.arrived);
+    }
+}
