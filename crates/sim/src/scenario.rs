@@ -988,7 +988,74 @@ impl Scenario {
             );
         }
         out.extend(self.enclosure_warnings());
+        out.extend(self.step_warnings());
+        out.extend(self.current_warnings());
         out
+    }
+
+    /// Gains too large for the time step: a barrier's Euler step σₖ₊₁ − d = (1 − Λ₁dt)(σₖ − d)
+    /// at its allowed approach keeps σ ≥ d only while Λ₁·dt ≤ 1 (2Λ₁·dt ≤ 1 between two
+    /// vehicles that both approach, docs/crowds.md), and the go-to-target step
+    /// eₖ₊₁ = (1 − Λ₂dt)eₖ passes the target and flips about it for Λ₂·dt > 1.
+    fn step_warnings(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        let dt = self.numerics.dt;
+        let barrier = self.avoidance.barrier.gain * dt;
+        let separation = self.avoidance.separation > 0.0 && self.vehicles.len() > 1;
+        if !self.obstacles.is_empty() || !self.shapes.is_empty() || separation {
+            let (limit, what) = if separation {
+                (0.5, "2·avoidance.gain·simulation.dt ≤ 1 with separation")
+            } else {
+                (1.0, "avoidance.gain·simulation.dt ≤ 1")
+            };
+            if barrier > limit {
+                out.push(format!(
+                    "avoidance.gain = {} 1/s at simulation.dt = {dt} s: a barrier's step may carry a vehicle inside its safety distance (the discrete-time argument needs {what}: dt ≤ {} s)",
+                    self.avoidance.barrier.gain,
+                    limit / self.avoidance.barrier.gain,
+                ));
+            }
+        }
+        let target = self.mission.target_gain * dt;
+        if target > 1.0 && !self.targets().is_empty() {
+            out.push(format!(
+                "mission.target_gain = {} 1/s at simulation.dt = {dt} s: the go-to-target step overshoots the target{} (a monotone approach needs target_gain·dt ≤ 1: dt ≤ {} s)",
+                self.mission.target_gain,
+                if target >= 2.0 { " and does not settle on it" } else { "" },
+                1.0 / self.mission.target_gain,
+            ));
+        }
+        out
+    }
+
+    /// Kinematic vehicles no faster through the water than the current can be: they cannot
+    /// hold station over ground, so no barrier is sure to hold (the composition relaxes it and
+    /// counts the step in `composition.infeasible_steps`).
+    fn current_warnings(&self) -> Vec<String> {
+        let bound = match &self.current {
+            Current::None => return Vec::new(),
+            Current::Constant(c) => c.norm(),
+            Current::GaussMarkov(g) => g.speed_max(),
+        };
+        let slow: Vec<&str> = self
+            .vehicles
+            .iter()
+            .filter(|v| {
+                matches!(v.model, VehicleModel::Kinematic(_)) && v.model.max_speed() <= bound
+            })
+            .map(|v| v.name.as_str())
+            .collect();
+        if slow.is_empty() {
+            return Vec::new();
+        }
+        let names = if slow.len() > 3 {
+            format!("{}, ... ({} vehicles)", slow[..3].join(", "), slow.len())
+        } else {
+            slow.join(", ")
+        };
+        vec![format!(
+            "the current reaches {bound} m/s, as fast as the speed_max of kinematic vehicle(s) {names}: they cannot hold station over ground, so their safety distances and separations may not hold (relaxed steps are counted in composition.infeasible_steps)"
+        )]
     }
 
     /// The doubled-link warning in the convention of the files and of the paper: links are

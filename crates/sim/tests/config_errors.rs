@@ -1695,3 +1695,40 @@ fn parse_errors_name_their_key_path() {
     let e = load_err(&BASE.replace("dt = 0.01", "dt = -0.01"));
     assert_eq!(e.field(), Some("simulation.dt"), "{e}");
 }
+
+/// Gains too large for the time step, and a current as fast as a kinematic vehicle, are
+/// accepted with warnings that give the numbers and the bound (dt ≤ 1/Λ, or 1/(2Λ) with
+/// separation); the bundled scenes raise none of them.
+#[test]
+fn step_and_current_warnings() {
+    let scene = |extra: &str| {
+        format!(
+            "name = \"w\"\n{extra}\n\
+             [[vehicles]]\nname = \"v\"\nmodel = \"kinematic\"\ninitial = [0.0, 0.0, 0.0]\n\
+             target = [20.0, 0.0]\n\
+             [[obstacles]]\ncentre = [10.0, 0.3]\nradius = 1.0\nsafety_distance = 1.5\n"
+        )
+    };
+    let warnings = |extra: &str| load_str(&scene(extra), "w.toml").expect("valid").warnings();
+    assert!(warnings("[simulation]\ndt = 1.0").is_empty());
+    let w = warnings("[simulation]\ndt = 2.0");
+    assert!(
+        w.iter()
+            .any(|w| w.contains("avoidance.gain = 1 1/s") && w.contains("dt ≤ 1 s")),
+        "{w:?}"
+    );
+    assert!(
+        w.iter()
+            .any(|w| w.contains("mission.target_gain") && w.contains("does not settle")),
+        "{w:?}"
+    );
+    let w = warnings("[simulation]\ndt = 0.5\n[avoidance]\ngain = 5.0");
+    assert!(w.iter().any(|w| w.contains("dt ≤ 0.2 s")), "{w:?}");
+    let w = warnings("[current]\nkind = \"constant\"\nvelocity = [0.6, 0.8]");
+    assert!(
+        w.iter()
+            .any(|w| w.contains("current reaches 1 m/s") && w.contains("vehicle(s) v")),
+        "{w:?}"
+    );
+    assert!(warnings("[current]\nkind = \"constant\"\nvelocity = [0.6, 0.7]").is_empty());
+}
