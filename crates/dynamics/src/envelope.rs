@@ -36,6 +36,11 @@ pub struct ReactionEnvelope {
     pub u_max: f64,
     /// Reaction distance (m) at (k + 1)/8 of u_max.
     pub samples: [f64; ENVELOPE_SAMPLES],
+    /// The largest yaw rate r_max the guidance requests (rad/s; 0 without a lag): how fast the
+    /// vehicle can turn to face a current ([`hold_time`](Self::hold_time)).
+    pub turn_rate: f64,
+    /// The surge acceleration of its saturated force, τ_u,max / m₁₁ (m/s²; 0 without a lag).
+    pub surge_accel: f64,
 }
 
 impl ReactionEnvelope {
@@ -43,6 +48,8 @@ impl ReactionEnvelope {
     pub const NONE: ReactionEnvelope = ReactionEnvelope {
         u_max: 0.0,
         samples: [0.0; ENVELOPE_SAMPLES],
+        turn_rate: 0.0,
+        surge_accel: 0.0,
     };
 
     /// The envelope of `model`: for the built-in presets with the default guidance, the table
@@ -58,8 +65,8 @@ impl ReactionEnvelope {
                 .position(|p| MarineParams::preset(*p) == *params)
         {
             return ReactionEnvelope {
-                u_max: params.limits.u_max,
                 samples: PRESET_ENVELOPES[k],
+                ..Self::limits_of(params)
             };
         }
         Self::measure(model)
@@ -83,7 +90,58 @@ impl ReactionEnvelope {
             ));
             *x = highest;
         }
-        ReactionEnvelope { u_max, samples }
+        ReactionEnvelope {
+            samples,
+            ..Self::limits_of(params)
+        }
+    }
+
+    /// The limits' part of the envelope of a vehicle of `params`, its samples 0.
+    fn limits_of(params: &MarineParams) -> ReactionEnvelope {
+        let l = &params.limits;
+        let accel = l.tau_u_max / params.m11;
+        ReactionEnvelope {
+            u_max: l.u_max,
+            samples: [0.0; ENVELOPE_SAMPLES],
+            turn_rate: if l.r_max.is_finite() {
+                l.r_max.max(0.0)
+            } else {
+                0.0
+            },
+            surge_accel: if accel.is_finite() {
+                accel.max(0.0)
+            } else {
+                0.0
+            },
+        }
+    }
+
+    /// How long a vehicle heading `psi` (rad) may be carried by a current `current` (m/s)
+    /// before it holds its ground against it (s): it has to turn to face the current,
+    /// |wrap(ψ − ∠(−V_c))| / r_max, and then make |V_c| through the water, |V_c| / a_max
+    /// (a_max = [`surge_accel`](Self::surge_accel)). Braking from its own speed, which the
+    /// still-water samples measure, overlaps the turn; so the drift over a reaction lasts
+    /// the longer of this and [`drift_time`](Self::drift_time). A following current takes the
+    /// longest: the whole turn about (π / r_max, 3.9 s for `towfish`). A heading that is not a
+    /// number counts as the whole turn. 0 in still water, for [`Self::NONE`], and for limits
+    /// that allow no turn or no thrust (which [`drift_time`](Self::drift_time) then bounds
+    /// alone).
+    pub fn hold_time(&self, psi: f64, current: Vector2<f64>) -> f64 {
+        let c = current.norm();
+        if self.u_max <= 0.0
+            || !(c > 0.0 && c < f64::INFINITY)
+            || !(self.turn_rate > 0.0 && self.surge_accel > 0.0)
+        {
+            return 0.0;
+        }
+        let upstream = (-current.y).atan2(-current.x);
+        let turn = crate::wrap_angle(psi - upstream).abs();
+        let turn = if turn.is_nan() {
+            core::f64::consts::PI
+        } else {
+            turn
+        };
+        turn / self.turn_rate + c / self.surge_accel
     }
 
     /// The reaction distance (m) at `speed` (m/s) for a scenario stepped with `dt` (s): the
@@ -296,6 +354,37 @@ mod tests {
         let t = ReactionEnvelope::of(&marine(Preset::PaperDefault)).drift_time();
         assert!((t - 0.49295080963371063 / 0.25).abs() < 1e-8, "{t}");
         assert_eq!(ReactionEnvelope::NONE.drift_time(), 0.0);
+    }
+
+    /// The hold time against a current: the turn to face it at r_max plus making |V_c| at
+    /// τ_u,max/m₁₁ (hand-computed for `towfish`: r_max = 0.8 rad/s, 80 N / 120 kg).
+    #[test]
+    fn hold_time_is_the_turn_into_the_current_and_the_way_against_it() {
+        use core::f64::consts::{FRAC_PI_2, PI};
+        let e = ReactionEnvelope::of(&marine(Preset::Towfish));
+        assert_eq!((e.turn_rate, e.surge_accel), (0.8, 80.0 / 120.0));
+        let c = Vector2::new(0.5, 0.0);
+        let way = 0.5 / (80.0 / 120.0);
+        // Heading with the current (ψ = 0): the whole turn about.
+        assert!((e.hold_time(0.0, c) - (PI / 0.8 + way)).abs() < 1e-12);
+        // Heading into it: no turn.
+        assert!((e.hold_time(PI, c) - way).abs() < 1e-12);
+        // Across it, either way: a quarter turn.
+        assert!((e.hold_time(FRAC_PI_2, c) - (FRAC_PI_2 / 0.8 + way)).abs() < 1e-12);
+        assert!((e.hold_time(-FRAC_PI_2, c) - (FRAC_PI_2 / 0.8 + way)).abs() < 1e-12);
+        // Wrapped: 2π + π/2 is π/2.
+        assert!((e.hold_time(2.0 * PI + FRAC_PI_2, c) - e.hold_time(FRAC_PI_2, c)).abs() < 1e-12);
+        // An unknown heading counts as the whole turn; still water and no lag hold at once.
+        assert_eq!(e.hold_time(f64::NAN, c), e.hold_time(0.0, c));
+        assert_eq!(e.hold_time(0.0, Vector2::zeros()), 0.0);
+        assert_eq!(ReactionEnvelope::NONE.hold_time(0.0, c), 0.0);
+        // Every preset: finite, the following current the longest.
+        for p in Preset::ALL {
+            let e = ReactionEnvelope::of(&marine(p));
+            let t = e.hold_time(0.0, c);
+            assert!(t.is_finite() && t > 0.0, "{p:?}: {t}");
+            assert!((0..16).all(|k| e.hold_time(k as f64 * PI / 8.0, c) <= t + 1e-12));
+        }
     }
 
     #[test]

@@ -279,30 +279,52 @@ impl WorldView<'_> {
         } else {
             e.at(approach, self.dt)
         };
-        reaction + self.current_drift(e, to, n)
+        reaction + self.current_drift(e, i, to, n)
     }
 
-    /// The drift a current adds to a reaction towards `to` (m, from the vehicle; `n` its
-    /// length): the current's component along `to` (its speed when `n` is 0; nothing when it
-    /// flows away) times the envelope's longest reaction time per unit speed
-    /// ([`ReactionEnvelope::drift_time`]) plus one step. The envelopes are measured in still
-    /// water, where the vehicle stops relative to the water and the ground alike; in a current
-    /// it stops relative to the water (its guidance then holds it against the current),
-    /// carried by the current meanwhile. 0 in still water, and for kinematic vehicles (which
-    /// follow their command over ground within the step). The current is the simulation's
-    /// own: the planner is taken to know it (measured, or as the guidance's observer estimates
-    /// it, within 2 % after its transient: `crates/dynamics/tests/current.rs`).
+    /// The drift a current adds to vehicle `i`'s reaction towards `to` (m, from the vehicle;
+    /// `n` its length): the current's component along `to` (its speed when `n` is 0; nothing
+    /// when it flows away) times how long the current carries it, plus one step. The
+    /// envelopes are measured in still water, where the vehicle stops relative to the water and
+    /// the ground alike; in a current it stops relative to the water, carried by the current
+    /// meanwhile (the envelope's longest reaction time per unit speed,
+    /// [`ReactionEnvelope::drift_time`]), and holds its ground only once it has turned to face
+    /// the current and made way against it ([`ReactionEnvelope::hold_time`] from its heading):
+    /// the longer of the two. 0 in still water, and for kinematic vehicles (which follow their
+    /// command over ground within the step). The current is the simulation's own: the planner
+    /// is taken to know it (measured, or as the guidance's observer estimates it, within 2 %
+    /// after its transient: `crates/dynamics/tests/current.rs`).
     #[inline]
-    pub fn current_drift(&self, e: &ReactionEnvelope, to: Vector2<f64>, n: f64) -> f64 {
+    pub fn current_drift(&self, e: &ReactionEnvelope, i: usize, to: Vector2<f64>, n: f64) -> f64 {
         if self.current_bound <= 0.0 || e.u_max <= 0.0 {
             return 0.0;
         }
+        self.flow_drift(e, i, to, n, self.current)
+    }
+
+    /// [`current_drift`](Self::current_drift) for a flow `flow` (m/s) relative to what the
+    /// vehicle avoids: the current, or for an obstacle moving at v_o the current less v_o
+    /// (in the obstacle's frame the water, and the vehicle at rest in it, come at it at
+    /// V_c − v_o).
+    #[inline]
+    fn flow_drift(
+        &self,
+        e: &ReactionEnvelope,
+        i: usize,
+        to: Vector2<f64>,
+        n: f64,
+        flow: Vector2<f64>,
+    ) -> f64 {
         let towards = if n > 0.0 {
-            (self.current.dot(&to) / n).max(0.0)
+            (flow.dot(&to) / n).max(0.0)
         } else {
-            self.current.norm()
+            flow.norm()
         };
-        towards * (e.drift_time() + self.dt)
+        if towards.is_nan() || towards <= 0.0 {
+            return 0.0;
+        }
+        let carried = e.drift_time().max(e.hold_time(self.headings[i], flow));
+        towards * (carried + self.dt)
     }
 
     /// As [`reaction_margin`](Self::reaction_margin), towards a point at `centre` (m) moving at
@@ -326,7 +348,10 @@ impl WorldView<'_> {
         } else {
             relative.norm()
         };
-        e.at(approach, self.dt) + self.current_drift(e, to, n)
+        // In the obstacle's frame the vehicle is carried towards it at the flow V_c − v_o
+        // until it has turned and made way ([`flow_drift`](Self::flow_drift)): an obstacle
+        // meeting a stopped vehicle head-on takes the whole turn about.
+        e.at(approach, self.dt) + self.flow_drift(e, i, to, n, self.current - velocity)
     }
 
     /// Vehicle `i`'s largest yaw rate (rad/s): r_max of a marine vehicle, ∞ for a kinematic one

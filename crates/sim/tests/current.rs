@@ -190,3 +190,38 @@ fn kinematic_ring_keeps_its_separation_in_a_current() {
         assert_eq!(s.arrived, 12, "{speed} m/s: {} of 12 arrived", s.arrived);
     }
 }
+
+/// One marine vehicle of each preset past an obstacle on its course or 0.3–0.6 m beside it, in
+/// a current of 0.3–0.5·u_max along the course: to hold its ground before the obstacle it has
+/// to turn about into the current, and the reaction margin allows for the drift meanwhile
+/// (`ReactionEnvelope::hold_time`). Regression: `towfish` came 0.51 m inside the safety
+/// distance (within the obstacle's radius) in 0.5 m/s with the obstacle 0.3 m off its course,
+/// its margin counting only the still-water reaction time (0.9 s, against a 3.9 s turn).
+#[test]
+fn marine_vehicles_keep_their_safety_distances_in_a_following_current() {
+    use towfleet_dynamics::{MarineParams, Preset};
+    for preset in Preset::ALL {
+        let u = MarineParams::preset(preset).limits.u_max;
+        let name = preset.name();
+        for fraction in [0.3, 0.5] {
+            for offset in [0.0, 0.3, 0.6] {
+                let c = fraction * u;
+                let text = format!(
+                    "name = \"following\"\n[simulation]\ndt = 0.01\nduration = 150.0\n\
+                     [current]\nkind = \"constant\"\nvelocity = [{c}, 0.0]\n\
+                     [[vehicles]]\nname = \"v\"\nmodel = \"marine\"\npreset = \"{name}\"\n\
+                     initial = [0.0, 0.0, 0.0]\ntarget = [30.0, 0.0]\n\
+                     [[obstacles]]\ncentre = [15.0, {offset}]\nradius = 1.0\nsafety_distance = 1.5\n"
+                );
+                let sc = config::load_str(&text, "following current").expect("valid");
+                let s = run(&sc, &mut |_, _, _| {}).expect("runs").summary;
+                let margin = s.min_safety_margin_m.expect("obstacles");
+                assert!(
+                    margin >= 0.0,
+                    "{name} in {c} m/s, obstacle {offset} m off: safety distance violated by {}",
+                    -margin
+                );
+            }
+        }
+    }
+}

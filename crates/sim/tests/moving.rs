@@ -282,3 +282,28 @@ fn the_crossing_vessel_scenario_keeps_every_vehicle_clear_and_reforms() {
     );
     assert!(s.min_safety_margin_m.expect("obstacles") <= margin + 1e-12);
 }
+
+/// Every marine preset meeting an obstacle exactly head-on, on its path, at 0.3 and 0.5 of its
+/// speed (the degenerate case of a tie-break): the vehicle stops before it, and to keep the
+/// distance as the obstacle comes on it must turn about and make way; the reaction margin
+/// allows for the obstacle closing in meanwhile (in the obstacle's frame, a flow of −v_o until
+/// the vehicle holds its ground, `ReactionEnvelope::hold_time`). Regression: `paper_default`
+/// came 0.43 m inside at 0.5, turning in place while the obstacle closed in.
+#[test]
+fn marine_vehicles_keep_the_safety_distance_from_an_obstacle_meeting_them_head_on() {
+    for preset in Preset::ALL {
+        let params = MarineParams::preset(preset);
+        let u = params.limits.u_max;
+        let model = VehicleModel::Marine {
+            params,
+            guidance: GuidanceParams::default(),
+        };
+        for fraction in [0.3, 0.5] {
+            let length = 30.0;
+            // Met at two thirds of the way, straight on the path.
+            let o = crossing(1.0, 20.0, 0.0, 20.0 / u, fraction * u, std::f64::consts::PI);
+            let out = run(&scene(model, length, u, vec![o]));
+            check(&format!("{preset:?} at {fraction} of its speed"), &out);
+        }
+    }
+}
