@@ -972,6 +972,9 @@ impl Scenario {
                         second,
                         reversed,
                     } => self.parallel_links_warning(f, first, second, reversed),
+                    towfleet_graph::GraphWarning::CoincidentTargets { link } => {
+                        self.coincident_targets_warning(f, link)
+                    }
                     other => other.to_string(),
                 });
             }
@@ -1081,6 +1084,23 @@ impl Scenario {
             if reversed { ", reversed" } else { "" },
             name(first),
             name(second),
+        )
+    }
+
+    /// The coincident-targets warning in the same convention as the doubled link's: the link
+    /// counted from 1 and its vehicles named.
+    fn coincident_targets_warning(
+        &self,
+        f: &FormationSpec,
+        link: towfleet_graph::LinkId,
+    ) -> String {
+        let (t, h) = f.graph.link(link);
+        let n = |i: usize| self.vehicles.get(i).map_or("?", |v| v.name.as_str());
+        format!(
+            "formation link {} (counted from 1: a column of `incidence`, an entry of `links`) joins {} and {}, whose target positions coincide: they would collide, and a distance target of 0 makes the link's potential degenerate",
+            link.0 + 1,
+            n(t.0),
+            n(h.0),
         )
     }
 

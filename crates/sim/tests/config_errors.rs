@@ -1732,3 +1732,24 @@ fn step_and_current_warnings() {
     );
     assert!(warnings("[current]\nkind = \"constant\"\nvelocity = [0.6, 0.7]").is_empty());
 }
+
+/// Two formation slots at the same point: a warning in the files' convention, the link counted
+/// from 1 (as the doubled-link warning counts it) and its two vehicles named.
+#[test]
+fn coincident_slots_are_a_warning_naming_the_link_and_its_vehicles() {
+    let text = with(
+        "positions = [[4.0, 0.0], [1.0, 3.0], [1.0, -3.0]]",
+        "positions = [[4.0, 0.0], [1.0, 3.0], [1.0, 3.0]]",
+    );
+    let w = load_str(&text, FILE)
+        .expect("a warning, not an error")
+        .warnings();
+    assert!(
+        w.iter()
+            .any(|w| w.contains("formation link 3 (counted from 1")
+                && w.contains("joins auv1 and auv2")
+                && w.contains("coincide")),
+        "{w:?}"
+    );
+    assert!(!w.iter().any(|w| w.contains("link 2 has")), "{w:?}");
+}
