@@ -263,6 +263,25 @@ impl Planner {
         out: &mut [Vector2<f64>],
         stats: &mut [CompositionStats],
     ) -> Clearance {
+        // Compiled twice: in still water the loop has no trace of the current's speed disc
+        // (one loop for both cost `large` 1 % more instructions under callgrind).
+        if world.current.x != 0.0 || world.current.y != 0.0 {
+            self.plan_in::<true>(world, levels, first, out, stats)
+        } else {
+            self.plan_in::<false>(world, levels, first, out, stats)
+        }
+    }
+
+    /// [`plan`](Self::plan), `FLOWING` when there is a current.
+    #[inline(always)]
+    fn plan_in<const FLOWING: bool>(
+        &mut self,
+        world: &WorldView<'_>,
+        levels: &[Vec<SourceBox>],
+        first: usize,
+        out: &mut [Vector2<f64>],
+        stats: &mut [CompositionStats],
+    ) -> Clearance {
         let avoidance = &world.scenario.avoidance;
         let opts = &avoidance.compose;
         let crowd = ComposeOptions {
@@ -277,9 +296,8 @@ impl Planner {
         } else {
             SourceBox::default_stack(levels)
         };
-        // In a current (the one this step integrates with, m/s).
+        // The current this step integrates with (m/s).
         let current = world.current;
-        let flowing = current.x != 0.0 || current.y != 0.0;
         for (r, (o, st)) in out.iter_mut().zip(stats.iter_mut()).enumerate() {
             let i = first + r;
             let ctx = world.context(i);
@@ -289,7 +307,7 @@ impl Planner {
             // for a ground velocity its cap would bend are not kept). In still water the disc
             // is the plain speed bound, applied only where scaling could break a barrier.
             let water =
-                flowing && matches!(world.scenario.vehicles[i].model, VehicleModel::Kinematic(_));
+                FLOWING && matches!(world.scenario.vehicles[i].model, VehicleModel::Kinematic(_));
             self.stack.clear();
             let mut sink = TaskOut {
                 stack: &mut self.stack,
@@ -309,14 +327,15 @@ impl Planner {
                 separation.push(world, i, &ctx, &mut sink);
                 if let Some(check) = SlackCheck::new(&own, opts) {
                     // The bound the composition below would have (see there).
-                    let (centre, bound) = if water {
-                        (current, world.max_speeds[i])
+                    let evals = sink.stack.evals();
+                    let closed = if water {
+                        check.over_disc(evals, current, world.max_speeds[i])
                     } else if sink.speed_bounded() {
-                        (Vector2::zeros(), world.max_speeds[i])
+                        check.over(evals, world.max_speeds[i])
                     } else {
-                        (Vector2::zeros(), f64::INFINITY)
+                        check.over(evals, f64::INFINITY)
                     };
-                    if let Some(c) = check.over_disc(sink.stack.evals(), centre, bound) {
+                    if let Some(c) = closed {
                         *o = c.velocity;
                         self.tasks += sink.stack.len() + 1;
                         st.record(&c);

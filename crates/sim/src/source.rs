@@ -305,8 +305,10 @@ impl WorldView<'_> {
     /// [`current_drift`](Self::current_drift) for a flow `flow` (m/s) relative to what the
     /// vehicle avoids: the current, or for an obstacle moving at v_o the current less v_o
     /// (in the obstacle's frame the water, and the vehicle at rest in it, come at it at
-    /// V_c − v_o).
-    #[inline]
+    /// V_c − v_o). Out of line: in still water it is never called, and inlined it kept the
+    /// compiler from inlining the reaction margin into the barrier loops (`medium` +15 %
+    /// instructions under callgrind).
+    #[inline(never)]
     fn flow_drift(
         &self,
         e: &ReactionEnvelope,

@@ -1962,7 +1962,7 @@ impl SlackCheck {
     /// forms gives it.
     #[inline]
     pub fn over(&self, barriers: &[TaskEval], bound: f64) -> Option<Composition> {
-        self.over_disc(barriers, Vector2::zeros(), bound)
+        self.over_about(barriers, None, crate::stack::speed_bound(bound))
     }
 
     /// As [`over`](Self::over), under the speed bound `bound` about `centre` (m/s; as
@@ -1975,11 +1975,20 @@ impl SlackCheck {
         bound: f64,
     ) -> Option<Composition> {
         let bound = crate::stack::speed_bound(bound);
-        let centre = if bound < f64::INFINITY && centre.x.is_finite() && centre.y.is_finite() {
-            centre
-        } else {
-            Vector2::zeros()
-        };
+        let centre = (bound < f64::INFINITY && centre.x.is_finite() && centre.y.is_finite())
+            .then_some(centre);
+        self.over_about(barriers, centre, bound)
+    }
+
+    /// [`over_disc`](Self::over_disc) about `centre` (`None`: 0, as [`over`](Self::over)
+    /// takes it, without the centre's arithmetic), `bound` already as a stack keeps it.
+    #[inline(always)]
+    fn over_about(
+        &self,
+        barriers: &[TaskEval],
+        centre: Option<Vector2<f64>>,
+        bound: f64,
+    ) -> Option<Composition> {
         // Active or NaN: `compose`'s one-task path is off, and the closed form must accept it.
         let Some(first) = barriers
             .iter()
@@ -1989,7 +1998,10 @@ impl SlackCheck {
                 return None;
             }
             let velocity = if bound < f64::INFINITY {
-                cap_about(self.capped, centre, bound)
+                match centre {
+                    Some(c) => cap_about(self.capped, c, bound),
+                    None => cap(self.capped, bound),
+                }
             } else {
                 self.capped
             };
@@ -2002,13 +2014,24 @@ impl SlackCheck {
             return None;
         }
         let v_free = free_velocity(self.capped);
-        if (v_free - centre).norm_squared() > bound * bound {
+        let off = match centre {
+            Some(c) => v_free - c,
+            None => v_free,
+        };
+        if off.norm_squared() > bound * bound {
             return None;
         }
-        barriers[first..]
-            .iter()
-            .all(|t| t.activation <= 0.0 || slack_barrier(t, &v_free))
-            .then(|| slack_composition(v_free))
+        // A loop, not `Iterator::all`: with two callers of this function the compiler took
+        // `all` out of line (`large` +1.4 % instructions under callgrind).
+        for t in &barriers[first..] {
+            if t.activation <= 0.0 {
+                continue;
+            }
+            if !slack_barrier(t, &v_free) {
+                return None;
+            }
+        }
+        Some(slack_composition(v_free))
     }
 }
 

@@ -119,7 +119,8 @@ impl Stack {
 
     /// Sets the speed bound (m/s) about 0; NaN or a negative value means none (∞).
     pub fn set_speed_bound(&mut self, bound: f64) {
-        self.set_speed_disc(Vector2::zeros(), bound);
+        self.speed_bound = speed_bound(bound);
+        self.speed_centre = Vector2::zeros();
     }
 
     /// Sets the speed bound R (m/s) about `centre` (m/s): the composed velocity keeps
