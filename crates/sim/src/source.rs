@@ -257,8 +257,10 @@ impl WorldView<'_> {
     }
 
     /// [`reaction_margin`](Self::reaction_margin) of a vehicle with a lag (`e.u_max > 0`),
-    /// towards `to` (m, from the vehicle) of length `n`.
-    #[inline]
+    /// towards `to` (m, from the vehicle) of length `n`. Always inlined: out of line it cost
+    /// `medium` 6-10 % instructions under callgrind (the compiler's choice moved with the
+    /// plan's size).
+    #[inline(always)]
     fn marine_reaction_margin(
         &self,
         e: &ReactionEnvelope,
