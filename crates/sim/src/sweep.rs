@@ -776,7 +776,8 @@ pub struct SweepSpec {
     set_keys: Vec<(String, usize)>,
     registry: Registry,
     header: Vec<String>,
-    summary_columns: usize,
+    /// The summary's column names, in the header's order.
+    summary_columns: Vec<String>,
     offset_columns: Vec<String>,
     warnings: Vec<String>,
     hash: u64,
@@ -920,7 +921,7 @@ impl SweepSpec {
             set_keys: Vec::new(),
             registry: registry.clone(),
             header: Vec::new(),
-            summary_columns: 0,
+            summary_columns: Vec::new(),
             offset_columns: Vec::new(),
             warnings: Vec::new(),
             hash: 0,
@@ -1554,11 +1555,21 @@ impl SweepSpec {
         }
         h.extend(offsets.iter().cloned());
         self.offset_columns = offsets;
-        // The summary's columns depend on its type only (columns.rs): take them from a default.
-        let summary: Vec<String> = flatten(&Summary::default(), SKIPPED_SUMMARY_FIELDS)
+        // The summary's columns depend on its type (columns.rs), and on whether the runs have a
+        // tow (its block is absent otherwise): take them from a default with the parts the
+        // base scenario's runs can have.
+        let mut sample = Summary::default();
+        let axis_on_tow = self
+            .axes
+            .iter()
+            .any(|a| a.columns().iter().any(|c| c.starts_with("tow.")));
+        if self.doc.contains_key("tow") || axis_on_tow {
+            sample.tow = Some(crate::tow::TowSummary::default());
+        }
+        let summary: Vec<String> = flatten(&sample, SKIPPED_SUMMARY_FIELDS)
             .map(|c| c.into_iter().map(|(n, _)| n).collect())
             .unwrap_or_default();
-        self.summary_columns = summary.len();
+        self.summary_columns = summary.clone();
         h.extend(summary);
         h.push(ERROR_COLUMN.into());
         h
@@ -1921,16 +1932,38 @@ impl SweepSpec {
         if self.perturb.record {
             cells.extend(offsets.into_iter().map(Cell::Float));
         }
+        let empty = || (0..self.summary_columns.len()).map(|_| Cell::Empty);
         match &summary {
             Some(s) => match flatten(s, SKIPPED_SUMMARY_FIELDS) {
-                Ok(columns) => cells.extend(columns.into_iter().map(|(_, c)| c)),
-                Err(_) => cells.extend((0..self.summary_columns).map(|_| Cell::Empty)),
+                Ok(columns) => cells.extend(self.summary_cells(columns)),
+                Err(_) => cells.extend(empty()),
             },
-            None => cells.extend((0..self.summary_columns).map(|_| Cell::Empty)),
+            None => cells.extend(empty()),
         }
         cells.push(Cell::Text(error));
         debug_assert_eq!(cells.len(), self.header.len());
         Ok(Row { run, status, cells })
+    }
+
+    /// A run's summary `columns` in the header's summary columns: as they come when they are
+    /// the same (every run of a scenario without optional parts), else by name, a column the
+    /// run does not have empty (a run without the tow the header has room for).
+    fn summary_cells(&self, columns: Vec<(String, Cell)>) -> Vec<Cell> {
+        let names = &self.summary_columns;
+        if columns.len() == names.len() && columns.iter().zip(names).all(|((n, _), h)| n == h) {
+            return columns.into_iter().map(|(_, c)| c).collect();
+        }
+        let mut columns: Vec<Option<(String, Cell)>> = columns.into_iter().map(Some).collect();
+        names
+            .iter()
+            .map(|h| {
+                columns
+                    .iter_mut()
+                    .find(|c| c.as_ref().is_some_and(|(n, _)| n == h))
+                    .and_then(Option::take)
+                    .map_or(Cell::Empty, |(_, c)| c)
+            })
+            .collect()
     }
 
     /// Runs `chunks` on a pool of `threads` threads (0: the machine's parallelism), every run

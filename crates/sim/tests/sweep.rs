@@ -518,3 +518,40 @@ fn a_list_of_runs_on_threads_equals_the_runs_one_by_one() {
         Err(SweepError::NoSuchRun { run: 6, runs: 6 })
     ));
 }
+
+/// A sweep over a base with a `[tow]`: its header has the summary's `tow` column, every row as
+/// many cells as the header, and the tow's block in it (regression: the header was taken from
+/// a summary without a tow, so every row had one cell too many and the sweep ended in exit 2
+/// with no results.csv); a base without a tow keeps the header it had.
+#[test]
+fn a_sweep_over_a_tow_has_the_tow_column() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/tow/ship-turn.toml");
+    let base = std::fs::read_to_string(&path).expect("configs/tow/ship-turn.toml");
+    let s = SweepSpec::from_texts(
+        &Registry::builtin(),
+        "name = \"tow\"\nbase = \"ship-turn.toml\"\nrepetitions = 2\n[set.simulation]\nduration = 5.0\n",
+        "tow.toml",
+        &base,
+        "configs/tow/ship-turn.toml",
+    )
+    .expect("spec");
+    let tow = s
+        .header()
+        .iter()
+        .position(|h| h == "tow")
+        .expect("a tow column");
+    for run in 0..2 {
+        let row = s.run(run).expect("runs");
+        assert_eq!(row.cells.len(), s.header().len(), "run {run}");
+        match &row.cells[tow] {
+            Cell::Text(t) => assert!(t.contains("ship_tension_max_n"), "{t}"),
+            other => panic!("run {run}: tow cell {other:?}"),
+        }
+    }
+    assert!(
+        !ok(&format!("{HEAD}repetitions = 1\n"))
+            .header()
+            .iter()
+            .any(|h| h == "tow")
+    );
+}
