@@ -783,6 +783,39 @@ pub struct SweepSpec {
     hash: u64,
 }
 
+/// A relative `points_file` of the base's `[[polygons]]` and `[[polylines]]` made absolute
+/// from the base scenario's folder (`base_origin`'s parent), where `towfleet run` of the base
+/// reads it: a sweep's runs, and the scenarios `--write-scenario` prints, then read the same
+/// file from any directory.
+/// Returns the files, in the base's order.
+fn anchor_points_files(doc: &mut toml::Table, base_origin: &str) -> Vec<std::path::PathBuf> {
+    let mut files = Vec::new();
+    let dir = Path::new(base_origin)
+        .parent()
+        .unwrap_or_else(|| Path::new(""));
+    for key in ["polygons", "polylines"] {
+        let Some(toml::Value::Array(items)) = doc.get_mut(key) else {
+            continue;
+        };
+        for item in items {
+            if let toml::Value::Table(t) = item
+                && let Some(toml::Value::String(file)) = t.get_mut("points_file")
+                && Path::new(file.as_str()).is_relative()
+            {
+                let joined = dir.join(file.as_str());
+                let full = std::path::absolute(&joined).unwrap_or(joined);
+                *file = full.to_string_lossy().into_owned();
+            }
+            if let toml::Value::Table(t) = item
+                && let Some(toml::Value::String(file)) = t.get("points_file")
+            {
+                files.push(std::path::PathBuf::from(file));
+            }
+        }
+    }
+    files
+}
+
 /// FNV-1a, 64 bits.
 fn fnv1a(parts: &[&[u8]]) -> u64 {
     let mut h: u64 = 0xCBF2_9CE4_8422_2325;
@@ -965,6 +998,19 @@ impl SweepSpec {
                 })
                 .collect();
             merge(&mut doc, set);
+        }
+        let files = anchor_points_files(&mut doc, &spec.base_origin);
+        if !files.is_empty() {
+            // The points files are part of the base: a folder computed with other contents
+            // is another sweep's (a restart must not mix the two).
+            let contents: Vec<Vec<u8>> = files
+                .iter()
+                .map(|f| std::fs::read(f).unwrap_or_default())
+                .collect();
+            let before = spec.hash.to_le_bytes();
+            let mut parts: Vec<&[u8]> = vec![&before];
+            parts.extend(contents.iter().map(Vec::as_slice));
+            spec.hash = fnv1a(&parts);
         }
         let simulation = doc
             .entry("simulation")

@@ -555,3 +555,42 @@ fn a_sweep_over_a_tow_has_the_tow_column() {
             .any(|h| h == "tow")
     );
 }
+
+/// A base scenario's relative `points_file` is read from the base's folder, as `towfleet run`
+/// of the base reads it, whatever the current directory (the tests run in crates/sim), and
+/// the scenario `--write-scenario` prints names it absolutely (regression: the sweep read it
+/// from the current directory: not found, or another file of the same name).
+#[test]
+fn a_base_points_file_is_read_from_the_base_folder() {
+    let dir = std::env::temp_dir().join(format!("towfleet-sweep-pf-{}", std::process::id()));
+    let (specs, scen) = (dir.join("specs"), dir.join("scen"));
+    std::fs::create_dir_all(&specs).expect("mkdir");
+    std::fs::create_dir_all(&scen).expect("mkdir");
+    std::fs::write(scen.join("wall.csv"), "x,y\n5.0,-20.0\n5.0,-2.0\n").expect("csv");
+    std::fs::write(
+        scen.join("base.toml"),
+        "name = \"pf\"\n[simulation]\nduration = 20.0\n[mission]\ntarget = [10.0, 0.0]\n\
+         [[vehicles]]\nname = \"v\"\nrole = \"leader\"\nmodel = \"kinematic\"\ninitial = [0.0, 0.0, 0.0]\n\
+         [[polylines]]\nname = \"wall\"\nmargin = 0.3\npoints_file = \"wall.csv\"\n",
+    )
+    .expect("base");
+    std::fs::write(
+        specs.join("pf.toml"),
+        "base = \"../scen/base.toml\"\nrepetitions = 2\n",
+    )
+    .expect("spec");
+    let s = SweepSpec::load_file(&specs.join("pf.toml")).expect("the spec loads");
+    let row = s.run(1).expect("runs");
+    assert_eq!(row.status, Status::Ok, "{:?}", row.cells.last());
+    let text = s.scenario_text(1).expect("text");
+    let file = std::path::absolute(specs.join("../scen/wall.csv")).expect("absolute");
+    assert!(
+        text.contains(&format!("points_file = \"{}\"", file.display())),
+        "{text}"
+    );
+    // The points are part of the base: other points, another sweep (a restart refuses it).
+    std::fs::write(scen.join("wall.csv"), "x,y\n5.0,-20.0\n5.0,-1.0\n").expect("csv");
+    let moved = SweepSpec::load_file(&specs.join("pf.toml")).expect("the spec loads");
+    assert_ne!(moved.hash(), s.hash());
+    std::fs::remove_dir_all(&dir).ok();
+}
