@@ -259,6 +259,23 @@ pub enum SimError {
         /// Positions given.
         found: usize,
     },
+    /// The tow's secondary cable cannot reach the towfish's depth from where the depressor
+    /// hangs once the cables have settled.
+    #[error(
+        "tow.depth = {depth} m: after settling the depressor hangs at {depressor_depth:.2} m, \
+         {gap:.2} m from the towfish's depth, and the secondary cable is {length} m long: it \
+         cannot reach (make the towfish's depth and the depressor's differ by less than the \
+         secondary's length)",
+        gap = (depth - depressor_depth).abs()
+    )]
+    TowOutOfReach {
+        /// The towfish's depth (m).
+        depth: f64,
+        /// The depressor's depth after settling (m).
+        depressor_depth: f64,
+        /// The secondary cable's length (m).
+        length: f64,
+    },
     /// A vehicle's state became NaN or infinite during the run.
     #[error("vehicle '{vehicle}' has a non-finite state at t = {time} s")]
     NonFiniteState {
@@ -342,6 +359,7 @@ impl SimError {
             | SimError::TargetInsideShape { field, .. } => Some(field),
             SimError::Graph(_) => Some("formation"),
             SimError::FormationSize { .. } => Some("formation.positions"),
+            SimError::TowOutOfReach { .. } => Some("tow.depth"),
             SimError::NonFiniteState { .. } | SimError::UnknownWorkload { .. } => None,
         }
     }

@@ -532,6 +532,18 @@ impl Tow {
         for _ in 0..settle_steps {
             tow.cables(h, towfish, Vector2::zeros(), Vector2::zeros());
         }
+        // The secondary must reach the towfish's depth from the depressor: else the tether's
+        // reach √(L² − Δz²) is none, and the cable hauls the towfish (or hangs on it).
+        let n = tow.primary.segments();
+        let depressor_depth = tow.primary.nodes()[n].z;
+        let length = spec.secondary.length();
+        if (spec.depth - depressor_depth).abs() >= length || !depressor_depth.is_finite() {
+            return Err(SimError::TowOutOfReach {
+                depth: spec.depth,
+                depressor_depth,
+                length,
+            });
+        }
         Ok(tow)
     }
 

@@ -7,7 +7,7 @@
 #![allow(clippy::unwrap_used, reason = "a test panics on failure by design")]
 
 use towfleet_sim::config::{self, ConfigError};
-use towfleet_sim::{Scenario, Simulation};
+use towfleet_sim::{Scenario, SimError, Simulation};
 
 /// How far a vehicle may come inside a safety distance (m).
 const SAFETY_TOLERANCE_M: f64 = 5e-3;
@@ -250,4 +250,25 @@ fn the_tether_goes_where_the_stack_puts_it() {
         default.stretch
     );
     assert!(spec.reach_fraction > 0.0);
+}
+
+/// A towfish deeper (or shallower) than the secondary cable reaches from where the depressor
+/// settles is refused before the run, with a typed input error naming `tow.depth` and the
+/// numbers (regression: it ran, the cable hauling the towfish at 32 m/s and the summary
+/// reporting a reach ratio of 0 with the tether at its reach at every step).
+#[test]
+fn a_towfish_beyond_the_secondary_cables_reach_is_refused() {
+    for depth in [50.0, 5.0] {
+        let text = text().replace("depth = 28.0 ", &format!("depth = {depth:?} "));
+        let sc = load(&text);
+        let e = Simulation::new(&sc).err().expect("refused");
+        assert!(
+            matches!(e, SimError::TowOutOfReach { .. }) && e.is_input_error(),
+            "{e:?}"
+        );
+        assert_eq!(e.field(), Some("tow.depth"));
+        assert!(e.to_string().contains("15 m long"), "{e}");
+    }
+    // The shipped depth runs.
+    assert!(Simulation::new(&load(&text())).is_ok());
 }
