@@ -76,6 +76,17 @@ fn scene(model: VehicleModel, length: f64, speed: f64, obstacles: Vec<Obstacle>)
     sc
 }
 
+/// A marine vehicle of `preset` with the default guidance, and its u_max (m/s).
+fn marine(preset: Preset) -> (VehicleModel, f64) {
+    let params = MarineParams::preset(preset);
+    let u = params.limits.u_max;
+    let model = VehicleModel::Marine {
+        params,
+        guidance: GuidanceParams::default(),
+    };
+    (model, u)
+}
+
 fn kinematic() -> VehicleModel {
     VehicleModel::Kinematic(KinematicParams { speed_max: 1.0 })
 }
@@ -231,12 +242,7 @@ fn without_the_velocity_term_an_oncoming_obstacle_cuts_in() {
 #[test]
 fn marine_vehicles_keep_the_safety_distance_from_slower_crossing_obstacles() {
     for preset in Preset::ALL {
-        let params = MarineParams::preset(preset);
-        let u = params.limits.u_max;
-        let model = VehicleModel::Marine {
-            params,
-            guidance: GuidanceParams::default(),
-        };
+        let (model, u) = marine(preset);
         let mut rng = Rng(0x0005_ea00 ^ preset as u64);
         for case in 0..6 {
             let length = rng.uniform(20.0, 40.0);
@@ -292,12 +298,7 @@ fn the_crossing_vessel_scenario_keeps_every_vehicle_clear_and_reforms() {
 #[test]
 fn marine_vehicles_keep_the_safety_distance_from_an_obstacle_meeting_them_head_on() {
     for preset in Preset::ALL {
-        let params = MarineParams::preset(preset);
-        let u = params.limits.u_max;
-        let model = VehicleModel::Marine {
-            params,
-            guidance: GuidanceParams::default(),
-        };
+        let (model, u) = marine(preset);
         for fraction in [0.3, 0.5] {
             let length = 30.0;
             // Met at two thirds of the way, straight on the path.

@@ -1508,16 +1508,21 @@ impl Composer {
             if self.planes.len() == hard {
                 continue;
             }
-            let mut sol = project_about(
-                &self.planes,
-                hard,
-                candidate,
-                radius,
-                centre,
-                Subspace::Plane,
-                &mut self.bisectors,
-                &mut self.shifted,
-            );
+            let (planes, bisectors, shifted) =
+                (&self.planes, &mut self.bisectors, &mut self.shifted);
+            let mut solve = |c: Vector2<f64>| {
+                project_about(
+                    planes,
+                    hard,
+                    c,
+                    radius,
+                    centre,
+                    Subspace::Plane,
+                    bisectors,
+                    shifted,
+                )
+            };
+            let mut sol = solve(candidate);
             // Tie-break on the binding single-row constraints, in their order in the level.
             let mut changed = false;
             for i in tight_planes(&sol, hard) {
@@ -1530,16 +1535,7 @@ impl Composer {
                 }
             }
             if changed {
-                sol = project_about(
-                    &self.planes,
-                    hard,
-                    candidate,
-                    radius,
-                    centre,
-                    Subspace::Plane,
-                    &mut self.bisectors,
-                    &mut self.shifted,
-                );
+                sol = solve(candidate);
             }
             if !sol.feasible() {
                 gate.infeasible = true;

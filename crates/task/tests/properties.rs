@@ -347,6 +347,52 @@ fn barrier(angle: f64, bound: f64) -> TaskEval {
     t
 }
 
+/// The top-level barriers (angle, slack) made jointly feasible at `w` (b = n·w − slack), in
+/// one level above the `lower` equality tasks, one level each.
+fn feasible_stack(
+    barriers: &[(f64, f64)],
+    w: Vector2<f64>,
+    lower: &[TaskEval],
+) -> (Vec<TaskEval>, Stack) {
+    let tasks: Vec<TaskEval> = barriers
+        .iter()
+        .map(|&(a, slack)| barrier(a, Vector2::new(a.cos(), a.sin()).dot(&w) - slack))
+        .collect();
+    let mut stack = Stack::new();
+    for t in &tasks {
+        stack.push(*t);
+    }
+    stack.end_level();
+    for t in lower {
+        stack.push(*t);
+        stack.end_level();
+    }
+    (tasks, stack)
+}
+
+/// The composition kept every barrier of `tasks` and relaxed none.
+fn barriers_hold(tasks: &[TaskEval], c: &Composition) -> Result<(), TestCaseError> {
+    prop_assert!(
+        !c.infeasible,
+        "a jointly feasible set was relaxed by {}",
+        c.relaxation
+    );
+    for t in tasks {
+        let jv = t.jacobian.row(0).transpose().dot(&c.velocity);
+        // Rounding of J·v is relative to |v| (an ill-conditioned lower task can ask for
+        // 10⁷ m/s): 10⁻¹² of it, beside the absolute 10⁻⁹.
+        let tol = 1e-9 * (1.0 + t.rate.x.abs()) + 1e-12 * c.velocity.norm();
+        prop_assert!(
+            jv >= t.rate.x - tol,
+            "J·v = {} < ρ = {} (v = {})",
+            jv,
+            t.rate.x,
+            c.velocity
+        );
+    }
+    Ok(())
+}
+
 proptest! {
     /// The set-based path: one or several barriers at the top level, all jointly feasible by
     /// construction (a point w satisfies every one, within the speed bound), and any equality
@@ -362,35 +408,14 @@ proptest! {
         turn in prop_oneof![Just(0.0), 0.0f64..std::f64::consts::FRAC_PI_2],
     ) {
         let w = Vector2::new(w.0, w.1);
-        // b = n·w − slack: w is feasible for every barrier.
-        let tasks: Vec<TaskEval> = barriers.iter().map(|&(a, slack)| {
-            let n = Vector2::new(a.cos(), a.sin());
-            barrier(a, n.dot(&w) - slack)
-        }).collect();
-        let mut stack = Stack::new();
-        for t in &tasks {
-            stack.push(*t);
-        }
-        stack.end_level();
-        for t in &lower {
-            stack.push(*t);
-            stack.end_level();
-        }
+        let (tasks, mut stack) = feasible_stack(&barriers, w, &lower);
         if bounded {
             stack.set_speed_bound(w.norm() + 0.5);
         }
         let method = if nested { Method::Nested } else { Method::Exact };
         let opts = ComposeOptions { blocked_turn: turn, ..ComposeOptions::with_method(method) };
         let c = Composer::new().compose(&stack, &opts);
-        prop_assert!(!c.infeasible, "a jointly feasible set was relaxed by {}", c.relaxation);
-        for t in &tasks {
-            let jv = t.jacobian.row(0).transpose().dot(&c.velocity);
-            // Rounding of J·v is relative to |v| (an ill-conditioned lower task can ask for
-            // 10⁷ m/s): 10⁻¹² of it, beside the absolute 10⁻⁹.
-            let tol = 1e-9 * (1.0 + t.rate.x.abs()) + 1e-12 * c.velocity.norm();
-            prop_assert!(jv >= t.rate.x - tol,
-                "J·v = {} < ρ = {} (v = {})", jv, t.rate.x, c.velocity);
-        }
+        barriers_hold(&tasks, &c)?;
         if bounded {
             prop_assert!(c.velocity.norm() <= stack.speed_bound() * (1.0 + 1e-9));
         }
@@ -410,31 +435,13 @@ proptest! {
         turn in prop_oneof![Just(0.0), 0.0f64..std::f64::consts::FRAC_PI_2],
     ) {
         let (w, centre) = (Vector2::new(w.0, w.1), Vector2::new(centre.0, centre.1));
-        let tasks: Vec<TaskEval> = barriers.iter().map(|&(a, slack)| {
-            let n = Vector2::new(a.cos(), a.sin());
-            barrier(a, n.dot(&w) - slack)
-        }).collect();
-        let mut stack = Stack::new();
-        for t in &tasks {
-            stack.push(*t);
-        }
-        stack.end_level();
-        for t in &lower {
-            stack.push(*t);
-            stack.end_level();
-        }
+        let (tasks, mut stack) = feasible_stack(&barriers, w, &lower);
         let radius = (w - centre).norm() + room;
         stack.set_speed_disc(centre, radius);
         let method = if nested { Method::Nested } else { Method::Exact };
         let opts = ComposeOptions { blocked_turn: turn, ..ComposeOptions::with_method(method) };
         let c = Composer::new().compose(&stack, &opts);
-        prop_assert!(!c.infeasible, "a jointly feasible set was relaxed by {}", c.relaxation);
-        for t in &tasks {
-            let jv = t.jacobian.row(0).transpose().dot(&c.velocity);
-            let tol = 1e-9 * (1.0 + t.rate.x.abs()) + 1e-12 * c.velocity.norm();
-            prop_assert!(jv >= t.rate.x - tol,
-                "J·v = {} < ρ = {} (v = {})", jv, t.rate.x, c.velocity);
-        }
+        barriers_hold(&tasks, &c)?;
         prop_assert!((c.velocity - centre).norm() <= radius * (1.0 + 1e-9) + 1e-12,
             "|v − c| = {} > R = {}", (c.velocity - centre).norm(), radius);
     }
