@@ -308,3 +308,66 @@ fn marine_vehicles_keep_the_safety_distance_from_an_obstacle_meeting_them_head_o
         }
     }
 }
+
+/// The comm-range barrier follows a moving leader (its reference gains −r̂·v_leader, as a
+/// moving obstacle's does): a diamond of four whose last follower is held back by an obstacle
+/// keeps within its 6.5 m of the leader (regression: the barrier took the leader as standing
+/// still, and the follower fell 7.25 m behind with no step reported infeasible).
+#[test]
+fn the_comm_range_holds_behind_a_leader_drawing_away() {
+    let text = r#"name = "comm"
+[simulation]
+duration = 80.0
+[mission]
+target = [30.0, 0.0]
+[formation]
+positions = [[0.0, 0.0], [-3.0, 3.0], [-3.0, -3.0], [-6.0, 0.0]]
+links = [["v0", "v1"], ["v0", "v2"], ["v1", "v2"], ["v1", "v3"], ["v2", "v3"]]
+[avoidance]
+separation = 0.3
+[[stack]]
+tasks = ["obstacles", "separation", { type = "comm-range", range = 6.5 }]
+[[stack]]
+tasks = ["mission"]
+[[vehicles]]
+name = "v0"
+role = "leader"
+model = "kinematic"
+initial = [0.0, 0.0, 0.0]
+[[vehicles]]
+name = "v1"
+model = "kinematic"
+initial = [-3.0, 3.0, 0.0]
+[[vehicles]]
+name = "v2"
+model = "kinematic"
+initial = [-3.0, -3.0, 0.0]
+[[vehicles]]
+name = "v3"
+model = "kinematic"
+initial = [-6.0, 0.0, 0.0]
+[[obstacles]]
+centre = [12.0, 3.0]
+radius = 0.8
+safety_distance = 1.2
+[[obstacles]]
+centre = [16.0, -3.0]
+radius = 0.8
+safety_distance = 1.2
+[[obstacles]]
+centre = [9.0, 0.5]
+radius = 0.8
+safety_distance = 1.2
+"#;
+    let sc = config::load_str(text, "comm.toml").expect("valid");
+    let s = towfleet_sim::run(&sc, &mut |_, _, _| {})
+        .expect("runs")
+        .summary;
+    let range = s.max_comm_range_m.expect("followers");
+    // One step of the leader's motion is the discretisation's part (the barrier sees its
+    // velocity of the last step).
+    assert!(range <= 6.5 + 1e-3, "a follower fell {range} m behind");
+    assert_eq!(s.composition.infeasible_steps, 0);
+    assert!(s.reached_target);
+    assert!(s.min_safety_margin_m.expect("obstacles") >= 0.0);
+}

@@ -12,8 +12,11 @@ pub const DEFAULT_COMM_RANGE: f64 = 6.0;
 
 /// Keep within `range` of the team's leader: a set-based task σ = range − |η − η_leader| ≥ 0
 /// with J = −r̂ᵀ, read as a barrier (σ̇ ≥ −Λσ outside the boundary, a push back Λ(−σ) beyond
-/// it), evaluated while σ < δ. For every vehicle whose team has a leader, except the leader.
-/// Built-in name `comm-range`.
+/// it), evaluated while σ < δ. The leader moves: σ̇ = −r̂·(η̇ − v_leader), so the reference is
+/// −Λσ − r̂·v_leader (the leader's velocity of the last step), as a moving obstacle's is; a
+/// leader drawing away faster than the band allows makes it positive, and the follower's
+/// composition is then bounded by its speed (`TaskOut::demands_speed`). For every vehicle
+/// whose team has a leader, except the leader. Built-in name `comm-range`.
 #[derive(Clone, Debug)]
 pub struct CommRangeSource {
     /// The range (m, default [`DEFAULT_COMM_RANGE`]).
@@ -81,9 +84,13 @@ impl TaskSource for CommRangeSource {
             return;
         }
         let u: Vector2<f64> = r / dist;
+        // The band is where the barrier may bind: with the leader's term it also binds
+        // earlier when the leader draws away.
+        let rate = -gain * sigma - u.dot(&world.velocities[l]);
+        out.demands_speed |= rate > 0.0;
         out.push(TaskEval {
             jacobian: Matrix2::new(-u.x, -u.y, 0.0, 0.0),
-            rate: Vector2::new(-gain * sigma, 0.0),
+            rate: Vector2::new(rate, 0.0),
             activation: 1.0,
             kind: TaskKind::SetBased,
             speed_limit: f64::INFINITY,
