@@ -1762,8 +1762,8 @@ fn fast_exact(stack: &Stack, opts: &ComposeOptions) -> Option<Composition> {
         return None;
     }
     // The line search of the general path: only if the recomposed velocity left the plane
-    // (or the speed bound).
-    if velocity.norm_squared() > bound * bound {
+    // (or the speed bound's disc about its centre).
+    if (velocity - centre).norm_squared() > bound * bound {
         return None;
     }
     if a_b >= 1.0
@@ -2716,6 +2716,39 @@ mod tests {
         assert_eq!(proj.rank, 2);
         assert_eq!(proj.p, Matrix2::zeros());
         assert_eq!(proj.p_full, Matrix2::zeros());
+    }
+
+    /// A level solved on the line a barrier above leaves, its point 10⁴ m/s away (a tie-break
+    /// scaled to an ill-conditioned lower task's velocity): the barrier above, parallel to the
+    /// line, holds on all of it to the rounding of that point, and the level's own barrier
+    /// binds where the line crosses it. Regression (a proptest case of
+    /// `fast_paths_match_the_svd_path`): the parallel barrier's test took the rounding, 4·10⁻¹²,
+    /// for a violation, relaxed the level by 2.4·10⁻⁵ and returned v_x = −2.4·10⁻⁵ against
+    /// v_x ≥ 0.
+    #[test]
+    fn a_level_on_a_far_line_keeps_its_barrier() {
+        let mut above = TaskEval::equality(
+            Matrix2::new(-0.6610310713809441, -1.0, 0.0, 0.0),
+            Vector2::new(0.41586522156880795, 0.0),
+        );
+        above.kind = TaskKind::SetBased;
+        let mut level = TaskEval::equality(Matrix2::new(1.0, 0.0, 0.0, 0.0), Vector2::zeros());
+        level.kind = TaskKind::SetBased;
+        let lowest = TaskEval::equality(
+            Matrix2::new(
+                -0.8440764648680646,
+                0.5205751868928366,
+                -1.0,
+                0.6167403093107549,
+            ),
+            Vector2::new(0.0, 0.19412449028296494),
+        );
+        let c = compose(&[above, level, lowest], &ComposeOptions::default());
+        assert!(!c.infeasible && c.relaxation == 0.0, "{c:?}");
+        assert_eq!(c.constraints_active, 2);
+        assert!(c.velocity.x >= -1e-9, "{:?}", c.velocity);
+        // The vertex of the two barriers.
+        assert!((c.velocity - Vector2::new(0.0, -0.41586522156880795)).norm() < 1e-6);
     }
 
     /// A speed disc's centre for test case `k`: 0 but for one case in `every`, then a current

@@ -511,6 +511,11 @@ fn on_line_problem(
         let r = disc.sqrt();
         (lo, hi) = (-qd - r, -qd + r);
     }
+    // The scale of the line's point: a plane parallel to the line holds on all of it or on
+    // none, and n·q − b of a plane the line lies on (a hard one of a level above) is rounded
+    // at q's scale, not at b's (10⁻¹² of a point 10⁴ m/s away, after a tie-break scaled to an
+    // ill-conditioned lower task's velocity).
+    let q_scale = q.norm();
     // The interval of s allowed by planes `range`, relaxed by `t` for the soft ones.
     let interval = |t: f64, upto: usize| {
         let (mut lo, mut hi, mut lo_by, mut hi_by) = (lo, hi, lo_by, hi_by);
@@ -520,7 +525,7 @@ fn on_line_problem(
             let nd = p.normal.dot(&d);
             let rhs = b - p.normal.dot(&q);
             if nd.abs() <= PARALLEL_EPSILON {
-                if rhs > FEASIBILITY_EPSILON * (1.0 + b.abs()) {
+                if rhs > FEASIBILITY_EPSILON * (1.0 + b.abs() + q_scale) {
                     return None;
                 }
                 continue;
