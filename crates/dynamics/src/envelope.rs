@@ -116,6 +116,19 @@ impl ReactionEnvelope {
         }
     }
 
+    /// The longest [`hold_time`](Self::hold_time) in a flow of speed at most `speed` (m/s),
+    /// whatever the heading: the whole turn about, π / r_max, and `speed` / a_max (s). 0 where
+    /// `hold_time` is.
+    pub fn longest_hold_time(&self, speed: f64) -> f64 {
+        if self.u_max <= 0.0
+            || !(speed > 0.0 && speed < f64::INFINITY)
+            || !(self.turn_rate > 0.0 && self.surge_accel > 0.0)
+        {
+            return 0.0;
+        }
+        core::f64::consts::PI / self.turn_rate + speed / self.surge_accel
+    }
+
     /// How long a vehicle heading `psi` (rad) may be carried by a current `current` (m/s)
     /// before it holds its ground against it (s): it has to turn to face the current,
     /// |wrap(ψ − ∠(−V_c))| / r_max, and then make |V_c| through the water, |V_c| / a_max
@@ -384,6 +397,8 @@ mod tests {
             let t = e.hold_time(0.0, c);
             assert!(t.is_finite() && t > 0.0, "{p:?}: {t}");
             assert!((0..16).all(|k| e.hold_time(k as f64 * PI / 8.0, c) <= t + 1e-12));
+            // The bound the candidate lists' reach takes (`WorldView::max_reaction_margin`).
+            assert_eq!(e.longest_hold_time(0.5), t, "{p:?}");
         }
     }
 

@@ -368,15 +368,27 @@ impl WorldView<'_> {
         }
     }
 
-    /// The largest reaction margin any vehicle can have (m): its envelope at full speed.
+    /// The largest reaction margin any vehicle can have (m) towards something fixed: its
+    /// envelope at full speed, and the drift of the current's bound over the longest hold.
     pub fn max_reaction_margin(&self) -> f64 {
+        self.max_reaction_margin_in(self.current_bound)
+    }
+
+    /// The largest reaction margin any vehicle can have (m) in a flow of speed at most `flow`
+    /// (m/s; towards a moving obstacle, the current's bound plus the obstacle's speed): its
+    /// envelope at full speed, plus the flow over the longer of the envelope's drift time and
+    /// the longest hold time ([`current_drift`](Self::current_drift)), plus one step.
+    pub fn max_reaction_margin_in(&self, flow: f64) -> f64 {
         self.envelopes
             .iter()
             .map(|e| {
-                if e.u_max > 0.0 {
-                    e.max(self.dt) + self.current_bound * (e.drift_time() + self.dt)
-                } else {
+                if e.u_max <= 0.0 {
                     0.0
+                } else if flow > 0.0 {
+                    let carried = e.drift_time().max(e.longest_hold_time(flow));
+                    e.max(self.dt) + flow * (carried + self.dt)
+                } else {
+                    e.max(self.dt)
                 }
             })
             .fold(0.0, f64::max)

@@ -178,7 +178,9 @@ impl TaskSource for ObstacleSource {
             ..self.params
         };
         let safety = moving().map(|o| o.safety_distance).fold(0.0, f64::max);
-        m.reach = safety + max_radius + max_margin + vo_max * world.dt + band;
+        // A moving obstacle's margin drifts in the flow V_c − v_o (`WorldView::flow_drift`).
+        let moving_margin = world.max_reaction_margin_in(world.current_bound + vo_max);
+        m.reach = safety + max_radius + moving_margin.max(max_margin) + vo_max * world.dt + band;
         self.has_shapes = !world.shapes().is_empty();
         self.shapes.init(world, &self.params)
     }
