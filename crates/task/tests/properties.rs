@@ -281,12 +281,16 @@ proptest! {
 }
 
 /// `t` composed alone (a fast path) and under an active barrier that never binds (the general
-/// path: the level's problem is solved and finds the barrier slack).
+/// path: the level's problem is solved and finds the barrier slack). The barrier, v_x ≥ b, lies
+/// beyond anything the task asks: b = −max(10⁹, 4·|v|) with v the task's velocity alone (a
+/// nearly singular J, σ_min ≈ 10⁻⁹ above the rank tolerance, asks for 1.4·10⁹ m/s, which a
+/// fixed b = −10⁹ bound).
 fn alone_and_general(t: TaskEval, method: Method) -> (Composition, Composition) {
-    let mut slack = TaskEval::equality(Matrix2::new(1.0, 0.0, 0.0, 0.0), Vector2::new(-1e9, 0.0));
-    slack.kind = TaskKind::SetBased;
     let opts = ComposeOptions::with_method(method);
     let one = compose(&[t], &opts);
+    let bound = -(1e9f64).max(4.0 * one.velocity.norm());
+    let mut slack = TaskEval::equality(Matrix2::new(1.0, 0.0, 0.0, 0.0), Vector2::new(bound, 0.0));
+    slack.kind = TaskKind::SetBased;
     let two = compose(&[slack, t], &opts);
     // The barrier was active (activation 1) but gated off: it counts in neither.
     assert_eq!(two.constraints_active, 0);
