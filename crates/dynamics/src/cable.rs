@@ -54,7 +54,10 @@
 //! with K = ∂F/∂x (per taut segment (EA/l) e eᵀ + (T/|d|)(I − e eᵀ), the axial and the
 //! geometric stiffness) and C = ∂F/∂v (axial damping (c/l) e eᵀ and the linearised drag), one
 //! block-tridiagonal solve per step (block Thomas, O(n), no allocation after construction).
-//! The matrix is symmetric positive definite, so the step is stable for any h; it damps the
+//! The matrix is symmetric positive definite, so for the linearised cable the step is stable
+//! for any h (the directions of the segments are held over the step: a step in which taut
+//! segments swing through large angles is not, which [`LumpedCable::last_turn`] reports and
+//! the tow's sub-stepping acts on); it damps the
 //! axial waves (which a tow's horizontal dynamics do not need) and is first-order accurate in
 //! time for the slow motion that matters (the cable's shape as the ship turns). Prescribed
 //! nodes (the ends held by the ship or the towfish) move first; their motion enters the free
@@ -210,6 +213,10 @@ pub struct LumpedCable {
     node_force: Vec<Vector3<f64>>,
     dv: Vec<Vector3<f64>>,
     engaged: Vec<bool>,
+    /// Each segment's vector at the start of the step (m), for [`LumpedCable::last_turn`].
+    start_dir: Vec<Vector3<f64>>,
+    /// The largest angle any segment turned through in the last step (rad).
+    turn: f64,
     /// The water current of the last step (m/s).
     current: Vector3<f64>,
 }
@@ -303,6 +310,8 @@ impl LumpedCable {
             node_force: vec![Vector3::zeros(); n + 1],
             dv: vec![Vector3::zeros(); n + 1],
             engaged: vec![false; n],
+            start_dir: vec![Vector3::zeros(); n],
+            turn: 0.0,
             current: Vector3::zeros(),
         })
     }
@@ -473,6 +482,9 @@ impl LumpedCable {
                 break;
             }
         }
+        for j in 0..n {
+            self.start_dir[j] = self.pos[j + 1] - self.pos[j];
+        }
         // Apply: the prescribed ends, then the free nodes.
         self.pos[0] = top.position;
         self.vel[0] = top.velocity;
@@ -486,7 +498,70 @@ impl LumpedCable {
             self.pos[i] += self.vel[i] * h;
         }
         self.update_tensions();
+        self.turn = self.largest_turn();
         passes
+    }
+
+    /// The largest angle (rad, 0 to π) between an engaged segment's vector at the start of
+    /// the step and at its end: the segments whose stiffness the step linearised about their
+    /// first direction (a slack one carries no force, and may fold as fast as it likes).
+    /// Segments shorter than [`MIN_SEGMENT`] at either end are left out; a non-finite state
+    /// gives π.
+    fn largest_turn(&self) -> f64 {
+        // The angle of each segment is atan2(|a × b|, a·b); the largest is found by comparing
+        // the (a·b, |a × b|) pairs, points of the upper half plane, by orientation, and only
+        // its angle is computed (one atan2 a step, not one a segment).
+        let (mut dot, mut cross) = (1.0f64, 0.0f64);
+        let min2 = MIN_SEGMENT * MIN_SEGMENT;
+        for (j, a) in self.start_dir.iter().enumerate() {
+            let b = self.pos[j + 1] - self.pos[j];
+            if !b.iter().all(|x| x.is_finite()) {
+                return core::f64::consts::PI;
+            }
+            if !(self.engaged[j] && a.norm_squared() > min2 && b.norm_squared() > min2) {
+                continue;
+            }
+            let (d, c) = (a.dot(&b), a.cross(&b).norm());
+            // Not finite, or turned right round (angle π, which the orientation test below
+            // cannot tell from 0).
+            if !(d.is_finite() && c.is_finite()) || (c == 0.0 && d < 0.0) {
+                return core::f64::consts::PI;
+            }
+            // (d, c) turns further than (dot, cross) when it lies counter-clockwise of it.
+            if dot * c - cross * d > 0.0 {
+                (dot, cross) = (d, c);
+            }
+        }
+        cross.atan2(dot)
+    }
+
+    /// The largest angle (rad) any engaged (taut) segment turned through in the last
+    /// [`step`](Self::step):
+    /// a measure of how far that step's linearisation (the segments' directions held over
+    /// the step) was from the motion it produced. π after a step that left the state
+    /// non-finite; 0 before the first step.
+    pub fn last_turn(&self) -> f64 {
+        self.turn
+    }
+
+    /// Takes the state (nodes, velocities, tensions, last turn and current) of `saved`, a
+    /// copy of this cable made earlier (the same segment count), without allocating: to
+    /// undo steps and take them again shorter.
+    ///
+    /// # Panics
+    ///
+    /// If `saved` has another segment count (a caller's bug, not an input's).
+    pub fn restore_from(&mut self, saved: &LumpedCable) {
+        assert_eq!(
+            saved.tension.len(),
+            self.tension.len(),
+            "restore_from: another cable"
+        );
+        self.pos.copy_from_slice(&saved.pos);
+        self.vel.copy_from_slice(&saved.vel);
+        self.tension.copy_from_slice(&saved.tension);
+        self.turn = saved.turn;
+        self.current = saved.current;
     }
 
     /// Per node: mass matrix, linearised drag, and every force but the segments' (weight,

@@ -349,3 +349,53 @@ fn the_lowe_and_langley_jumper_follows_the_published_tension_when_its_top_moves(
     assert!(worst < 1.0, "largest difference {worst} kN");
     assert!(rms < 0.4, "rms difference {rms} kN");
 }
+
+/// `restore_from` undoes steps exactly (what `Tow`'s sub-stepping relies on: a step taken
+/// again is the same step), and `last_turn` reports how far the engaged segments turned.
+#[test]
+fn a_restored_cable_steps_again_bit_for_bit_and_reports_its_turn() {
+    let mut cable = LumpedCable::new(
+        CableParams {
+            length: 20.0,
+            ..CableParams::default()
+        },
+        20,
+        Vector3::zeros(),
+        Vector3::new(0.0, 0.0, 20.5),
+        LowerEnd::Held,
+    )
+    .expect("a valid cable");
+    assert_eq!(cable.last_turn(), 0.0, "before the first step");
+    let saved = cable.clone();
+    // The lower end swung 1 m sideways in one 0.02 s step: a taut cable, every segment turns.
+    let top = held(Vector3::zeros());
+    let bottom = EndState {
+        position: Vector3::new(1.0, 0.0, 20.5),
+        velocity: Vector3::new(50.0, 0.0, 0.0),
+    };
+    cable.step(0.02, top, bottom, Vector3::zeros(), Vector3::zeros());
+    let (nodes, turn) = (cable.nodes().to_vec(), cable.last_turn());
+    // The lowest segment turns by about atan(1 / 1.025) at most; the chain spreads it.
+    assert!(turn > 0.01 && turn < 0.8, "{turn} rad");
+    cable.step(0.02, top, bottom, Vector3::zeros(), Vector3::zeros());
+    cable.restore_from(&saved);
+    assert_eq!(cable.nodes(), saved.nodes());
+    cable.step(0.02, top, bottom, Vector3::zeros(), Vector3::zeros());
+    assert_eq!(cable.nodes(), &nodes[..]);
+    assert_eq!(cable.last_turn(), turn);
+    // A slack cable's segments carry nothing: their folding is not a turn of the step.
+    let mut slack = LumpedCable::new(
+        CableParams {
+            length: 20.0,
+            ..CableParams::default()
+        },
+        20,
+        Vector3::zeros(),
+        Vector3::new(0.0, 0.0, 10.0),
+        LowerEnd::Held,
+    )
+    .expect("a valid cable");
+    let end = held(Vector3::new(0.0, 0.0, 10.0));
+    slack.step(0.02, top, end, Vector3::zeros(), Vector3::zeros());
+    assert_eq!(slack.last_turn(), 0.0);
+}

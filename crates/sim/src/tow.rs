@@ -387,6 +387,9 @@ pub struct TowSummary {
     /// Largest horizontal distance of the towfish from the depressor over the secondary
     /// cable's horizontal length (dimensionless; above 1 a stretched cable).
     pub max_reach_ratio: f64,
+    /// The most sub-steps a step of the cables took, the settling's included (1: none; see
+    /// [`MAX_SEGMENT_TURN`]).
+    pub max_cable_substeps: usize,
 }
 
 /// Most steps of the cables' settling before a run (100,000): a longer `settle` is cut there
@@ -415,7 +418,31 @@ pub struct Tow {
     track_max: f64,
     reached: u64,
     reach_ratio: f64,
+    // Sub-stepping of the cables (see `Tow::cables`).
+    /// The cables before the step being tried, to take it again shorter.
+    saved: (LumpedCable, Option<LumpedCable>),
+    /// The towfish's end of the secondary at the end of the last step (position m, velocity
+    /// m/s), where the next step's interpolation starts.
+    fish_end: (Vector3<f64>, Vector3<f64>),
+    /// The sub-steps the last step took (its successor starts from half of them).
+    substeps: usize,
+    /// The most sub-steps any step took (the settling's included).
+    substeps_max: usize,
 }
+
+/// Largest angle (rad, default 0.1) a cable segment may turn through in one sub-step of
+/// [`Tow::step`]: each sub-step of the cables is linearly implicit with the segments'
+/// directions held ([`LumpedCable::step`]), which is exact for the axial stiffness, however
+/// stiff, but not for a segment that swings through a large angle within it. A step whose
+/// segments turned further is taken again in twice as many sub-steps (up to
+/// [`MAX_CABLE_SUBSTEPS`]). Measured on `configs/tow/ship-turn.toml`: its shipped cables turn
+/// less than 0.01 rad a step; with the secondary cut into 80 or more segments, single steps
+/// turned them through up to π and the cable diverged.
+pub const MAX_SEGMENT_TURN: f64 = 0.1;
+
+/// Most sub-steps of one cable step (default 64): a step that still turns a segment beyond
+/// [`MAX_SEGMENT_TURN`] at 64 keeps that, and the summary's `max_cable_substeps` shows it.
+pub const MAX_CABLE_SUBSTEPS: usize = 64;
 
 fn invalid(field: &str, value: f64, reason: &'static str) -> SimError {
     SimError::InvalidValue {
@@ -507,6 +534,13 @@ impl Tow {
             nodes_per_record,
             primary_nodes,
         };
+        let saved = (
+            primary.clone(),
+            match &secondary {
+                Secondary::Lumped(c) => Some((**c).clone()),
+                _ => None,
+            },
+        );
         let mut tow = Self {
             spec: spec.clone(),
             primary,
@@ -524,6 +558,10 @@ impl Tow {
             track_max: 0.0,
             reached: 0,
             reach_ratio: 0.0,
+            saved,
+            fish_end: (fish3, Vector3::zeros()),
+            substeps: 1,
+            substeps_max: 0,
         };
         // Settle: ship and towfish held, the cables find their hanging shape. Larger steps
         // than the run's (the implicit step damps what it does not resolve), at most 0.1 s.
@@ -556,6 +594,12 @@ impl Tow {
     /// (m) moving at `fish_velocity` (m/s), in `current` (m/s); updates the force on the
     /// towfish and the depressor's load. Returns the towfish's position correction (m) and
     /// velocity correction (m/s) that an inextensible secondary cable imposes (zero else).
+    ///
+    /// In sub-steps: the ends (ship and towfish) move linearly from where the last step left
+    /// them, and the depressor's load follows each sub-step. A step is taken in the sub-steps
+    /// its predecessor needed, halved, and again in twice as many while a segment turned
+    /// beyond [`MAX_SEGMENT_TURN`] in a sub-step (up to [`MAX_CABLE_SUBSTEPS`]). The choice
+    /// depends on the state alone, so runs stay deterministic.
     fn cables(
         &mut self,
         h: f64,
@@ -565,9 +609,88 @@ impl Tow {
     ) -> (Vector2<f64>, Vector2<f64>) {
         let (ship, ship_v) = self.ship;
         let water = Vector3::new(current.x, current.y, 0.0);
+        let ship_end = (
+            Vector3::new(ship.x, ship.y, 0.0),
+            Vector3::new(ship_v.x, ship_v.y, 0.0),
+        );
+        let ship_start = (self.primary.nodes()[0], self.primary.velocities()[0]);
+        let fish_end = (
+            Vector3::new(fish.x, fish.y, self.spec.depth),
+            Vector3::new(fish_velocity.x, fish_velocity.y, 0.0),
+        );
+        let fish_start = self.fish_end;
+        let (load, force) = (self.depressor_load, self.force);
+        let lerp = |a: (Vector3<f64>, Vector3<f64>), b: (Vector3<f64>, Vector3<f64>), t: f64| {
+            if t >= 1.0 {
+                b
+            } else {
+                (a.0 + (b.0 - a.0) * t, a.1 + (b.1 - a.1) * t)
+            }
+        };
+        self.save();
+        let mut k = (self.substeps / 2).max(1);
+        let correction = loop {
+            let mut correction = (Vector2::zeros(), Vector2::zeros());
+            let mut turn = 0.0f64;
+            for s in 1..=k {
+                let t = s as f64 / k as f64;
+                let top = lerp(ship_start, ship_end, t);
+                let bottom = lerp(fish_start, fish_end, t);
+                correction = self.cables_once(h / k as f64, top, bottom, water);
+                turn = turn.max(self.last_turn());
+            }
+            if turn <= MAX_SEGMENT_TURN || k >= MAX_CABLE_SUBSTEPS {
+                break correction;
+            }
+            self.restore();
+            self.depressor_load = load;
+            self.force = force;
+            k = (2 * k).min(MAX_CABLE_SUBSTEPS);
+        };
+        self.substeps = k;
+        self.substeps_max = self.substeps_max.max(k);
+        self.fish_end = fish_end;
+        correction
+    }
+
+    /// The largest segment turn of the cables' last sub-step (rad; 0 for a secondary that is
+    /// not a lumped cable).
+    fn last_turn(&self) -> f64 {
+        let secondary = match &self.secondary {
+            Secondary::Lumped(c) => c.last_turn(),
+            _ => 0.0,
+        };
+        self.primary.last_turn().max(secondary)
+    }
+
+    /// Keeps the cables' state, to take the step again.
+    fn save(&mut self) {
+        self.saved.0.restore_from(&self.primary);
+        if let (Secondary::Lumped(c), Some(saved)) = (&self.secondary, &mut self.saved.1) {
+            saved.restore_from(c);
+        }
+    }
+
+    /// Goes back to the state [`save`](Self::save) kept.
+    fn restore(&mut self) {
+        self.primary.restore_from(&self.saved.0);
+        if let (Secondary::Lumped(c), Some(saved)) = (&mut self.secondary, &self.saved.1) {
+            c.restore_from(saved);
+        }
+    }
+
+    /// One sub-step of [`cables`](Self::cables), by `h` (s), with the ship at `top` and the
+    /// towfish at `bottom` (position m, velocity m/s) at its end.
+    fn cables_once(
+        &mut self,
+        h: f64,
+        top: (Vector3<f64>, Vector3<f64>),
+        bottom: (Vector3<f64>, Vector3<f64>),
+        water: Vector3<f64>,
+    ) -> (Vector2<f64>, Vector2<f64>) {
         let top = EndState {
-            position: Vector3::new(ship.x, ship.y, 0.0),
-            velocity: Vector3::new(ship_v.x, ship_v.y, 0.0),
+            position: top.0,
+            velocity: top.1,
         };
         self.primary.step(h, top, top, water, self.depressor_load);
         let n = self.primary.segments();
@@ -575,8 +698,9 @@ impl Tow {
             position: self.primary.nodes()[n],
             velocity: self.primary.velocities()[n],
         };
-        let fish3 = Vector3::new(fish.x, fish.y, self.spec.depth);
-        let fish_v3 = Vector3::new(fish_velocity.x, fish_velocity.y, 0.0);
+        let (fish3, fish_v3) = bottom;
+        let fish = fish3.xy();
+        let fish_velocity = fish_v3.xy();
         let mut correction = (Vector2::zeros(), Vector2::zeros());
         let (on_depressor, on_fish) = match &mut self.secondary {
             Secondary::Lumped(c) => {
@@ -787,6 +911,7 @@ impl Tow {
             towfish_tracking_max_m_s: self.track_max,
             tether_reached_steps: self.reached,
             max_reach_ratio: self.reach_ratio,
+            max_cable_substeps: self.substeps_max,
         };
         (self.recording, summary)
     }

@@ -272,3 +272,60 @@ fn a_towfish_beyond_the_secondary_cables_reach_is_refused() {
     // The shipped depth runs.
     assert!(Simulation::new(&load(&text())).is_ok());
 }
+
+/// A secondary cable cut finely is sub-stepped, and its tow agrees with the shipped 15
+/// segments (regression: with 80 to 200 segments at the shipped 0.02 s step the settle turned
+/// segments through up to π in a step and the cable diverged: the depressor settled above the
+/// surface, or a non-finite towfish state at 0.12-0.28 s).
+#[test]
+fn a_finely_cut_secondary_cable_is_sub_stepped_and_agrees_with_the_coarse_one() {
+    let shipped = run(&load(&text()));
+    let coarse = shipped.summary.tow.as_ref().unwrap();
+    let fine = with_secondary(
+        "[tow.secondary]\nmodel = \"lumped\"\nlength = 15.0\nsegments = 120\naxial_stiffness = \
+         1.0e6\nmass_per_length = 0.25\ndiameter = 0.017\nnormal_drag = 1.2\ntangential_drag = \
+         0.008\n",
+    );
+    let o = run(&load(&fine));
+    check_formation("120 segments", &o);
+    let tow = o.summary.tow.as_ref().unwrap();
+    assert!(
+        tow.max_cable_substeps > 1
+            && tow.max_cable_substeps <= towfleet_sim::tow::MAX_CABLE_SUBSTEPS,
+        "{}",
+        tow.max_cable_substeps
+    );
+    assert!(
+        o.stretch < 1.01,
+        "towfish at {} of the cable's length",
+        o.stretch
+    );
+    // The same tow, to the discretisation: the depressor's path and the mean tensions. The
+    // paths differ by what the vehicles' own paths do with a cable's slightly other pull over
+    // 300 s of manoeuvring (measured against 200 segments: 0.20, 0.15, 0.12, 0.11 m for 15,
+    // 40, 80, 120 segments; without sub-steps the 120-segment cable diverges in its settle).
+    let depressor_gap = shipped
+        .tow
+        .depressor
+        .iter()
+        .zip(&o.tow.depressor)
+        .map(|(a, b)| (a - b).norm())
+        .fold(0.0, f64::max);
+    assert!(
+        depressor_gap < 0.25,
+        "depressor paths {depressor_gap} m apart"
+    );
+    for (what, a, b) in [
+        ("ship", coarse.ship_tension_mean_n, tow.ship_tension_mean_n),
+        (
+            "towfish",
+            coarse.towfish_tension_mean_n,
+            tow.towfish_tension_mean_n,
+        ),
+    ] {
+        assert!(
+            (a / b - 1.0).abs() < 0.1,
+            "{what} mean tension {a} N and {b} N"
+        );
+    }
+}
