@@ -58,7 +58,9 @@ pub enum Anchoring {
     #[default]
     Anchored,
     /// Pure Arcak feedback: every vehicle, leader included, follows uᵢ; only the shape is
-    /// controlled and the centroid is preserved.
+    /// controlled, and the centroid is preserved while no speed cap or barrier cuts a
+    /// vehicle's feedback. Once formed, a leader with a target goes for it and the followers
+    /// take its velocity as feed-forward, as in [`Anchoring::Anchored`].
     ShapeOnly,
 }
 

@@ -174,3 +174,37 @@ fn same_scenario_bit_identical_results() {
         assert_eq!(sa, sb);
     }
 }
+
+/// `anchoring = "shape"` without a target (Case 1's triangle, its speed caps raised so that
+/// no vehicle's feedback is cut): pure feedback for every vehicle, so the centroid stays where
+/// the vehicles start for the whole run, after the team has formed too (regression: once
+/// formed, the followers took the leader's feedback velocity as the team's feed-forward on
+/// top of their own: 0.12 m of drift after forming with a loose `formed_threshold`, on top of
+/// 0.62 m while forming at the paper's 1 m/s caps, which cut the feedback unevenly).
+#[test]
+fn a_shape_only_formation_without_a_target_keeps_its_centroid() {
+    let path = format!(
+        "{}/../../configs/paper/case1.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let text = std::fs::read_to_string(path)
+        .unwrap()
+        .replace("anchoring = \"anchored\"", "anchoring = \"shape\"")
+        .replace("formed_threshold = 0.05 ", "formed_threshold = 0.5 ")
+        .replace("speed_max = 1.0", "speed_max = 50.0");
+    let sc = config::load_str(&text, "case1-shape.toml").unwrap();
+    let out = run(&sc, &mut |_, _, _| {}).unwrap();
+    assert!(out.summary.formation_time_s.is_some(), "it forms");
+    let centroid = |k: usize| {
+        let s = out.recording.at(k);
+        s.iter().fold(nalgebra::Vector2::zeros(), |c, p| {
+            c + nalgebra::Vector2::new(p.x, p.y)
+        }) / s.len() as f64
+    };
+    let start = centroid(0);
+    let drift = (0..out.recording.len())
+        .map(|k| (centroid(k) - start).norm())
+        .fold(0.0, f64::max);
+    assert!(drift < 1e-9, "the centroid moved {drift} m");
+    assert!(out.summary.final_formation_error_m < 1e-3);
+}
