@@ -188,12 +188,12 @@ fn a_shape_only_formation_without_a_target_keeps_its_centroid() {
         env!("CARGO_MANIFEST_DIR")
     );
     let text = std::fs::read_to_string(path)
-        .unwrap()
+        .expect("case1.toml reads")
         .replace("anchoring = \"anchored\"", "anchoring = \"shape\"")
         .replace("formed_threshold = 0.05 ", "formed_threshold = 0.5 ")
         .replace("speed_max = 1.0", "speed_max = 50.0");
-    let sc = config::load_str(&text, "case1-shape.toml").unwrap();
-    let out = run(&sc, &mut |_, _, _| {}).unwrap();
+    let sc = config::load_str(&text, "case1-shape.toml").expect("the variant loads");
+    let out = run(&sc, &mut |_, _, _| {}).expect("it runs");
     assert!(out.summary.formation_time_s.is_some(), "it forms");
     let centroid = |k: usize| {
         let s = out.recording.at(k);
