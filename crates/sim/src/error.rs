@@ -276,6 +276,17 @@ pub enum SimError {
         /// The secondary cable's length (m).
         length: f64,
     },
+    /// The vehicle `tow.towfish` names (or the leader it defaults to) is not a marine one.
+    #[error(
+        "tow.towfish = '{vehicle}' (vehicles[{index}]): the towfish must be a marine vehicle (a \
+         cable's pull needs a mass), and '{vehicle}' is kinematic"
+    )]
+    TowfishNotMarine {
+        /// The vehicle's name.
+        vehicle: String,
+        /// Its index in `vehicles`, from 0.
+        index: usize,
+    },
     /// A vehicle's state became NaN or infinite during the run.
     #[error("vehicle '{vehicle}' has a non-finite state at t = {time} s")]
     NonFiniteState {
@@ -360,6 +371,7 @@ impl SimError {
             SimError::Graph(_) => Some("formation"),
             SimError::FormationSize { .. } => Some("formation.positions"),
             SimError::TowOutOfReach { .. } => Some("tow.depth"),
+            SimError::TowfishNotMarine { .. } => Some("tow.towfish"),
             SimError::NonFiniteState { .. } | SimError::UnknownWorkload { .. } => None,
         }
     }

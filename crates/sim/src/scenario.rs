@@ -727,10 +727,9 @@ impl Scenario {
                 });
             };
             if !matches!(v.model, VehicleModel::Marine { .. }) {
-                return Err(SimError::InvalidValue {
-                    field: "tow.towfish".into(),
-                    value: t.towfish as f64,
-                    reason: "the towfish must be a marine vehicle (a cable's pull needs a mass)",
+                return Err(SimError::TowfishNotMarine {
+                    vehicle: v.name.clone(),
+                    index: t.towfish,
                 });
             }
             positive("tow.depth", t.depth)?;

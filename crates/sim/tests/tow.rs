@@ -224,6 +224,8 @@ fn a_kinematic_towfish_is_refused() {
     let e = config::load_str(&t, "ship-turn.toml").expect_err("a kinematic towfish");
     assert_eq!(field_of(&e), "tow.towfish", "{e}");
     assert!(e.to_string().contains("marine"), "{e}");
+    // The vehicle by its name, not only its index.
+    assert!(e.to_string().contains("'towfish' is kinematic"), "{e}");
 }
 
 #[test]
