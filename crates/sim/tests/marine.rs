@@ -146,3 +146,78 @@ fn without_the_reaction_margin_a_marine_vehicle_cuts_in() {
     assert!(with.margin >= -SAFETY_TOLERANCE_M, "{}", with.margin);
     assert!(without.margin < -0.05, "{}", without.margin);
 }
+
+/// A marine vehicle sent at a straight polyline wall (60 m, margin 0.2 m, 5 m ahead) with its
+/// target behind it: 48 runs over three presets, two avoidance gains, two tie-break ratios,
+/// targets 0 and 3 m off the wall's normal and starting headings towards and away from it.
+/// Each should keep the wall's margin (`min_safety_margin_m` ≥ −5 mm).
+///
+/// A known limit, not met (session 17): 7 of the 48 cut in, by up to 0.154 m (`small_auv`,
+/// gain 1, tie-break 0.3, target straight behind, starting away from the wall). The vehicle
+/// circles in front of the wall, slow, and slips sideways in its turns; the reaction margin,
+/// taken at its speed of approach, jumps as that speed does. Measured with variants of the
+/// margin: at the envelope's full speed (a constant) no run cuts in; at the vehicle's speed
+/// |v| 4 do; with a hysteresis on backing up (`reverse_below`) 10; with backing up off 2.
+/// Run with `cargo test -p towfleet-sim --test marine -- --ignored`.
+#[test]
+#[ignore = "known limit: 7 of 48 marine runs against a wall cut into its margin, up to 0.154 m"]
+fn a_marine_vehicle_sent_at_a_wall_keeps_its_margin() {
+    let template = r#"
+name = "wall"
+[simulation]
+dt = 0.01
+duration = 60.0
+integrator = "rk4"
+[mission]
+target = [10.0, TY]
+speed = 1.0
+target_tolerance = 0.1
+[avoidance]
+method = "nsb"
+activation_band = 1.0
+gain = GAIN
+tie_break_ratio = TB
+[[vehicles]]
+name = "v"
+role = "leader"
+model = "marine"
+preset = "PRESET"
+initial = [0.0, 0.0, PSI]
+[[polylines]]
+name = "wall"
+margin = 0.2
+points = [[5.0, -30.0], [5.0, 30.0]]
+"#;
+    let mut cut = Vec::new();
+    for preset in ["towfish", "paper_default", "small_auv"] {
+        for gain in ["0.5", "1.0"] {
+            for tb in ["0.1", "0.3"] {
+                for ty in ["0.0", "3.0"] {
+                    for psi in ["0.0", "3.14"] {
+                        let text = template
+                            .replace("PRESET", preset)
+                            .replace("GAIN", gain)
+                            .replace("TB", tb)
+                            .replace("TY", ty)
+                            .replace("PSI", psi);
+                        let sc = towfleet_sim::config::load_str(&text, "wall.toml")
+                            .expect("the wall scene loads");
+                        let out = towfleet_sim::run(&sc, &mut |_, _, _| {}).expect("it runs");
+                        let m = out.summary.min_safety_margin_m.unwrap_or(f64::INFINITY);
+                        if m < -SAFETY_TOLERANCE_M {
+                            cut.push(format!(
+                                "{preset} gain {gain} tb {tb} ty {ty} psi {psi}: {m:.3} m"
+                            ));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    assert!(
+        cut.is_empty(),
+        "{} of 48 cut in:\n{}",
+        cut.len(),
+        cut.join("\n")
+    );
+}
