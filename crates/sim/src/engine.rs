@@ -607,10 +607,11 @@ struct State {
 }
 
 impl State {
-    /// The moving obstacles' centres and velocities at time `t` (s).
-    fn move_obstacles(&mut self, obstacles: &[crate::scenario::Obstacle], t: f64) {
+    /// The moving obstacles' centres at time `t` (s) and their velocities over the step to
+    /// `t + dt` ([`crate::scenario::Obstacle::step_state`]).
+    fn move_obstacles(&mut self, obstacles: &[crate::scenario::Obstacle], t: f64, dt: f64) {
         for &k in &self.moving {
-            let (c, v) = obstacles[k].state_at(t);
+            let (c, v) = obstacles[k].step_state(t, dt);
             self.obstacle_centres[k] = c;
             self.obstacle_velocities[k] = v;
         }
@@ -847,7 +848,7 @@ impl Simulation {
             obstacle_velocities: scenario
                 .obstacles
                 .iter()
-                .map(|o| o.state_at(0.0).1)
+                .map(|o| o.step_state(0.0, scenario.numerics.dt).1)
                 .collect(),
             moving: (0..scenario.obstacles.len())
                 .filter(|&k| scenario.obstacles[k].is_moving())
@@ -1532,8 +1533,11 @@ impl Simulation {
     /// Stage 5: link errors, the mission's update and the metrics of the current state.
     #[inline(never)] // a stage of its own in profiles (`cargo xtask instructions`)
     fn observe(&mut self) {
-        self.state
-            .move_obstacles(&self.scenario.obstacles, self.time);
+        self.state.move_obstacles(
+            &self.scenario.obstacles,
+            self.time,
+            self.scenario.numerics.dt,
+        );
         let formation_error = self.update_link_errors();
         self.mission
             .update(self.time, &self.state.positions, &self.link_errors);

@@ -140,6 +140,13 @@ impl Obstacle {
     pub fn state_at(&self, t: f64) -> (Vector2<f64>, Vector2<f64>) {
         self.motion.state_at(self.centre, t)
     }
+
+    /// The centre (m) at time `t` (s) and the velocity (m/s) the planner takes for the step to
+    /// `t + dt`: [`ObstacleMotion::step_velocity`].
+    pub fn step_state(&self, t: f64, dt: f64) -> (Vector2<f64>, Vector2<f64>) {
+        let (c, v) = self.state_at(t);
+        (c, self.motion.step_velocity(self.centre, t, dt, v))
+    }
 }
 
 /// How an obstacle's centre moves.
@@ -162,6 +169,27 @@ impl ObstacleMotion {
             ObstacleMotion::Fixed => (start, Vector2::zeros()),
             ObstacleMotion::Velocity(v) => (start + t * v, *v),
             ObstacleMotion::Path(p) => p.state_at(t),
+        }
+    }
+
+    /// The velocity (m/s) over the step from `t` to `t + dt` (s), given `v`, the velocity at
+    /// `t`: `v` itself, unless a path turns a corner (or ends) within the step, where it is
+    /// the mean velocity over the step, (P(t + dt) − P(t))/dt. The barriers take the obstacle
+    /// to move at it for the step, so they hold at the step's end as for an obstacle moving
+    /// straight (with the velocity at `t`, a corner mid-step carried an obstacle 0.07 m into a
+    /// stopped vehicle's safety distance at dt = 0.5 s, `tests/moving.rs`).
+    pub fn step_velocity(
+        &self,
+        start: Vector2<f64>,
+        t: f64,
+        dt: f64,
+        v: Vector2<f64>,
+    ) -> Vector2<f64> {
+        match self {
+            ObstacleMotion::Path(p) if dt > 0.0 && dt.is_finite() && p.turns_within(t, dt) => {
+                (p.state_at(t + dt).0 - self.state_at(start, t).0) / dt
+            }
+            _ => v,
         }
     }
 
@@ -258,18 +286,35 @@ impl ObstaclePath {
         self.looping
     }
 
-    /// Position (m) and velocity (m/s) at time `t` (s; before 0, the start at rest). O(log n).
-    pub fn state_at(&self, t: f64) -> (Vector2<f64>, Vector2<f64>) {
+    /// The segment the obstacle is on at time `t` (s), and its arc length there (m); `None`
+    /// once a path that does not loop has ended.
+    fn segment_at(&self, t: f64) -> Option<(usize, f64)> {
         let total = self.arc[self.arc.len() - 1];
         let mut s = if t > 0.0 { self.speed * t } else { 0.0 };
         if self.looping {
             s = s.rem_euclid(total);
         } else if s >= total || s.is_nan() {
-            return (self.points[self.points.len() - 1], Vector2::zeros());
+            return None;
         }
         // The segment k with arc[k] ≤ s < arc[k + 1].
         let k = self.arc.partition_point(|&a| a <= s).saturating_sub(1);
-        let k = k.min(self.arc.len() - 2);
+        Some((k.min(self.arc.len() - 2), s))
+    }
+
+    /// Whether the obstacle changes segment (turns a corner, or stops at the end) between `t`
+    /// and `t + dt` (s).
+    pub fn turns_within(&self, t: f64, dt: f64) -> bool {
+        let a = self.segment_at(t).map(|(k, _)| k);
+        let b = self.segment_at(t + dt).map(|(k, _)| k);
+        // A looping path that goes all the way round within the step also counts.
+        a != b || (self.looping && self.speed * dt >= self.arc[self.arc.len() - 1])
+    }
+
+    /// Position (m) and velocity (m/s) at time `t` (s; before 0, the start at rest). O(log n).
+    pub fn state_at(&self, t: f64) -> (Vector2<f64>, Vector2<f64>) {
+        let Some((k, s)) = self.segment_at(t) else {
+            return (self.points[self.points.len() - 1], Vector2::zeros());
+        };
         let (a, b) = (self.points[k], self.points[(k + 1) % self.points.len()]);
         let len = self.arc[k + 1] - self.arc[k];
         let dir = (b - a) / len;

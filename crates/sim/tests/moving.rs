@@ -371,3 +371,42 @@ safety_distance = 1.2
     assert!(s.reached_target);
     assert!(s.min_safety_margin_m.expect("obstacles") >= 0.0);
 }
+
+/// An obstacle on a path that turns its corner within a step keeps its distance from a
+/// vehicle standing in its way, at steps long enough for the corner to fall anywhere in them
+/// (regression: the barrier took the velocity at the step's start, the corner turned the
+/// obstacle 0.07 m into the vehicle's safety distance at dt = 0.5 s with no infeasible step;
+/// the barrier now takes the mean velocity over a step with a corner).
+#[test]
+fn a_path_turning_its_corner_within_a_step_keeps_the_distance() {
+    for dt in ["0.5", "0.25", "0.4", "0.3"] {
+        let text = format!(
+            r#"
+name = "corner"
+[simulation]
+dt = {dt}
+duration = 20
+[[vehicles]]
+name = "v"
+model = "kinematic"
+speed_max = 1.0
+initial = [0.0, 0.0, 0.0]
+[[obstacles]]
+centre = [-6.0, 1.5]
+radius = 1.0
+safety_distance = 1.4
+path = [[0.2, 1.5], [0.2, -10.0]]
+speed = 0.8
+"#
+        );
+        let sc = config::load_str(&text, "corner.toml").expect("the corner scene loads");
+        // The corner, 6.2 m along the path at 0.8 m/s: 7.75 s, inside a step for every dt here
+        // but 0.25.
+        let o = run(&sc);
+        assert!(
+            o.margin >= -SAFETY_TOLERANCE_M,
+            "dt {dt}: {} m inside",
+            -o.margin
+        );
+    }
+}
