@@ -85,6 +85,10 @@ impl Anchoring {
     }
 }
 
+/// Largest formation (vehicles, default 200) whose Laplacian's largest eigenvalue the
+/// time-step warning computes exactly (O(N³), a few milliseconds at 200); above it, a bound.
+pub const FORMATION_EIGEN_NODES: usize = 200;
+
 /// Default formation gain K (1.0; 1/s displacement, 1/(m²·s) distance).
 pub const DEFAULT_FORMATION_GAIN: f64 = 1.0;
 
@@ -1050,10 +1054,16 @@ impl Scenario {
         let mut out = Vec::new();
         let dt = self.numerics.dt;
         let barrier = self.avoidance.barrier.gain * dt;
-        let separation = self.avoidance.separation > 0.0 && self.vehicles.len() > 1;
+        // Vehicles keep apart by avoidance.separation plus their bodies' radii: a barrier
+        // between them as soon as either is positive (the separation source's reach).
+        let bodies = self.vehicles.iter().any(|v| v.radius > 0.0);
+        let separation = (self.avoidance.separation > 0.0 || bodies) && self.vehicles.len() > 1;
         if !self.obstacles.is_empty() || !self.shapes.is_empty() || separation {
             let (limit, what) = if separation {
-                (0.5, "2·avoidance.gain·simulation.dt ≤ 1 with separation")
+                (
+                    0.5,
+                    "2·avoidance.gain·simulation.dt ≤ 1 between vehicles (a separation or a radius)",
+                )
             } else {
                 (1.0, "avoidance.gain·simulation.dt ≤ 1")
             };
@@ -1065,6 +1075,9 @@ impl Scenario {
                 ));
             }
         }
+        if let Some(w) = self.formation_step_warning() {
+            out.push(w);
+        }
         let target = self.mission.target_gain * dt;
         if target > 1.0 && !self.targets().is_empty() {
             out.push(format!(
@@ -1075,6 +1088,47 @@ impl Scenario {
             ));
         }
         out
+    }
+
+    /// A displacement formation's feedback too strong for the step: the forming vehicles
+    /// follow ẋ = −K·L·x (L = D·Dᵀ, the graph's Laplacian), whose Euler step
+    /// xₖ₊₁ = (I − K·dt·L)xₖ does not converge once K·dt·λ_max(L) ≥ 2; λ_max exactly for graphs of up
+    /// to [`FORMATION_EIGEN_NODES`] vehicles, else its bound max over links of the two
+    /// degrees' sum (Gershgorin on DᵀD, multiple links included). A distance formation's
+    /// gain is per m² and its linearisation depends on the distances: not checked.
+    fn formation_step_warning(&self) -> Option<String> {
+        let f = self.formation.as_ref()?;
+        if f.kind != TargetKind::Displacement || !(f.gain > 0.0) {
+            return None;
+        }
+        let g = &f.graph;
+        let exact = g.node_count() <= FORMATION_EIGEN_NODES;
+        let lambda = if exact {
+            g.laplacian_eigenvalues()
+                .ok()?
+                .into_iter()
+                .fold(0.0, f64::max)
+        } else {
+            g.links()
+                .map(|(t, h)| {
+                    (g.degree(towfleet_graph::NodeId(t)) + g.degree(towfleet_graph::NodeId(h)))
+                        as f64
+                })
+                .fold(0.0, f64::max)
+        };
+        let dt = self.numerics.dt;
+        // At exactly 2 the mode of λ_max flips sign without decaying: not forming either; the
+        // eigenvalue's rounding (relative 1e-9) counts as 2.
+        if !(f.gain * dt * lambda >= 2.0 * (1.0 - 1e-9)) {
+            return None;
+        }
+        Some(format!(
+            "formation.gain = {} 1/s at simulation.dt = {dt} s: the formation feedback's step does not converge, and the vehicles may never form (its Euler step needs formation.gain·dt·λ_max(L) < 2, with λ_max(L) {} {:.3} for this graph: dt < {:.4} s)",
+            f.gain,
+            if exact { "=" } else { "≤" },
+            lambda,
+            2.0 / (f.gain * lambda),
+        ))
     }
 
     /// Kinematic vehicles no faster through the water than the current can be: they cannot

@@ -1733,6 +1733,50 @@ fn step_and_current_warnings() {
     assert!(warnings("[current]\nkind = \"constant\"\nvelocity = [0.6, 0.7]").is_empty());
 }
 
+/// Two vehicles with bodies (radius 0.5 m) and no `avoidance.separation` still keep a barrier
+/// between them, so dt > 1/(2Λ) is warned about (regression: the warning looked at the
+/// separation alone, and at dt = 1 s the two bodies overlapped by 0.996 m without a word);
+/// likewise a displacement formation whose feedback step cannot converge, K·dt·λ_max(L) ≥ 2
+/// (regression: Case 3 at dt ≥ 0.4 s, λ_max = 5, never formed, unwarned).
+#[test]
+fn bodies_and_formation_gains_are_warned_about_at_long_steps() {
+    let two = |dt: f64| {
+        format!(
+            "name = \"two\"\n[simulation]\ndt = {dt:?}\n\
+             [[vehicles]]\nname = \"a\"\nmodel = \"kinematic\"\nradius = 0.5\n\
+             initial = [0.0, 0.0, 0.0]\ntarget = [10.0, 0.0]\n\
+             [[vehicles]]\nname = \"b\"\nmodel = \"kinematic\"\nradius = 0.5\n\
+             initial = [0.0, 3.0, 0.0]\ntarget = [10.0, 0.0]\n"
+        )
+    };
+    let warnings = |text: &str| load_str(text, "w.toml").expect("valid").warnings();
+    assert!(warnings(&two(0.5)).is_empty(), "{:?}", warnings(&two(0.5)));
+    let w = warnings(&two(1.0));
+    assert!(
+        w.iter()
+            .any(|w| w.contains("between vehicles") && w.contains("dt ≤ 0.5 s")),
+        "{w:?}"
+    );
+    let case3 = std::fs::read_to_string(format!(
+        "{}/../../configs/paper/case3.toml",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .expect("case3.toml reads");
+    let at = |dt: &str| warnings(&case3.replace("dt = 0.01 ", &format!("dt = {dt} ")));
+    assert!(
+        !at("0.35").iter().any(|w| w.contains("formation.gain")),
+        "{:?}",
+        at("0.35")
+    );
+    let w = at("0.4");
+    assert!(
+        w.iter().any(|w| w.contains("formation.gain = 1 1/s")
+            && w.contains("λ_max(L) = 5.000")
+            && w.contains("dt < 0.4000 s")),
+        "{w:?}"
+    );
+}
+
 /// Two formation slots at the same point: a warning in the files' convention, the link counted
 /// from 1 (as the doubled-link warning counts it) and its two vehicles named.
 #[test]
