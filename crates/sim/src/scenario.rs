@@ -1098,7 +1098,8 @@ impl Scenario {
     /// gain is per m² and its linearisation depends on the distances: not checked.
     fn formation_step_warning(&self) -> Option<String> {
         let f = self.formation.as_ref()?;
-        if f.kind != TargetKind::Displacement || !(f.gain > 0.0) {
+        // A gain that is not a positive number is refused by validation before this.
+        if f.kind != TargetKind::Displacement || f.gain.is_nan() || f.gain <= 0.0 {
             return None;
         }
         let g = &f.graph;
@@ -1119,7 +1120,8 @@ impl Scenario {
         let dt = self.numerics.dt;
         // At exactly 2 the mode of λ_max flips sign without decaying: not forming either; the
         // eigenvalue's rounding (relative 1e-9) counts as 2.
-        if !(f.gain * dt * lambda >= 2.0 * (1.0 - 1e-9)) {
+        let product = f.gain * dt * lambda;
+        if product.is_nan() || product < 2.0 * (1.0 - 1e-9) {
             return None;
         }
         Some(format!(
