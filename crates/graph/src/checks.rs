@@ -5,8 +5,8 @@
 use nalgebra::{SVector, Vector2};
 
 use crate::{
-    Formation, Graph, GraphError, GraphWarning, LinkId, NodeId, distinct_pairs, rigidity_2d,
-    rigidity_svd_affordable,
+    Formation, Graph, GraphError, GraphWarning, LinkId, NodeId, distinct_pairs,
+    required_rank_per_part, rigidity_2d, rigidity_svd_affordable,
 };
 
 /// Default absolute tolerance on a cycle's displacement mismatch in the validators
@@ -307,17 +307,18 @@ pub fn validate_formation<const P: usize>(
                 .iter()
                 .map(|p| Vector2::new(p[0], p.get(1).copied().unwrap_or(0.0)))
                 .collect();
+            // Each connected part is a team of its own: each must be rigid, not the whole.
+            let required = required_rank_per_part(g);
             if rigidity_svd_affordable(g) {
                 match rigidity_2d(g, &planar) {
-                    Ok(r) if !r.is_rigid() => report.warnings.push(GraphWarning::NotRigid {
+                    Ok(r) if r.rank != required => report.warnings.push(GraphWarning::NotRigid {
                         rank: r.rank,
-                        required: r.required,
+                        required,
                     }),
                     Ok(_) => {}
                     Err(e) => report.errors.push(e),
                 }
             } else {
-                let required = if n >= 2 { 2 * n - 3 } else { 0 };
                 let pairs = distinct_pairs(g);
                 report.warnings.push(if pairs < required {
                     // Fewer rows than the rank rigidity needs: not rigid, no SVD needed.

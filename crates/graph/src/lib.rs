@@ -123,5 +123,6 @@ pub use faer;
 pub use nalgebra;
 pub use rigidity::{
     RIGIDITY_MAX_ENTRIES, RIGIDITY_MAX_RANK, RIGIDITY_RELATIVE_TOL, Rigidity, distinct_pairs,
-    is_infinitesimally_rigid_2d, rigidity_2d, rigidity_rank_2d, rigidity_svd_affordable,
+    is_infinitesimally_rigid_2d, required_rank_per_part, rigidity_2d, rigidity_rank_2d,
+    rigidity_svd_affordable,
 };

@@ -44,6 +44,25 @@ pub fn distinct_pairs(g: &Graph) -> usize {
     pairs.len()
 }
 
+/// The rigidity-matrix rank each connected part rigid on its own needs: Σ (2N_c − 3) over the
+/// parts of N_c ≥ 2 nodes (a lone node needs none). The rank of the whole matrix is the sum of
+/// the parts' (their rows share no column), so it reaches this exactly when every part is
+/// infinitesimally rigid, which is what a formation of several teams needs (each team forms
+/// on its own; their relative placement is not controlled). For a connected graph it is
+/// [`Rigidity::required`], 2N − 3.
+pub fn required_rank_per_part(g: &Graph) -> usize {
+    let labels = g.component_labels();
+    let parts = labels.iter().copied().max().map_or(0, |m| m + 1);
+    let mut sizes = vec![0usize; parts];
+    for &c in &labels {
+        sizes[c] += 1;
+    }
+    sizes
+        .iter()
+        .map(|&n| if n >= 2 { 2 * n - 3 } else { 0 })
+        .sum()
+}
+
 /// The outcome of a planar rigidity test, see [`rigidity_2d`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Rigidity {

@@ -4,8 +4,8 @@
 use nalgebra::Vector2;
 use towfleet_graph::{
     Formation, Graph, GraphError, GraphWarning, LinkId, NodeId, TargetKind, check_feasible,
-    is_infinitesimally_rigid_2d, rigidity_2d, rigidity_rank_2d, validate_displacements,
-    validate_formation,
+    is_infinitesimally_rigid_2d, required_rank_per_part, rigidity_2d, rigidity_rank_2d,
+    validate_displacements, validate_formation,
 };
 
 fn v(x: f64, y: f64) -> Vector2<f64> {
@@ -484,4 +484,54 @@ fn a_large_rigid_candidate_is_skipped_with_a_warning() {
             .warnings
             .is_empty()
     );
+}
+
+/// A distance formation of several teams (the graph's connected parts) needs each part rigid,
+/// not the whole framework, which never is: two triangles pass (regression: "rigidity rank 6,
+/// need 9" for two rigid triangles, found black-box), a triangle beside a 4-ring does not, and
+/// the need is the sum of the parts' 2N_c − 3.
+#[test]
+fn each_team_of_a_distance_formation_must_be_rigid_on_its_own() {
+    let two_triangles =
+        Graph::from_links(6, &[(0, 1), (1, 2), (2, 0), (3, 4), (4, 5), (5, 3)]).expect("graph");
+    let xf = Formation::new(vec![
+        v(0.0, 0.0),
+        v(2.0, 0.0),
+        v(1.0, 1.5),
+        v(10.0, 0.0),
+        v(12.0, 0.0),
+        v(11.0, 1.5),
+    ]);
+    // The graph layer reports the two parts as an error (one formation needs one part); the
+    // simulation takes them as two teams. The rigidity finding is the point here.
+    let report = validate_formation(&two_triangles, &xf, TargetKind::Distance);
+    assert_eq!(report.errors, vec![GraphError::Disconnected { components: 2 }]);
+    assert_eq!(report.warnings, vec![], "two rigid teams");
+    assert_eq!(required_rank_per_part(&two_triangles), 6);
+    let triangle_and_ring =
+        Graph::from_links(7, &[(0, 1), (1, 2), (2, 0), (3, 4), (4, 5), (5, 6), (6, 3)])
+            .expect("graph");
+    let xf = Formation::new(vec![
+        v(0.0, 0.0),
+        v(2.0, 0.0),
+        v(1.0, 1.5),
+        v(10.0, 0.0),
+        v(12.0, 0.0),
+        v(12.0, 2.0),
+        v(10.0, 2.0),
+    ]);
+    let report = validate_formation(&triangle_and_ring, &xf, TargetKind::Distance);
+    assert_eq!(
+        report.warnings,
+        vec![GraphWarning::NotRigid {
+            rank: 7,
+            required: 3 + 5
+        }]
+    );
+    // A lone vehicle needs nothing; a connected graph needs 2N − 3.
+    assert_eq!(
+        required_rank_per_part(&Graph::from_links(3, &[(0, 1)]).expect("graph")),
+        1
+    );
+    assert_eq!(required_rank_per_part(&Graph::ring(5)), 7);
 }
