@@ -69,6 +69,12 @@ use progress::Progress;
 use rundir::RunDir;
 use towfleet_sim::{self as sim, RunOutput, SimError, ThreadPlan};
 
+/// How far inside a safety distance (or how much overlap of two bodies) the run's summary
+/// line still calls held (m, default 10⁻⁹): the rounding of the distances it is measured
+/// from (a vehicle resting on a barrier's boundary sits 10⁻¹⁵ m either side of it).
+/// `summary.json` keeps the exact number.
+pub const ROUNDING_M: f64 = 1e-9;
+
 /// The paper's Case 3 scenario, run by `towfleet run` without a CONFIG.
 const DEFAULT_SCENARIO: &str = sim::scenarios::PAPER_CASE3;
 /// How error messages name the embedded scenario.
@@ -601,6 +607,12 @@ fn human_summary(out: &RunOutput, dir: &Path, files: usize, embedded: bool) -> S
         "safety margin  {}",
         match s.min_safety_margin_m {
             Some(m) if m >= 0.0 => format!("{m:.3} m (safety distance held)"),
+            Some(m) if m >= -ROUNDING_M => {
+                format!(
+                    "0.000 m (safety distance held, to rounding: {:.0e} m inside)",
+                    -m
+                )
+            }
             Some(m) => format!("{m:.3} m (safety distance VIOLATED)"),
             None => "n/a (no obstacles)".to_string(),
         }
@@ -610,7 +622,11 @@ fn human_summary(out: &RunOutput, dir: &Path, files: usize, embedded: bool) -> S
         lines.push(if bodies {
             format!(
                 "separation     closest centres {d:.3} m, body gap {g:.3} m{}",
-                if g < 0.0 { " (bodies OVERLAPPED)" } else { "" }
+                if g < -ROUNDING_M {
+                    " (bodies OVERLAPPED)"
+                } else {
+                    ""
+                }
             )
         } else {
             format!("separation     closest vehicles {d:.3} m apart")
@@ -681,6 +697,39 @@ mod tests {
         assert_eq!(default_out_dir("../etc/x y"), Path::new("runs/.._etc_x_y"));
         assert_eq!(default_out_dir(".."), Path::new("runs/unnamed"));
         assert_eq!(default_out_dir(""), Path::new("runs/unnamed"));
+    }
+
+    /// The summary line calls a margin held to rounding (≥ −ROUNDING_M) held, with how far
+    /// inside it is (regression: "−0.000 m (safety distance VIOLATED)" for −4·10⁻¹⁵ m, a
+    /// vehicle resting on a barrier's boundary), and anything beyond violated.
+    #[test]
+    fn the_summary_calls_rounding_held_and_more_violated() {
+        let sc = sim::config::load_str(DEFAULT_SCENARIO, DEFAULT_ORIGIN).expect("case 3 loads");
+        let mut out = sim::run(&sc, &mut |_, _, _| {}).expect("case 3 runs");
+        let line = |out: &RunOutput| {
+            human_summary(out, Path::new("runs/x"), 3, false)
+                .lines()
+                .find(|l| l.starts_with("safety margin"))
+                .expect("a safety line")
+                .to_string()
+        };
+        out.summary.min_safety_margin_m = Some(-4e-15);
+        assert_eq!(
+            line(&out),
+            "safety margin  0.000 m (safety distance held, to rounding: 4e-15 m inside)"
+        );
+        out.summary.min_safety_margin_m = Some(-2e-9);
+        assert!(
+            line(&out).ends_with("(safety distance VIOLATED)"),
+            "{}",
+            line(&out)
+        );
+        out.summary.min_safety_margin_m = Some(0.25);
+        assert!(
+            line(&out).ends_with("0.250 m (safety distance held)"),
+            "{}",
+            line(&out)
+        );
     }
 
     #[test]

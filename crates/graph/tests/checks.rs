@@ -505,7 +505,10 @@ fn each_team_of_a_distance_formation_must_be_rigid_on_its_own() {
     // The graph layer reports the two parts as an error (one formation needs one part); the
     // simulation takes them as two teams. The rigidity finding is the point here.
     let report = validate_formation(&two_triangles, &xf, TargetKind::Distance);
-    assert_eq!(report.errors, vec![GraphError::Disconnected { components: 2 }]);
+    assert_eq!(
+        report.errors,
+        vec![GraphError::Disconnected { components: 2 }]
+    );
     assert_eq!(report.warnings, vec![], "two rigid teams");
     assert_eq!(required_rank_per_part(&two_triangles), 6);
     let triangle_and_ring =
