@@ -22,7 +22,7 @@
 //! writing of the files is drawn on stderr for runs longer than a second when stderr is a
 //! terminal. SIGINT and SIGTERM stop a run cleanly ([`interrupt`]).
 //!
-//! Stepping threads (`numerics.threads`, `bench --threads`) are capped at the machine's
+//! Stepping threads (`simulation.threads`, `bench --threads`) are capped at the machine's
 //! parallelism and at ⌈vehicles / 512⌉ ([`towfleet_sim::ThreadPlan`]), with a warning on
 //! stderr giving the requested and used counts.
 //!
@@ -397,7 +397,7 @@ fn run(config: Option<&Path>, out: Option<PathBuf>, plots: bool) -> Result<(), F
     let scenario = load(config)?;
     warn_threads(
         ThreadPlan::new(&scenario),
-        "numerics.threads",
+        "simulation.threads",
         scenario.vehicles.len(),
     );
     let dir = out.unwrap_or_else(|| default_out_dir(&scenario.name));

@@ -768,7 +768,7 @@ impl Simulation {
     pub fn with_exact_threads(scenario: &Scenario, threads: usize) -> Result<Self, SimError> {
         if threads == 0 || threads > MAX_EXACT_THREADS {
             return Err(SimError::InvalidValue {
-                field: "numerics.threads".into(),
+                field: "simulation.threads".into(),
                 value: threads as f64,
                 reason: "an exact thread count must be between 1 and MAX_EXACT_THREADS (256)",
             });
