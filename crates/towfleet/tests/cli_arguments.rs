@@ -208,7 +208,7 @@ fn configured_threads_are_capped_with_a_warning() {
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(
         stderr.contains(
-            "warning: numerics.threads = 600 asks for more threads than useful: 1 used \
+            "warning: simulation.threads = 600 asks for more threads than useful: 1 used \
              (capped at one thread per 512 vehicles, rounded up; 3 vehicles"
         ),
         "{stderr}"
