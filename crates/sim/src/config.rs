@@ -1456,25 +1456,25 @@ fn vehicle(i: usize, v: &RawVehicle) -> Result<VehicleSpec, SimError> {
     let model = match v.model.as_ref().map_or(ModelKind::Marine, |m| m.0) {
         ModelKind::Kinematic => {
             if v.preset.is_some() {
-                return Err(invalid_value(
-                    field("preset"),
-                    f64::NAN,
-                    "applies to marine vehicles; a kinematic one takes only speed_max",
-                ));
+                // A table or a name, not a number: no value to show.
+                return Err(SimError::InvalidField {
+                    field: field("preset"),
+                    reason: "applies to marine vehicles; a kinematic one takes only speed_max",
+                });
             }
             if v.guidance.any() {
-                return Err(invalid_value(
-                    field("guidance"),
-                    f64::NAN,
-                    "applies to marine vehicles; a kinematic one follows its command at once",
-                ));
+                // A table or a name, not a number: no value to show.
+                return Err(SimError::InvalidField {
+                    field: field("guidance"),
+                    reason: "applies to marine vehicles; a kinematic one follows its command at once",
+                });
             }
             if v.params.any() {
-                return Err(invalid_value(
-                    field("params"),
-                    f64::NAN,
-                    "applies to marine vehicles; a kinematic one takes only speed_max",
-                ));
+                // A table or a name, not a number: no value to show.
+                return Err(SimError::InvalidField {
+                    field: field("params"),
+                    reason: "applies to marine vehicles; a kinematic one takes only speed_max",
+                });
             }
             VehicleModel::Kinematic(KinematicParams {
                 speed_max: v.speed_max.unwrap_or(DEFAULT_KINEMATIC_SPEED),

@@ -1797,3 +1797,26 @@ fn coincident_slots_are_a_warning_naming_the_link_and_its_vehicles() {
     );
     assert!(!w.iter().any(|w| w.contains("link 2 has")), "{w:?}");
 }
+
+/// Marine-only settings on a kinematic vehicle name the setting and say why, without a
+/// made-up number (regression: "vehicles[1].params = NaN: applies to marine vehicles", found
+/// black-box).
+#[test]
+fn marine_settings_on_a_kinematic_vehicle_show_no_value() {
+    for (setting, field) in [
+        ("params = { m11 = 30.0 }", "vehicles[1].params"),
+        ("preset = \"towfish\"", "vehicles[1].preset"),
+        ("guidance = { heading_gain = 2.0 }", "vehicles[1].guidance"),
+    ] {
+        let e = load_err(&with(
+            "name = \"auv1\"\nmodel = \"kinematic\"",
+            &format!("name = \"auv1\"\nmodel = \"kinematic\"\n{setting}"),
+        ));
+        assert_eq!(e.field(), Some(field), "{e}");
+        let msg = e.to_string();
+        assert!(
+            msg.contains("applies to marine vehicles") && !msg.contains("NaN"),
+            "{msg}"
+        );
+    }
+}
