@@ -19,7 +19,7 @@ pub enum SimError {
         reason: &'static str,
     },
     /// A scalar setting is out of its domain.
-    #[error("{field} = {value}: {reason}")]
+    #[error("{field} = {}: {reason}", number(*.value))]
     InvalidValue {
         /// Field path, e.g. `simulation.dt`.
         field: String,
@@ -74,7 +74,7 @@ pub enum SimError {
     /// A target lies inside an obstacle's safety distance (plus the radius of the vehicle
     /// going there): the barrier keeps the vehicle out, so it can never arrive.
     #[error(
-        "target ({x}, {y}) is {distance:.3} m from obstacle {obstacle}'s centre, inside its safety distance {safety:.3} m (plus the vehicle's radius): it cannot be reached"
+        "target ({x}, {y}) is {distance:.3} m from obstacle {obstacle}'s centre, inside its safety distance plus the vehicle's radius, {safety:.3} m: it cannot be reached"
     )]
     TargetInsideObstacle {
         /// The target's field, e.g. `mission.target` or `vehicles[2].target`.
