@@ -1351,6 +1351,13 @@ fn build(raw: RawScenario, registry: &Registry, dir: &Path) -> Result<Scenario, 
     // "missing" vehicle.
     let mut seen = std::collections::HashSet::with_capacity(names.len());
     for (i, n) in names.iter().enumerate() {
+        // A name is how messages, plots and the CSV tell the vehicles apart.
+        if n.trim().is_empty() {
+            return Err(SimError::InvalidField {
+                field: format!("vehicles[{i}].name"),
+                reason: "must not be empty or blank: messages, plots and trajectory.csv name the vehicles by it",
+            });
+        }
         if !seen.insert(*n) {
             return Err(SimError::DuplicateVehicle {
                 name: (*n).to_string(),

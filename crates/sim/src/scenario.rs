@@ -89,6 +89,10 @@ impl Anchoring {
 /// time-step warning computes exactly (O(N³), a few milliseconds at 200); above it, a bound.
 pub const FORMATION_EIGEN_NODES: usize = 200;
 
+/// Most vehicle pairs (default 2·10⁶, about 2,000 vehicles) the formed-spacing warning checks
+/// one by one; a larger displacement formation has its linked pairs checked.
+pub const SLOT_PAIRS_CHECKED: usize = 2_000_000;
+
 /// Default formation gain K (1.0; 1/s displacement, 1/(m²·s) distance).
 pub const DEFAULT_FORMATION_GAIN: f64 = 1.0;
 
@@ -1078,6 +1082,9 @@ impl Scenario {
         if let Some(w) = self.formation_step_warning() {
             out.push(w);
         }
+        if let Some(w) = self.slot_spacing_warning() {
+            out.push(w);
+        }
         let target = self.mission.target_gain * dt;
         if target > 1.0 && !self.targets().is_empty() {
             out.push(format!(
@@ -1130,6 +1137,63 @@ impl Scenario {
             if exact { "=" } else { "≤" },
             lambda,
             2.0 / (f.gain * lambda),
+        ))
+    }
+
+    /// Two vehicles of one team whose formed distance is less than the separation barrier
+    /// keeps between them (`avoidance.separation` + both radii): the barrier, above the
+    /// formation in the stack, holds them apart and the team never forms. The formed distance
+    /// is |X^f_i − X^f_j| of a displacement formation, for every pair of a team (every pair
+    /// up to [`SLOT_PAIRS_CHECKED`] pairs, the linked ones above); a distance formation's is
+    /// its links' target lengths. Reports the closest such pair.
+    fn slot_spacing_warning(&self) -> Option<String> {
+        let f = self.formation.as_ref()?;
+        let has_separation = self
+            .stack
+            .levels
+            .iter()
+            .any(|l| l.sources.iter().any(|s| s.get().name() == "separation"));
+        if !has_separation {
+            return None;
+        }
+        let sep = self.avoidance.separation;
+        let n = self.vehicles.len().min(f.positions.len());
+        let team = f.graph.component_labels();
+        let need = |i: usize, j: usize| sep + self.vehicles[i].radius + self.vehicles[j].radius;
+        // The pair whose formed distance falls shortest of what the barrier keeps.
+        let mut worst: Option<(f64, usize, usize, f64)> = None;
+        let mut look = |i: usize, j: usize| {
+            if i == j || team.get(i) != team.get(j) {
+                return;
+            }
+            let d = (f.positions[i] - f.positions[j]).norm();
+            let short = need(i, j) - d;
+            // Coincident slots have a warning of their own.
+            if d > 0.0 && short > 0.0 && worst.is_none_or(|w| short > w.0) {
+                worst = Some((short, i.min(j), i.max(j), d));
+            }
+        };
+        let all_pairs =
+            f.kind == TargetKind::Displacement && n * n.saturating_sub(1) / 2 <= SLOT_PAIRS_CHECKED;
+        if all_pairs {
+            for i in 0..n {
+                for j in i + 1..n {
+                    look(i, j);
+                }
+            }
+        } else {
+            for (t, h) in f.graph.links() {
+                if t < n && h < n {
+                    look(t, h);
+                }
+            }
+        }
+        let (_, i, j, d) = worst?;
+        Some(format!(
+            "{} and {} are {d:.3} m apart in the formation, closer than the separation barrier keeps them ({:.3} m: avoidance.separation {sep} m plus their radii): the barrier holds them apart and the team cannot form",
+            self.vehicles[i].name,
+            self.vehicles[j].name,
+            need(i, j),
         ))
     }
 

@@ -1820,3 +1820,30 @@ fn marine_settings_on_a_kinematic_vehicle_show_no_value() {
         );
     }
 }
+
+/// A blank vehicle name is refused (messages and trajectory.csv name vehicles by it), and a
+/// team whose formed spacing is under the separation barrier's distance is warned about: the
+/// barrier holds the pair apart and the team cannot form (both found black-box: accepted
+/// silently; the second never formed, 274 infeasible steps).
+#[test]
+fn blank_names_are_refused_and_unformable_spacing_is_warned_about() {
+    for blank in ["", "  "] {
+        let e = load_err(&with("name = \"auv1\"", &format!("name = \"{blank}\"")));
+        assert_eq!(e.field(), Some("vehicles[1].name"), "{e}");
+    }
+    let warnings = |text: &str| load_str(text, FILE).expect("valid").warnings();
+    assert!(
+        !warnings(BASE)
+            .iter()
+            .any(|w| w.contains("apart in the formation")),
+        "{:?}",
+        warnings(BASE)
+    );
+    let w = warnings(&with("[avoidance]", "[avoidance]\nseparation = 5.0"));
+    assert!(
+        w.iter().any(|w| w.contains("apart in the formation")
+            && w.contains("avoidance.separation 5 m")
+            && w.contains("cannot form")),
+        "{w:?}"
+    );
+}
