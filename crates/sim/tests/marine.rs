@@ -157,7 +157,11 @@ fn without_the_reaction_margin_a_marine_vehicle_cuts_in() {
 /// circles in front of the wall, slow, and slips sideways in its turns; the reaction margin,
 /// taken at its speed of approach, jumps as that speed does. Measured with variants of the
 /// margin: at the envelope's full speed (a constant) no run cuts in; at the vehicle's speed
-/// |v| 4 do; with a hysteresis on backing up (`reverse_below`) 10; with backing up off 2.
+/// |v| 4 do; with a hysteresis on backing up (`reverse_below`) 10; with backing up off 2;
+/// with the envelope measured also from steady turns at ±r_max with their sway
+/// (v = −m₁₁·u·r/d₂₂, the ground speed the sample's), 1 (−0.008 m, `towfish`), but the
+/// envelopes about double (`paper_default` 1.26 → 2.60 m at u_max, `small_auv` 2.83 →
+/// 5.21 m, CyberShip II 5.4 → 10.9 m), which every marine scene would pay for.
 /// Run with `cargo test -p towfleet-sim --test marine -- --ignored`.
 #[test]
 #[ignore = "known limit: 7 of 48 marine runs against a wall cut into its margin, up to 0.154 m"]
