@@ -354,17 +354,21 @@ fn the_lowe_and_langley_jumper_follows_the_published_tension_when_its_top_moves(
 /// again is the same step), and `last_turn` reports how far the engaged segments turned.
 #[test]
 fn a_restored_cable_steps_again_bit_for_bit_and_reports_its_turn() {
-    let mut cable = LumpedCable::new(
-        CableParams {
-            length: 20.0,
-            ..CableParams::default()
-        },
-        20,
-        Vector3::zeros(),
-        Vector3::new(0.0, 0.0, 20.5),
-        LowerEnd::Held,
-    )
-    .expect("a valid cable");
+    // A 20 m steel cable in 20 segments hung from the origin to a held end `depth` m below.
+    let hung = |depth: f64| {
+        LumpedCable::new(
+            CableParams {
+                length: 20.0,
+                ..CableParams::default()
+            },
+            20,
+            Vector3::zeros(),
+            Vector3::new(0.0, 0.0, depth),
+            LowerEnd::Held,
+        )
+        .expect("a valid cable")
+    };
+    let mut cable = hung(20.5);
     assert_eq!(cable.last_turn(), 0.0, "before the first step");
     let saved = cable.clone();
     // The lower end swung 1 m sideways in one 0.02 s step: a taut cable, every segment turns.
@@ -384,17 +388,7 @@ fn a_restored_cable_steps_again_bit_for_bit_and_reports_its_turn() {
     assert_eq!(cable.nodes(), &nodes[..]);
     assert_eq!(cable.last_turn(), turn);
     // A slack cable's segments carry nothing: their folding is not a turn of the step.
-    let mut slack = LumpedCable::new(
-        CableParams {
-            length: 20.0,
-            ..CableParams::default()
-        },
-        20,
-        Vector3::zeros(),
-        Vector3::new(0.0, 0.0, 10.0),
-        LowerEnd::Held,
-    )
-    .expect("a valid cable");
+    let mut slack = hung(10.0);
     let end = held(Vector3::new(0.0, 0.0, 10.0));
     slack.step(0.02, top, end, Vector3::zeros(), Vector3::zeros());
     assert_eq!(slack.last_turn(), 0.0);

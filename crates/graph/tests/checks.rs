@@ -494,14 +494,13 @@ fn a_large_rigid_candidate_is_skipped_with_a_warning() {
 fn each_team_of_a_distance_formation_must_be_rigid_on_its_own() {
     let two_triangles =
         Graph::from_links(6, &[(0, 1), (1, 2), (2, 0), (3, 4), (4, 5), (5, 3)]).expect("graph");
-    let xf = Formation::new(vec![
-        v(0.0, 0.0),
-        v(2.0, 0.0),
-        v(1.0, 1.5),
-        v(10.0, 0.0),
-        v(12.0, 0.0),
-        v(11.0, 1.5),
-    ]);
+    // A triangle at the origin, and the rest of the nodes 10 m to the right.
+    let triangle_and = |rest: &[(f64, f64)]| {
+        let mut p = vec![v(0.0, 0.0), v(2.0, 0.0), v(1.0, 1.5)];
+        p.extend(rest.iter().map(|&(x, y)| v(x, y)));
+        Formation::new(p)
+    };
+    let xf = triangle_and(&[(10.0, 0.0), (12.0, 0.0), (11.0, 1.5)]);
     // The graph layer reports the two parts as an error (one formation needs one part); the
     // simulation takes them as two teams. The rigidity finding is the point here.
     let report = validate_formation(&two_triangles, &xf, TargetKind::Distance);
@@ -514,15 +513,7 @@ fn each_team_of_a_distance_formation_must_be_rigid_on_its_own() {
     let triangle_and_ring =
         Graph::from_links(7, &[(0, 1), (1, 2), (2, 0), (3, 4), (4, 5), (5, 6), (6, 3)])
             .expect("graph");
-    let xf = Formation::new(vec![
-        v(0.0, 0.0),
-        v(2.0, 0.0),
-        v(1.0, 1.5),
-        v(10.0, 0.0),
-        v(12.0, 0.0),
-        v(12.0, 2.0),
-        v(10.0, 2.0),
-    ]);
+    let xf = triangle_and(&[(10.0, 0.0), (12.0, 0.0), (12.0, 2.0), (10.0, 2.0)]);
     let report = validate_formation(&triangle_and_ring, &xf, TargetKind::Distance);
     assert_eq!(
         report.warnings,
