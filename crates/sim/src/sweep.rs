@@ -52,6 +52,11 @@ pub use columns::{
 pub const DEFAULT_CHUNK_RUNS: u64 = 64;
 /// The largest number of runs a sweep may have (2⁴⁸).
 pub const MAX_RUNS: u64 = 1 << 48;
+/// Most values a `range` or `random` axis may generate (10⁶): an axis's values are held in
+/// memory (8 bytes per component and a vector's 24 each), so a count near `MAX_RUNS` asked
+/// for terabytes and aborted the process; a larger study is several sweeps, or a product of
+/// axes (up to `MAX_RUNS` runs).
+pub const MAX_AXIS_VALUES: u64 = 1_000_000;
 /// Values of each axis whose scenario is built and validated before the sweep starts
 /// (default 1,000; later values are checked when their runs are built).
 pub const PREFLIGHT_VALUES: usize = 1000;
@@ -1003,9 +1008,16 @@ impl SweepSpec {
         if !files.is_empty() {
             // The points files are part of the base: a folder computed with other contents
             // is another sweep's (a restart must not mix the two).
+            // Read as the scenario reads them (a regular file, bounded): `fs::read` of a FIFO
+            // blocked the sweep for good. A file that cannot be read hashes as empty; the
+            // base's load just below reports it.
             let contents: Vec<Vec<u8>> = files
                 .iter()
-                .map(|f| std::fs::read(f).unwrap_or_default())
+                .map(|f| {
+                    config::read_bounded(f, &f.display().to_string())
+                        .map(String::into_bytes)
+                        .unwrap_or_default()
+                })
                 .collect();
             let before = spec.hash.to_le_bytes();
             let mut parts: Vec<&[u8]> = vec![&before];
@@ -1277,8 +1289,14 @@ impl SweepSpec {
         if r.count == 0 {
             return Err(self.invalid(&at("count"), "is 0: an axis needs at least one value"));
         }
-        if r.count > MAX_RUNS {
-            return Err(self.invalid(&at("count"), format!("more than {MAX_RUNS} values")));
+        if r.count > MAX_AXIS_VALUES {
+            return Err(self.invalid(
+                &at("count"),
+                format!(
+                    "{} values, more than an axis may have ({MAX_AXIS_VALUES}, MAX_AXIS_VALUES: its values are held in memory); split the study, or make it a product of axes",
+                    r.count
+                ),
+            ));
         }
         let from = self.vector(&at("from"), &r.from, width)?;
         let to = self.vector(&at("to"), &r.to, width)?;
@@ -1311,8 +1329,14 @@ impl SweepSpec {
         if r.count == 0 {
             return Err(self.invalid(&at("count"), "is 0: an axis needs at least one value"));
         }
-        if r.count > MAX_RUNS {
-            return Err(self.invalid(&at("count"), format!("more than {MAX_RUNS} values")));
+        if r.count > MAX_AXIS_VALUES {
+            return Err(self.invalid(
+                &at("count"),
+                format!(
+                    "{} values, more than an axis may have ({MAX_AXIS_VALUES}, MAX_AXIS_VALUES: its values are held in memory); split the study, or make it a product of axes",
+                    r.count
+                ),
+            ));
         }
         let param = |key: &str, v: &Option<toml::Value>| -> Result<Option<Vec<f64>>, SweepError> {
             v.as_ref()

@@ -228,6 +228,24 @@ fn bad_specs_name_their_line_and_field() {
         6,
         "is 0",
     );
+    // An axis's values are held in memory: a count under 2^48 but far beyond memory is an
+    // error, not an abort (regression: 10^12 values asked for 24 TB, SIGABRT).
+    rejected(
+        &axis(
+            "field = \"avoidance.gain\"\nrange = { from = 0.1, to = 1.0, count = 1000000000000 }",
+        ),
+        "axes[0].range.count",
+        6,
+        "more than an axis may have",
+    );
+    rejected(
+        &axis(
+            "field = \"avoidance.gain\"\nrandom = { distribution = \"uniform\", low = 0.1, high = 1.0, count = 200000000 }",
+        ),
+        "axes[0].random.count",
+        6,
+        "more than an axis may have",
+    );
     rejected(
         &axis(
             "field = \"avoidance.gain\"\nrandom = { distribution = \"uniform\", low = 2.0, high = 1.0, count = 3 }",
@@ -592,5 +610,16 @@ fn a_base_points_file_is_read_from_the_base_folder() {
     std::fs::write(scen.join("wall.csv"), "x,y\n5.0,-20.0\n5.0,-1.0\n").expect("csv");
     let moved = SweepSpec::load_file(&specs.join("pf.toml")).expect("the spec loads");
     assert_ne!(moved.hash(), s.hash());
+    // A FIFO in its place is refused as `run` refuses it (regression: the sweep's hash of the
+    // file opened it and blocked for good).
+    std::fs::remove_file(scen.join("wall.csv")).expect("rm");
+    let made = std::process::Command::new("mkfifo")
+        .arg(scen.join("wall.csv"))
+        .status()
+        .is_ok_and(|s| s.success());
+    if made {
+        let e = SweepSpec::load_file(&specs.join("pf.toml")).expect_err("a FIFO");
+        assert!(e.to_string().contains("not a regular file"), "{e}");
+    }
     std::fs::remove_dir_all(&dir).ok();
 }
