@@ -1085,6 +1085,9 @@ impl Scenario {
         if let Some(w) = self.slot_spacing_warning() {
             out.push(w);
         }
+        if let Some(w) = self.guidance_step_warning() {
+            out.push(w);
+        }
         let target = self.mission.target_gain * dt;
         if target > 1.0 && !self.targets().is_empty() {
             out.push(format!(
@@ -1137,6 +1140,49 @@ impl Scenario {
             if exact { "=" } else { "≤" },
             lambda,
             2.0 / (f.gain * lambda),
+        ))
+    }
+
+    /// Marine vehicles whose guidance loops are too fast for the step: each loop (yaw rate
+    /// k_r, surge k_u, heading k_ψ, the current observer's 2ω) holds its force over the step,
+    /// and a first-order loop of gain k stepped by dt overshoots for k·dt > 1 and diverges
+    /// above 2; the reaction envelope behind the marine margins is measured at 0.01 s and no
+    /// longer bounds the vehicle's reaction. Names the loop with the largest k·dt and up to
+    /// three vehicles (found: `paper_default` non-finite at dt = 0.8 s with Euler, `small_auv`
+    /// 0.32 m inside a safety distance at dt = 1 s with RK4, both with no warning).
+    fn guidance_step_warning(&self) -> Option<String> {
+        let dt = self.numerics.dt;
+        let mut worst: Option<(f64, &'static str, f64)> = None;
+        let mut names = Vec::new();
+        for v in &self.vehicles {
+            let VehicleModel::Marine { guidance: g, .. } = &v.model else {
+                continue;
+            };
+            let loops = [
+                (g.yaw_rate_gain, "yaw_rate_gain"),
+                (g.surge_gain, "surge_gain"),
+                (g.heading_gain, "heading_gain"),
+                (2.0 * g.current_observer, "current_observer (2ω)"),
+            ];
+            let (k, name) = loops
+                .into_iter()
+                .fold((0.0, ""), |a, b| if b.0 > a.0 { b } else { a });
+            if k * dt > 1.0 {
+                names.push(v.name.as_str());
+                if worst.is_none_or(|w| k > w.0) {
+                    worst = Some((k, name, k * dt));
+                }
+            }
+        }
+        let (k, name, product) = worst?;
+        let who = if names.len() > 3 {
+            format!("{}, ... ({} vehicles)", names[..3].join(", "), names.len())
+        } else {
+            names.join(", ")
+        };
+        Some(format!(
+            "simulation.dt = {dt} s is long for the guidance of {who}: guidance.{name} = {k} 1/s gives k·dt = {product:.2}, and a loop stepped with k·dt > 1 overshoots (above 2 it diverges), so the reaction margins, measured at 0.01 s, may not hold (dt ≤ {:.3} s keeps k·dt ≤ 1)",
+            1.0 / k
         ))
     }
 

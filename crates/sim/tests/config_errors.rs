@@ -1847,3 +1847,30 @@ fn blank_names_are_refused_and_unformable_spacing_is_warned_about() {
         "{w:?}"
     );
 }
+
+/// A step too long for a marine vehicle's guidance loops is warned about, naming the loop
+/// and the vehicle (regression: `paper_default` went non-finite at dt = 0.8 s with Euler and
+/// `small_auv` cut 0.32 m into a safety distance at dt = 1 s, unwarned; found black-box).
+#[test]
+fn a_step_too_long_for_the_marine_guidance_is_warned_about() {
+    let warnings = |dt: &str| {
+        load_str(&with("dt = 0.01", &format!("dt = {dt}")), FILE)
+            .expect("valid")
+            .warnings()
+    };
+    assert!(
+        !warnings("0.25")
+            .iter()
+            .any(|w| w.contains("long for the guidance")),
+        "{:?}",
+        warnings("0.25")
+    );
+    let w = warnings("0.3");
+    assert!(
+        w.iter()
+            .any(|w| w.contains("long for the guidance of towfish")
+                && w.contains("guidance.yaw_rate_gain = 4 1/s")
+                && w.contains("dt ≤ 0.250 s")),
+        "{w:?}"
+    );
+}
