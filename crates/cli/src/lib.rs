@@ -126,8 +126,9 @@ enum Command {
         /// Which workload.
         #[arg(long, value_enum)]
         workload: Workload,
-        /// Vehicle count for `medium`, `large` and `crowd`, 1 to 100,000 (default 100, 10,000
-        /// and 1,000; obstacles scale).
+        /// Vehicle count for `medium`, `large`, `crowd`, `cruise` and `cruise-marine`, 1 to
+        /// 100,000 (default 100, 10,000, 1,000, 10,000 and 100; obstacles scale); `case3` and
+        /// `coast` are fixed scenes.
         #[arg(long, value_parser = clap::value_parser!(u64).range(1..=sim::bench::MAX_VEHICLES as u64))]
         vehicles: Option<u64>,
         /// Stepping threads, 0 to 256 (default 0: the machine's parallelism); capped at the

@@ -314,7 +314,7 @@ pub fn vehicle_count(name: &str, vehicles: Option<usize>) -> Result<usize, SimEr
     })
 }
 
-/// The scenario of workload `name`; `large`, `medium` and `crowd` accept a vehicle count (the
+/// The scenario of workload `name`; all but `case3` and `coast` accept a vehicle count (the
 /// obstacle count scales with it, keeping the density).
 ///
 /// # Errors
