@@ -1050,9 +1050,18 @@ impl SweepSpec {
             })
             .filter(|&n| n <= MAX_RUNS);
         if runs.is_none() {
+            // Name what makes it too large: the repetitions alone, or the axes' product.
+            let field = if spec.repetitions > MAX_RUNS || spec.axes.is_empty() {
+                "repetitions"
+            } else {
+                "axes"
+            };
             return Err(spec.invalid(
-                "axes",
-                format!("the sweep has more than {MAX_RUNS} runs (2^48)"),
+                field,
+                format!(
+                    "the sweep has more than {MAX_RUNS} runs (2^48: repetitions {} times the axes' values)",
+                    spec.repetitions
+                ),
             ));
         }
         spec.perturb = spec.perturbations(raw.perturb.unwrap_or_default(), &base)?;

@@ -228,6 +228,14 @@ fn bad_specs_name_their_line_and_field() {
         6,
         "is 0",
     );
+    // Too many repetitions is the repetitions' fault, on their line (regression: blamed on
+    // `axes`, line 1).
+    rejected(
+        &format!("{HEAD}repetitions = 18446744073709551615\n"),
+        "repetitions",
+        3,
+        "more than 281474976710656 runs",
+    );
     // An axis's values are held in memory: a count under 2^48 but far beyond memory is an
     // error, not an abort (regression: 10^12 values asked for 24 TB, SIGABRT).
     rejected(
