@@ -210,6 +210,13 @@ pub struct BenchReport {
     /// The smallest centre distance between two vehicles over the run (m; `null` when none
     /// came within the separation barriers' reach in a large scene).
     pub min_vehicle_separation_m: Option<f64>,
+    /// Vehicle-steps whose barriers could not all hold and whose safety level was relaxed
+    /// (least violation; `composition.infeasible_steps` of a run's summary): where they are
+    /// not 0, a negative `min_safety_margin_m` is what the relaxation gave away (`medium` at
+    /// 1,000 vehicles, with touching obstacles in its scaled field: 6,447, −0.021 m).
+    pub infeasible_vehicle_steps: u64,
+    /// The largest relaxation of a safety level over the run (m/s on a barrier's rate).
+    pub max_relaxation: f64,
     /// FNV-1a (64 bit) of the bits of every vehicle's final state (η, ν), in hexadecimal: equal
     /// digests mean the same trajectory end, bit for bit, whatever the thread count (the check
     /// of an optimisation that must not change results).
@@ -872,6 +879,10 @@ pub fn run_workload(
     let n = sc.vehicles.len();
     let steps = sim.steps();
     let (margin, separation) = sim.closest();
+    let composition = sim
+        .composition_stats()
+        .iter()
+        .fold(crate::CompositionStats::default(), |a, b| a.merge(*b));
     let finite = |x: f64| x.is_finite().then_some(x);
     let vehicle_steps = (n as f64) * steps as f64;
     Ok(BenchReport {
@@ -893,6 +904,8 @@ pub fn run_workload(
         mix_violations: Vec::new(),
         min_safety_margin_m: finite(margin),
         min_vehicle_separation_m: finite(separation),
+        infeasible_vehicle_steps: composition.infeasible_steps,
+        max_relaxation: composition.max_relaxation,
         final_state_digest: state_digest(sim.vehicles()),
     })
 }
