@@ -435,9 +435,9 @@ pub struct Tow {
 /// directions held ([`LumpedCable::step`]), which is exact for the axial stiffness, however
 /// stiff, but not for a segment that swings through a large angle within it. A step whose
 /// segments turned further is taken again in twice as many sub-steps (up to
-/// [`MAX_CABLE_SUBSTEPS`]). Measured on `configs/tow/ship-turn.toml`: its shipped cables turn
-/// less than 0.01 rad a step; with the secondary cut into 80 or more segments, single steps
-/// turned them through up to π and the cable diverged.
+/// [`MAX_CABLE_SUBSTEPS`]). Measured on `configs/tow/ship-turn.toml`: its shipped cables take
+/// at most 8 sub-steps (in the settle, whose steps are 4·dt); with the secondary cut into 80 to
+/// 200 segments and no sub-steps, the settle diverged (docs/tow.md).
 pub const MAX_SEGMENT_TURN: f64 = 0.1;
 
 /// Most sub-steps of one cable step (default 64): a step that still turns a segment beyond
