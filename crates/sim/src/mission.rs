@@ -431,18 +431,7 @@ impl MissionState {
     /// its leader's velocity over ground while it moves and has not arrived (Fig. 6). O(teams).
     pub fn plan_goals(&mut self, velocities: &[Vector2<f64>]) {
         for (t, team) in self.teams.iter().enumerate() {
-            // The feed-forward is the leader's motion on its own goal; a leader on the
-            // formation feedback (shape only, no target) moves with the team, and its feedback
-            // taken as every follower's feed-forward would move the centroid.
-            self.team_velocity[t] = match (team.phase, team.leader) {
-                (Phase::Moving, Some(l))
-                    if self.arrival[l].is_none()
-                        && (self.anchored || self.targets[l].is_some() || !self.has_links[l]) =>
-                {
-                    velocities[l]
-                }
-                _ => Vector2::zeros(),
-            };
+            self.team_velocity[t] = Vector2::zeros();
             let Some(i) = team.leader else { continue };
             let speed = self.speeds[i].min(self.max_speeds[i]);
             self.goals[i] = if self.arrival[i].is_some() {
@@ -467,6 +456,15 @@ impl MissionState {
                     },
                 }
             };
+            // The feed-forward is the leader's motion on a goal of its own while it moves; a
+            // leader on the formation feedback (shape only, no target) moves with the team,
+            // and its feedback taken as every follower's feed-forward would move the centroid.
+            if team.phase == Phase::Moving
+                && self.arrival[i].is_none()
+                && !matches!(self.goals[i], Goal::Formation { .. })
+            {
+                self.team_velocity[t] = velocities[i];
+            }
         }
     }
 
