@@ -1288,6 +1288,22 @@ impl SweepSpec {
             .collect()
     }
 
+    /// A generated axis's `count` (at `field`): at least 1, at most [`MAX_AXIS_VALUES`].
+    fn check_count(&self, field: &str, count: u64) -> Result<(), SweepError> {
+        if count == 0 {
+            return Err(self.invalid(field, "is 0: an axis needs at least one value"));
+        }
+        if count > MAX_AXIS_VALUES {
+            return Err(self.invalid(
+                field,
+                format!(
+                    "{count} values, more than an axis may have ({MAX_AXIS_VALUES}, MAX_AXIS_VALUES: its values are held in memory); split the study, or make it a product of axes"
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     fn axis_range(
         &self,
         a: usize,
@@ -1295,18 +1311,7 @@ impl SweepSpec {
         width: usize,
     ) -> Result<Vec<Vec<f64>>, SweepError> {
         let at = |leaf: &str| format!("axes[{a}].range.{leaf}");
-        if r.count == 0 {
-            return Err(self.invalid(&at("count"), "is 0: an axis needs at least one value"));
-        }
-        if r.count > MAX_AXIS_VALUES {
-            return Err(self.invalid(
-                &at("count"),
-                format!(
-                    "{} values, more than an axis may have ({MAX_AXIS_VALUES}, MAX_AXIS_VALUES: its values are held in memory); split the study, or make it a product of axes",
-                    r.count
-                ),
-            ));
-        }
+        self.check_count(&at("count"), r.count)?;
         let from = self.vector(&at("from"), &r.from, width)?;
         let to = self.vector(&at("to"), &r.to, width)?;
         let n = r.count;
@@ -1335,18 +1340,7 @@ impl SweepSpec {
         width: usize,
     ) -> Result<Vec<Vec<f64>>, SweepError> {
         let at = |leaf: &str| format!("axes[{a}].random.{leaf}");
-        if r.count == 0 {
-            return Err(self.invalid(&at("count"), "is 0: an axis needs at least one value"));
-        }
-        if r.count > MAX_AXIS_VALUES {
-            return Err(self.invalid(
-                &at("count"),
-                format!(
-                    "{} values, more than an axis may have ({MAX_AXIS_VALUES}, MAX_AXIS_VALUES: its values are held in memory); split the study, or make it a product of axes",
-                    r.count
-                ),
-            ));
-        }
+        self.check_count(&at("count"), r.count)?;
         let param = |key: &str, v: &Option<toml::Value>| -> Result<Option<Vec<f64>>, SweepError> {
             v.as_ref()
                 .map(|v| self.broadcast(&at(key), v, width))
