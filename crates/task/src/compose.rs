@@ -47,6 +47,18 @@
 //! vehicle's left). Two vehicles meeting head-on each see the other as such a centre, so both
 //! turn the same way round the pair: a passing-side rule.
 //!
+//! With a motion hint m ([`Stack::set_motion`], the vehicle's velocity) whose tangential part
+//! |t·m| is above [`TIE_ZERO_RATIO`]·|v|, the raised part takes the sign of t·m instead: the
+//! vehicle goes on round the centre the way it goes. The stateless rule is stable round a
+//! convex centre (moving along t turns the candidate further along t) but not along a flat
+//! or concave boundary with the goal straight behind it: there, moving along t turns the
+//! candidate's tangential part against t, and the sign flips from step to step at the foot of
+//! the goal's perpendicular. A kinematic vehicle follows that chatter in place on the
+//! boundary; an underactuated one, told to turn one way and then the other, never turns, and
+//! its surge and yaw oscillating in phase drove a sway (−m₁₁ u r) that slid it into a wall at
+//! a few mm/s, without end (0.25 m in a minute). With the hint it patrols along the wall
+//! instead, between the two edges of the tie-break's band.
+//!
 //! ## Blocked turn: crowds that would jam
 //! Many vehicles converging on one point (an antipodal ring) meet their neighbours obliquely,
 //! not head-on, and stop on a polygon: every velocity that makes progress would close on a
@@ -777,10 +789,13 @@ fn stacked(evals: &[TaskEval], effective: &[f64]) -> TaskEval {
 }
 
 /// The tie-break's tangential addition for set-based task `e` (one row) against `candidate`,
-/// or `None` when the candidate's tangential part is already large enough.
+/// or `None` when the candidate's tangential part is already large enough; its sign from the
+/// motion hint `motion` where that has a tangential part, else from the candidate's, else the
+/// passing side (the module docs, "Tie-break").
 fn tie_break(
     e: &TaskEval,
     candidate: &Vector2<f64>,
+    motion: Vector2<f64>,
     opts: &ComposeOptions,
 ) -> Option<Vector2<f64>> {
     let row = Vector2::new(e.jacobian[(0, 0)], e.jacobian[(0, 1)]);
@@ -795,7 +810,10 @@ fn tie_break(
     if ct.abs() >= floor {
         return None;
     }
-    let sign = if ct.abs() <= TIE_ZERO_RATIO * speed {
+    let cm = t.dot(&motion);
+    let sign = if cm.abs() > TIE_ZERO_RATIO * speed {
+        cm.signum()
+    } else if ct.abs() <= TIE_ZERO_RATIO * speed {
         opts.passing_side.sign()
     } else {
         ct.signum()
@@ -1363,7 +1381,8 @@ impl Composer {
                 let mut changed = false;
                 for i in tight_planes(&sol, hard) {
                     let (k, _) = self.owners[i];
-                    if let Some(d) = tie_break(&evals[k as usize], &candidate, opts) {
+                    if let Some(d) = tie_break(&evals[k as usize], &candidate, stack.motion(), opts)
+                    {
                         delta += d;
                         candidate += d;
                         tie = true;
@@ -1527,7 +1546,7 @@ impl Composer {
             let mut changed = false;
             for i in tight_planes(&sol, hard) {
                 let (k, _) = self.owners[i];
-                if let Some(d) = tie_break(&evals[k as usize], &candidate, opts) {
+                if let Some(d) = tie_break(&evals[k as usize], &candidate, stack.motion(), opts) {
                     gate.delta += d;
                     candidate += d;
                     gate.tie = true;
@@ -1717,7 +1736,7 @@ fn fast_exact(stack: &Stack, opts: &ComposeOptions) -> Option<Composition> {
     }
     let mut delta = Vector2::zeros();
     let mut candidate = v_free;
-    let tie = match tie_break(b, &candidate, opts) {
+    let tie = match tie_break(b, &candidate, stack.motion(), opts) {
         Some(d) => {
             delta += d;
             candidate += d;

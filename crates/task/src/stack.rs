@@ -29,6 +29,7 @@ pub struct Stack {
     ends: Vec<usize>,
     speed_bound: f64,
     speed_centre: Vector2<f64>,
+    motion: Vector2<f64>,
 }
 
 impl Default for Stack {
@@ -50,6 +51,7 @@ impl Stack {
             ends: Vec::with_capacity(levels),
             speed_bound: f64::INFINITY,
             speed_centre: Vector2::zeros(),
+            motion: Vector2::zeros(),
         }
     }
 
@@ -146,6 +148,50 @@ impl Stack {
             } else {
                 Vector2::zeros()
             };
+    }
+
+    /// The motion hint m (m/s; default 0): see [`set_motion`](Self::set_motion).
+    pub fn motion(&self) -> Vector2<f64> {
+        self.motion
+    }
+
+    /// Sets the motion hint m (m/s): the vehicle's velocity now, for the composer's tie-break
+    /// to keep the vehicle going round a centre the way it already goes (the sign of t·m,
+    /// where it is above [`TIE_ZERO_RATIO`](crate::compose::TIE_ZERO_RATIO)·|candidate|; see
+    /// the [`compose`](crate::compose) module, "Tie-break"). Zero (the default) gives the
+    /// stateless rule. Meant for vehicles that follow their command with a lag: the
+    /// simulation sets it for marine vehicles only. A non-finite component counts as 0 (no
+    /// hint). Unlike the tasks, it stays through [`clear`](Self::clear), as the speed bound
+    /// does.
+    ///
+    /// ```
+    /// use nalgebra::{Matrix2, Vector2};
+    /// use towfleet_task::{Composer, ComposeOptions, Stack, TaskEval, TaskKind};
+    /// // A vehicle on a wall's boundary, the wall towards +x (J = [−1, 0], b = 0: v_x ≤ 0), and
+    /// // a goal almost straight through it: the tie-break slides along the wall.
+    /// let wall = TaskEval {
+    ///     jacobian: Matrix2::new(-1.0, 0.0, 0.0, 0.0),
+    ///     rate: Vector2::new(0.0, 0.0),
+    ///     kind: TaskKind::SetBased,
+    ///     ..TaskEval::velocity(Vector2::zeros())
+    /// };
+    /// let goal = TaskEval::velocity(Vector2::new(1.0, 0.01));
+    /// let compose = |motion: Vector2<f64>| {
+    ///     let mut stack = Stack::from_levels(&[&[wall], &[goal]]);
+    ///     stack.set_motion(motion);
+    ///     Composer::new().compose(&stack, &ComposeOptions::default()).velocity
+    /// };
+    /// // Without a hint the goal's own (slight) sideways part decides: +y.
+    /// assert!(compose(Vector2::zeros()).y > 0.0);
+    /// // A vehicle already sliding towards −y goes on that way.
+    /// assert!(compose(Vector2::new(0.0, -0.2)).y < 0.0);
+    /// ```
+    pub fn set_motion(&mut self, motion: Vector2<f64>) {
+        self.motion = if motion.x.is_finite() && motion.y.is_finite() {
+            motion
+        } else {
+            Vector2::zeros()
+        };
     }
 
     /// Every task, highest level first.
