@@ -201,9 +201,14 @@ impl ReactionEnvelope {
             .fold(0.0, f64::max)
     }
 
-    /// The largest reaction distance (m): at u_max, for a scenario step `dt` (s).
+    /// The largest reaction distance (m): at u_max, for a scenario step `dt` (s); what
+    /// [`at`](Self::at) gives at u_max, bit for bit, without its look-up.
+    #[inline]
     pub fn max(&self, dt: f64) -> f64 {
-        self.at(self.u_max, dt)
+        if self.u_max <= 0.0 {
+            return 0.0;
+        }
+        self.samples[ENVELOPE_SAMPLES - 1] + self.u_max * dt.max(0.0)
     }
 }
 
@@ -417,6 +422,21 @@ mod tests {
 
     /// `at` picks the sample ⌈8·speed/u_max⌉ (clamped to 1..8) without `ceil`: the same index
     /// as `ceil` for every speed, at and between the sample speeds, beyond u_max and at 0.
+    #[test]
+    fn max_is_the_reaction_at_full_speed_bit_for_bit() {
+        for p in Preset::ALL {
+            let e = ReactionEnvelope::of(&marine(p));
+            for dt in [0.0, 0.01, 0.05, 0.3, -1.0] {
+                assert_eq!(
+                    e.max(dt).to_bits(),
+                    e.at(e.u_max, dt).to_bits(),
+                    "{p:?} dt {dt}"
+                );
+            }
+        }
+        assert_eq!(ReactionEnvelope::NONE.max(0.1), 0.0);
+    }
+
     #[test]
     fn sample_index_is_the_ceiling() {
         let e = ReactionEnvelope::of(&marine(Preset::PaperDefault));

@@ -172,6 +172,58 @@ impl Vehicle {
         self.external
     }
 
+    /// How long a marine vehicle must turn before its surge force can brake its motion through
+    /// the water (s; 0 for a kinematic vehicle, and for one at rest in the water): α / r_max,
+    /// with α ∈ [0, π/2] the angle between its heading's line (fore or aft: it brakes with
+    /// reverse thrust as well) and its velocity through the water ν_r = ν − R(ψ)ᵀV_c,
+    /// `current` V_c (m/s, earth frame). Its thrust acts along the heading only; a vehicle
+    /// sliding sideways (sway after a turn, or spinning on the spot with way on) goes on at
+    /// its speed until it has turned. A yaw rate r_max that is not a positive
+    /// finite number counts as no turn at all (0).
+    ///
+    /// The angle is bounded from above without a transcendental call: α ≤ (π/2)·sin α on
+    /// [0, π/2] (Jordan's inequality), sin α = |v_r| / |ν_r|; exact across the heading, at
+    /// most π/2 times α along it. (The smaller of this and tan α, within 1.38·α, was measured
+    /// too: no cheaper, and no safer, on the runs of
+    /// `crates/sim/tests/marine.rs`'s wall test.)
+    ///
+    /// ```
+    /// use nalgebra::{Vector2, Vector3};
+    /// use towfleet_dynamics::*;
+    /// let model = VehicleModel::Marine {
+    ///     params: MarineParams::preset(Preset::PaperDefault),
+    ///     guidance: GuidanceParams::default(),
+    /// };
+    /// let mut v = Vehicle::new(model, VehicleState::at_rest(0.0, 0.0, 0.0)).unwrap();
+    /// // Pure sway at 0.2 m/s: a quarter turn at r_max = 1 rad/s before it can brake.
+    /// v.state.nu = Vector3::new(0.0, 0.2, 0.0);
+    /// assert!((v.brake_turn_time(Vector2::zeros()) - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    /// // Straight ahead: none.
+    /// v.state.nu = Vector3::new(0.8, 0.0, 0.0);
+    /// assert_eq!(v.brake_turn_time(Vector2::zeros()), 0.0);
+    /// ```
+    #[inline]
+    pub fn brake_turn_time(&self, current: Vector2<f64>) -> f64 {
+        let VehicleModel::Marine { params, .. } = &self.model else {
+            return 0.0;
+        };
+        let r_max = params.limits.r_max;
+        if !(r_max > 0.0 && r_max < f64::INFINITY) {
+            return 0.0;
+        }
+        let (s, c) = self.heading_sin_cos();
+        let nu = &self.state.nu;
+        // ν_r = ν − R(ψ)ᵀV_c.
+        let u = nu.x - (c * current.x + s * current.y);
+        let v = nu.y - (-s * current.x + c * current.y);
+        let speed = (u * u + v * v).sqrt();
+        if !(speed > 0.0 && speed < f64::INFINITY) {
+            return 0.0;
+        }
+        // α ≤ (π/2)·sin α; |v_r| ≤ |ν_r| up to rounding, hence the cap at a quarter turn.
+        core::f64::consts::FRAC_PI_2 * (v.abs() / speed).min(1.0) / r_max
+    }
+
     /// (sin ψ, cos ψ) of the current heading: the value cached by the last step (within
     /// 1.3·10⁻¹⁴ of `sin_cos`, see [`TRIG_REFRESH_STEPS`]), or `sin_cos` if the state was
     /// changed since.

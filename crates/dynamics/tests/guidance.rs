@@ -2,7 +2,7 @@
 
 #![allow(clippy::unwrap_used, reason = "a test panics on failure by design")]
 
-use std::f64::consts::PI;
+use std::f64::consts::{FRAC_PI_2, PI};
 
 use nalgebra::{Vector2, Vector3};
 use proptest::prelude::*;
@@ -323,4 +323,52 @@ fn edited_guidance_gains_take_effect_on_the_next_step() {
         reference.controller().current_estimate()
     );
     assert_ne!(changed.state, old.state);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        failure_persistence: Some(Box::new(FileFailurePersistence::Off)),
+        ..ProptestConfig::default()
+    })]
+
+    /// `Vehicle::brake_turn_time` is an upper bound of α / r_max, within π/2 times it, for
+    /// α the angle between the heading's line and the velocity through the water, computed
+    /// here with `atan2` from the earth-frame vectors (a current and a heading of any sign).
+    #[test]
+    fn brake_turn_time_bounds_the_turn_onto_the_motion(
+        psi in -PI..PI,
+        u in -2.0f64..2.0,
+        v in -2.0f64..2.0,
+        cx in -0.5f64..0.5,
+        cy in -0.5f64..0.5,
+    ) {
+        let mut veh = marine(Preset::Towfish, VehicleState::at_rest(0.0, 0.0, psi));
+        veh.state.nu = Vector3::new(u, v, 0.0);
+        let current = Vector2::new(cx, cy);
+        let w = veh.ground_velocity() - current;
+        prop_assume!(w.norm() > 1e-6);
+        let h = Vector2::new(psi.cos(), psi.sin());
+        let along = h.dot(&w).abs();
+        let across = (h.x * w.y - h.y * w.x).abs();
+        let alpha = across.atan2(along);
+        let r_max = MarineParams::preset(Preset::Towfish).limits.r_max;
+        let t = veh.brake_turn_time(current);
+        prop_assert!(t >= alpha / r_max * (1.0 - 1e-9) - 1e-12, "{t} < {}", alpha / r_max);
+        prop_assert!(t <= FRAC_PI_2 * alpha / r_max + 1e-12, "{t} > π/2·{}", alpha / r_max);
+    }
+}
+
+/// A kinematic vehicle, and a marine one at rest in the water (carried by the current at its
+/// speed), have nothing to turn for.
+#[test]
+fn no_brake_turn_without_motion_through_the_water() {
+    let k = Vehicle::new(
+        VehicleModel::Kinematic(KinematicParams { speed_max: 1.0 }),
+        VehicleState::at_rest(0.0, 0.0, 0.3),
+    )
+    .unwrap();
+    assert_eq!(k.brake_turn_time(Vector2::new(0.3, 0.1)), 0.0);
+    let mut m = marine(Preset::PaperDefault, VehicleState::at_rest(0.0, 0.0, 0.0));
+    m.state.nu = Vector3::new(0.3, 0.0, 0.0);
+    assert_eq!(m.brake_turn_time(Vector2::new(0.3, 0.0)), 0.0);
 }

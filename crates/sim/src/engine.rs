@@ -367,6 +367,19 @@ impl Planner {
             // a moving obstacle closing in, which scaling could break: the composition then
             // keeps within the vehicle's maximum speed.
             let bounded = sink.speed_bounded();
+            // A vehicle with a lag keeps going round a centre the way it goes (the tie-break's
+            // motion hint, `Stack::set_motion`): told to slide one way and then the other, it
+            // turns neither. A kinematic vehicle takes the stateless rule.
+            self.stack.set_motion(
+                if matches!(
+                    world.scenario.vehicles[i].model,
+                    VehicleModel::Marine { .. }
+                ) {
+                    ctx.velocity
+                } else {
+                    Vector2::zeros()
+                },
+            );
             if water {
                 self.stack.set_speed_disc(current, world.max_speeds[i]);
             } else if bounded {
@@ -595,6 +608,12 @@ struct State {
     /// Each vehicle's reaction envelope (none for kinematic vehicles, or with
     /// `avoidance.reaction_margin` off).
     envelopes: Vec<ReactionEnvelope>,
+    /// Each vehicle's [`Vehicle::brake_turn_time`] for this step's plan (s; 0 but for the
+    /// vehicles in `lagged`).
+    brake_turns: Vec<f64>,
+    /// The vehicles with a reaction envelope (`u_max > 0`), whose `brake_turns` are refreshed
+    /// before each plan.
+    lagged: Vec<usize>,
     /// The formation feedback uᵢ of this step.
     feedback: Vec<Vector2<f64>>,
     /// A bound on the current's speed (m/s): [`WorldView::current_bound`].
@@ -666,6 +685,7 @@ macro_rules! world {
             max_speeds: &$s.state.max_speeds,
             radii: &$s.state.radii,
             envelopes: &$s.state.envelopes,
+            brake_turn_times: &$s.state.brake_turns,
             current_bound: $s.state.current_bound,
             current: $s.current_now,
             obstacle_centres: &$s.state.obstacle_centres,
@@ -831,13 +851,16 @@ impl Simulation {
         };
         let mission = MissionState::new(scenario);
         let metrics = Metrics::new(scenario, &mission);
+        let lagged = envelopes(scenario);
         let state = State {
             positions: vehicles.iter().map(|v| v.position()).collect(),
             velocities: vec![Vector2::zeros(); n],
             headings: vehicles.iter().map(|v| v.state.eta.z).collect(),
             max_speeds: vehicles.iter().map(|v| v.max_speed()).collect(),
             radii: scenario.vehicles.iter().map(|v| v.radius).collect(),
-            envelopes: envelopes(scenario),
+            brake_turns: vec![0.0; n],
+            lagged: (0..n).filter(|&i| lagged[i].u_max > 0.0).collect(),
+            envelopes: lagged,
             current_bound,
             feedback: vec![Vector2::zeros(); n],
             obstacle_centres: scenario
@@ -1332,6 +1355,9 @@ impl Simulation {
     #[inline]
     fn prepare_and_plan(&mut self) -> Clearance {
         self.mission.plan_goals(&self.state.velocities);
+        for &i in &self.state.lagged {
+            self.state.brake_turns[i] = self.vehicles[i].brake_turn_time(self.current_now);
+        }
         let world = world!(self);
         Self::prepare(&mut self.levels, &world);
         let clearance = Self::plan(
