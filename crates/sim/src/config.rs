@@ -1358,6 +1358,13 @@ fn build(raw: RawScenario, registry: &Registry, dir: &Path) -> Result<Scenario, 
                 reason: "must not be empty or blank: messages, plots and trajectory.csv name the vehicles by it",
             });
         }
+        if n.trim() != *n || n.chars().any(char::is_control) {
+            return Err(SimError::InvalidField {
+                field: format!("vehicles[{i}].name"),
+                reason: "must not start or end with a space or hold a control character (tab, line break): \
+                         \"v\" and \"v \" would be two vehicles that messages, plots and trajectory.csv show alike",
+            });
+        }
         if !seen.insert(*n) {
             return Err(SimError::DuplicateVehicle {
                 name: (*n).to_string(),

@@ -1831,6 +1831,15 @@ fn blank_names_are_refused_and_unformable_spacing_is_warned_about() {
         let e = load_err(&with("name = \"auv1\"", &format!("name = \"{blank}\"")));
         assert_eq!(e.field(), Some("vehicles[1].name"), "{e}");
     }
+    // Names that would print alike as another's (found black-box: "v" and "v " both
+    // accepted, as two vehicles).
+    for odd in ["auv1 ", " auv1", "auv\\t1", "auv\\n1"] {
+        let e = load_err(&with("name = \"auv1\"", &format!("name = \"{odd}\"")));
+        assert_eq!(e.field(), Some("vehicles[1].name"), "{odd:?}: {e}");
+        assert!(e.to_string().contains("start or end with a space"), "{e}");
+    }
+    // Spaces inside a name are fine.
+    load_str(&BASE.replace("auv1", "auv one"), FILE).expect("a space inside a name");
     let warnings = |text: &str| load_str(text, FILE).expect("valid").warnings();
     assert!(
         !warnings(BASE)
