@@ -665,6 +665,23 @@ fn human_summary(out: &RunOutput, dir: &Path, files: usize, embedded: bool) -> S
         );
     }
     lines.push(format!("stalled        {stalled}"));
+    if let Some(t) = &s.tow {
+        let mut tow = format!(
+            "towfish tension {:.1} N mean, {:.1} N max; ship {:.1} N mean",
+            t.towfish_tension_mean_n, t.towfish_tension_max_n, t.ship_tension_mean_n
+        );
+        if t.min_secondary_horizontal_m < sim::tow::TAUT_HORIZONTAL_FRACTION * t.secondary_length_m
+        {
+            let _ = write!(
+                tow,
+                " (the secondary hung TAUT and near vertical: its horizontal length fell to {:.2} m \
+                 of its {:.2} m, and its tension is that of a cable stretched between two held \
+                 depths; change tow.depth or the secondary's length)",
+                t.min_secondary_horizontal_m, t.secondary_length_m
+            );
+        }
+        lines.push(format!("tow            {tow}"));
+    }
     lines.push(format!(
         "steps          {} ({:.2} s simulated, {:.3} s wall)",
         s.steps, s.simulated_time_s, s.wall_time_s

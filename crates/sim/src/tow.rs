@@ -390,7 +390,24 @@ pub struct TowSummary {
     /// The most sub-steps a step of the cables took, the settling's included (1: none; see
     /// [`MAX_SEGMENT_TURN`]).
     pub max_cable_substeps: usize,
+    /// The secondary cable's length L (m).
+    pub secondary_length_m: f64,
+    /// The smallest horizontal length the secondary could span over the run,
+    /// √(L² − Δz²) for the depth Δz between the depressor and the towfish (m; the tether's
+    /// reach is [`TowSpec::reach_fraction`] of it). Below [`TAUT_HORIZONTAL_FRACTION`]·L the
+    /// cable hangs nearly vertical and nearly taut between them: the towfish's depth is held
+    /// by its own controller, so the cable's tension is then that of a cable stretched
+    /// between two fixed depths (the CLI warns).
+    pub min_secondary_horizontal_m: f64,
 }
+
+/// A secondary cable whose horizontal length falls below this fraction of its length
+/// (default 0.2, dimensionless: a depth difference above 0.98·L) counts as hanging taut and
+/// vertical ([`TowSummary::min_secondary_horizontal_m`]): `towfleet run` warns. Found: the
+/// shipped `configs/tow/ship-turn.toml` with `tow.depth` 15.2 m instead of 28 m (the towfish
+/// 14.8 m above a depressor at 30 m, on a 15 m secondary) ran with 1.2 kN at the towfish,
+/// unwarned.
+pub const TAUT_HORIZONTAL_FRACTION: f64 = 0.2;
 
 /// Most steps of the cables' settling before a run (100,000): a longer `settle` is cut there
 /// (at the largest settling step, 0.1 s, that is 10,000 s).
@@ -418,6 +435,9 @@ pub struct Tow {
     track_max: f64,
     reached: u64,
     reach_ratio: f64,
+    /// The smallest [`horizontal_length`](Self::horizontal_length) of the run's steps (m; ∞
+    /// before the first).
+    min_horizontal: f64,
     // Sub-stepping of the cables (see `Tow::cables`).
     /// The cables before the step being tried, to take it again shorter.
     saved: (LumpedCable, Option<LumpedCable>),
@@ -558,6 +578,7 @@ impl Tow {
             track_max: 0.0,
             reached: 0,
             reach_ratio: 0.0,
+            min_horizontal: f64::INFINITY,
             saved,
             fish_end: (fish3, Vector3::zeros()),
             substeps: 1,
@@ -790,6 +811,9 @@ impl Tow {
         self.fish_sum += fish_t;
         let tether = self.tether(self.spec.towfish);
         let horizontal = self.horizontal_length();
+        if horizontal < self.min_horizontal {
+            self.min_horizontal = horizontal;
+        }
         let dist = (fish + c.0 - tether.anchor).norm();
         if horizontal > 0.0 {
             self.reach_ratio = self.reach_ratio.max(dist / horizontal);
@@ -912,6 +936,12 @@ impl Tow {
             tether_reached_steps: self.reached,
             max_reach_ratio: self.reach_ratio,
             max_cable_substeps: self.substeps_max,
+            secondary_length_m: self.spec.secondary.length(),
+            min_secondary_horizontal_m: if self.min_horizontal.is_finite() {
+                self.min_horizontal
+            } else {
+                self.horizontal_length()
+            },
         };
         (self.recording, summary)
     }

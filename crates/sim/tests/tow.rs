@@ -129,6 +129,38 @@ fn the_ship_turn_keeps_the_formation_safe_and_the_towfish_on_its_cable() {
         o.tow.times.len() * o.tow.nodes_per_record
     );
     assert_eq!(o.tow.nodes_per_record, 21 + 16);
+    // The secondary hangs slack: its horizontal length stays well above the taut threshold.
+    assert_eq!(tow.secondary_length_m, 15.0);
+    assert!(
+        tow.min_secondary_horizontal_m
+            > 2.0 * towfleet_sim::tow::TAUT_HORIZONTAL_FRACTION * tow.secondary_length_m,
+        "{}",
+        tow.min_secondary_horizontal_m
+    );
+}
+
+/// The towfish held 14.8 m above a depressor at about 30 m on a 15 m secondary: the cable hangs
+/// taut and vertical, its tension that of a cable stretched between two held depths (1.2 kN,
+/// against 19 N at 28 m), and the summary says so (`min_secondary_horizontal_m` below
+/// `TAUT_HORIZONTAL_FRACTION` of its length; the CLI warns). Found black-box: unwarned.
+#[test]
+fn a_taut_vertical_secondary_is_reported() {
+    let t = text();
+    assert!(t.contains("depth = 28.0 "));
+    let sc = load(&t.replace("depth = 28.0 ", "depth = 15.2 "));
+    let o = run(&sc);
+    let tow = o.summary.tow.as_ref().unwrap();
+    assert!(
+        tow.min_secondary_horizontal_m
+            < towfleet_sim::tow::TAUT_HORIZONTAL_FRACTION * tow.secondary_length_m,
+        "{}",
+        tow.min_secondary_horizontal_m
+    );
+    assert!(
+        tow.towfish_tension_max_n > 500.0,
+        "{}",
+        tow.towfish_tension_max_n
+    );
 }
 
 #[test]

@@ -457,3 +457,42 @@ fn stack_errors_name_file_line_and_field() {
     assert_eq!(summary["stack"], "(obstacles + comm-range) / mission");
     assert!(summary["reached_target"].as_bool().expect("bool"));
 }
+
+/// A tow run's summary names the tensions, and a secondary cable that hung taut and vertical
+/// is called out (the shipped ship turn with the towfish held at 15.2 m, 14.8 m above its
+/// depressor on a 15 m cable; found black-box: 1.2 kN at the towfish, unwarned).
+#[test]
+fn a_taut_vertical_secondary_is_called_out() {
+    let ship_turn = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../configs/tow/ship-turn.toml"
+    );
+    let text = fs::read_to_string(ship_turn).expect("read ship-turn");
+    let dir = scratch("taut-secondary");
+    for (depth, taut) in [("28.0", false), ("15.2", true)] {
+        let config = write(
+            &dir,
+            &format!("ship-turn-{depth}.toml"),
+            &text.replace("depth = 28.0 ", &format!("depth = {depth} ")),
+        );
+        let out_dir = dir.join(format!("run-{depth}"));
+        let out = check(
+            &[
+                "run",
+                &config,
+                "--out",
+                &out_dir.display().to_string(),
+                "--no-plots",
+            ],
+            0,
+            "",
+        );
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        let line = stdout
+            .lines()
+            .find(|l| l.starts_with("tow "))
+            .unwrap_or_else(|| panic!("no tow line in {stdout}"));
+        assert!(line.contains("towfish tension"), "{line}");
+        assert_eq!(line.contains("TAUT"), taut, "depth {depth}: {line}");
+    }
+}
