@@ -369,18 +369,17 @@ impl Planner {
             let bounded = sink.speed_bounded();
             // A vehicle with a lag keeps going round a centre the way it goes (the tie-break's
             // motion hint, `Stack::set_motion`): told to slide one way and then the other, it
-            // turns neither. A kinematic vehicle takes the stateless rule, and so does a marine
-            // one with another vehicle within reach: its own motion then often points at the
-            // gap a neighbour fills (found black-box: with the hint among neighbours, 11 of 32
-            // runs of a formation in a current and of three towfish in a bay cut in, by up to
-            // 0.085 m; without it there, none, as before the hint).
+            // turns neither. A kinematic vehicle takes the stateless rule. (Measured and
+            // dropped: the stateless rule also for a marine vehicle with a neighbour within
+            // reach. It kept 32 black-box runs of a formation in a current and of three
+            // towfish in a bay safe that cut in by up to 0.085 m with the hint, but vehicles
+            // side by side at a wall then chattered again and crept in, 0.54 m against
+            // 0.04 m with the hint, without end.)
             self.stack.set_motion(
-                if !crowded
-                    && matches!(
-                        world.scenario.vehicles[i].model,
-                        VehicleModel::Marine { .. }
-                    )
-                {
+                if matches!(
+                    world.scenario.vehicles[i].model,
+                    VehicleModel::Marine { .. }
+                ) {
                     ctx.velocity
                 } else {
                     Vector2::zeros()

@@ -285,37 +285,17 @@ impl WorldView<'_> {
         let reaction = if approach <= 0.0 {
             e.samples[0]
         } else {
-            self.reaction_at(e, i, approach, self.water_approach(i, to, n, approach))
+            self.reaction_at(e, i, approach)
         };
         reaction + self.current_drift(e, i, to, n)
     }
 
-    /// Vehicle `i`'s speed through the water towards `to` (m/s; `n` = |to|), ≥ 0: its
-    /// velocity over ground less the current, along `to` (its whole speed through the water
-    /// when `n` is 0). In still water `ground`, its speed over ground towards `to`, bit for
-    /// bit.
-    #[inline(always)]
-    fn water_approach(&self, i: usize, to: Vector2<f64>, n: f64, ground: f64) -> f64 {
-        if self.current_bound <= 0.0 {
-            return ground;
-        }
-        let w = self.velocities[i] - self.current;
-        if n > 0.0 {
-            (w.dot(&to) / n).max(0.0)
-        } else {
-            w.norm()
-        }
-    }
-
     /// Vehicle `i`'s reaction (m) at `approach` (m/s), its speed towards what it avoids: the
-    /// envelope there, plus the way it makes through the water towards it at `sliding` (m/s,
-    /// [`water_approach`](Self::water_approach)) while it turns to brake
+    /// envelope there, plus the way it makes at that speed while it turns to brake
     /// ([`brake_turn_times`](Self::brake_turn_times): a vehicle sliding sideways cannot brake
-    /// until its heading's line is on its motion; the current's share of the approach is the
-    /// current's drift, [`current_drift`](Self::current_drift), counted apart). The sum is held
-    /// to the envelope's reaction at full speed (the candidate lists' reach,
-    /// [`max_reaction_margin`](Self::max_reaction_margin)) unless the envelope alone is above
-    /// it.
+    /// until its heading's line is on its motion). The sum is held to the envelope's reaction
+    /// at full speed (the candidate lists' reach, [`max_reaction_margin`](
+    /// Self::max_reaction_margin)) unless the envelope alone is above it.
     ///
     /// Measured on 864 runs of a lone marine vehicle sent at a straight, a slanted and a round
     /// obstacle with its target behind (four presets, barrier gains 0.5 to 2, tie-break ratios
@@ -324,14 +304,14 @@ impl WorldView<'_> {
     /// ([`towfleet_task::Stack::set_motion`]); 0.018 m with the hint alone, 0.14 m with the
     /// term alone (the term then with the exact angle, `atan2`).
     #[inline(always)]
-    fn reaction_at(&self, e: &ReactionEnvelope, i: usize, approach: f64, sliding: f64) -> f64 {
+    fn reaction_at(&self, e: &ReactionEnvelope, i: usize, approach: f64) -> f64 {
         let at = e.at(approach, self.dt);
         let full = e.max(self.dt);
         let cap = if at > full { at } else { full };
         // Comparisons rather than `f64::min`/`max` (their NaN handling cost `medium` 3 %
         // instructions): `at` is a number (`at` maps a NaN speed to u_max), so a NaN sum (a
         // NaN approach) gives the cap.
-        let with_turn = at + sliding * self.brake_turn_times[i];
+        let with_turn = at + approach * self.brake_turn_times[i];
         if with_turn < cap { with_turn } else { cap }
     }
 
@@ -406,16 +386,7 @@ impl WorldView<'_> {
         // In the obstacle's frame the vehicle is carried towards it at the flow V_c − v_o
         // until it has turned and made way ([`flow_drift`](Self::flow_drift)): an obstacle
         // meeting a stopped vehicle head-on takes the whole turn about.
-        // Its own way through the water towards the obstacle while it turns to brake; the
-        // obstacle's motion is in the flow's drift below.
-        let own = if n > 0.0 {
-            (self.velocities[i].dot(&to) / n).max(0.0)
-        } else {
-            self.velocities[i].norm()
-        };
-        let sliding = self.water_approach(i, to, n, own);
-        self.reaction_at(e, i, approach, sliding)
-            + self.flow_drift(e, i, to, n, self.current - velocity)
+        self.reaction_at(e, i, approach) + self.flow_drift(e, i, to, n, self.current - velocity)
     }
 
     /// Vehicle `i`'s largest yaw rate (rad/s): r_max of a marine vehicle, ∞ for a kinematic one

@@ -160,7 +160,7 @@ impl Stack {
     /// where it is above [`TIE_ZERO_RATIO`](crate::compose::TIE_ZERO_RATIO)·|candidate|; see
     /// the [`compose`](mod@crate::compose) module, "Tie-break"). Zero (the default) gives the
     /// stateless rule. Meant for vehicles that follow their command with a lag: the
-    /// simulation sets it for marine vehicles with no other vehicle within reach. A non-finite component counts as 0 (no
+    /// simulation sets it for marine vehicles only. A non-finite component counts as 0 (no
     /// hint). Unlike the tasks, it stays through [`clear`](Self::clear), as the speed bound
     /// does.
     ///
