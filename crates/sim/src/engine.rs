@@ -373,8 +373,8 @@ impl Planner {
             // dropped: the stateless rule also for a marine vehicle with a neighbour within
             // reach. It kept 32 black-box runs of a formation in a current and of three
             // towfish in a bay safe that cut in by up to 0.085 m with the hint, but vehicles
-            // side by side at a wall then chattered again and crept in, 0.54 m against
-            // 0.04 m with the hint, without end. And the hint as the velocity through the
+            // side by side at a wall then chattered again and crept in without end: 0.54 m
+            // inside where the hint keeps them 0.04 m outside. And the hint as the velocity through the
             // water, v − V_c: the Case 3 current sweep then had 547 successes against 587.)
             self.stack.set_motion(
                 if matches!(

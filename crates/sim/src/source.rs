@@ -235,9 +235,9 @@ impl WorldView<'_> {
     /// [`ReactionEnvelope`] at its speed of approach to that point (the component of its
     /// velocity over ground towards it), for this scenario's step, with the way it makes
     /// while it turns to brake ([`brake_turn_times`](Self::brake_turn_times)), plus the
-    /// current's drift over the reaction ([`current_drift`](Self::current_drift)). The built-in barriers keep
-    /// it on top of every safety distance (0 for kinematic vehicles, and with
-    /// `avoidance.reaction_margin` off).
+    /// current's drift over the reaction ([`current_drift`](Self::current_drift)). The
+    /// built-in barriers keep it on top of every safety distance (0 for kinematic vehicles,
+    /// and with `avoidance.reaction_margin` off).
     #[inline(always)]
     pub fn reaction_margin(&self, i: usize, centre: Vector2<f64>) -> f64 {
         let e = &self.envelopes[i];
