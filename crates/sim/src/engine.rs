@@ -996,8 +996,9 @@ impl Simulation {
 
     /// Whether the following steps update the summary's per-vehicle tracks: each vehicle's
     /// path length and stall clock, and the follower–leader distance (`max_comm_range_m`).
-    /// On by default. Off, a step skips them (about 100 instructions per vehicle-step in the
-    /// `large` benchmark, 98 of 1,462 when this was measured) and nothing else: the trajectory, the mission, the
+    /// On by default. Off, a step skips them and the per-vehicle link errors only they read
+    /// (about 100 instructions per vehicle-step in the `large` benchmark, 98 of 1,462 when
+    /// this was measured, and 52 more since session 19) and nothing else: the trajectory, the mission, the
     /// safety margins and separations ([`closest`](Self::closest)) and every other bit of the
     /// run are the same. For a caller that reads none of them, as `towfleet bench` (which
     /// reads `closest` and the final state) or a planner stepping the simulation itself. The
@@ -1629,6 +1630,14 @@ impl Simulation {
                 )
             }
         };
+        // Only the per-vehicle tracks read each vehicle's error (its goal error, for the stall
+        // clock): without them the scatter is skipped (`large` at 1,000 vehicles, set-up
+        // included: 325.6 → 309.8 M instructions under callgrind, 1,085 → 1,033 per
+        // vehicle-step). It is recomputed whole at every step it runs, so turning the tracks on
+        // again finds it current.
+        if !self.metrics.tracks_on() {
+            return worst.sqrt();
+        }
         // Scatter to the vehicles: two loads and stores per link, cheaper than gathering over
         // each vehicle's incident links. The maxima are of squares; √ of a maximum is the
         // maximum of the √, bit for bit.
@@ -1841,4 +1850,63 @@ pub fn run_interruptible(
     progress: &mut dyn FnMut(u64, u64, f64) -> ControlFlow<()>,
 ) -> Result<Option<RunOutput>, SimError> {
     Simulation::new(scenario)?.run_interruptible(progress)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Simulation;
+
+    /// Two vehicles in formation whose link error changes at every step (the follower starts
+    /// 1 m out of its slot).
+    const PAIR: &str = r#"
+name = "pair"
+[simulation]
+dt = 0.05
+duration = 5.0
+[mission]
+target = [10.0, 0.0]
+[formation]
+kind = "displacement"
+anchoring = "shape"
+gain = 1.0
+positions = [[0.0, 0.0], [-2.0, 0.0]]
+links = [["leader", "follower"]]
+[[vehicles]]
+name = "leader"
+role = "leader"
+model = "kinematic"
+initial = [0.0, 0.0, 0.0]
+[[vehicles]]
+name = "follower"
+model = "kinematic"
+initial = [-2.0, 1.0, 0.0]
+"#;
+
+    /// The per-vehicle link errors are skipped while the tracks are off (nothing reads them),
+    /// and are current again at the first step after the tracks are turned back on: the same,
+    /// bit for bit, as a run that kept them on.
+    #[test]
+    fn vehicle_link_errors_are_current_when_the_tracks_come_back() {
+        let sc = crate::config::load_str(PAIR, "pair").expect("valid");
+        let mut on = Simulation::new(&sc).unwrap();
+        let mut toggled = Simulation::new(&sc).unwrap();
+        toggled.set_track_metrics(false);
+        for _ in 0..10 {
+            on.step().unwrap();
+            toggled.step().unwrap();
+        }
+        toggled.set_track_metrics(true);
+        on.step().unwrap();
+        toggled.step().unwrap();
+        let e = &on.vehicle_link_errors;
+        assert!(e.iter().all(|x| *x > 0.1), "{e:?}");
+        assert_eq!(
+            e.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+            toggled
+                .vehicle_link_errors
+                .iter()
+                .map(|x| x.to_bits())
+                .collect::<Vec<_>>()
+        );
+    }
 }

@@ -260,6 +260,11 @@ impl Metrics {
         self.tracks_on = on;
     }
 
+    /// Whether the per-vehicle tracks are updated ([`set_tracks`](Self::set_tracks)).
+    pub(crate) fn tracks_on(&self) -> bool {
+        self.tracks_on
+    }
+
     /// The smallest safety margin to any obstacle (m; negative inside a safety distance) and
     /// the smallest centre distance between two vehicles (m) so far (∞ when none was seen).
     pub(crate) fn closest(&self) -> (f64, f64) {
