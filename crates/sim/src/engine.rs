@@ -1888,16 +1888,16 @@ initial = [-2.0, 1.0, 0.0]
     #[test]
     fn vehicle_link_errors_are_current_when_the_tracks_come_back() {
         let sc = crate::config::load_str(PAIR, "pair").expect("valid");
-        let mut on = Simulation::new(&sc).unwrap();
-        let mut toggled = Simulation::new(&sc).unwrap();
+        let mut on = Simulation::new(&sc).expect("valid");
+        let mut toggled = Simulation::new(&sc).expect("valid");
         toggled.set_track_metrics(false);
         for _ in 0..10 {
-            on.step().unwrap();
-            toggled.step().unwrap();
+            on.step().expect("steps");
+            toggled.step().expect("steps");
         }
         toggled.set_track_metrics(true);
-        on.step().unwrap();
-        toggled.step().unwrap();
+        on.step().expect("steps");
+        toggled.step().expect("steps");
         let e = &on.vehicle_link_errors;
         assert!(e.iter().all(|x| *x > 0.1), "{e:?}");
         assert_eq!(
