@@ -571,36 +571,55 @@ pub const MAX_RECORDED_SAMPLES: u64 = 50_000_000;
 /// Two vehicles closer than this at the start count as the same point (m, default 1e-6).
 pub const SAME_POINT_DISTANCE: f64 = 1e-6;
 
-fn positive(field: &str, value: f64) -> Result<(), SimError> {
+/// A field's name for an error: a `&str`, or a closure that formats it, called only when the
+/// value is refused (a scene of 10,000 vehicles formatted 70,000 names it never showed:
+/// 67 M of its 95 M instructions of validation under callgrind).
+trait FieldName {
+    fn name(self) -> String;
+}
+
+impl FieldName for &str {
+    fn name(self) -> String {
+        self.to_string()
+    }
+}
+
+impl<F: FnOnce() -> String> FieldName for F {
+    fn name(self) -> String {
+        self()
+    }
+}
+
+fn positive(field: impl FieldName, value: f64) -> Result<(), SimError> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
         Err(SimError::InvalidValue {
-            field: field.to_string(),
+            field: field.name(),
             value,
             reason: "must be a finite number > 0",
         })
     }
 }
 
-fn non_negative(field: &str, value: f64) -> Result<(), SimError> {
+fn non_negative(field: impl FieldName, value: f64) -> Result<(), SimError> {
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {
         Err(SimError::InvalidValue {
-            field: field.to_string(),
+            field: field.name(),
             value,
             reason: "must be a finite number ≥ 0",
         })
     }
 }
 
-fn finite(field: &str, value: f64) -> Result<(), SimError> {
+fn finite(field: impl FieldName, value: f64) -> Result<(), SimError> {
     if value.is_finite() {
         Ok(())
     } else {
         Err(SimError::InvalidValue {
-            field: field.to_string(),
+            field: field.name(),
             value,
             reason: "must be finite",
         })
@@ -739,24 +758,24 @@ impl Scenario {
             })?;
             for (k, x) in v.initial.eta.iter().chain(v.initial.nu.iter()).enumerate() {
                 let key = if k < 3 { "initial" } else { "velocity" };
-                finite(&format!("vehicles[{i}].{key}[{}]", k % 3), *x)?;
+                finite(|| format!("vehicles[{i}].{key}[{}]", k % 3), *x)?;
             }
-            non_negative(&format!("vehicles[{i}].radius"), v.radius)?;
+            non_negative(|| format!("vehicles[{i}].radius"), v.radius)?;
             if let Some(t) = v.target {
-                finite(&format!("vehicles[{i}].target[0]"), t.x)?;
-                finite(&format!("vehicles[{i}].target[1]"), t.y)?;
+                finite(|| format!("vehicles[{i}].target[0]"), t.x)?;
+                finite(|| format!("vehicles[{i}].target[1]"), t.y)?;
             }
             if let Some(speed) = v.speed {
-                positive(&format!("vehicles[{i}].speed"), speed)?;
+                positive(|| format!("vehicles[{i}].speed"), speed)?;
             }
         }
         self.validate_teams()?;
         for (k, o) in self.obstacles.iter().enumerate() {
-            finite(&format!("obstacles[{k}].centre[0]"), o.centre.x)?;
-            finite(&format!("obstacles[{k}].centre[1]"), o.centre.y)?;
-            non_negative(&format!("obstacles[{k}].radius"), o.radius)?;
+            finite(|| format!("obstacles[{k}].centre[0]"), o.centre.x)?;
+            finite(|| format!("obstacles[{k}].centre[1]"), o.centre.y)?;
+            non_negative(|| format!("obstacles[{k}].radius"), o.radius)?;
             positive(
-                &format!("obstacles[{k}].safety_distance"),
+                || format!("obstacles[{k}].safety_distance"),
                 o.safety_distance,
             )?;
             if o.safety_distance < o.radius {
@@ -767,8 +786,8 @@ impl Scenario {
                 });
             }
             if let ObstacleMotion::Velocity(v) = o.motion {
-                finite(&format!("obstacles[{k}].velocity[0]"), v.x)?;
-                finite(&format!("obstacles[{k}].velocity[1]"), v.y)?;
+                finite(|| format!("obstacles[{k}].velocity[0]"), v.x)?;
+                finite(|| format!("obstacles[{k}].velocity[1]"), v.y)?;
             }
         }
         if let Some(t) = &self.tow {
@@ -791,7 +810,7 @@ impl Scenario {
             non_negative("tow.depressor.drag_area", t.depressor.drag_area)?;
             finite("tow.depressor.wet_weight", t.depressor.wet_weight)?;
             for (k, x) in t.depressor_start.iter().enumerate() {
-                finite(&format!("tow.depressor.initial[{k}]"), *x)?;
+                finite(|| format!("tow.depressor.initial[{k}]"), *x)?;
             }
             if !(t.reach_fraction > 0.0 && t.reach_fraction <= 1.0) {
                 return Err(SimError::InvalidValue {
@@ -912,7 +931,7 @@ impl Scenario {
         }
         for (k, s) in self.shapes.iter().enumerate() {
             let field = self.shape_field(k);
-            non_negative(&format!("{field}.margin"), s.margin)?;
+            non_negative(|| format!("{field}.margin"), s.margin)?;
             if let Shape::Polygon(p) = &s.shape {
                 p.check_simple().map_err(|source| SimError::Shape {
                     field: format!("{field}.points"),
