@@ -633,6 +633,31 @@ fn human_summary(out: &RunOutput, dir: &Path, files: usize, embedded: bool) -> S
             format!("separation     closest vehicles {d:.3} m apart")
         });
     }
+    if !s.shape_crossings.is_empty() {
+        let mut crossed = s
+            .shape_crossings
+            .iter()
+            .take(NAMED_STALLS)
+            .map(|c| {
+                format!(
+                    "{} crossed {} '{}' at t = {:.2} s, ({:.2}, {:.2}) m",
+                    c.vehicle, c.kind, c.shape, c.time_s, c.position_m[0], c.position_m[1]
+                )
+            })
+            .collect::<Vec<_>>()
+            .join(", ");
+        if s.shape_crossings.len() > NAMED_STALLS {
+            let _ = write!(
+                crossed,
+                " and {} more",
+                s.shape_crossings.len() - NAMED_STALLS
+            );
+        }
+        lines.push(format!(
+            "COLLISION      {crossed} (its centre reached the boundary: summary.json \
+             `shape_crossings`)"
+        ));
+    }
     let open: Vec<_> = s
         .stalled
         .iter()

@@ -1308,6 +1308,7 @@ impl Simulation {
         self.feedback()?;
         let clearance = self.prepare_and_plan();
         self.metrics.clearance(clearance);
+        self.metrics.step_starts(&self.state.positions);
         self.integrate()?;
         self.tow()?;
         self.observe();

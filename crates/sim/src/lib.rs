@@ -57,8 +57,8 @@ pub use metrics::{CompositionStats, EXACT_METRIC_PAIRS, STALL_DISPLACEMENT};
 pub use mission::{Goal, MissionState, Phase};
 pub use mix::{Mix, SourceMix};
 pub use record::{
-    ObstacleInfo, Recording, Role, RunOutput, Sample, SceneInfo, ShapeInfo, StallReport, Summary,
-    TeamSummary, VehicleInfo, VehicleSummary,
+    ObstacleInfo, Recording, Role, RunOutput, Sample, SceneInfo, ShapeCrossing, ShapeInfo,
+    StallReport, Summary, TeamSummary, VehicleInfo, VehicleSummary,
 };
 pub use registry::Registry;
 pub use scenario::{

@@ -8,8 +8,9 @@ use serde::Serialize;
 use towfleet_task::Composition;
 
 use crate::mission::MissionState;
-use crate::record::{StallReport, Summary, TeamSummary, VehicleSummary};
+use crate::record::{ShapeCrossing, StallReport, Summary, TeamSummary, VehicleSummary};
 use crate::scenario::Scenario;
+use crate::shape_index::ShapeIndex;
 use crate::source::{Clearance, Exec};
 
 /// Room kept for each team's re-formation times (16), so that the first re-formations of a
@@ -211,6 +212,24 @@ pub(crate) struct Metrics {
     tracks_on: bool,
     /// Whether some step ran without them: the summary then reports them as not measured.
     tracks_skipped: bool,
+    /// The check for vehicles crossing a polygon's or polyline's boundary (scenes with shapes).
+    crossing: Option<CrossingCheck>,
+}
+
+/// Grid cell of the crossing check's shape index (m, default 1): its queries span one step's
+/// motion, centimetres; the index grows the cell within its memory budget for large shapes.
+const CROSSING_CELL: f64 = 1.0;
+
+/// Whether each vehicle's motion over a step met a shape's boundary ([`ShapeIndex::crossed`]).
+#[derive(Clone, Debug)]
+struct CrossingCheck {
+    index: ShapeIndex,
+    /// The positions at the start of the step (m).
+    from: Vec<Vector2<f64>>,
+    /// Whether each vehicle crossed already (only the first is reported).
+    crossed: Vec<bool>,
+    /// (vehicle, shape, time (s), position (m)), in the order they happened.
+    events: Vec<(usize, usize, f64, Vector2<f64>)>,
 }
 
 impl Metrics {
@@ -251,6 +270,41 @@ impl Metrics {
                 .collect(),
             tracks_on: true,
             tracks_skipped: false,
+            crossing: (!scenario.shapes.is_empty()).then(|| CrossingCheck {
+                index: ShapeIndex::new(&scenario.shapes, CROSSING_CELL),
+                from: scenario
+                    .vehicles
+                    .iter()
+                    .map(|v| v.initial.eta.xy())
+                    .collect(),
+                crossed: vec![false; n],
+                events: Vec::with_capacity(n),
+            }),
+        }
+    }
+
+    /// Keeps the positions at the start of a step (m), for the crossing check after it (scenes
+    /// with polygons or polylines; nothing otherwise).
+    pub(crate) fn step_starts(&mut self, positions: &[Vector2<f64>]) {
+        if let Some(c) = &mut self.crossing {
+            c.from.copy_from_slice(positions);
+        }
+    }
+
+    /// The vehicles whose motion since [`step_starts`](Self::step_starts) met a shape's
+    /// boundary, each the first time, at `time` (s).
+    fn check_crossings(&mut self, time: f64, positions: &[Vector2<f64>]) {
+        let Some(c) = &mut self.crossing else {
+            return;
+        };
+        for (i, (from, to)) in c.from.iter().zip(positions).enumerate() {
+            if c.crossed[i] {
+                continue;
+            }
+            if let Some(shape) = c.index.crossed(*from, *to) {
+                c.crossed[i] = true;
+                c.events.push((i, shape, time, *to));
+            }
         }
     }
 
@@ -303,6 +357,7 @@ impl Metrics {
         exec: &Exec<'_>,
     ) {
         let n = positions.len();
+        self.check_crossings(time, positions);
         // Clearances: exactly over all pairs in small scenes; large scenes take them from the
         // barrier sources (pairs within the barriers' reach), see `clearance`.
         // `<` rather than `f64::min`: the same here (a NaN candidate is skipped either way and
@@ -464,6 +519,24 @@ impl Metrics {
             with_target: (0..scenario.vehicles.len())
                 .filter(|&i| mission.target(i).is_some())
                 .count(),
+            shape_crossings: self
+                .crossing
+                .iter()
+                .flat_map(|c| &c.events)
+                .map(|&(i, k, t, p)| ShapeCrossing {
+                    vehicle: scenario.vehicles[i].name.clone(),
+                    shape: scenario.shapes[k]
+                        .name
+                        .clone()
+                        .unwrap_or_else(|| scenario.shape_field(k)),
+                    kind: match scenario.shapes[k].shape {
+                        crate::scenario::Shape::Polygon(_) => "polygon",
+                        crate::scenario::Shape::Polyline(_) => "polyline",
+                    },
+                    time_s: t,
+                    position_m: [p.x, p.y],
+                })
+                .collect(),
             stalled: scenario
                 .vehicles
                 .iter()

@@ -102,6 +102,23 @@ pub struct SceneInfo {
     pub target: Option<Vector2<f64>>,
 }
 
+/// A vehicle whose centre reached or crossed the boundary of a polygon or polyline during a
+/// step (its motion over the step met one of the shape's edges): a collision with the shape,
+/// which its barrier and margin were to prevent. Only the first of each vehicle is reported.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ShapeCrossing {
+    /// Vehicle name.
+    pub vehicle: String,
+    /// The shape's name, or its field (`polylines[0]`, `polygons[2]`) when it has none.
+    pub shape: String,
+    /// `"polygon"` or `"polyline"`.
+    pub kind: &'static str,
+    /// The end of the step in which it happened (s).
+    pub time_s: f64,
+    /// Where the vehicle was at that time (m).
+    pub position_m: [f64; 2],
+}
+
 /// A vehicle reported stalled: no progress toward its goal within `stall_time`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct StallReport {
@@ -248,6 +265,9 @@ pub struct Summary {
     pub with_target: usize,
     /// Vehicles that made no progress toward their goal for longer than the stall time.
     pub stalled: Vec<StallReport>,
+    /// Vehicles whose centre reached or crossed the boundary of a polygon or polyline (the
+    /// first time for each vehicle, in the order they happened): empty when every wall held.
+    pub shape_crossings: Vec<ShapeCrossing>,
     /// Path length travelled by each vehicle (m), in scenario order.
     pub path_length_m: Vec<f64>,
     /// Leader position where its team first formed (m), or null.

@@ -383,6 +383,33 @@ impl ShapeIndex {
         if norm > 0.0 { n / norm } else { edge.normal }
     }
 
+    /// The lowest-index shape whose boundary the segment from `from` to `to` (m) meets: a
+    /// point's motion over one step that reached or crossed an edge of a polygon or polyline
+    /// (touching counts; a segment along an edge counts where they overlap). `None` when it
+    /// meets none, and for a non-finite end. Exact orientation signs, no tolerance.
+    /// Allocates nothing.
+    pub fn crossed(&self, from: Vector2<f64>, to: Vector2<f64>) -> Option<usize> {
+        let d = to - from;
+        if !(d.x.is_finite() && d.y.is_finite() && from.x.is_finite() && from.y.is_finite()) {
+            return None;
+        }
+        let mid = from + d * 0.5;
+        // A square of half-side max(|dx|, |dy|)/2 about the middle covers the segment's box.
+        let half = 0.5 * d.x.abs().max(d.y.abs());
+        let mut best: Option<usize> = None;
+        self.for_each_near(&mid, half, |e| {
+            let edge = &self.edges[e];
+            let shape = edge.shape as usize;
+            if best.is_some_and(|b| b <= shape) {
+                return;
+            }
+            if segments_meet(from, to, edge.a, edge.b) {
+                best = Some(shape);
+            }
+        });
+        best
+    }
+
     /// The polygons that contain `p` (even–odd), in increasing order, into `out` (cleared).
     pub fn polygons_containing(&self, p: Vector2<f64>, out: &mut Vec<usize>) {
         out.clear();
@@ -552,6 +579,25 @@ impl ShapeIndex {
     }
 }
 
+/// Whether the segments p₀p₁ and q₀q₁ have a point in common (touching and collinear
+/// overlap included): the signs of the four orientations, exactly.
+fn segments_meet(p0: Vector2<f64>, p1: Vector2<f64>, q0: Vector2<f64>, q1: Vector2<f64>) -> bool {
+    let orient = |a: Vector2<f64>, b: Vector2<f64>, c: Vector2<f64>| {
+        (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x)
+    };
+    let (d1, d2) = (orient(q0, q1, p0), orient(q0, q1, p1));
+    let (d3, d4) = (orient(p0, p1, q0), orient(p0, p1, q1));
+    if d1 == 0.0 && d2 == 0.0 {
+        // Collinear: the boxes overlap on both axes.
+        let overlap = |a0: f64, a1: f64, b0: f64, b1: f64| {
+            a0.min(a1) <= b0.max(b1) && b0.min(b1) <= a0.max(a1)
+        };
+        return overlap(p0.x, p1.x, q0.x, q1.x) && overlap(p0.y, p1.y, q0.y, q1.y);
+    }
+    let opposite = |a: f64, b: f64| (a <= 0.0 && b >= 0.0) || (a >= 0.0 && b <= 0.0);
+    opposite(d1, d2) && opposite(d3, d4)
+}
+
 #[cfg(test)]
 #[allow(clippy::unwrap_used, reason = "a test panics on failure by design")]
 mod tests {
@@ -706,5 +752,54 @@ mod tests {
         assert_eq!(index.edges[0].normal, Vector2::new(0.0, -1.0));
         let c = index.clearance(Vector2::new(0.5, 0.5), 0.0).unwrap();
         assert_eq!((c.shape, c.distance, c.margin), (0, -0.5, -0.6));
+    }
+
+    /// `crossed`: a step across an edge, one ending on it, one along it (collinear overlap)
+    /// and one onto its line beyond its end; the lowest shape when two are crossed; nothing
+    /// for a step that stops short, passes a polyline's end, or has a non-finite end.
+    #[test]
+    fn crossed_finds_the_steps_that_meet_a_boundary() {
+        let wall = ShapeObstacle::polyline(vec![Vector2::new(1.0, -1.0), Vector2::new(1.0, 1.0)])
+            .expect("valid");
+        let square = ShapeObstacle::polygon(vec![
+            Vector2::new(1.5, -1.0),
+            Vector2::new(3.0, -1.0),
+            Vector2::new(3.0, 1.0),
+            Vector2::new(1.5, 1.0),
+        ])
+        .expect("valid");
+        let index = ShapeIndex::new(&[wall, square], 1.0);
+        let v = Vector2::new;
+        assert_eq!(index.crossed(v(0.9, 0.0), v(1.1, 0.0)), Some(0));
+        assert_eq!(
+            index.crossed(v(0.9, 0.0), v(1.0, 0.0)),
+            Some(0),
+            "ends on it"
+        );
+        assert_eq!(index.crossed(v(1.0, 0.5), v(1.0, 0.7)), Some(0), "along it");
+        assert_eq!(
+            index.crossed(v(0.0, 0.0), v(2.0, 0.0)),
+            Some(0),
+            "both: the lowest"
+        );
+        assert_eq!(index.crossed(v(1.2, 0.0), v(1.6, 0.0)), Some(1));
+        assert_eq!(
+            index.crossed(v(0.9, 0.0), v(0.99, 0.0)),
+            None,
+            "short of it"
+        );
+        assert_eq!(
+            index.crossed(v(0.9, 1.2), v(1.1, 1.2)),
+            None,
+            "past its end"
+        );
+        assert_eq!(
+            index.crossed(v(1.0, 1.5), v(1.0, 1.7)),
+            None,
+            "on its line, beyond"
+        );
+        assert_eq!(index.crossed(v(0.5, 0.0), v(0.5, 0.0)), None, "at rest");
+        assert_eq!(index.crossed(v(0.9, 0.0), v(f64::NAN, 0.0)), None);
+        assert_eq!(index.crossed(v(0.9, 0.0), v(f64::INFINITY, 0.0)), None);
     }
 }

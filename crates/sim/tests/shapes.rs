@@ -89,6 +89,7 @@ fn scene(
 /// and shape (m), arrival, stall, and the desired velocities of every step.
 struct Outcome {
     margin: f64,
+    crossings: usize,
     reached: bool,
     stalled: bool,
     desired: Vec<Vector2<f64>>,
@@ -114,6 +115,7 @@ fn run(sc: &Scenario) -> Outcome {
     let out = sim.finish(0.0);
     Outcome {
         margin,
+        crossings: out.summary.shape_crossings.len(),
         reached: out.summary.reached_target,
         stalled: !out.summary.stalled.is_empty(),
         desired,
@@ -131,6 +133,10 @@ fn check(what: &str, o: &Outcome) {
     assert!(
         o.reached || o.stalled,
         "{what}: neither arrived nor stalled"
+    );
+    assert_eq!(
+        o.crossings, 0,
+        "{what}: a vehicle crossed a shape's boundary"
     );
 }
 
@@ -748,5 +754,70 @@ fn coast_is_independent_of_the_thread_count() {
     let one = run(1);
     for threads in [2, 3] {
         assert!(run(threads) == one, "{threads} threads differ from one");
+    }
+}
+
+/// A small AUV started sliding sideways at 1.5 m/s towards a quay 0.85 m away cannot stop (its
+/// sway is not actuated): its centre reaches the quay's line, and the summary says so
+/// (`shape_crossings`, the CLI's COLLISION line) instead of only a margin of −0.3 m, which
+/// reads as if it had stopped at the line. The same start at rest keeps the margin and reports
+/// nothing; so does the quay as a polygon's edge, with the polygon named.
+#[test]
+fn a_vehicle_that_reaches_a_quay_is_reported_crossing_it() {
+    let text = |velocity: &str, shape: &str| {
+        format!(
+            r#"
+name = "slide"
+[simulation]
+dt = 0.05
+duration = 10.0
+[mission]
+speed = 1.0
+[[vehicles]]
+name = "s0"
+model = "marine"
+preset = "small_auv"
+initial = [0.0, 0.0, 1.5707963267948966]
+target = [0.0, 10.0]
+velocity = {velocity}
+{shape}
+"#
+        )
+    };
+    let quay =
+        "[[polylines]]\nname = \"quay\"\nmargin = 0.3\npoints = [[0.85, -30.0], [0.85, 30.0]]";
+    let pier = "[[polygons]]\nmargin = 0.3\npoints = [[0.85, -30.0], [3.0, -30.0], [3.0, 30.0], [0.85, 30.0]]";
+    let summary = |velocity: &str, shape: &str| {
+        let sc = towfleet_sim::config::load_str(&text(velocity, shape), "slide").expect("valid");
+        towfleet_sim::run(&sc, &mut |_, _, _| {})
+            .expect("runs")
+            .summary
+    };
+    for (shape, name, kind) in [(quay, "quay", "polyline"), (pier, "polygons[0]", "polygon")] {
+        let s = summary("[0.0, -1.5, 0.0]", shape);
+        assert_eq!(
+            s.shape_crossings.len(),
+            1,
+            "{kind}: {:?}",
+            s.shape_crossings
+        );
+        let c = &s.shape_crossings[0];
+        assert_eq!(
+            (c.vehicle.as_str(), c.shape.as_str(), c.kind),
+            ("s0", name, kind)
+        );
+        // Within the first second, at the line (the step's end within a step's travel of it).
+        assert!(c.time_s > 0.0 && c.time_s < 1.0, "{c:?}");
+        assert!((c.position_m[0] - 0.85).abs() < 0.1, "{c:?}");
+        assert!(s.min_safety_margin_m.expect("shapes") < -0.25, "{s:?}");
+        let calm = summary("[0.0, 0.0, 0.0]", shape);
+        assert!(
+            calm.shape_crossings.is_empty(),
+            "{kind}: {:?}",
+            calm.shape_crossings
+        );
+        assert!(calm.min_safety_margin_m.expect("shapes") > 0.0);
+        let json = serde_json::to_value(&s).expect("serialises");
+        assert_eq!(json["shape_crossings"][0]["kind"], kind);
     }
 }

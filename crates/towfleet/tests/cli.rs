@@ -496,3 +496,44 @@ fn a_taut_vertical_secondary_is_called_out() {
         assert_eq!(line.contains("TAUT"), taut, "depth {depth}: {line}");
     }
 }
+
+/// A vehicle whose centre reached a wall is a COLLISION line of `run`'s report, naming the
+/// vehicle, the wall and the time; the exit code stays 0 (the run itself worked). A run
+/// whose walls held has no such line.
+#[test]
+fn a_vehicle_that_reaches_a_wall_is_reported_as_a_collision() {
+    let scene = |sway: &str| {
+        format!(
+            "name = \"slide\"\n[simulation]\ndt = 0.05\nduration = 5.0\n[mission]\nspeed = 1.0\n\
+             [[vehicles]]\nname = \"s0\"\nmodel = \"marine\"\npreset = \"small_auv\"\n\
+             initial = [0.0, 0.0, 1.5707963267948966]\ntarget = [0.0, 10.0]\n\
+             velocity = [0.0, {sway}, 0.0]\n[[polylines]]\nname = \"quay\"\nmargin = 0.3\n\
+             points = [[0.85, -30.0], [0.85, 30.0]]\n"
+        )
+    };
+    let dir = scratch("collision");
+    for (sway, collides) in [("-1.5", true), ("0.0", false)] {
+        let config = write(&dir, &format!("slide{sway}.toml"), &scene(sway));
+        let out_dir = dir.join(format!("run{sway}"));
+        let out = check(
+            &[
+                "run",
+                &config,
+                "--out",
+                &out_dir.display().to_string(),
+                "--no-plots",
+            ],
+            0,
+            "",
+        );
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        let line = stdout.lines().find(|l| l.starts_with("COLLISION"));
+        assert_eq!(line.is_some(), collides, "sway {sway}: {stdout}");
+        if let Some(line) = line {
+            assert!(
+                line.contains("s0 crossed polyline 'quay' at t = "),
+                "{line}"
+            );
+        }
+    }
+}
