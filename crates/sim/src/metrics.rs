@@ -216,9 +216,20 @@ pub(crate) struct Metrics {
     crossing: Option<CrossingCheck>,
 }
 
-/// Grid cell of the crossing check's shape index (m, default 1): its queries span one step's
-/// motion, centimetres; the index grows the cell within its memory budget for large shapes.
+/// Grid cell of the crossing check's shape index (m, default 1): about its queries'
+/// [`CROSSING_REACH`]; the index grows the cell within its memory budget for large shapes.
 const CROSSING_CELL: f64 = 1.0;
+
+/// How far the crossing check looks round a vehicle for its clearance bound (m, default 2):
+/// a vehicle is tested against the edges again only once it has moved, in all, as far as its
+/// clearance then was (at most this); until then no edge can be within its step's reach.
+/// Larger spaces the tests out further where there is room, at a costlier test.
+const CROSSING_REACH: f64 = 2.0;
+
+/// Relative slack taken off a computed clearance bound (default 1e-9, dimensionless), so that
+/// the rounding of the distance and of the motions subtracted from it never certifies a step
+/// that touched an edge.
+const CROSSING_SLACK: f64 = 1e-9;
 
 /// Whether each vehicle's motion over a step met a shape's boundary ([`ShapeIndex::crossed`]).
 #[derive(Clone, Debug)]
@@ -228,8 +239,37 @@ struct CrossingCheck {
     from: Vec<Vector2<f64>>,
     /// Whether each vehicle crossed already (only the first is reported).
     crossed: Vec<bool>,
+    /// A lower bound on each vehicle's distance to every edge at the start of the step (m; 0:
+    /// test this step): the distance when last tested, less every motion since.
+    clear: Vec<f64>,
     /// (vehicle, shape, time (s), position (m)), in the order they happened.
     events: Vec<(usize, usize, f64, Vector2<f64>)>,
+}
+
+impl CrossingCheck {
+    /// Records the vehicles whose motion from `from` to `positions` (m) met an edge, each the
+    /// first time, at `time` (s); a vehicle whose clearance bound exceeds its motion is not
+    /// tested (no edge can be within its reach), and its bound shrinks by the motion.
+    fn check(&mut self, time: f64, positions: &[Vector2<f64>]) {
+        for (i, (from, to)) in self.from.iter().zip(positions).enumerate() {
+            if self.crossed[i] {
+                continue;
+            }
+            // No edge within the step's motion of where it started: nothing to test (a NaN
+            // motion fails the comparison and is tested, which reports nothing).
+            let moved = (to - from).norm();
+            if moved < self.clear[i] {
+                self.clear[i] -= moved;
+                continue;
+            }
+            if let Some(shape) = self.index.crossed(*from, *to) {
+                self.crossed[i] = true;
+                self.events.push((i, shape, time, *to));
+                continue;
+            }
+            self.clear[i] = self.index.distance_bound(*to, CROSSING_REACH) * (1.0 - CROSSING_SLACK);
+        }
+    }
 }
 
 impl Metrics {
@@ -278,6 +318,7 @@ impl Metrics {
                     .map(|v| v.initial.eta.xy())
                     .collect(),
                 crossed: vec![false; n],
+                clear: vec![0.0; n],
                 events: Vec::with_capacity(n),
             }),
         }
@@ -294,17 +335,8 @@ impl Metrics {
     /// The vehicles whose motion since [`step_starts`](Self::step_starts) met a shape's
     /// boundary, each the first time, at `time` (s).
     fn check_crossings(&mut self, time: f64, positions: &[Vector2<f64>]) {
-        let Some(c) = &mut self.crossing else {
-            return;
-        };
-        for (i, (from, to)) in c.from.iter().zip(positions).enumerate() {
-            if c.crossed[i] {
-                continue;
-            }
-            if let Some(shape) = c.index.crossed(*from, *to) {
-                c.crossed[i] = true;
-                c.events.push((i, shape, time, *to));
-            }
+        if let Some(c) = &mut self.crossing {
+            c.check(time, positions);
         }
     }
 
@@ -595,5 +627,65 @@ impl Metrics {
         } else {
             t.path
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::ShapeObstacle;
+
+    /// The crossing check's clearance bound skips only steps that cannot meet an edge: over
+    /// random walks (steps up to 0.3 m) among a zigzag polyline and a square, it reports the
+    /// same first crossing, at the same step, as testing every step exactly.
+    #[test]
+    fn skipping_certified_steps_misses_no_crossing() {
+        let v = Vector2::new;
+        let shapes = vec![
+            ShapeObstacle::polyline(vec![v(0.0, 0.0), v(3.0, 2.0), v(6.0, -1.0), v(9.0, 1.5)])
+                .expect("valid"),
+            ShapeObstacle::polygon(vec![v(2.0, 4.0), v(4.0, 4.0), v(4.0, 6.0), v(2.0, 6.0)])
+                .expect("valid"),
+        ];
+        let index = ShapeIndex::new(&shapes, CROSSING_CELL);
+        let mut seed = 0x5eed_c055_u64;
+        let mut uniform = |lo: f64, hi: f64| {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
+        };
+        let (mut found, mut skipped) = (0, 0);
+        for walk in 0..400 {
+            let mut check = CrossingCheck {
+                index: index.clone(),
+                from: vec![v(uniform(-1.0, 10.0), uniform(-3.0, 7.0))],
+                crossed: vec![false],
+                clear: vec![0.0],
+                events: Vec::new(),
+            };
+            let mut p = check.from[0];
+            let mut exact = None;
+            for step in 0..200 {
+                let q = p + v(uniform(-0.3, 0.3), uniform(-0.3, 0.3));
+                if exact.is_none() {
+                    exact = index.crossed(p, q).map(|s| (s, step));
+                }
+                check.from[0] = p;
+                let before = check.events.len();
+                let clear = check.clear[0];
+                check.check(step as f64, &[q]);
+                if check.events.len() == before && clear > 0.0 && check.clear[0] < clear {
+                    skipped += 1;
+                }
+                p = q;
+            }
+            let got = check.events.first().map(|&(_, s, t, _)| (s, t as usize));
+            assert_eq!(got, exact, "walk {walk}");
+            found += usize::from(exact.is_some());
+        }
+        // The walks do cross, and most steps were skipped.
+        assert!(found > 50, "{found}");
+        assert!(skipped > 400 * 200 / 2, "{skipped}");
     }
 }

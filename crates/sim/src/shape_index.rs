@@ -410,6 +410,24 @@ impl ShapeIndex {
         best
     }
 
+    /// A lower bound on the distance from `p` (m) to every edge (m), at most `radius` (m): the
+    /// smallest distance to the edges within `radius` of `p`, or `radius` when there are none
+    /// (the edges [`for_each_near`](Self::for_each_near) does not report are farther). 0 for
+    /// a non-finite `p`. Allocates nothing.
+    pub fn distance_bound(&self, p: Vector2<f64>, radius: f64) -> f64 {
+        if !(p.x.is_finite() && p.y.is_finite()) {
+            return 0.0;
+        }
+        let mut d2 = radius * radius;
+        self.for_each_near(&p, radius, |e| {
+            let s = self.nearest_on(e, p);
+            if s.distance_squared < d2 {
+                d2 = s.distance_squared;
+            }
+        });
+        d2.sqrt().min(radius)
+    }
+
     /// The polygons that contain `p` (even–odd), in increasing order, into `out` (cleared).
     pub fn polygons_containing(&self, p: Vector2<f64>, out: &mut Vec<usize>) {
         out.clear();
@@ -801,5 +819,10 @@ mod tests {
         assert_eq!(index.crossed(v(0.5, 0.0), v(0.5, 0.0)), None, "at rest");
         assert_eq!(index.crossed(v(0.9, 0.0), v(f64::NAN, 0.0)), None);
         assert_eq!(index.crossed(v(0.9, 0.0), v(f64::INFINITY, 0.0)), None);
+        // The clearance bound: the nearest edge's distance, capped at the radius asked.
+        assert_eq!(index.distance_bound(v(0.5, 0.0), 2.0), 0.5);
+        assert_eq!(index.distance_bound(v(1.25, 0.0), 2.0), 0.25);
+        assert_eq!(index.distance_bound(v(-5.0, 0.0), 2.0), 2.0);
+        assert_eq!(index.distance_bound(v(f64::NAN, 0.0), 2.0), 0.0);
     }
 }
