@@ -458,6 +458,22 @@ fn stack_errors_name_file_line_and_field() {
     assert!(summary["reached_target"].as_bool().expect("bool"));
 }
 
+/// `towfleet run CONFIG --out OUT --no-plots`, expected to succeed: its report (stdout).
+fn run_report(config: &str, out: &Path) -> String {
+    let out = check(
+        &[
+            "run",
+            config,
+            "--out",
+            &out.display().to_string(),
+            "--no-plots",
+        ],
+        0,
+        "",
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
 /// A tow run's summary names the tensions, and a secondary cable that hung taut and vertical
 /// is called out (the shipped ship turn with the towfish held at 15.2 m, 14.8 m above its
 /// depressor on a 15 m cable; found black-box: 1.2 kN at the towfish, unwarned).
@@ -476,18 +492,7 @@ fn a_taut_vertical_secondary_is_called_out() {
             &text.replace("depth = 28.0 ", &format!("depth = {depth} ")),
         );
         let out_dir = dir.join(format!("run-{depth}"));
-        let out = check(
-            &[
-                "run",
-                &config,
-                "--out",
-                &out_dir.display().to_string(),
-                "--no-plots",
-            ],
-            0,
-            "",
-        );
-        let stdout = String::from_utf8_lossy(&out.stdout);
+        let stdout = run_report(&config, &out_dir);
         let line = stdout
             .lines()
             .find(|l| l.starts_with("tow "))
@@ -515,18 +520,7 @@ fn a_vehicle_that_reaches_a_wall_is_reported_as_a_collision() {
     for (sway, collides) in [("-1.5", true), ("0.0", false)] {
         let config = write(&dir, &format!("slide{sway}.toml"), &scene(sway));
         let out_dir = dir.join(format!("run{sway}"));
-        let out = check(
-            &[
-                "run",
-                &config,
-                "--out",
-                &out_dir.display().to_string(),
-                "--no-plots",
-            ],
-            0,
-            "",
-        );
-        let stdout = String::from_utf8_lossy(&out.stdout);
+        let stdout = run_report(&config, &out_dir);
         let line = stdout.lines().find(|l| l.starts_with("COLLISION"));
         assert_eq!(line.is_some(), collides, "sway {sway}: {stdout}");
         if let Some(line) = line {
