@@ -28,7 +28,7 @@
 //! validation and plots.
 
 use nalgebra::Vector2;
-use towfleet_task::geometry::{SegmentNearest, segment_nearest};
+use towfleet_task::geometry::{SegmentNearest, segment_nearest, segments_meet};
 
 use crate::scenario::{Shape, ShapeObstacle};
 
@@ -386,7 +386,8 @@ impl ShapeIndex {
     /// The lowest-index shape whose boundary the segment from `from` to `to` (m) meets: a
     /// point's motion over one step that reached or crossed an edge of a polygon or polyline
     /// (touching counts; a segment along an edge counts where they overlap). `None` when it
-    /// meets none, and for a non-finite end. Exact orientation signs, no tolerance.
+    /// meets none, and for a non-finite end. Exact orientation signs, no tolerance
+    /// ([`segments_meet`]).
     /// Allocates nothing.
     pub fn crossed(&self, from: Vector2<f64>, to: Vector2<f64>) -> Option<usize> {
         let d = to - from;
@@ -595,25 +596,6 @@ impl ShapeIndex {
             }
         }
     }
-}
-
-/// Whether the segments p₀p₁ and q₀q₁ have a point in common (touching and collinear
-/// overlap included): the signs of the four orientations, exactly.
-fn segments_meet(p0: Vector2<f64>, p1: Vector2<f64>, q0: Vector2<f64>, q1: Vector2<f64>) -> bool {
-    let orient = |a: Vector2<f64>, b: Vector2<f64>, c: Vector2<f64>| {
-        (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x)
-    };
-    let (d1, d2) = (orient(q0, q1, p0), orient(q0, q1, p1));
-    let (d3, d4) = (orient(p0, p1, q0), orient(p0, p1, q1));
-    if d1 == 0.0 && d2 == 0.0 {
-        // Collinear: the boxes overlap on both axes.
-        let overlap = |a0: f64, a1: f64, b0: f64, b1: f64| {
-            a0.min(a1) <= b0.max(b1) && b0.min(b1) <= a0.max(a1)
-        };
-        return overlap(p0.x, p1.x, q0.x, q1.x) && overlap(p0.y, p1.y, q0.y, q1.y);
-    }
-    let opposite = |a: f64, b: f64| (a <= 0.0 && b >= 0.0) || (a >= 0.0 && b <= 0.0);
-    opposite(d1, d2) && opposite(d3, d4)
 }
 
 #[cfg(test)]

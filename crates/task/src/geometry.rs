@@ -183,9 +183,10 @@ fn orient(a: Vector2<f64>, b: Vector2<f64>, c: Vector2<f64>) -> f64 {
     u.x * v.y - u.y * v.x
 }
 
-/// Whether the closed segments [a, b] and [c, d] have a point in common (orientation tests in
-/// f64: a proper crossing, or an end of one on the other, which covers collinear overlaps).
-fn segments_meet(a: Vector2<f64>, b: Vector2<f64>, c: Vector2<f64>, d: Vector2<f64>) -> bool {
+/// Whether the closed segments [a, b] and [c, d] (m) have a point in common (orientation tests
+/// in f64, no tolerance: a proper crossing, or an end of one on the other, which covers
+/// collinear overlaps). For a polygon's simplicity check and the simulation's crossing check.
+pub fn segments_meet(a: Vector2<f64>, b: Vector2<f64>, c: Vector2<f64>, d: Vector2<f64>) -> bool {
     let (o1, o2) = (orient(a, b, c), orient(a, b, d));
     let (o3, o4) = (orient(c, d, a), orient(c, d, b));
     let opposite = |x: f64, y: f64| (x > 0.0 && y < 0.0) || (x < 0.0 && y > 0.0);
