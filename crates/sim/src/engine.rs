@@ -27,7 +27,7 @@ use towfleet_dynamics::{
     BATCH_LANES, Current, Integrator, ReactionEnvelope, Vehicle, VehicleModel,
 };
 use towfleet_graph::{Formation, Graph, TargetPotential};
-use towfleet_task::{ComposeOptions, Composer, SlackCheck, Stack};
+use towfleet_task::{ComposeOptions, Composer, SlackCheck, SlackOutcome, Stack, TaskContext};
 
 use crate::SimError;
 use crate::metrics::{CompositionStats, Metrics};
@@ -315,25 +315,34 @@ impl Planner {
                 neighbours: 0,
                 demands_speed: false,
             };
-            // Whether the closed forms were tried already (and declined).
-            let mut checked = false;
+            // Whether the closed forms were tried already, none applying.
+            let mut general = false;
             if let Some((obstacles, separation, mission)) = default {
-                // The vehicle's own velocity task first, so that the composer's two commonest
-                // answers (no barrier active, or every active one slack) can be checked over
-                // the barriers once they are pushed ([`SlackCheck`]), and the stack put in
-                // priority order and composed only when neither holds.
+                // The vehicle's own velocity task first, so that the composer's closed forms
+                // (no barrier active, every active one slack, or one binding and the others
+                // clear) can be tried over the barriers once they are pushed ([`SlackCheck`]),
+                // and the stack put in priority order and composed only when none applies.
                 let own = mission.task(world, i, &ctx);
                 obstacles.push(world, i, &ctx, &mut sink);
                 separation.push(world, i, &ctx, &mut sink);
                 if let Some(check) = SlackCheck::new(&own, opts) {
-                    // The bound the composition below would have (see there).
+                    // The bound, the motion hint and the options the composition below would
+                    // have (see there).
+                    let bounded = sink.speed_bounded();
+                    let (centre, bound) = if water {
+                        (current, world.max_speeds[i])
+                    } else if bounded {
+                        (Vector2::zeros(), world.max_speeds[i])
+                    } else {
+                        (Vector2::zeros(), f64::INFINITY)
+                    };
+                    // The two commonest answers inline; the third closed form, and which path
+                    // composes the stack when none applies, out of line.
                     let evals = sink.stack.evals();
                     let closed = if water {
-                        check.over_disc(evals, current, world.max_speeds[i])
-                    } else if sink.speed_bounded() {
-                        check.over(evals, world.max_speeds[i])
+                        check.over_disc(evals, centre, bound)
                     } else {
-                        check.over(evals, f64::INFINITY)
+                        check.over(evals, bound)
                     };
                     if let Some(c) = closed {
                         *o = c.velocity;
@@ -341,7 +350,18 @@ impl Planner {
                         st.record(&c);
                         continue;
                     }
-                    checked = true;
+                    let motion = motion_hint(world, i, &ctx);
+                    let with = if bounded { &crowd } else { opts };
+                    match check.compose_over(sink.stack.evals(), centre, bound, motion, with) {
+                        SlackOutcome::Composed(c) => {
+                            *o = c.velocity;
+                            self.tasks += sink.stack.len() + 1;
+                            st.record(&c);
+                            continue;
+                        }
+                        SlackOutcome::General => general = true,
+                        SlackOutcome::Stack => {}
+                    }
                 }
                 // The stack in priority order: the barriers' level, then the own task's.
                 sink.stack.end_level();
@@ -376,25 +396,16 @@ impl Planner {
             // side by side at a wall then chattered again and crept in without end: 0.54 m
             // inside where the hint keeps them 0.04 m outside. And the hint as the velocity through the
             // water, v − V_c: the Case 3 current sweep then had 547 successes against 587.)
-            self.stack.set_motion(
-                if matches!(
-                    world.scenario.vehicles[i].model,
-                    VehicleModel::Marine { .. }
-                ) {
-                    ctx.velocity
-                } else {
-                    Vector2::zeros()
-                },
-            );
+            self.stack.set_motion(motion_hint(world, i, &ctx));
             if water {
                 self.stack.set_speed_disc(current, world.max_speeds[i]);
             } else if bounded {
                 self.stack.set_speed_bound(world.max_speeds[i]);
             }
             let opts = if bounded { &crowd } else { opts };
-            // A stack the check declined skips the closed forms' tests (made already).
-            let c = if checked {
-                self.composer.compose_beyond_closed_forms(&self.stack, opts)
+            // A stack none of whose closed forms applies skips their tests (made already).
+            let c = if general {
+                self.composer.compose_general(&self.stack, opts)
             } else {
                 self.composer.compose(&self.stack, opts)
             };
@@ -409,6 +420,20 @@ impl Planner {
             }
         }
         clearance
+    }
+}
+
+/// The tie-break's motion hint for vehicle `i` ([`Stack::set_motion`]): a marine vehicle's
+/// velocity, none (0) for a kinematic one.
+#[inline(always)]
+fn motion_hint(world: &WorldView<'_>, i: usize, ctx: &TaskContext) -> Vector2<f64> {
+    if matches!(
+        world.scenario.vehicles[i].model,
+        VehicleModel::Marine { .. }
+    ) {
+        ctx.velocity
+    } else {
+        Vector2::zeros()
     }
 }
 

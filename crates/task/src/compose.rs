@@ -1123,6 +1123,22 @@ impl Composer {
         c
     }
 
+    /// The general path alone: [`compose`](Self::compose)'s result, bit for bit, for a stack
+    /// none of whose closed forms applies (one for which [`SlackCheck::compose_over`] returned
+    /// [`SlackOutcome::General`]); for any other stack, the general path's composition (the
+    /// closed forms' up to rounding).
+    #[inline(never)]
+    pub fn compose_general(&mut self, stack: &Stack, opts: &ComposeOptions) -> Composition {
+        if stack.is_empty() {
+            return Composition::empty();
+        }
+        let mut c = self.general(stack, opts);
+        if c.path == ComposePath::Empty {
+            c.path = ComposePath::General;
+        }
+        c
+    }
+
     /// Activates binding set-based task `k` (`e`) of a level solved as `sol`: its effective
     /// activation, its reference relaxed by the level's relaxation if the level was
     /// infeasible, and its Jacobian and reference restricted to its binding rows.
@@ -2048,6 +2064,267 @@ impl SlackCheck {
         }
         Some(slack_composition(v_free))
     }
+
+    /// [`Composer::compose`]'s answer for the stack `barriers` (one level) over the velocity
+    /// task (the next) as far as its closed forms give it, and where they do not, which path
+    /// does: the stack composed with `opts` (the options `new` was given, up to the tie-break's
+    /// and the blocked turn's), under the speed bound `bound` about `centre` and with the
+    /// motion hint `motion` (m/s; as [`Stack::set_speed_disc`] and [`Stack::set_motion`] take
+    /// them). Beyond [`over_disc`](Self::over_disc)'s two closed forms, the exact method's
+    /// third (one barrier binding, the others clear, `fast_exact` in the module), for stacks of
+    /// any length; `General` when none applies, so that the planner skips their tests when it
+    /// composes the stack ([`Composer::compose_general`]).
+    ///
+    /// ```
+    /// use nalgebra::{Matrix2, Vector2};
+    /// use towfleet_task::{ComposeOptions, ComposePath, Composer, SlackCheck, SlackOutcome, Stack, TaskEval, TaskKind};
+    /// // A request of 1 m/s along x, 0.5 m/s along y, against a barrier that lets the velocity
+    /// // along x be at most 0.2 m/s: J = (−1, 0), J v ≥ −0.2.
+    /// let own = TaskEval::velocity(Vector2::new(1.0, 0.5));
+    /// let barrier = TaskEval {
+    ///     jacobian: Matrix2::new(-1.0, 0.0, 0.0, 0.0),
+    ///     rate: Vector2::new(-0.2, 0.0),
+    ///     activation: 1.0,
+    ///     kind: TaskKind::SetBased,
+    ///     speed_limit: f64::INFINITY,
+    ///     weight: 1.0,
+    /// };
+    /// let opts = ComposeOptions::default();
+    /// let check = SlackCheck::new(&own, &opts).expect("a J = I task");
+    /// let SlackOutcome::Composed(c) =
+    ///     check.compose_over(&[barrier], Vector2::zeros(), f64::INFINITY, Vector2::zeros(), &opts)
+    /// else {
+    ///     panic!("one binding barrier has a closed form");
+    /// };
+    /// let stack = Stack::from_levels(&[&[barrier], &[own]]);
+    /// assert_eq!(c, Composer::new().compose(&stack, &opts));
+    /// assert_eq!(c.path, ComposePath::ClosedForm);
+    /// // The minimal correction: x brought back to 0.2, y kept (no tie-break: the request
+    /// // slides along the plane by more than the tie-break's share of its speed).
+    /// assert!((c.velocity - Vector2::new(0.2, 0.5)).norm() < 1e-15);
+    /// assert_eq!((c.constraints_active, c.tie_break), (1, false));
+    /// ```
+    #[inline(never)]
+    pub fn compose_over(
+        &self,
+        barriers: &[TaskEval],
+        centre: Vector2<f64>,
+        bound: f64,
+        motion: Vector2<f64>,
+        opts: &ComposeOptions,
+    ) -> SlackOutcome {
+        if opts.method != Method::Exact || opts.pinv.damping != Damping::None {
+            return SlackOutcome::Stack;
+        }
+        // The bound, its centre and the hint as the stack keeps them.
+        let bound = crate::stack::speed_bound(bound);
+        let centre = if bound < f64::INFINITY && centre.x.is_finite() && centre.y.is_finite() {
+            centre
+        } else {
+            Vector2::zeros()
+        };
+        let motion = if motion.x.is_finite() && motion.y.is_finite() {
+            motion
+        } else {
+            Vector2::zeros()
+        };
+        let Some(first) = barriers
+            .iter()
+            .position(|t| t.activation > 0.0 || t.activation.is_nan())
+        else {
+            // No barrier active: the one-task path (or, ρ's norm overflowing, whatever
+            // `compose` makes of it).
+            return match self.over_about(barriers, Some(centre), bound) {
+                Some(c) => SlackOutcome::Composed(c),
+                None => SlackOutcome::Stack,
+            };
+        };
+        // The velocity task not finite: every closed form declines.
+        if !self.slack {
+            return SlackOutcome::General;
+        }
+        // v_free beyond the bound: so do they (`slack_closed_form` and `fast_exact` make the
+        // same test), unless an equality task among the barriers makes v_free another.
+        let v_free = free_velocity(self.capped);
+        let beyond = (v_free - centre).norm_squared() > bound * bound;
+        // The barriers not slack at v_free: none (the all-slack closed form, which is also
+        // `fast_exact`'s answer for a longer stack), one (`fast_exact`'s tail), or more (no
+        // closed form). A non-finite active barrier: none applies.
+        let mut binding = None;
+        for (k, t) in barriers.iter().enumerate().skip(first) {
+            if t.activation <= 0.0 {
+                continue;
+            }
+            if t.kind != TaskKind::SetBased {
+                // An equality task among the barriers: not a stack this check reads.
+                return SlackOutcome::Stack;
+            }
+            if beyond {
+                continue;
+            }
+            if !finite_eval(t) {
+                return SlackOutcome::General;
+            }
+            if !slack_at(t, &v_free) {
+                if binding.is_some() {
+                    // Two may bind: no closed form, unless an equality task further on
+                    // makes this another stack (its v_free is not this one).
+                    let rest = &barriers[k + 1..];
+                    return if rest
+                        .iter()
+                        .any(|t| t.activation > 0.0 && t.kind != TaskKind::SetBased)
+                    {
+                        SlackOutcome::Stack
+                    } else {
+                        SlackOutcome::General
+                    };
+                }
+                binding = Some(k);
+            }
+        }
+        if beyond {
+            return SlackOutcome::General;
+        }
+        let Some(kb) = binding else {
+            return SlackOutcome::Composed(slack_composition(v_free));
+        };
+        match self.one_binding(barriers, kb, v_free, centre, bound, motion, opts) {
+            Some(c) => SlackOutcome::Composed(c),
+            None => SlackOutcome::General,
+        }
+    }
+
+    /// `fast_exact`'s tail for the stack `barriers` / the velocity task, barrier `kb` the only
+    /// one not slack at v_free, every active barrier finite and set-based and v_free within the
+    /// bound: the same tests and operations in the same order (its last loop over the levels
+    /// written out for these two), so the same composition or `None`.
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "the stack's parts, as `fast_exact` reads them from a `Stack`"
+    )]
+    fn one_binding(
+        &self,
+        barriers: &[TaskEval],
+        kb: usize,
+        v_free: Vector2<f64>,
+        centre: Vector2<f64>,
+        bound: f64,
+        motion: Vector2<f64>,
+        opts: &ComposeOptions,
+    ) -> Option<Composition> {
+        let b = &barriers[kb];
+        let inside = |at: Vector2<f64>| {
+            bound == f64::INFINITY
+                || (at - centre).norm_squared() < bound * bound * (1.0 - CLEAR_MARGIN)
+        };
+        let others_clear = |at: Vector2<f64>| {
+            barriers.iter().enumerate().all(|(k, e)| {
+                k == kb
+                    || e.kind != TaskKind::SetBased
+                    || e.activation <= 0.0
+                    || (0..rows_of(&e.jacobian)).all(|row| {
+                        let r = Vector2::new(e.jacobian[(row, 0)], e.jacobian[(row, 1)]);
+                        HalfPlane::from_row(r, e.rate[row]).is_none_or(|p| {
+                            p.normal.dot(&at) - p.bound > CLEAR_MARGIN * (1.0 + p.bound.abs())
+                        })
+                    })
+            })
+        };
+        if rows_of(&b.jacobian) != 1 {
+            return None;
+        }
+        let row = Vector2::new(b.jacobian[(0, 0)], b.jacobian[(0, 1)]);
+        let plane = HalfPlane::from_row(row, b.rate.x)?;
+        let a_b = b.activation.clamp(0.0, 1.0);
+        if plane.normal.dot(&v_free) >= plane.bound {
+            return Some(slack_composition(v_free));
+        }
+        let others = barriers
+            .iter()
+            .enumerate()
+            .any(|(k, e)| k != kb && e.kind == TaskKind::SetBased && e.activation > 0.0);
+        let onto_plane = |c: Vector2<f64>| c + plane.normal * (plane.bound - plane.normal.dot(&c));
+        let solution = onto_plane(v_free);
+        if !inside(solution) || (others && !others_clear(solution)) {
+            return None;
+        }
+        if opts.blocked_turn > 0.0 {
+            let solved = v_free + plane.normal * (plane.bound - plane.normal.dot(&v_free));
+            if blocked_turn(&solved, &v_free, opts).is_some() {
+                return None;
+            }
+        }
+        let mut delta = Vector2::zeros();
+        let mut candidate = v_free;
+        let tie = match tie_break(b, &candidate, motion, opts) {
+            Some(d) => {
+                delta += d;
+                candidate += d;
+                true
+            }
+            None => false,
+        };
+        if plane.normal.dot(&candidate) >= plane.bound || plane.normal.dot(&candidate).is_nan() {
+            return None;
+        }
+        if tie {
+            let solution = onto_plane(candidate);
+            if !inside(solution) || (others && !others_clear(solution)) {
+                return None;
+            }
+        }
+        // The levels: the binding barrier, then the velocity task (its capped reference as a
+        // J = I task of its own: `cap` leaves it as it is, and J = I reads nothing else).
+        let mut proj = Projector::new();
+        let mut velocity = Vector2::zeros();
+        proj.constrain(&b.jacobian, &b.rate, a_b, &mut velocity, &opts.pinv);
+        velocity += proj.p * delta;
+        proj.add_equality(
+            &TaskEval::velocity(self.capped),
+            1.0,
+            &mut velocity,
+            &opts.pinv,
+        );
+        if !velocity.iter().all(|x| x.is_finite()) {
+            return None;
+        }
+        if (velocity - centre).norm_squared() > bound * bound {
+            return None;
+        }
+        if a_b >= 1.0
+            && plane.normal.dot(&velocity) - plane.bound
+                < -CONSTRAINT_TOLERANCE * (1.0 + plane.bound.abs())
+        {
+            return None;
+        }
+        if others && !others_clear(velocity) {
+            return None;
+        }
+        Some(Composition {
+            velocity,
+            active: 2,
+            constraints_active: 1,
+            rank: proj.rank,
+            rank_loss: proj.rank_loss,
+            sigma_min: proj.sigma_min,
+            tie_break: tie,
+            path: ComposePath::ClosedForm,
+            ..Composition::empty()
+        })
+    }
+}
+
+/// What [`SlackCheck::compose_over`] found for a stack.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SlackOutcome {
+    /// The composition, bit for bit what [`Composer::compose`] returns for the stack.
+    Composed(Composition),
+    /// None of `compose`'s closed forms applies: [`Composer::compose_general`] gives its result
+    /// without trying them again.
+    General,
+    /// Not a stack the check reads (an equality task among the barriers, another method or
+    /// damping): compose it with [`Composer::compose`].
+    Stack,
 }
 
 /// The planes of `sol.tight` at index `hard` or beyond (this level's), in order.
@@ -2781,12 +3058,61 @@ mod tests {
         }
     }
 
+    /// What [`SlackCheck::compose_over`] made of a stack, for the tests' counts.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    enum Over {
+        Single,
+        Slack,
+        OneBinding,
+        General,
+        Stack,
+        Refused,
+    }
+
+    /// Checks [`SlackCheck::compose_over`] on the stack `barriers` / `e` under the speed disc
+    /// (`centre`, `bound`) and the hint `motion`, composed with `opts`: a composition is
+    /// `compose`'s, bit for bit (`Debug` of the whole `Composition`, signed zeros and NaN
+    /// included), and so is `compose_general`'s when it says `General`.
+    fn check_compose_over(
+        barriers: &[TaskEval],
+        e: &TaskEval,
+        centre: Vector2<f64>,
+        bound: f64,
+        motion: Vector2<f64>,
+        opts: &ComposeOptions,
+    ) -> Over {
+        let mut stack = Stack::from_levels(&[barriers, &[*e]]);
+        stack.set_speed_disc(centre, bound);
+        stack.set_motion(motion);
+        let want = format!("{:?}", Composer::new().compose(&stack, opts));
+        let Some(check) = SlackCheck::new(e, opts) else {
+            return Over::Refused;
+        };
+        match check.compose_over(barriers, centre, bound, motion, opts) {
+            SlackOutcome::Composed(c) => {
+                assert_eq!(format!("{c:?}"), want, "stack {stack:?}");
+                match (c.path, c.constraints_active) {
+                    (ComposePath::Single, _) => Over::Single,
+                    (_, 0) => Over::Slack,
+                    _ => Over::OneBinding,
+                }
+            }
+            SlackOutcome::General => {
+                let got = Composer::new().compose_general(&stack, opts);
+                assert_eq!(format!("{got:?}"), want, "stack {stack:?}");
+                Over::General
+            }
+            SlackOutcome::Stack => Over::Stack,
+        }
+    }
+
     #[test]
     fn slack_check_is_compose_bit_for_bit() {
         let mut rng = towfleet_testkit::Rng(0x2545_f491_4f6c_dd1d);
         let mut next = || rng.uniform(0.0, 1.0);
         let opts = ComposeOptions::default();
         let (mut single, mut closed, mut declined, mut refused) = (0, 0, 0, 0);
+        let mut outcomes = std::collections::BTreeMap::new();
         for k in 0..40_000 {
             let mut barriers = Vec::new();
             for _ in 0..k % 8 {
@@ -2831,6 +3157,22 @@ mod tests {
             };
             let centre = test_centre(k, 3);
             stack.set_speed_disc(centre, bound);
+            // `compose_over` on the same stack, with a motion hint (sometimes not finite) and
+            // the tie-break's and the blocked turn's options varied.
+            let motion = match k % 5 {
+                0 => Vector2::new(next() - 0.5, next() - 0.5),
+                1 => Vector2::new(f64::NAN, 1.0),
+                _ => Vector2::zeros(),
+            };
+            let mut with = opts;
+            if k % 3 == 0 {
+                with.blocked_turn = 0.5;
+            }
+            if k % 11 == 0 {
+                with.tie_break_ratio = 0.0;
+            }
+            let over = check_compose_over(&barriers, &e, centre, bound, motion, &with);
+            *outcomes.entry(format!("{over:?}")).or_insert(0) += 1;
             let want = format!("{:?}", Composer::new().compose(&stack, &opts));
             let Some(check) = SlackCheck::new(&e, &opts) else {
                 refused += 1;
@@ -2855,6 +3197,19 @@ mod tests {
             single > 2_000 && closed > 2_000 && declined > 2_000 && refused > 2_000,
             "{single} one-task, {closed} all-slack, {declined} declined, {refused} refused"
         );
+        // Every answer of `compose_over` was reached, each many times (the equality task
+        // among the barriers, 1 in 40 of them, is the rare one).
+        for (outcome, least) in [
+            ("Single", 2_000),
+            ("Slack", 2_000),
+            ("OneBinding", 1_000),
+            ("General", 2_000),
+            ("Stack", 200),
+            ("Refused", 2_000),
+        ] {
+            let n = outcomes.get(outcome).copied().unwrap_or(0);
+            assert!(n >= least, "{outcome}: {n} < {least} ({outcomes:?})");
+        }
     }
 
     /// The exact method's closed form (`fast_exact`) gives what the general path gives, bit
@@ -2867,6 +3222,7 @@ mod tests {
         let mut rng = towfleet_testkit::Rng(0x853c_49e6_748f_ea9b);
         let mut next = || rng.uniform(0.0, 1.0);
         let (mut answered, mut declined, mut several) = (0, 0, 0);
+        let mut outcomes = std::collections::BTreeMap::new();
         for k in 0..60_000 {
             let mut opts = ComposeOptions::default();
             if k % 3 == 0 {
@@ -2904,9 +3260,21 @@ mod tests {
                 e.speed_limit = next() * 2.0;
             }
             let mut stack = Stack::from_levels(&[&barriers, &[e]]);
-            if k % 5 == 0 {
-                stack.set_speed_disc(test_centre(k, 3), 0.5 + next() * 2.0);
-            }
+            let (centre, bound) = if k % 5 == 0 {
+                (test_centre(k, 3), 0.5 + next() * 2.0)
+            } else {
+                (Vector2::zeros(), f64::INFINITY)
+            };
+            stack.set_speed_disc(centre, bound);
+            // `compose_over` on these stacks of one barrier binding among several, with the
+            // vehicle's motion as the hint now and then.
+            let motion = if k % 7 == 0 {
+                Vector2::new(next() - 0.5, next() - 0.5)
+            } else {
+                Vector2::zeros()
+            };
+            let over = check_compose_over(&barriers, &e, centre, bound, motion, &opts);
+            *outcomes.entry(format!("{over:?}")).or_insert(0) += 1;
             let Some(fast) = fast_exact(&stack, &opts) else {
                 declined += 1;
                 continue;
@@ -2937,6 +3305,10 @@ mod tests {
             answered > 10_000 && declined > 5_000 && several > 2_000,
             "{answered} answered, {declined} declined, {several} with one of several binding"
         );
+        for outcome in ["Single", "Slack", "OneBinding", "General"] {
+            let n = outcomes.get(outcome).copied().unwrap_or(0);
+            assert!(n >= 2_000, "{outcome}: {n} ({outcomes:?})");
+        }
     }
 
     proptest::proptest! {

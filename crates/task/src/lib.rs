@@ -62,8 +62,8 @@ pub use faer;
 pub use nalgebra;
 
 pub use compose::{
-    ComposeOptions, ComposePath, Composer, Composition, Method, PassingSide, SlackCheck, compose,
-    task_velocity,
+    ComposeOptions, ComposePath, Composer, Composition, Method, PassingSide, SlackCheck,
+    SlackOutcome, compose, task_velocity,
 };
 pub use error::TaskError;
 pub use pinv::{
