@@ -1174,6 +1174,169 @@ impl Composer {
 
     /// [`compose_stack`](Self::compose_stack) without its closed forms: the general path.
     fn general(&mut self, stack: &Stack, opts: &ComposeOptions) -> Composition {
+        if opts.method == Method::Exact
+            && let Some(c) = self.exact_barriers(stack, opts)
+        {
+            return c;
+        }
+        self.general_levels(stack, opts)
+    }
+
+    /// The exact method's general path for a planner's stack: one level of set-based tasks
+    /// over one fully active J = I equality task with a finite reference. What
+    /// [`general_levels`](Self::general_levels) does for it (its `exact_levels`, the levels
+    /// written out for these two), the same operations in the same order, without its
+    /// per-task and per-level bookkeeping (activations, references, equality parts);
+    /// `None` for any other stack. `exact_barriers_is_the_general_path_bit_for_bit` checks
+    /// it against `general_levels`.
+    fn exact_barriers(&mut self, stack: &Stack, opts: &ComposeOptions) -> Option<Composition> {
+        if stack.level_count() != 2 {
+            return None;
+        }
+        let evals = stack.evals();
+        let own_range = stack.level_range(1);
+        if own_range.len() != 1 {
+            return None;
+        }
+        let nb = own_range.start;
+        let own = &evals[nb];
+        if own.kind != TaskKind::Equality
+            || own.activation != 1.0
+            || !is_identity(&own.jacobian)
+            || !finite_eval(own)
+        {
+            return None;
+        }
+        let barriers = &evals[..nb];
+        if barriers.iter().any(|e| e.kind != TaskKind::SetBased) {
+            return None;
+        }
+        let radius = stack.speed_bound();
+        let centre = stack.speed_centre();
+        let mut proj = Projector::new();
+        let mut velocity = Vector2::zeros();
+        let (mut kept, mut tie, mut turned, mut infeasible) = (0, false, false, false);
+        let mut relaxation = 0.0f64;
+        let mut anchor: Option<Vector2<f64>> = None;
+        let mut non_finite = 0;
+        self.planes.clear();
+        self.owners.clear();
+        self.strict.clear();
+        // The level's planes: every active finite barrier's rows (a non-finite one counted).
+        for (k, e) in barriers.iter().enumerate() {
+            if e.activation <= 0.0 {
+                continue;
+            }
+            if !finite_eval(e) {
+                non_finite += 1;
+                continue;
+            }
+            let strict = e.activation.clamp(0.0, 1.0) >= 1.0;
+            for row in 0..rows_of(&e.jacobian) {
+                let r = Vector2::new(e.jacobian[(row, 0)], e.jacobian[(row, 1)]);
+                if let Some(hp) = HalfPlane::from_row(r, e.rate[row]) {
+                    self.planes.push(hp);
+                    self.owners.push((k as u32, row as u8));
+                    self.strict.push(strict);
+                }
+            }
+        }
+        if !self.planes.is_empty() {
+            // The velocity task alone: the candidate.
+            let mut candidate = Vector2::zeros();
+            candidate += Matrix2::identity() * task_velocity(own, &opts.pinv) * 1.0;
+            let subspace = proj.subspace(velocity);
+            let (planes, bisectors, shifted) =
+                (&self.planes, &mut self.bisectors, &mut self.shifted);
+            let mut solve = |c: Vector2<f64>| {
+                project_about(planes, 0, c, radius, centre, subspace, bisectors, shifted)
+            };
+            let mut sol = solve(candidate);
+            let mut delta = Vector2::zeros();
+            if tight_planes(&sol, 0).next().is_some()
+                && let Some(d) = blocked_turn(&sol.velocity, &candidate, opts)
+            {
+                delta += d;
+                candidate += d;
+                turned = true;
+                sol = solve(candidate);
+            }
+            let mut changed = false;
+            for i in tight_planes(&sol, 0) {
+                let (k, _) = self.owners[i];
+                if let Some(d) = tie_break(&evals[k as usize], &candidate, stack.motion(), opts) {
+                    delta += d;
+                    candidate += d;
+                    tie = true;
+                    changed = true;
+                }
+            }
+            if changed {
+                sol = solve(candidate);
+            }
+            if !sol.feasible() {
+                infeasible = true;
+                relaxation = relaxation.max(sol.relaxation);
+                for p in &mut self.planes {
+                    *p = p.relaxed(sol.relaxation);
+                }
+            }
+            // The binding rows of each barrier, then the barriers in level order.
+            self.active_rows.clear();
+            self.active_rows.resize(nb, 0);
+            for i in tight_planes(&sol, 0) {
+                let (k, row) = self.owners[i];
+                self.active_rows[k as usize] |= 1 << row;
+            }
+            let mut last = None;
+            for (k, e) in barriers.iter().enumerate() {
+                let mask = self.active_rows[k];
+                if mask == 0 {
+                    continue;
+                }
+                let a = e.activation.clamp(0.0, 1.0);
+                let mut rate = e.rate;
+                if !sol.feasible() {
+                    for row in 0..2 {
+                        let rn = e.jacobian.row(row).norm();
+                        rate[row] = e.rate[row] - sol.relaxation * rn;
+                    }
+                }
+                let (j, r) = restricted(e, mask, rate);
+                proj.constrain(&j, &r, a, &mut velocity, &opts.pinv);
+                kept += 1;
+                last = Some(k);
+            }
+            if last.is_some() {
+                velocity += proj.p * delta;
+            }
+            anchor = Some(sol.velocity);
+        }
+        proj.add_equality(own, 1.0, &mut velocity, &opts.pinv);
+        if !velocity.iter().all(|x| x.is_finite()) {
+            velocity = anchor.unwrap_or_else(Vector2::zeros);
+        }
+        if let Some(anchor) = anchor {
+            velocity = keep_inside(&self.planes, &self.strict, anchor, velocity, radius, centre).0;
+        }
+        Some(Composition {
+            velocity,
+            active: kept + 1,
+            constraints_active: kept,
+            rank: proj.rank,
+            rank_loss: proj.rank_loss,
+            sigma_min: proj.sigma_min,
+            tie_break: tie,
+            turned,
+            infeasible,
+            relaxation,
+            non_finite,
+            path: ComposePath::General,
+        })
+    }
+
+    /// The general path, level by level, for any stack and method.
+    fn general_levels(&mut self, stack: &Stack, opts: &ComposeOptions) -> Composition {
         let evals = stack.evals();
         let n = evals.len();
         self.effective.clear();
@@ -3209,6 +3372,122 @@ mod tests {
         ] {
             let n = outcomes.get(outcome).copied().unwrap_or(0);
             assert!(n >= least, "{outcome}: {n} < {least} ({outcomes:?})");
+        }
+    }
+
+    /// The general path written out for a planner's stack (`exact_barriers`) gives what the
+    /// general path level by level gives, bit for bit (`Debug` of the whole composition):
+    /// random levels of up to nine barriers (one or two rows, partly active, inactive, NaN or
+    /// non-finite now and then, conflicting so that the level is infeasible, head-on for the
+    /// tie-break) over a velocity task that caps or not, with and without a speed disc, a
+    /// motion hint, the blocked turn and the tie-break; and `None` for the stacks it does not
+    /// read (an equality task among the barriers, a velocity task partly active or not J = I).
+    #[test]
+    fn exact_barriers_is_the_general_path_bit_for_bit() {
+        let mut rng = towfleet_testkit::Rng(0x9e37_79b9_7f4a_7c15);
+        let mut next = || rng.uniform(0.0, 1.0);
+        let mut counts = std::collections::BTreeMap::new();
+        let mut count = |key: &str| *counts.entry(key.to_string()).or_insert(0) += 1;
+        for k in 0..40_000 {
+            let mut opts = ComposeOptions::default();
+            if k % 3 == 0 {
+                opts.blocked_turn = 0.5;
+            }
+            if k % 13 == 0 {
+                opts.tie_break_ratio = 0.0;
+            }
+            let v = Vector2::new(next() * 4.0 - 2.0, next() * 4.0 - 2.0);
+            let mut barriers = Vec::new();
+            for b in 0..k % 10 {
+                let a = if b == 0 && k % 4 == 0 {
+                    v.y.atan2(v.x) + std::f64::consts::PI + (next() - 0.5) * 0.1
+                } else {
+                    next() * std::f64::consts::TAU
+                };
+                let n = Vector2::new(a.cos(), a.sin());
+                // Rates about n·v: binding, slack, right at it, or demanding (ρ > 0, which
+                // several barriers of opposed normals cannot all meet).
+                let rate = match (next() * 5.0) as usize {
+                    0 => n.dot(&v) + next(),
+                    1 => n.dot(&v) - next() * 3.0,
+                    2 => n.dot(&v) * (1.0 - 1e-10),
+                    3 => next() * 2.0,
+                    _ => next() * 4.0 - 3.0,
+                };
+                let mut e = TaskEval {
+                    jacobian: Matrix2::new(n.x, n.y, 0.0, 0.0),
+                    rate: Vector2::new(rate, 0.0),
+                    activation: [0.0, -0.0, 0.5, 1.0, 1.0, 1.0][(next() * 6.0) as usize],
+                    kind: TaskKind::SetBased,
+                    speed_limit: f64::INFINITY,
+                    weight: 1.0,
+                };
+                match (next() * 60.0) as usize {
+                    0 => e.rate.x = f64::NAN,
+                    1 => e.activation = f64::NAN,
+                    2 => e.kind = TaskKind::Equality,
+                    3 | 4 => {
+                        // Two rows: a box-like barrier.
+                        e.jacobian = Matrix2::new(n.x, n.y, -n.y, n.x);
+                        e.rate = Vector2::new(rate, next() * 2.0 - 1.5);
+                    }
+                    _ => {}
+                }
+                barriers.push(e);
+            }
+            let mut e = TaskEval::velocity(v);
+            if k % 2 == 0 {
+                e.speed_limit = next() * 2.0;
+            }
+            match k % 31 {
+                0 => e.activation = 0.5,
+                1 => e.jacobian[(0, 1)] = 0.25,
+                2 => e.rate.y = f64::NAN,
+                _ => {}
+            }
+            let mut stack = Stack::from_levels(&[&barriers, &[e]]);
+            if k % 4 == 1 {
+                stack.set_speed_disc(test_centre(k, 3), 0.3 + next() * 2.0);
+            }
+            if k % 5 == 0 {
+                stack.set_motion(Vector2::new(next() - 0.5, next() - 0.5));
+            }
+            let Some(fast) = Composer::new().exact_barriers(&stack, &opts) else {
+                count("declined");
+                continue;
+            };
+            let general = Composer::new().general_levels(&stack, &opts);
+            assert_eq!(
+                format!("{fast:?}"),
+                format!("{general:?}"),
+                "stack {stack:?}"
+            );
+            count("answered");
+            for (on, key) in [
+                (fast.infeasible, "infeasible"),
+                (fast.tie_break, "tie-break"),
+                (fast.turned, "turned"),
+                (fast.non_finite > 0, "non-finite"),
+                (fast.constraints_active >= 2, "two kept"),
+                (fast.constraints_active == 0, "none kept"),
+            ] {
+                if on {
+                    count(key);
+                }
+            }
+        }
+        for (key, least) in [
+            ("answered", 20_000),
+            ("declined", 2_000),
+            ("infeasible", 500),
+            ("tie-break", 1_000),
+            ("turned", 1_000),
+            ("non-finite", 200),
+            ("two kept", 2_000),
+            ("none kept", 2_000),
+        ] {
+            let n = counts.get(key).copied().unwrap_or(0);
+            assert!(n >= least, "{key}: {n} < {least} ({counts:?})");
         }
     }
 
