@@ -356,7 +356,7 @@ impl MissionState {
     }
 
     /// Vehicle `i`'s goal this step.
-    #[inline]
+    #[inline(always)]
     pub fn goal(&self, i: usize) -> Goal {
         match self.kind[i] {
             Kind::Leader => self.goals[i],
