@@ -32,7 +32,7 @@ const WORKLOADS: [&str; 7] = [
 /// that callgrind attributes its instructions to it), and the symbols whose inclusive counts
 /// they are. With one thread the planning pass runs in `Planner::plan` and the integration in
 /// the `integrate` closure, both called from their stage.
-const STAGES: [(&str, &str); 8] = [
+const STAGES: [(&str, &str); 9] = [
     (
         "step (all stages)",
         "towfleet_sim::engine::Simulation::run_stages",
@@ -43,11 +43,16 @@ const STAGES: [(&str, &str); 8] = [
         "towfleet_sim::engine::Simulation::prepare",
     ),
     ("plan", "towfleet_sim::engine::Simulation::plan"),
-    // The composition beyond its closed forms (the general set-up, `fast_exact` among it):
-    // the closed forms themselves inline into the plan (`SlackCheck`, `Composer::compose`).
+    // The composition beyond its two commonest closed forms, which inline into the plan
+    // (`SlackCheck::over`): the third closed form and the choice of path (out of line), then
+    // the general path.
     (
-        "  of which compose_stack",
-        "towfleet_task::compose::Composer::compose_stack",
+        "  of which compose_over",
+        "towfleet_task::compose::SlackCheck::compose_over",
+    ),
+    (
+        "  of which compose_general",
+        "towfleet_task::compose::Composer::compose_general",
     ),
     ("integrate", "towfleet_sim::engine::Simulation::integrate"),
     ("tow", "towfleet_sim::engine::Simulation::tow"),
@@ -269,9 +274,10 @@ fn render(rows: &[Row<'_>], baseline: Option<&str>) -> String {
     let _ = writeln!(
         s,
         "\nBy stage (inclusive instructions per vehicle-step of the stepping loop, set-up \
-         excluded; this binary; `compose_stack` is the composition beyond its closed forms, \
-         which inline into the plan; — where the stage's function was never called in the \
-         run):\n"
+         excluded; this binary; `compose_over` is the composition's third closed form (one \
+         barrier binding) and the choice of path, `compose_general` its general path, both \
+         beyond the two closed forms that inline into the plan; — where the stage's function \
+         was never called in the run):\n"
     );
     let _ = write!(s, "| stage |");
     for (w, _, _) in rows {

@@ -326,23 +326,18 @@ impl Planner {
                 obstacles.push(world, i, &ctx, &mut sink);
                 separation.push(world, i, &ctx, &mut sink);
                 if let Some(check) = SlackCheck::new(&own, opts) {
-                    // The bound, the motion hint and the options the composition below would
-                    // have (see there).
+                    // The two commonest answers inline, under the bound the composition below
+                    // would have (see there; the unbounded call compiled apart, its bound a
+                    // constant); the third closed form, and which path composes the stack
+                    // when none applies, out of line.
                     let bounded = sink.speed_bounded();
-                    let (centre, bound) = if water {
-                        (current, world.max_speeds[i])
-                    } else if bounded {
-                        (Vector2::zeros(), world.max_speeds[i])
-                    } else {
-                        (Vector2::zeros(), f64::INFINITY)
-                    };
-                    // The two commonest answers inline; the third closed form, and which path
-                    // composes the stack when none applies, out of line.
                     let evals = sink.stack.evals();
                     let closed = if water {
-                        check.over_disc(evals, centre, bound)
+                        check.over_disc(evals, current, world.max_speeds[i])
+                    } else if bounded {
+                        check.over(evals, world.max_speeds[i])
                     } else {
-                        check.over(evals, bound)
+                        check.over(evals, f64::INFINITY)
                     };
                     if let Some(c) = closed {
                         *o = c.velocity;
@@ -350,6 +345,13 @@ impl Planner {
                         st.record(&c);
                         continue;
                     }
+                    let (centre, bound) = if water {
+                        (current, world.max_speeds[i])
+                    } else if bounded {
+                        (Vector2::zeros(), world.max_speeds[i])
+                    } else {
+                        (Vector2::zeros(), f64::INFINITY)
+                    };
                     let motion = motion_hint(world, i, &ctx);
                     let with = if bounded { &crowd } else { opts };
                     match check.compose_over(sink.stack.evals(), centre, bound, motion, with) {
