@@ -2438,16 +2438,21 @@ impl SlackCheck {
         }
         // The levels: the binding barrier, then the velocity task (its capped reference as a
         // J = I task of its own: `cap` leaves it as it is, and J = I reads nothing else).
-        let mut proj = Projector::new();
-        let mut velocity = Vector2::zeros();
-        proj.constrain(&b.jacobian, &b.rate, a_b, &mut velocity, &opts.pinv);
-        velocity += proj.p * delta;
-        proj.add_equality(
-            &TaskEval::velocity(self.capped),
-            1.0,
-            &mut velocity,
-            &opts.pinv,
-        );
+        let (velocity, rank, rank_loss, sigma_min) = if a_b == 1.0 {
+            one_binding_levels(b, row, delta, self.capped, &opts.pinv)
+        } else {
+            let mut proj = Projector::new();
+            let mut velocity = Vector2::zeros();
+            proj.constrain(&b.jacobian, &b.rate, a_b, &mut velocity, &opts.pinv);
+            velocity += proj.p * delta;
+            proj.add_equality(
+                &TaskEval::velocity(self.capped),
+                1.0,
+                &mut velocity,
+                &opts.pinv,
+            );
+            (velocity, proj.rank, proj.rank_loss, proj.sigma_min)
+        };
         if !velocity.iter().all(|x| x.is_finite()) {
             return None;
         }
@@ -2467,14 +2472,75 @@ impl SlackCheck {
             velocity,
             active: 2,
             constraints_active: 1,
-            rank: proj.rank,
-            rank_loss: proj.rank_loss,
-            sigma_min: proj.sigma_min,
+            rank,
+            rank_loss,
+            sigma_min,
             tie_break: tie,
             path: ComposePath::ClosedForm,
             ..Composition::empty()
         })
     }
+}
+
+/// [`SlackCheck`]'s one-binding closed form, its levels for a fully active barrier `b` (one
+/// row, `row`) over the velocity task of capped reference `capped`, without damping: what
+/// `Projector::constrain(b, 1)`, `+= N·delta` and `Projector::add_equality(capped, 1)` do from
+/// v = 0 and N = I, written out (their Plane–row and Line–identity closed forms, the same
+/// operations in the same order). Returns the velocity, rank, rank loss and σ_min.
+#[inline]
+fn one_binding_levels(
+    b: &TaskEval,
+    row: Vector2<f64>,
+    delta: Vector2<f64>,
+    capped: Vector2<f64>,
+    pinv: &PinvOptions,
+) -> (Vector2<f64>, usize, bool, f64) {
+    // The barrier: the minimal correction from v = 0 (`constrain`, N = I and J = a row).
+    let mut velocity = Vector2::zeros();
+    let residual = b.rate - b.jacobian * velocity;
+    let s2 = row.norm_squared();
+    let s = s2.sqrt();
+    let correction = if s > pinv.threshold(s) && s > 0.0 {
+        row * (residual.x / s2)
+    } else {
+        Vector2::zeros()
+    };
+    let correction = correction * 1.0;
+    if correction.iter().all(|x| x.is_finite()) {
+        velocity += correction;
+    }
+    // Its row space taken from N (`push`: rank 1 and N = t tᵀ, or nothing for a row below
+    // the threshold; a rank equal to its own, so no loss).
+    let n = row.norm();
+    let line = (n > pinv.threshold(n) && n > 0.0).then(|| Vector2::new(-row.y, row.x) / n);
+    let (p, mut rank, mut sigma_min) = match line {
+        Some(t) => (t * t.transpose(), 1, f64::INFINITY.min(n)),
+        None => (Matrix2::identity(), 0, f64::INFINITY),
+    };
+    velocity += p * delta;
+    // The velocity task (`add_equality`, a = 1, J = I).
+    let mut rank_loss = false;
+    match line {
+        None => {
+            // N = I: its closed form, the capped reference itself.
+            let c = cap(capped, f64::INFINITY);
+            velocity += Vector2::new(c.x + 0.0 * c.y, 0.0 * c.x + c.y);
+            sigma_min = sigma_min.min(1.0);
+            rank += 2;
+        }
+        Some(t) => {
+            // N = t tᵀ: N·v_e, then J N = tᵀ of norm |t| against τ(1), rank 1 of its own 2.
+            let ve = cap(capped, f64::INFINITY);
+            velocity += p * ve * 1.0;
+            let sn = (Matrix2::identity() * t).norm();
+            if sn > pinv.threshold(1.0) {
+                sigma_min = sigma_min.min(sn);
+                rank += 1;
+            }
+            rank_loss = true;
+        }
+    }
+    (velocity, rank, rank_loss, sigma_min)
 }
 
 /// What [`SlackCheck::compose_over`] found for a stack.
@@ -3373,6 +3439,45 @@ mod tests {
             let n = outcomes.get(outcome).copied().unwrap_or(0);
             assert!(n >= least, "{outcome}: {n} < {least} ({outcomes:?})");
         }
+    }
+
+    /// `compose_over` for one binding barrier whose row lies about the pseudoinverse's
+    /// absolute threshold (10⁻¹² by default; its plane is a plane all the same): at or above
+    /// it, the one-binding closed form; below it, the correction is dropped (the projector
+    /// keeps the whole plane), the velocity leaves the plane and the general path decides, as
+    /// `compose` has it; bit for bit either way.
+    #[test]
+    fn one_binding_with_a_row_about_the_threshold_is_compose() {
+        let opts = ComposeOptions::default();
+        let (mut one_binding, mut general) = (0, 0);
+        for (k, scale) in [1e-13, 5e-13, 1e-12, 2e-12, 1e-11, 1.0]
+            .into_iter()
+            .enumerate()
+        {
+            for side in [-1.0, 1.0] {
+                let n = Vector2::new(-1.0, 0.1 * side).normalize() * scale;
+                let barrier = TaskEval {
+                    jacobian: Matrix2::new(n.x, n.y, 0.0, 0.0),
+                    rate: Vector2::new(-0.2 * scale, 0.0),
+                    activation: 1.0,
+                    kind: TaskKind::SetBased,
+                    speed_limit: f64::INFINITY,
+                    weight: 1.0,
+                };
+                let own = TaskEval::velocity(Vector2::new(1.0, 0.05 * k as f64));
+                let over = check_compose_over(
+                    &[barrier],
+                    &own,
+                    Vector2::zeros(),
+                    f64::INFINITY,
+                    Vector2::zeros(),
+                    &opts,
+                );
+                one_binding += usize::from(over == Over::OneBinding);
+                general += usize::from(over == Over::General);
+            }
+        }
+        assert_eq!((one_binding, general), (8, 4));
     }
 
     /// The general path written out for a planner's stack (`exact_barriers`) gives what the
