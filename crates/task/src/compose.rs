@@ -1863,77 +1863,11 @@ fn fast_exact(stack: &Stack, opts: &ComposeOptions) -> Option<Composition> {
     if barrier_levels != 1 || barrier_below_equality {
         return None;
     }
-    let b = &evals[kb];
-    // The level's solution, the projection onto the binding plane, must lie inside the speed
-    // bound's disc (else the level solver relaxes the plane), and the other barriers of the
-    // level (slack at v_free) must stay clear of it by more than any rounding of the level
-    // solver, so that it finds the one plane tight.
-    let inside = |at: Vector2<f64>| {
-        bound == f64::INFINITY
-            || (at - centre).norm_squared() < bound * bound * (1.0 - CLEAR_MARGIN)
-    };
-    let others_clear = |at: Vector2<f64>| {
-        evals.iter().enumerate().all(|(k, e)| {
-            k == kb
-                || e.kind != TaskKind::SetBased
-                || e.activation <= 0.0
-                || (0..rows_of(&e.jacobian)).all(|row| {
-                    let r = Vector2::new(e.jacobian[(row, 0)], e.jacobian[(row, 1)]);
-                    HalfPlane::from_row(r, e.rate[row]).is_none_or(|p| {
-                        p.normal.dot(&at) - p.bound > CLEAR_MARGIN * (1.0 + p.bound.abs())
-                    })
-                })
-        })
-    };
-    if rows_of(&b.jacobian) != 1 {
-        return None;
-    }
-    let row = Vector2::new(b.jacobian[(0, 0)], b.jacobian[(0, 1)]);
-    let plane = HalfPlane::from_row(row, b.rate.x)?;
-    let a_b = b.activation.clamp(0.0, 1.0);
-    // The level's problem with one plane: it binds iff the candidate violates it (the test of
-    // `planar::project`).
-    if plane.normal.dot(&v_free) >= plane.bound {
+    let Some(bind) = OneBinding::plan(evals, kb, v_free, bound, centre, stack.motion(), opts)?
+    else {
         return free(v_free, &proj);
-    }
-    let others = evals
-        .iter()
-        .enumerate()
-        .any(|(k, e)| k != kb && e.kind == TaskKind::SetBased && e.activation > 0.0);
-    let onto_plane = |c: Vector2<f64>| c + plane.normal * (plane.bound - plane.normal.dot(&c));
-    let solution = onto_plane(v_free);
-    if !inside(solution) || (others && !others_clear(solution)) {
-        return None;
-    }
-    // Blocked (the projection onto the plane keeps too little of v_free): the general path
-    // turns the request.
-    if opts.blocked_turn > 0.0 {
-        let solved = v_free + plane.normal * (plane.bound - plane.normal.dot(&v_free));
-        if blocked_turn(&solved, &v_free, opts).is_some() {
-            return None;
-        }
-    }
-    let mut delta = Vector2::zeros();
-    let mut candidate = v_free;
-    let tie = match tie_break(b, &candidate, stack.motion(), opts) {
-        Some(d) => {
-            delta += d;
-            candidate += d;
-            true
-        }
-        None => false,
     };
-    // The tie-break is tangential: the plane still binds at the new candidate (and the level's
-    // new solution keeps clear of the other barriers).
-    if plane.normal.dot(&candidate) >= plane.bound || plane.normal.dot(&candidate).is_nan() {
-        return None;
-    }
-    if tie {
-        let solution = onto_plane(candidate);
-        if !inside(solution) || (others && !others_clear(solution)) {
-            return None;
-        }
-    }
+    let (a_b, delta) = (bind.a_b, bind.delta);
     // Exact loop over the levels, as in the general path.
     let mut proj = Projector::new();
     let mut velocity = Vector2::zeros();
@@ -1956,22 +1890,7 @@ fn fast_exact(stack: &Stack, opts: &ComposeOptions) -> Option<Composition> {
             proj.add_equality(e, a, &mut velocity, &opts.pinv);
         }
     }
-    if !velocity.iter().all(|x| x.is_finite()) {
-        return None;
-    }
-    // The line search of the general path: only if the recomposed velocity left the plane
-    // (or the speed bound's disc about its centre).
-    if (velocity - centre).norm_squared() > bound * bound {
-        return None;
-    }
-    if a_b >= 1.0
-        && plane.normal.dot(&velocity) - plane.bound
-            < -CONSTRAINT_TOLERANCE * (1.0 + plane.bound.abs())
-    {
-        return None;
-    }
-    // Nor the other barriers' planes (the line search would act on a strict one).
-    if others && !others_clear(velocity) {
+    if !bind.holds(evals, velocity, bound, centre) {
         return None;
     }
     Some(Composition {
@@ -1981,9 +1900,151 @@ fn fast_exact(stack: &Stack, opts: &ComposeOptions) -> Option<Composition> {
         rank: proj.rank,
         rank_loss: proj.rank_loss,
         sigma_min: proj.sigma_min,
-        tie_break: tie,
+        tie_break: bind.tie,
         ..Composition::empty()
     })
+}
+
+/// `fast_exact`'s one binding barrier (of the stack's only level of barriers), once it is
+/// known: its plane, activation and row, the tie-break's change of the request, and whether
+/// other barriers are active. Shared with [`SlackCheck::compose_over`], which reaches the same
+/// barrier without a `Stack`.
+struct OneBinding {
+    kb: usize,
+    plane: HalfPlane,
+    row: Vector2<f64>,
+    a_b: f64,
+    delta: Vector2<f64>,
+    tie: bool,
+    others: bool,
+}
+
+impl OneBinding {
+    /// For task `kb` of `evals` (set-based, active, finite), the only one not slack at
+    /// `v_free` (itself within the speed bound `bound` about `centre`), the others of the
+    /// level slack there: `Some(None)` when its plane holds at v_free after all (the result is
+    /// v_free), `Some(Some(..))` when the closed form goes on, `None` when the general path
+    /// must decide (two rows, a zero row, the level's solution outside the disc or close to
+    /// another barrier, a blocked request, a tie-break that leaves the plane).
+    #[inline(always)]
+    fn plan(
+        evals: &[TaskEval],
+        kb: usize,
+        v_free: Vector2<f64>,
+        bound: f64,
+        centre: Vector2<f64>,
+        motion: Vector2<f64>,
+        opts: &ComposeOptions,
+    ) -> Option<Option<OneBinding>> {
+        let b = &evals[kb];
+        // The level's solution, the projection onto the binding plane, must lie inside the
+        // speed bound's disc (else the level solver relaxes the plane), and the other barriers
+        // of the level (slack at v_free) must stay clear of it by more than any rounding of
+        // the level solver, so that it finds the one plane tight.
+        let inside = |at: Vector2<f64>| {
+            bound == f64::INFINITY
+                || (at - centre).norm_squared() < bound * bound * (1.0 - CLEAR_MARGIN)
+        };
+        if rows_of(&b.jacobian) != 1 {
+            return None;
+        }
+        let row = Vector2::new(b.jacobian[(0, 0)], b.jacobian[(0, 1)]);
+        let plane = HalfPlane::from_row(row, b.rate.x)?;
+        let a_b = b.activation.clamp(0.0, 1.0);
+        // The level's problem with one plane: it binds iff the candidate violates it (the
+        // test of `planar::project`).
+        if plane.normal.dot(&v_free) >= plane.bound {
+            return Some(None);
+        }
+        let others = evals
+            .iter()
+            .enumerate()
+            .any(|(k, e)| k != kb && e.kind == TaskKind::SetBased && e.activation > 0.0);
+        let mut bind = OneBinding {
+            kb,
+            plane,
+            row,
+            a_b,
+            delta: Vector2::zeros(),
+            tie: false,
+            others,
+        };
+        let onto_plane = |c: Vector2<f64>| c + plane.normal * (plane.bound - plane.normal.dot(&c));
+        let solution = onto_plane(v_free);
+        if !inside(solution) || (others && !bind.others_clear(evals, solution)) {
+            return None;
+        }
+        // Blocked (the projection onto the plane keeps too little of v_free): the general path
+        // turns the request.
+        if opts.blocked_turn > 0.0 {
+            let solved = v_free + plane.normal * (plane.bound - plane.normal.dot(&v_free));
+            if blocked_turn(&solved, &v_free, opts).is_some() {
+                return None;
+            }
+        }
+        let mut candidate = v_free;
+        if let Some(d) = tie_break(b, &candidate, motion, opts) {
+            bind.delta += d;
+            candidate += d;
+            bind.tie = true;
+        }
+        // The tie-break is tangential: the plane still binds at the new candidate (and the
+        // level's new solution keeps clear of the other barriers).
+        if plane.normal.dot(&candidate) >= plane.bound || plane.normal.dot(&candidate).is_nan() {
+            return None;
+        }
+        if bind.tie {
+            let solution = onto_plane(candidate);
+            if !inside(solution) || (others && !bind.others_clear(evals, solution)) {
+                return None;
+            }
+        }
+        Some(Some(bind))
+    }
+
+    /// Whether every active barrier of `evals` but this one stays [`CLEAR_MARGIN`] clear of
+    /// its plane at `at`.
+    fn others_clear(&self, evals: &[TaskEval], at: Vector2<f64>) -> bool {
+        evals.iter().enumerate().all(|(k, e)| {
+            k == self.kb
+                || e.kind != TaskKind::SetBased
+                || e.activation <= 0.0
+                || (0..rows_of(&e.jacobian)).all(|row| {
+                    let r = Vector2::new(e.jacobian[(row, 0)], e.jacobian[(row, 1)]);
+                    HalfPlane::from_row(r, e.rate[row]).is_none_or(|p| {
+                        p.normal.dot(&at) - p.bound > CLEAR_MARGIN * (1.0 + p.bound.abs())
+                    })
+                })
+        })
+    }
+
+    /// Whether the recomposed `velocity` is the composition: finite, and nothing for the
+    /// general path's line search to do (inside the speed disc, on or inside the plane when
+    /// the barrier is fully active, the other barriers' planes clear).
+    #[inline(always)]
+    fn holds(
+        &self,
+        evals: &[TaskEval],
+        velocity: Vector2<f64>,
+        bound: f64,
+        centre: Vector2<f64>,
+    ) -> bool {
+        if !velocity.iter().all(|x| x.is_finite()) {
+            return false;
+        }
+        if (velocity - centre).norm_squared() > bound * bound {
+            return false;
+        }
+        let plane = &self.plane;
+        if self.a_b >= 1.0
+            && plane.normal.dot(&velocity) - plane.bound
+                < -CONSTRAINT_TOLERANCE * (1.0 + plane.bound.abs())
+        {
+            return false;
+        }
+        // Nor the other barriers' planes (the line search would act on a strict one).
+        !(self.others && !self.others_clear(evals, velocity))
+    }
 }
 
 /// Whether every row of set-based task `e` holds at `v` with room to spare: Jᵢv − ρᵢ beyond
@@ -2359,8 +2420,8 @@ impl SlackCheck {
 
     /// `fast_exact`'s tail for the stack `barriers` / the velocity task, barrier `kb` the only
     /// one not slack at v_free, every active barrier finite and set-based and v_free within the
-    /// bound: the same tests and operations in the same order (its last loop over the levels
-    /// written out for these two), so the same composition or `None`.
+    /// bound: its shared part ([`OneBinding`]), then its last loop over the levels written out
+    /// for these two, so the same composition or `None`.
     #[allow(
         clippy::too_many_arguments,
         reason = "the stack's parts, as `fast_exact` reads them from a `Stack`"
@@ -2375,76 +2436,20 @@ impl SlackCheck {
         motion: Vector2<f64>,
         opts: &ComposeOptions,
     ) -> Option<Composition> {
-        let b = &barriers[kb];
-        let inside = |at: Vector2<f64>| {
-            bound == f64::INFINITY
-                || (at - centre).norm_squared() < bound * bound * (1.0 - CLEAR_MARGIN)
-        };
-        let others_clear = |at: Vector2<f64>| {
-            barriers.iter().enumerate().all(|(k, e)| {
-                k == kb
-                    || e.kind != TaskKind::SetBased
-                    || e.activation <= 0.0
-                    || (0..rows_of(&e.jacobian)).all(|row| {
-                        let r = Vector2::new(e.jacobian[(row, 0)], e.jacobian[(row, 1)]);
-                        HalfPlane::from_row(r, e.rate[row]).is_none_or(|p| {
-                            p.normal.dot(&at) - p.bound > CLEAR_MARGIN * (1.0 + p.bound.abs())
-                        })
-                    })
-            })
-        };
-        if rows_of(&b.jacobian) != 1 {
-            return None;
-        }
-        let row = Vector2::new(b.jacobian[(0, 0)], b.jacobian[(0, 1)]);
-        let plane = HalfPlane::from_row(row, b.rate.x)?;
-        let a_b = b.activation.clamp(0.0, 1.0);
-        if plane.normal.dot(&v_free) >= plane.bound {
+        let Some(bind) = OneBinding::plan(barriers, kb, v_free, bound, centre, motion, opts)?
+        else {
             return Some(slack_composition(v_free));
-        }
-        let others = barriers
-            .iter()
-            .enumerate()
-            .any(|(k, e)| k != kb && e.kind == TaskKind::SetBased && e.activation > 0.0);
-        let onto_plane = |c: Vector2<f64>| c + plane.normal * (plane.bound - plane.normal.dot(&c));
-        let solution = onto_plane(v_free);
-        if !inside(solution) || (others && !others_clear(solution)) {
-            return None;
-        }
-        if opts.blocked_turn > 0.0 {
-            let solved = v_free + plane.normal * (plane.bound - plane.normal.dot(&v_free));
-            if blocked_turn(&solved, &v_free, opts).is_some() {
-                return None;
-            }
-        }
-        let mut delta = Vector2::zeros();
-        let mut candidate = v_free;
-        let tie = match tie_break(b, &candidate, motion, opts) {
-            Some(d) => {
-                delta += d;
-                candidate += d;
-                true
-            }
-            None => false,
         };
-        if plane.normal.dot(&candidate) >= plane.bound || plane.normal.dot(&candidate).is_nan() {
-            return None;
-        }
-        if tie {
-            let solution = onto_plane(candidate);
-            if !inside(solution) || (others && !others_clear(solution)) {
-                return None;
-            }
-        }
+        let b = &barriers[kb];
         // The levels: the binding barrier, then the velocity task (its capped reference as a
         // J = I task of its own: `cap` leaves it as it is, and J = I reads nothing else).
-        let (velocity, rank, rank_loss, sigma_min) = if a_b == 1.0 {
-            one_binding_levels(b, row, delta, self.capped, &opts.pinv)
+        let (velocity, rank, rank_loss, sigma_min) = if bind.a_b == 1.0 {
+            one_binding_levels(b, bind.row, bind.delta, self.capped, &opts.pinv)
         } else {
             let mut proj = Projector::new();
             let mut velocity = Vector2::zeros();
-            proj.constrain(&b.jacobian, &b.rate, a_b, &mut velocity, &opts.pinv);
-            velocity += proj.p * delta;
+            proj.constrain(&b.jacobian, &b.rate, bind.a_b, &mut velocity, &opts.pinv);
+            velocity += proj.p * bind.delta;
             proj.add_equality(
                 &TaskEval::velocity(self.capped),
                 1.0,
@@ -2453,19 +2458,7 @@ impl SlackCheck {
             );
             (velocity, proj.rank, proj.rank_loss, proj.sigma_min)
         };
-        if !velocity.iter().all(|x| x.is_finite()) {
-            return None;
-        }
-        if (velocity - centre).norm_squared() > bound * bound {
-            return None;
-        }
-        if a_b >= 1.0
-            && plane.normal.dot(&velocity) - plane.bound
-                < -CONSTRAINT_TOLERANCE * (1.0 + plane.bound.abs())
-        {
-            return None;
-        }
-        if others && !others_clear(velocity) {
+        if !bind.holds(barriers, velocity, bound, centre) {
             return None;
         }
         Some(Composition {
@@ -2475,7 +2468,7 @@ impl SlackCheck {
             rank,
             rank_loss,
             sigma_min,
-            tie_break: tie,
+            tie_break: bind.tie,
             path: ComposePath::ClosedForm,
             ..Composition::empty()
         })
@@ -3287,6 +3280,14 @@ mod tests {
         }
     }
 
+    /// Asserts that every case `key` of a random test was met at least `least` times.
+    fn assert_reached(counts: &std::collections::BTreeMap<String, usize>, least: &[(&str, usize)]) {
+        for &(key, least) in least {
+            let n = counts.get(key).copied().unwrap_or(0);
+            assert!(n >= least, "{key}: {n} < {least} ({counts:?})");
+        }
+    }
+
     /// What [`SlackCheck::compose_over`] made of a stack, for the tests' counts.
     #[derive(Clone, Copy, Debug, PartialEq, Eq)]
     enum Over {
@@ -3428,17 +3429,17 @@ mod tests {
         );
         // Every answer of `compose_over` was reached, each many times (the equality task
         // among the barriers, 1 in 40 of them, is the rare one).
-        for (outcome, least) in [
-            ("Single", 2_000),
-            ("Slack", 2_000),
-            ("OneBinding", 1_000),
-            ("General", 2_000),
-            ("Stack", 200),
-            ("Refused", 2_000),
-        ] {
-            let n = outcomes.get(outcome).copied().unwrap_or(0);
-            assert!(n >= least, "{outcome}: {n} < {least} ({outcomes:?})");
-        }
+        assert_reached(
+            &outcomes,
+            &[
+                ("Single", 2_000),
+                ("Slack", 2_000),
+                ("OneBinding", 1_000),
+                ("General", 2_000),
+                ("Stack", 200),
+                ("Refused", 2_000),
+            ],
+        );
     }
 
     /// `compose_over` for one binding barrier whose row lies about the pseudoinverse's
@@ -3581,19 +3582,19 @@ mod tests {
                 }
             }
         }
-        for (key, least) in [
-            ("answered", 20_000),
-            ("declined", 2_000),
-            ("infeasible", 500),
-            ("tie-break", 1_000),
-            ("turned", 1_000),
-            ("non-finite", 200),
-            ("two kept", 2_000),
-            ("none kept", 2_000),
-        ] {
-            let n = counts.get(key).copied().unwrap_or(0);
-            assert!(n >= least, "{key}: {n} < {least} ({counts:?})");
-        }
+        assert_reached(
+            &counts,
+            &[
+                ("answered", 20_000),
+                ("declined", 2_000),
+                ("infeasible", 500),
+                ("tie-break", 1_000),
+                ("turned", 1_000),
+                ("non-finite", 200),
+                ("two kept", 2_000),
+                ("none kept", 2_000),
+            ],
+        );
     }
 
     /// The exact method's closed form (`fast_exact`) gives what the general path gives, bit
@@ -3689,10 +3690,15 @@ mod tests {
             answered > 10_000 && declined > 5_000 && several > 2_000,
             "{answered} answered, {declined} declined, {several} with one of several binding"
         );
-        for outcome in ["Single", "Slack", "OneBinding", "General"] {
-            let n = outcomes.get(outcome).copied().unwrap_or(0);
-            assert!(n >= 2_000, "{outcome}: {n} ({outcomes:?})");
-        }
+        assert_reached(
+            &outcomes,
+            &[
+                ("Single", 2_000),
+                ("Slack", 2_000),
+                ("OneBinding", 2_000),
+                ("General", 2_000),
+            ],
+        );
     }
 
     proptest::proptest! {
