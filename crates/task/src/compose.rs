@@ -2043,7 +2043,7 @@ impl OneBinding {
             return false;
         }
         // Nor the other barriers' planes (the line search would act on a strict one).
-        !(self.others && !self.others_clear(evals, velocity))
+        !self.others || self.others_clear(evals, velocity)
     }
 }
 
