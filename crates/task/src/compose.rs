@@ -1246,47 +1246,16 @@ impl Composer {
             let mut candidate = Vector2::zeros();
             candidate += Matrix2::identity() * task_velocity(own, &opts.pinv) * 1.0;
             let subspace = proj.subspace(velocity);
-            let (planes, bisectors, shifted) =
-                (&self.planes, &mut self.bisectors, &mut self.shifted);
-            let mut solve = |c: Vector2<f64>| {
-                project_about(planes, 0, c, radius, centre, subspace, bisectors, shifted)
-            };
-            let mut sol = solve(candidate);
-            let mut delta = Vector2::zeros();
-            if tight_planes(&sol, 0).next().is_some()
-                && let Some(d) = blocked_turn(&sol.velocity, &candidate, opts)
-            {
-                delta += d;
-                candidate += d;
-                turned = true;
-                sol = solve(candidate);
-            }
-            let mut changed = false;
-            for i in tight_planes(&sol, 0) {
-                let (k, _) = self.owners[i];
-                if let Some(d) = tie_break(&evals[k as usize], &candidate, stack.motion(), opts) {
-                    delta += d;
-                    candidate += d;
-                    tie = true;
-                    changed = true;
-                }
-            }
-            if changed {
-                sol = solve(candidate);
-            }
-            if !sol.feasible() {
-                infeasible = true;
-                relaxation = relaxation.max(sol.relaxation);
-                for p in &mut self.planes {
-                    *p = p.relaxed(sol.relaxation);
-                }
-            }
             // The binding rows of each barrier, then the barriers in level order.
             self.active_rows.clear();
             self.active_rows.resize(nb, 0);
-            for i in tight_planes(&sol, 0) {
-                let (k, row) = self.owners[i];
-                self.active_rows[k as usize] |= 1 << row;
+            let level = self.solve_level(stack, 0, candidate, subspace, opts);
+            let (sol, delta) = (level.sol, level.delta);
+            turned = level.turned;
+            tie = level.tie;
+            if !sol.feasible() {
+                infeasible = true;
+                relaxation = relaxation.max(sol.relaxation);
             }
             let mut last = None;
             for (k, e) in barriers.iter().enumerate() {
@@ -1481,6 +1450,71 @@ impl Composer {
         }
     }
 
+    /// One set-based level of the exact method: the planes from index `hard` on (this level's,
+    /// the levels' above before them) solved for the velocity closest to `candidate` in
+    /// `subspace` within the stack's speed disc; then, when a plane binds, the blocked turn
+    /// and the tie-break of the binding single-row barriers (in their order), each changing the
+    /// request and the level solved again; an infeasible level's planes relaxed by its
+    /// relaxation; the binding rows marked in `active_rows`.
+    #[inline(always)]
+    fn solve_level(
+        &mut self,
+        stack: &Stack,
+        hard: usize,
+        candidate: Vector2<f64>,
+        subspace: Subspace,
+        opts: &ComposeOptions,
+    ) -> LevelSolution {
+        let evals = stack.evals();
+        let (radius, centre) = (stack.speed_bound(), stack.speed_centre());
+        let (planes, bisectors, shifted) = (&self.planes, &mut self.bisectors, &mut self.shifted);
+        let mut solve = |c: Vector2<f64>| {
+            project_about(
+                planes, hard, c, radius, centre, subspace, bisectors, shifted,
+            )
+        };
+        let mut candidate = candidate;
+        let mut sol = solve(candidate);
+        let mut delta = Vector2::zeros();
+        let (mut turned, mut tie) = (false, false);
+        if tight_planes(&sol, hard).next().is_some()
+            && let Some(d) = blocked_turn(&sol.velocity, &candidate, opts)
+        {
+            delta += d;
+            candidate += d;
+            turned = true;
+            sol = solve(candidate);
+        }
+        let mut changed = false;
+        for i in tight_planes(&sol, hard) {
+            let (k, _) = self.owners[i];
+            if let Some(d) = tie_break(&evals[k as usize], &candidate, stack.motion(), opts) {
+                delta += d;
+                candidate += d;
+                tie = true;
+                changed = true;
+            }
+        }
+        if changed {
+            sol = solve(candidate);
+        }
+        if !sol.feasible() {
+            for p in &mut self.planes[hard..] {
+                *p = p.relaxed(sol.relaxation);
+            }
+        }
+        for i in tight_planes(&sol, hard) {
+            let (k, row) = self.owners[i];
+            self.active_rows[k as usize] |= 1 << row;
+        }
+        LevelSolution {
+            sol,
+            delta,
+            turned,
+            tie,
+        }
+    }
+
     /// The exact method, level by level (see the module docs): each set-based level's problem
     /// is solved for the velocity closest to what the levels below it give (composed alone in
     /// the null space left by the levels above), on the affine set those levels leave free and
@@ -1540,47 +1574,13 @@ impl Composer {
                     }
                 }
                 let subspace = proj.subspace(velocity);
-                let (planes, bisectors, shifted) =
-                    (&self.planes, &mut self.bisectors, &mut self.shifted);
-                let mut solve = |c: Vector2<f64>| {
-                    project_about(
-                        planes, hard, c, radius, centre, subspace, bisectors, shifted,
-                    )
-                };
-                let mut sol = solve(candidate);
-                let mut delta = Vector2::zeros();
-                if tight_planes(&sol, hard).next().is_some()
-                    && let Some(d) = blocked_turn(&sol.velocity, &candidate, opts)
-                {
-                    delta += d;
-                    candidate += d;
-                    turned = true;
-                    sol = solve(candidate);
-                }
-                let mut changed = false;
-                for i in tight_planes(&sol, hard) {
-                    let (k, _) = self.owners[i];
-                    if let Some(d) = tie_break(&evals[k as usize], &candidate, stack.motion(), opts)
-                    {
-                        delta += d;
-                        candidate += d;
-                        tie = true;
-                        changed = true;
-                    }
-                }
-                if changed {
-                    sol = solve(candidate);
-                }
+                let level = self.solve_level(stack, hard, candidate, subspace, opts);
+                let (sol, delta) = (level.sol, level.delta);
+                turned |= level.turned;
+                tie |= level.tie;
                 if !sol.feasible() {
                     infeasible = true;
                     relaxation = relaxation.max(sol.relaxation);
-                    for p in &mut self.planes[hard..] {
-                        *p = p.relaxed(sol.relaxation);
-                    }
-                }
-                for i in tight_planes(&sol, hard) {
-                    let (k, row) = self.owners[i];
-                    self.active_rows[k as usize] |= 1 << row;
                 }
                 let mut last = None;
                 for k in range.clone() {
@@ -1903,6 +1903,15 @@ fn fast_exact(stack: &Stack, opts: &ComposeOptions) -> Option<Composition> {
         tie_break: bind.tie,
         ..Composition::empty()
     })
+}
+
+/// What [`Composer::solve_level`] found for a set-based level: the level's solution, and the
+/// change the blocked turn and the tie-break made to the request (and whether each acted).
+struct LevelSolution {
+    sol: crate::planar::Projection,
+    delta: Vector2<f64>,
+    turned: bool,
+    tie: bool,
 }
 
 /// `fast_exact`'s one binding barrier (of the stack's only level of barriers), once it is
@@ -3280,6 +3289,33 @@ mod tests {
         }
     }
 
+    /// A random barrier's unit normal and rate for a request `v`: the normal spread round
+    /// the circle, or against `v` (`head_on`, within 0.05 rad); the rate about n·v, binding
+    /// (above), slack (below), right at it, or any in [−3, 1), and with `demanding` also a
+    /// positive one in [0, 2).
+    fn random_barrier(
+        next: &mut impl FnMut() -> f64,
+        v: Vector2<f64>,
+        head_on: bool,
+        demanding: bool,
+    ) -> (Vector2<f64>, f64) {
+        let a = if head_on {
+            v.y.atan2(v.x) + std::f64::consts::PI + (next() - 0.5) * 0.1
+        } else {
+            next() * std::f64::consts::TAU
+        };
+        let n = Vector2::new(a.cos(), a.sin());
+        let kinds = if demanding { 5.0 } else { 4.0 };
+        let rate = match (next() * kinds) as usize {
+            0 => n.dot(&v) + next(),
+            1 => n.dot(&v) - next() * 3.0,
+            2 => n.dot(&v) * (1.0 - 1e-10),
+            3 if demanding => next() * 2.0,
+            _ => next() * 4.0 - 3.0,
+        };
+        (n, rate)
+    }
+
     /// Asserts that every case `key` of a random test was met at least `least` times.
     fn assert_reached(counts: &std::collections::BTreeMap<String, usize>, least: &[(&str, usize)]) {
         for &(key, least) in least {
@@ -3505,21 +3541,9 @@ mod tests {
             let v = Vector2::new(next() * 4.0 - 2.0, next() * 4.0 - 2.0);
             let mut barriers = Vec::new();
             for b in 0..k % 10 {
-                let a = if b == 0 && k % 4 == 0 {
-                    v.y.atan2(v.x) + std::f64::consts::PI + (next() - 0.5) * 0.1
-                } else {
-                    next() * std::f64::consts::TAU
-                };
-                let n = Vector2::new(a.cos(), a.sin());
-                // Rates about n·v: binding, slack, right at it, or demanding (ρ > 0, which
-                // several barriers of opposed normals cannot all meet).
-                let rate = match (next() * 5.0) as usize {
-                    0 => n.dot(&v) + next(),
-                    1 => n.dot(&v) - next() * 3.0,
-                    2 => n.dot(&v) * (1.0 - 1e-10),
-                    3 => next() * 2.0,
-                    _ => next() * 4.0 - 3.0,
-                };
+                // Demanding rates too (ρ > 0, which several barriers of opposed normals cannot
+                // all meet).
+                let (n, rate) = random_barrier(&mut next, v, b == 0 && k % 4 == 0, true);
                 let mut e = TaskEval {
                     jacobian: Matrix2::new(n.x, n.y, 0.0, 0.0),
                     rate: Vector2::new(rate, 0.0),
@@ -3616,21 +3640,9 @@ mod tests {
             let v = Vector2::new(next() * 4.0 - 2.0, next() * 4.0 - 2.0);
             let mut barriers = Vec::new();
             for b in 0..1 + k % 5 {
-                // Normals spread round the circle, or (every 4th) against the request: the
-                // head-on case of the tie-break.
-                let a = if b == 0 && k % 4 == 0 {
-                    v.y.atan2(v.x) + std::f64::consts::PI + (next() - 0.5) * 0.1
-                } else {
-                    next() * std::f64::consts::TAU
-                };
-                let n = Vector2::new(a.cos(), a.sin());
-                // Rates about n·v: binding (above), slack (below), and some right at it.
-                let rate = match (next() * 4.0) as usize {
-                    0 => n.dot(&v) + next(),
-                    1 => n.dot(&v) - next() * 3.0,
-                    2 => n.dot(&v) * (1.0 - 1e-10),
-                    _ => next() * 4.0 - 3.0,
-                };
+                // Every 4th stack's first barrier against the request: the head-on case of
+                // the tie-break.
+                let (n, rate) = random_barrier(&mut next, v, b == 0 && k % 4 == 0, false);
                 barriers.push(TaskEval {
                     jacobian: Matrix2::new(n.x, n.y, 0.0, 0.0),
                     rate: Vector2::new(rate, 0.0),
