@@ -27,7 +27,6 @@ pub const LIST_HEADROOM_ITEMS: usize = 256;
 pub(crate) struct NearLists {
     start: Vec<u32>,
     items: Vec<u32>,
-    scratch: Vec<u32>,
 }
 
 impl NearLists {
@@ -37,12 +36,15 @@ impl NearLists {
         self.start.push(0);
     }
 
-    /// Appends the next list: `fill` pushes its indices (in any order), which are then sorted.
+    /// Appends the next list: `fill` pushes its indices (in any order) onto the buffer's end,
+    /// where they are then sorted (in place: a copy through a scratch list cost a `memcpy`
+    /// call per list).
     pub(crate) fn push_list(&mut self, fill: impl FnOnce(&mut Vec<u32>)) {
-        self.scratch.clear();
-        fill(&mut self.scratch);
-        self.scratch.sort_unstable();
-        self.items.extend_from_slice(&self.scratch);
+        let from = self.items.len();
+        fill(&mut self.items);
+        if let Some(list) = self.items.get_mut(from..) {
+            list.sort_unstable();
+        }
         self.start.push(self.items.len() as u32);
     }
 
@@ -58,19 +60,8 @@ impl NearLists {
         if self.items.capacity() < want {
             self.items.reserve(want - self.items.len());
         }
-        if self.scratch.capacity() < 64 {
-            self.scratch.reserve(64);
-        }
     }
 
-    /// List r (empty when there is none).
-    #[inline]
-    pub(crate) fn get(&self, r: usize) -> &[u32] {
-        match (self.start.get(r), self.start.get(r + 1)) {
-            (Some(&a), Some(&b)) => &self.items[a as usize..b as usize],
-            _ => &[],
-        }
-    }
 }
 
 /// Candidate lists of every vehicle: rebuilt in parallel, chunk by chunk, then gathered into
@@ -157,15 +148,18 @@ impl ChunkedLists {
             }
             list.keep_headroom(count, per_vehicle);
         });
-        // Gather the chunks (in order) into one buffer.
+        // Gather the chunks (in order) into one buffer: each chunk's entries in one copy, its
+        // lists' starts shifted by where they land.
         self.items.clear();
         let mut i = 0;
         for list in &self.lists {
-            for r in 0..list.start.len().saturating_sub(1) {
-                self.start[i] = self.items.len() as u32;
-                self.items.extend_from_slice(list.get(r));
-                i += 1;
+            let base = self.items.len() as u32;
+            self.items.extend_from_slice(&list.items);
+            let rows = list.start.len().saturating_sub(1);
+            for (s, &a) in self.start[i..i + rows].iter_mut().zip(&list.start) {
+                *s = base + a;
             }
+            i += rows;
         }
         self.start[i] = self.items.len() as u32;
         let want = (2 * self.items.len()).max(per_vehicle * n);
