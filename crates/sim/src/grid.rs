@@ -69,7 +69,8 @@ impl Grid {
             }
         }
         let extent = hi - lo;
-        let max_cells = MAX_CELLS_PER_POINT * n + 64;
+        // Within u32 too: `start` holds u32 offsets and `cell_coords` converts through u32.
+        let max_cells = (MAX_CELLS_PER_POINT * n + 64).min(u32::MAX as usize);
         let mut side = cell;
         // Grow the side until the box fits the cell budget.
         loop {
@@ -117,14 +118,20 @@ impl Grid {
         iy * self.nx + ix
     }
 
+    #[inline(always)]
     fn cell_coords(&self, p: &Vector2<f64>) -> (usize, usize) {
-        // Truncation is floor for the non-negative values kept; negatives clamp to cell 0
-        // (`as usize` saturates, NaN gives 0). This avoids a libm `floor` call per query.
-        let fx = (p.x - self.origin.x) * self.inv_cell;
-        let fy = (p.y - self.origin.y) * self.inv_cell;
+        // Truncation is floor for the non-negative values kept; negatives and NaN clamp to
+        // cell 0, values past the last cell to it. This avoids a libm `floor` call per query.
+        // Clamped as floats first (`>` and `<` select: NaN fails both tests), the conversion
+        // is to u32, cheaper than to usize (`rebuild` keeps `nx`·`ny` within u32).
+        let clamp = |f: f64, last: usize| {
+            let last = last as f64;
+            let f = if f > 0.0 { f } else { 0.0 };
+            (if f < last { f } else { last }) as u32 as usize
+        };
         (
-            (fx as usize).min(self.nx - 1),
-            (fy as usize).min(self.ny - 1),
+            clamp((p.x - self.origin.x) * self.inv_cell, self.nx - 1),
+            clamp((p.y - self.origin.y) * self.inv_cell, self.ny - 1),
         )
     }
 
@@ -196,6 +203,40 @@ mod tests {
         let mut any = false;
         g.for_each_near(&Vector2::new(1e6, 1e6), 1.0, |_| any = true);
         assert!(!any);
+    }
+
+    #[test]
+    fn queries_from_outside_the_box_and_over_many_cells_match_brute_force() {
+        // The cell look-up clamps below the origin, past the last cell and at the box's edges:
+        // query centres on every side of the points' box, radii from a fraction of a cell to
+        // wider than the box.
+        let mut s = 0x9e37_79b9_u64;
+        let mut rnd = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let pts: Vec<Vector2<f64>> = (0..300)
+            .map(|_| Vector2::new(rnd() * 30.0 - 10.0, rnd() * 12.0 + 4.0))
+            .collect();
+        let mut g = Grid::new();
+        g.rebuild(&pts, 0.7);
+        for _ in 0..400 {
+            let q = Vector2::new(rnd() * 50.0 - 20.0, rnd() * 30.0 - 5.0);
+            let r = 0.2 + rnd() * rnd() * 40.0;
+            let mut found = Vec::new();
+            g.for_each_near(&q, r, |i| {
+                if (pts[i] - q).norm() <= r {
+                    found.push(i)
+                }
+            });
+            found.sort_unstable();
+            let brute: Vec<usize> = (0..pts.len())
+                .filter(|&i| (pts[i] - q).norm() <= r)
+                .collect();
+            assert_eq!(found, brute, "query {q:?}, radius {r}");
+        }
     }
 
     #[test]

@@ -404,7 +404,11 @@ impl TaskSource for SeparationSource {
         if self.lists.built && self.lists.skin == skin && !moved {
             return;
         }
-        self.grid.rebuild(world.positions, self.reach + skin);
+        // Cells of half the lists' radius: a query scans 5 × 5 of them, 6.25 r² against 9 r²
+        // for cells of side r (`large` 3,123.6 → 3,114.7 M instructions under callgrind,
+        // `crowd` 3,348.2 → 3,332.6 M; a third of r: 3,115.1 and 3,336.7 M). The lists are the
+        // same whatever the cells (sorted, filtered by the exact distance).
+        self.grid.rebuild(world.positions, 0.5 * (self.reach + skin));
         self.bound_lists(world, skin);
         let reach = (self.reach + skin) * (1.0 + LIST_RADIUS_SLACK);
         let grid = &self.grid;
