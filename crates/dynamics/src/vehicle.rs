@@ -532,6 +532,10 @@ impl Vehicle {
             let Some(done) = crate::batch::kinematic_batch(vs, cs, current, dt, ws) else {
                 return false;
             };
+            // Every lane on the batch's path (the common case): nothing left to step.
+            if done == (1 << BATCH_LANES) - 1 {
+                return true;
+            }
             for (lane, (v, w)) in vs.iter_mut().zip(ws.iter_mut()).enumerate() {
                 if done & (1 << lane) == 0 {
                     // The integrator does not matter to a kinematic step.
