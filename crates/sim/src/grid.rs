@@ -7,10 +7,19 @@
 //! rebuild allocates only if the point count or the cell count grew beyond what it has seen.
 //! Within a cell, points are stored in increasing index order, so queries are deterministic.
 
+use core::ops::Range;
+
 use nalgebra::Vector2;
 
 /// Cells per point at most (default 4): bounds memory when points are sparse.
 pub const MAX_CELLS_PER_POINT: usize = 4;
+
+/// Relative margin between a distance and the cell side that [`Grid::for_each_close_pair`]
+/// covers (default 1e-6, dimensionless): rebuilt with cells of at least d·(1 + `PAIR_SLACK`),
+/// it visits every pair within d. The margin absorbs the rounding of the cell look-up (at most
+/// about 1e-10 of a cell within the cell budget), so that two points within d never land two
+/// cells apart.
+pub const PAIR_SLACK: f64 = 1e-6;
 
 /// A uniform grid over a set of points.
 #[derive(Clone, Debug, Default)]
@@ -166,6 +175,64 @@ impl Grid {
             }
         }
     }
+
+    /// Calls `f(i, j)` once for every unordered pair of points i ≠ j whose cells are the same
+    /// or adjacent (the eight neighbours): a superset of the pairs within d of each other for
+    /// a grid rebuilt with `cell` ≥ d·(1 + [`PAIR_SLACK`]) (the side is at least `cell`). The
+    /// caller checks distances. Each cell visits the pairs within
+    /// it and those with its right neighbour and the three cells above it (a half stencil):
+    /// every pair once, in half the tests of a query per point.
+    pub fn for_each_close_pair(&self, f: impl FnMut(usize, usize)) {
+        self.for_each_close_pair_in_rows(0..self.ny, f);
+    }
+
+    /// The cell rows of the grid (0 without points): [`for_each_close_pair_in_rows`] of
+    /// disjoint ranges covering `0..rows()` visits every close pair once between them.
+    ///
+    /// [`for_each_close_pair_in_rows`]: Self::for_each_close_pair_in_rows
+    pub fn rows(&self) -> usize {
+        self.ny
+    }
+
+    /// [`for_each_close_pair`](Self::for_each_close_pair) for the pairs visited from the cells
+    /// of rows `rows` (those within the rows, and with the row above the last): for splitting
+    /// the work into bands of rows.
+    pub fn for_each_close_pair_in_rows(&self, rows: Range<usize>, mut f: impl FnMut(usize, usize)) {
+        let (nx, ny) = (self.nx, self.ny);
+        for iy in rows.start..rows.end.min(ny) {
+            let row = iy * nx;
+            for ix in 0..nx {
+                let c = row + ix;
+                let here = &self.items[self.start[c] as usize..self.start[c + 1] as usize];
+                if here.is_empty() {
+                    continue;
+                }
+                // The right neighbour, and the row above from ix − 1 to ix + 1: one slice each
+                // (cells of a row are consecutive in `items`).
+                let right = if ix + 1 < nx {
+                    &self.items[self.start[c + 1] as usize..self.start[c + 2] as usize]
+                } else {
+                    &[]
+                };
+                let above = if iy + 1 < ny {
+                    let up = row + nx;
+                    let (a, b) = (ix.saturating_sub(1), (ix + 1).min(nx - 1));
+                    &self.items[self.start[up + a] as usize..self.start[up + b + 1] as usize]
+                } else {
+                    &[]
+                };
+                for (k, &i) in here.iter().enumerate() {
+                    let i = i as usize;
+                    for &j in &here[k + 1..] {
+                        f(i, j as usize);
+                    }
+                    for &j in right.iter().chain(above) {
+                        f(i, j as usize);
+                    }
+                }
+            }
+        }
+    }
 }
 
 #[cfg(test)]
@@ -237,6 +304,88 @@ mod tests {
                 .collect();
             assert_eq!(found, brute, "query {q:?}, radius {r}");
         }
+    }
+
+    #[test]
+    fn close_pairs_are_each_pair_within_the_cell_once() {
+        let mut s = 0x2545_f491_u64;
+        let mut rnd = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for (count, cell, w, h) in [
+            (400, 1.3, 40.0, 25.0),
+            (60, 0.4, 3.0, 2.0),
+            (50, 5.0, 1.0, 40.0),
+        ] {
+            let pts: Vec<Vector2<f64>> = (0..count)
+                .map(|_| Vector2::new(rnd() * w, rnd() * h))
+                .collect();
+            let mut g = Grid::new();
+            g.rebuild(&pts, cell);
+            let mut seen = std::collections::BTreeMap::new();
+            g.for_each_close_pair(|i, j| {
+                assert_ne!(i, j);
+                *seen.entry((i.min(j), i.max(j))).or_insert(0) += 1;
+            });
+            assert!(seen.values().all(|&n| n == 1), "a pair visited twice");
+            for i in 0..count {
+                for j in i + 1..count {
+                    if (pts[i] - pts[j]).norm() <= cell {
+                        assert!(
+                            seen.contains_key(&(i, j)),
+                            "pair ({i}, {j}) missed, cell {cell}"
+                        );
+                    }
+                }
+            }
+        }
+        // Points exactly d apart along both axes and diagonally, from far origins: every pair
+        // within d is visited with cells of d·(1 + PAIR_SLACK).
+        for (d, far) in [(1.0, 0.0), (0.3, 1e5), (2.5, -7e3)] {
+            let mut pts = Vec::new();
+            for a in 0..12 {
+                for b in 0..12 {
+                    pts.push(Vector2::new(far + a as f64 * d, far + b as f64 * d * 0.5));
+                }
+            }
+            let mut g = Grid::new();
+            g.rebuild(&pts, d * (1.0 + PAIR_SLACK));
+            let mut seen = std::collections::BTreeSet::new();
+            g.for_each_close_pair(|i, j| {
+                seen.insert((i.min(j), i.max(j)));
+            });
+            for i in 0..pts.len() {
+                for j in i + 1..pts.len() {
+                    if (pts[i] - pts[j]).norm() <= d {
+                        assert!(seen.contains(&(i, j)), "pair ({i}, {j}) missed, d {d}");
+                    }
+                }
+            }
+        }
+        // Bands of rows visit the same pairs between them.
+        let pts: Vec<Vector2<f64>> = (0..300)
+            .map(|_| Vector2::new(rnd() * 30.0, rnd() * 30.0))
+            .collect();
+        let mut g = Grid::new();
+        g.rebuild(&pts, 1.1);
+        let mut whole = Vec::new();
+        g.for_each_close_pair(|i, j| whole.push((i, j)));
+        let mut bands = Vec::new();
+        let rows = g.rows();
+        for start in (0..rows).step_by(7) {
+            g.for_each_close_pair_in_rows(start..start + 7, |i, j| bands.push((i, j)));
+        }
+        assert!(rows > 7);
+        assert_eq!(bands, whole);
+        // No points, one point: no pairs.
+        let mut g = Grid::new();
+        g.rebuild(&[], 1.0);
+        g.for_each_close_pair(|_, _| panic!("no pairs"));
+        g.rebuild(&[Vector2::new(1.0, 1.0)], 1.0);
+        g.for_each_close_pair(|_, _| panic!("no pairs"));
     }
 
     #[test]

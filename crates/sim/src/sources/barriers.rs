@@ -10,7 +10,7 @@
 use nalgebra::Vector2;
 use towfleet_task::{BarrierParams, MovingObstacleTask, Task, TaskContext, barrier_eval};
 
-use super::lists::{ChunkedLists, LIST_RADIUS_SLACK};
+use super::lists::{ChunkedLists, LIST_HEADROOM_PER_VEHICLE, LIST_RADIUS_SLACK};
 use super::shapes::ShapeBarriers;
 use crate::SimError;
 use crate::grid::Grid;
@@ -336,6 +336,11 @@ pub struct SeparationSource {
     reach: f64,
     grid: Grid,
     lists: ChunkedLists,
+    /// The pairs within the lists' radius found by a rebuild, one buffer per band of grid
+    /// rows (searched in parallel), and the lists' fill cursors (kept between rebuilds: they
+    /// grow only past their high-water marks).
+    bands: Vec<Vec<(u32, u32)>>,
+    cursor: Vec<u32>,
 }
 
 impl SeparationSource {
@@ -350,6 +355,11 @@ impl SeparationSource {
         }
     }
 }
+
+/// Bands of grid rows the neighbour lists' pair search is split into at most (default 4), one
+/// per chunk of the step's parallel work: each band keeps room for every pair, so more bands
+/// would cost memory for little speed on a rebuild every few steps.
+const MAX_PAIR_BANDS: usize = 4;
 
 /// Fraction of the separation distance assumed as the closest any two vehicles come when the
 /// candidate lists are sized by packing (default 0.8, dimensionless): the barriers keep the
@@ -390,7 +400,14 @@ impl TaskSource for SeparationSource {
         // The neighbour grid's cells grow as the vehicles spread out (up to its cap): room
         // for the cap, so a rebuild never allocates (a spreading formation once did).
         if self.reach > 0.0 {
-            self.grid.reserve(world.vehicle_count());
+            let n = world.vehicle_count();
+            self.grid.reserve(n);
+            // Each band with room for every pair the packing bound allows (all the vehicles
+            // may crowd into one band), so that a rebuild never allocates.
+            let bands = world.exec.chunks().clamp(1, MAX_PAIR_BANDS);
+            let room = n * self.lists.bound.max(LIST_HEADROOM_PER_VEHICLE) / 2;
+            self.bands = (0..bands).map(|_| Vec::with_capacity(room)).collect();
+            self.cursor = Vec::with_capacity(n);
         }
         Ok(())
     }
@@ -404,23 +421,34 @@ impl TaskSource for SeparationSource {
         if self.lists.built && self.lists.skin == skin && !moved {
             return;
         }
-        // Cells of half the lists' radius: a query scans 5 × 5 of them, 6.25 r² against 9 r²
-        // for cells of side r (`large` 3,123.6 → 3,114.7 M instructions under callgrind,
-        // `crowd` 3,348.2 → 3,332.6 M; a third of r: 3,115.1 and 3,336.7 M). The lists are the
-        // same whatever the cells (sorted, filtered by the exact distance).
-        self.grid.rebuild(world.positions, 0.5 * (self.reach + skin));
-        self.bound_lists(world, skin);
+        // Every pair within the lists' radius once: the grid's close pairs (cells of that
+        // side, a half stencil each), filtered by the distance. Each pair is one test for both
+        // lists, where a query per vehicle tested it twice, and the queries' set-up is gone
+        // (`large` 3,090.4 → 3,010.8 M instructions under callgrind, `crowd` 3,327.1 → 3,310.3 M,
+        // `medium` 461.9 → 458.0 M; 5.5 M of `large`'s are the bands' below: one band, 3,005.3).
         let reach = (self.reach + skin) * (1.0 + LIST_RADIUS_SLACK);
-        let grid = &self.grid;
+        self.grid
+            .rebuild(world.positions, reach * (1.0 + crate::grid::PAIR_SLACK));
+        self.bound_lists(world, skin);
+        // In bands of grid rows, one per chunk of the step's parallel work; the lists are the
+        // same whatever the bands (sorted sets).
         let positions = world.positions;
-        self.lists.rebuild(world, skin, |i, near| {
-            let p = positions[i];
-            grid.for_each_near(&p, reach, |j| {
-                if j != i && (positions[j] - p).norm_squared() <= reach * reach {
-                    near.push(j as u32);
+        let r2 = reach * reach;
+        let grid = &self.grid;
+        let band = grid.rows().div_ceil(self.bands.len().max(1)).max(1);
+        world.exec.for_each(&mut self.bands, |b, pairs| {
+            pairs.clear();
+            grid.for_each_close_pair_in_rows(b * band..(b + 1) * band, |i, j| {
+                if (positions[j] - positions[i]).norm_squared() <= r2 {
+                    pairs.push((i as u32, j as u32));
                 }
             });
+            if pairs.capacity() < 2 * pairs.len() {
+                pairs.reserve(pairs.len());
+            }
         });
+        self.lists
+            .rebuild_from_pairs(positions.len(), &self.bands, &mut self.cursor, skin);
     }
 
     #[inline(always)]

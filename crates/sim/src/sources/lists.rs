@@ -61,7 +61,6 @@ impl NearLists {
             self.items.reserve(want - self.items.len());
         }
     }
-
 }
 
 /// Candidate lists of every vehicle: rebuilt in parallel, chunk by chunk, then gathered into
@@ -172,6 +171,59 @@ impl ChunkedLists {
         self.built = true;
     }
 
+    /// Rebuilds every vehicle's list from the pairs of `bands`, each unordered pair of the `n`
+    /// vehicles once among them (i ≠ j, both below `n`): j goes into i's list and i into j's, and each list is
+    /// sorted, as [`rebuild`](Self::rebuild) sorts it. In one pass over the pairs to count the
+    /// lists' lengths and one to place the entries (compressed rows, `cursor` the next free
+    /// slot of each list).
+    pub(crate) fn rebuild_from_pairs(
+        &mut self,
+        n: usize,
+        bands: &[Vec<(u32, u32)>],
+        cursor: &mut Vec<u32>,
+        skin: f64,
+    ) {
+        self.start.clear();
+        self.start.resize(n + 1, 0);
+        for band in bands {
+            for &(i, j) in band {
+                self.start[i as usize + 1] += 1;
+                self.start[j as usize + 1] += 1;
+            }
+        }
+        for k in 0..n {
+            self.start[k + 1] += self.start[k];
+        }
+        let total = self.start[n] as usize;
+        self.items.clear();
+        self.items.resize(total, 0);
+        cursor.clear();
+        cursor.extend_from_slice(&self.start[..n]);
+        for band in bands {
+            for &(i, j) in band {
+                let (i, j) = (i as usize, j as usize);
+                self.items[cursor[i] as usize] = j as u32;
+                cursor[i] += 1;
+                self.items[cursor[j] as usize] = i as u32;
+                cursor[j] += 1;
+            }
+        }
+        for k in 0..n {
+            let (a, b) = (self.start[k] as usize, self.start[k + 1] as usize);
+            if b - a > 1 {
+                self.items[a..b].sort_unstable();
+            }
+        }
+        let want = (2 * total).max(self.per_vehicle() * n);
+        if self.items.capacity() < want {
+            self.items.reserve(want - self.items.len());
+        }
+        self.moved = 0.0;
+        self.skin = skin;
+        self.builds += 1;
+        self.built = true;
+    }
+
     /// Vehicle i's candidates.
     #[inline(always)]
     pub(crate) fn get(&self, i: usize) -> &[u32] {
@@ -219,6 +271,55 @@ mod tests {
             }
         }
         n
+    }
+
+    #[test]
+    fn lists_from_the_grid_s_close_pairs_are_the_brute_force_lists() {
+        use crate::grid::{Grid, PAIR_SLACK};
+        use nalgebra::Vector2;
+        let mut s = 0x51f1_5eed_u64;
+        let mut rnd = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for (n, radius, side) in [
+            (300, 1.6, 20.0),
+            (200, 0.7, 4.0),
+            (40, 3.0, 1.0),
+            (1, 1.0, 1.0),
+        ] {
+            let mut pts: Vec<Vector2<f64>> = (0..n)
+                .map(|_| Vector2::new(rnd() * side, rnd() * side))
+                .collect();
+            // A non-finite position has no candidates and is none.
+            if n > 10 {
+                pts[3] = Vector2::new(f64::NAN, 1.0);
+                pts[7] = Vector2::new(f64::INFINITY, 2.0);
+            }
+            let mut g = Grid::new();
+            g.rebuild(&pts, radius * (1.0 + PAIR_SLACK));
+            let mut pairs = Vec::new();
+            g.for_each_close_pair(|i, j| {
+                if (pts[j] - pts[i]).norm_squared() <= radius * radius {
+                    pairs.push((i as u32, j as u32));
+                }
+            });
+            let mut lists = ChunkedLists::default();
+            // In two bands, as the separation source splits them.
+            let cut = pairs.len() / 3;
+            let bands = [pairs[..cut].to_vec(), pairs[cut..].to_vec()];
+            lists.rebuild_from_pairs(n, &bands, &mut Vec::new(), 0.5);
+            assert_eq!((lists.builds, lists.built, lists.skin), (1, true, 0.5));
+            for i in 0..n {
+                let brute: Vec<u32> = (0..n)
+                    .filter(|&j| j != i && (pts[j] - pts[i]).norm_squared() <= radius * radius)
+                    .map(|j| j as u32)
+                    .collect();
+                assert_eq!(lists.get(i), &brute[..], "vehicle {i}, n {n}");
+            }
+        }
     }
 
     #[test]
