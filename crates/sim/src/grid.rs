@@ -277,21 +277,15 @@ mod tests {
         // The cell look-up clamps below the origin, past the last cell and at the box's edges:
         // query centres on every side of the points' box, radii from a fraction of a cell to
         // wider than the box.
-        let mut s = 0x9e37_79b9_u64;
-        let mut rnd = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = towfleet_testkit::Rng(0x9e37_79b9);
         let pts: Vec<Vector2<f64>> = (0..300)
-            .map(|_| Vector2::new(rnd() * 30.0 - 10.0, rnd() * 12.0 + 4.0))
+            .map(|_| Vector2::new(rng.uniform(-10.0, 20.0), rng.uniform(4.0, 16.0)))
             .collect();
         let mut g = Grid::new();
         g.rebuild(&pts, 0.7);
         for _ in 0..400 {
-            let q = Vector2::new(rnd() * 50.0 - 20.0, rnd() * 30.0 - 5.0);
-            let r = 0.2 + rnd() * rnd() * 40.0;
+            let q = Vector2::new(rng.uniform(-20.0, 30.0), rng.uniform(-5.0, 25.0));
+            let r = 0.2 + rng.uniform(0.0, 1.0) * rng.uniform(0.0, 40.0);
             let mut found = Vec::new();
             g.for_each_near(&q, r, |i| {
                 if (pts[i] - q).norm() <= r {
@@ -308,20 +302,14 @@ mod tests {
 
     #[test]
     fn close_pairs_are_each_pair_within_the_cell_once() {
-        let mut s = 0x2545_f491_u64;
-        let mut rnd = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = towfleet_testkit::Rng(0x2545_f491);
         for (count, cell, w, h) in [
             (400, 1.3, 40.0, 25.0),
             (60, 0.4, 3.0, 2.0),
             (50, 5.0, 1.0, 40.0),
         ] {
             let pts: Vec<Vector2<f64>> = (0..count)
-                .map(|_| Vector2::new(rnd() * w, rnd() * h))
+                .map(|_| Vector2::new(rng.uniform(0.0, w), rng.uniform(0.0, h)))
                 .collect();
             let mut g = Grid::new();
             g.rebuild(&pts, cell);
@@ -367,7 +355,7 @@ mod tests {
         }
         // Bands of rows visit the same pairs between them.
         let pts: Vec<Vector2<f64>> = (0..300)
-            .map(|_| Vector2::new(rnd() * 30.0, rnd() * 30.0))
+            .map(|_| Vector2::new(rng.uniform(0.0, 30.0), rng.uniform(0.0, 30.0)))
             .collect();
         let mut g = Grid::new();
         g.rebuild(&pts, 1.1);

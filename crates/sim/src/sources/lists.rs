@@ -161,7 +161,14 @@ impl ChunkedLists {
             i += rows;
         }
         self.start[i] = self.items.len() as u32;
-        let want = (2 * self.items.len()).max(per_vehicle * n);
+        self.built_with(n, skin);
+    }
+
+    /// A build's end: room kept for twice the entries and at least the per-vehicle room for
+    /// `n` vehicles (a rebuild allocates only past both), the accumulated motion reset and
+    /// `skin` kept.
+    fn built_with(&mut self, n: usize, skin: f64) {
+        let want = (2 * self.items.len()).max(self.per_vehicle() * n);
         if self.items.capacity() < want {
             self.items.reserve(want - self.items.len());
         }
@@ -214,14 +221,7 @@ impl ChunkedLists {
                 self.items[a..b].sort_unstable();
             }
         }
-        let want = (2 * total).max(self.per_vehicle() * n);
-        if self.items.capacity() < want {
-            self.items.reserve(want - self.items.len());
-        }
-        self.moved = 0.0;
-        self.skin = skin;
-        self.builds += 1;
-        self.built = true;
+        self.built_with(n, skin);
     }
 
     /// Vehicle i's candidates.
@@ -277,13 +277,7 @@ mod tests {
     fn lists_from_the_grid_s_close_pairs_are_the_brute_force_lists() {
         use crate::grid::{Grid, PAIR_SLACK};
         use nalgebra::Vector2;
-        let mut s = 0x51f1_5eed_u64;
-        let mut rnd = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = towfleet_testkit::Rng(0x51f1_5eed);
         for (n, radius, side) in [
             (300, 1.6, 20.0),
             (200, 0.7, 4.0),
@@ -291,7 +285,7 @@ mod tests {
             (1, 1.0, 1.0),
         ] {
             let mut pts: Vec<Vector2<f64>> = (0..n)
-                .map(|_| Vector2::new(rnd() * side, rnd() * side))
+                .map(|_| Vector2::new(rng.uniform(0.0, side), rng.uniform(0.0, side)))
                 .collect();
             // A non-finite position has no candidates and is none.
             if n > 10 {
