@@ -614,10 +614,23 @@ fn human_summary(out: &RunOutput, dir: &Path, files: usize, embedded: bool) -> S
                     -m
                 )
             }
-            Some(m) => format!("{m:.3} m (safety distance VIOLATED)"),
+            Some(m) => match s.min_obstacle_gap_m {
+                Some(g) =>
+                    format!("{m:.3} m (safety distance VIOLATED; closest body gap {g:.3} m)"),
+                None => format!("{m:.3} m (safety distance VIOLATED)"),
+            },
             None => "n/a (no obstacles)".to_string(),
         }
     ));
+    if let Some(g) = s.min_obstacle_gap_m
+        && g < -ROUNDING_M
+    {
+        lines.push(format!(
+            "COLLISION      a vehicle's body overlapped an obstacle by {:.3} m (summary.json \
+             `min_obstacle_gap_m`)",
+            -g
+        ));
+    }
     if let (Some(d), Some(g)) = (s.min_vehicle_separation_m, s.min_vehicle_gap_m) {
         let bodies = vehicles.iter().any(|v| v.radius > 0.0);
         lines.push(if bodies {
@@ -762,6 +775,8 @@ mod tests {
             "safety margin  0.000 m (safety distance held, to rounding: 4e-15 m inside)"
         );
         out.summary.min_safety_margin_m = Some(-2e-9);
+        // Without a body gap (the line with one: the next test).
+        out.summary.min_obstacle_gap_m = None;
         assert!(
             line(&out).ends_with("(safety distance VIOLATED)"),
             "{}",
@@ -772,6 +787,40 @@ mod tests {
             line(&out).ends_with("0.250 m (safety distance held)"),
             "{}",
             line(&out)
+        );
+    }
+
+    /// A body gap below zero (to rounding) is a collision line of its own; a violated safety
+    /// distance names the closest body gap.
+    #[test]
+    fn the_summary_reports_a_body_touching_an_obstacle() {
+        let sc = sim::config::load_str(DEFAULT_SCENARIO, DEFAULT_ORIGIN).expect("case 3 loads");
+        let mut out = sim::run(&sc, &mut |_, _, _| {}).expect("case 3 runs");
+        let text = |out: &RunOutput| human_summary(out, Path::new("runs/x"), 3, false);
+        assert!(
+            !text(&out).contains("COLLISION"),
+            "case 3 keeps its distances: {}",
+            text(&out)
+        );
+        out.summary.min_safety_margin_m = Some(-0.3);
+        out.summary.min_obstacle_gap_m = Some(0.1);
+        let t = text(&out);
+        assert!(
+            t.contains("-0.300 m (safety distance VIOLATED; closest body gap 0.100 m)"),
+            "{t}"
+        );
+        assert!(!t.contains("COLLISION"), "{t}");
+        out.summary.min_obstacle_gap_m = Some(-5e-10);
+        assert!(
+            !text(&out).contains("COLLISION"),
+            "rounding: {}",
+            text(&out)
+        );
+        out.summary.min_obstacle_gap_m = Some(-0.25);
+        let t = text(&out);
+        assert!(
+            t.contains("COLLISION      a vehicle's body overlapped an obstacle by 0.250 m"),
+            "{t}"
         );
     }
 

@@ -197,6 +197,8 @@ pub(crate) struct Metrics {
     shapes: bool,
     exact_pairs: bool,
     min_margin: f64,
+    /// Smallest vehicle-to-obstacle body gap (m), see `Summary::min_obstacle_gap_m`.
+    min_obstacle_gap: f64,
     min_separation: f64,
     min_gap: f64,
     /// The team whose formation the top-level summary fields describe.
@@ -283,6 +285,7 @@ impl Metrics {
             shapes: !scenario.shapes.is_empty(),
             exact_pairs: n.saturating_mul(n.saturating_sub(1)) / 2 <= EXACT_METRIC_PAIRS,
             min_margin: f64::INFINITY,
+            min_obstacle_gap: f64::INFINITY,
             min_separation: f64::INFINITY,
             min_gap: f64::INFINITY,
             main_team,
@@ -362,6 +365,7 @@ impl Metrics {
     pub(crate) fn clearance(&mut self, c: Clearance) {
         if !self.exact_obstacles || self.shapes {
             self.min_margin = self.min_margin.min(c.obstacle_margin);
+            self.min_obstacle_gap = self.min_obstacle_gap.min(c.obstacle_gap);
         }
         if !self.exact_pairs {
             self.min_separation = self.min_separation.min(c.separation);
@@ -395,16 +399,21 @@ impl Metrics {
         // `<` rather than `f64::min`: the same here (a NaN candidate is skipped either way and
         // the minima start at ∞ and stay numbers) without min's NaN handling.
         if self.exact_obstacles {
-            let mut m = self.min_margin;
+            let (mut m, mut gap) = (self.min_margin, self.min_obstacle_gap);
             for (p, r) in positions.iter().zip(radii) {
                 for (o, c) in scenario.obstacles.iter().zip(obstacle_centres) {
-                    let margin = (p - c).norm() - o.safety_distance - r;
+                    let dist = (p - c).norm();
+                    let margin = dist - o.safety_distance - r;
                     if margin < m {
                         m = margin;
                     }
+                    let g = dist - o.radius - r;
+                    if g < gap {
+                        gap = g;
+                    }
                 }
             }
-            self.min_margin = m;
+            (self.min_margin, self.min_obstacle_gap) = (m, gap);
         }
         if self.exact_pairs {
             let (mut sep, mut gap) = (self.min_separation, self.min_gap);
@@ -525,6 +534,15 @@ impl Metrics {
             // Large scene, no vehicle ever within reach of an obstacle: the margin exceeds the band.
             Some(band)
         };
+        // The same for the body gap: at least the margin, so at least the band when no
+        // vehicle came within reach.
+        let min_gap = min_margin.map(|m| {
+            if self.min_obstacle_gap.is_finite() {
+                self.min_obstacle_gap
+            } else {
+                m
+            }
+        });
         let finite = |x: f64| (scenario.vehicles.len() >= 2 && x.is_finite()).then_some(x);
         let leader = scenario.leader();
         let time_to_target = leader.and_then(|l| mission.arrival(l));
@@ -542,6 +560,7 @@ impl Metrics {
             formation_time_s: self.formation_time.get(main).copied().flatten(),
             reformed_times_s: self.reformed.get(main).cloned().unwrap_or_default(),
             min_safety_margin_m: min_margin,
+            min_obstacle_gap_m: min_gap,
             min_vehicle_separation_m: finite(self.min_separation),
             min_vehicle_gap_m: finite(self.min_gap),
             final_formation_error_m: final_error,

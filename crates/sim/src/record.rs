@@ -244,6 +244,14 @@ pub struct Summary {
     /// scenes, and every shape, check the pairs within the obstacle barriers' reach (where the
     /// margin can be small), and report the band width if no vehicle ever came that close.
     pub min_safety_margin_m: Option<f64>,
+    /// Smallest distance between a vehicle's body and an obstacle's over the run (m): distance
+    /// to a disc's centre − the disc's physical `radius` − the vehicle's radius, or signed
+    /// distance to a polygon's or polyline's boundary − the vehicle's radius; negative means
+    /// they touched (the run's report says so). At least `min_safety_margin_m` (a safety
+    /// distance is at least its disc's radius), over the same pairs; when no vehicle came
+    /// within the barriers' reach in a large scene, the same lower bound (the band width).
+    /// Null without obstacles of any kind.
+    pub min_obstacle_gap_m: Option<f64>,
     /// Smallest centre-to-centre distance between two vehicles over the run (m); null with one
     /// vehicle. Exact in scenes of at most `EXACT_METRIC_PAIRS` vehicle pairs; larger scenes
     /// check the pairs within the separation barriers' reach (null if separation is off or no

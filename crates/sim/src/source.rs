@@ -462,6 +462,12 @@ pub struct Clearance {
     /// or (signed distance to a polygon's or polyline's boundary − its margin − the vehicle's
     /// radius) (m).
     pub obstacle_margin: f64,
+    /// Smallest distance between a vehicle's body and an obstacle's: distance to a disc's
+    /// centre − the disc's physical radius − the vehicle's radius, or signed distance to a
+    /// polygon's or polyline's boundary − the vehicle's radius (m; negative: they touch).
+    /// Never below `obstacle_margin` (a safety distance is at least its disc's radius, a
+    /// shape's margin at least 0).
+    pub obstacle_gap: f64,
     /// Smallest centre-to-centre distance between two vehicles (m).
     pub separation: f64,
     /// Smallest distance between two vehicles' bodies (centre distance − both radii) (m).
@@ -472,6 +478,7 @@ impl Default for Clearance {
     fn default() -> Self {
         Self {
             obstacle_margin: f64::INFINITY,
+            obstacle_gap: f64::INFINITY,
             separation: f64::INFINITY,
             gap: f64::INFINITY,
         }
@@ -483,6 +490,7 @@ impl Clearance {
     pub fn merge(self, other: Clearance) -> Clearance {
         Clearance {
             obstacle_margin: self.obstacle_margin.min(other.obstacle_margin),
+            obstacle_gap: self.obstacle_gap.min(other.obstacle_gap),
             separation: self.separation.min(other.separation),
             gap: self.gap.min(other.gap),
         }
@@ -526,6 +534,38 @@ impl TaskOut<'_> {
         // skipped either way; they start at ∞), without min's NaN handling in the loops.
         if margin < self.clearance.obstacle_margin {
             self.clearance.obstacle_margin = margin;
+        }
+    }
+
+    /// Reports a body gap to an obstacle (m): the distance between the vehicle's body and the
+    /// disc's (centre distance − both radii) or the shape's boundary (signed distance − the
+    /// vehicle's radius); negative when they touch. The summary's `min_obstacle_gap_m`.
+    #[inline]
+    pub fn report_obstacle_gap(&mut self, gap: f64) {
+        if gap < self.clearance.obstacle_gap {
+            self.clearance.obstacle_gap = gap;
+        }
+    }
+
+    /// [`report_obstacle_margin`](Self::report_obstacle_margin) and
+    /// [`report_obstacle_gap`](Self::report_obstacle_gap) of an obstacle at (signed) distance
+    /// `dist` (m) from the vehicle's centre: `safety` (m) is the safety distance (or a shape's
+    /// margin) plus the vehicle's radius, `bodies()` (m) the disc's radius (0 for a shape)
+    /// plus the vehicle's, `bodies() ≤ safety`. The gap is formed only when it can be a new
+    /// least: with `bodies ≤ safety`, `dist − safety ≤ dist − bodies` also after rounding
+    /// (both subtractions round monotonically), so a margin at or above the least gap so far
+    /// cannot lead to a smaller gap.
+    #[inline(always)]
+    pub(crate) fn report_obstacle_distance(
+        &mut self,
+        dist: f64,
+        safety: f64,
+        bodies: impl FnOnce() -> f64,
+    ) {
+        let margin = dist - safety;
+        self.report_obstacle_margin(margin);
+        if margin < self.clearance.obstacle_gap {
+            self.report_obstacle_gap(dist - bodies());
         }
     }
 

@@ -410,3 +410,61 @@ speed = 0.8
         );
     }
 }
+
+/// A disc six times faster than the vehicle runs it down from behind: no barrier can hold it
+/// out, and the summary's body gap (`min_obstacle_gap_m`: centre distance − the disc's radius
+/// − the vehicle's) is the one measured here after every step, negative; its safety margin is
+/// below the gap by the disc's safety distance beyond its radius. The same from the barrier
+/// sources in a scene too large for the exact all-pairs check (5,000 more discs far away:
+/// more than `EXACT_METRIC_PAIRS` vehicle–obstacle pairs).
+#[test]
+fn a_disc_running_a_vehicle_down_is_reported_touching_its_body() {
+    let run_down = |far: usize| {
+        let rammer = Obstacle {
+            motion: ObstacleMotion::Velocity(Vector2::new(3.0, 0.0)),
+            ..Obstacle::fixed(Vector2::new(-6.0, 0.3), 1.0, 1.2)
+        };
+        let mut obstacles = vec![rammer];
+        obstacles.extend((0..far).map(|k| {
+            let (a, b) = ((k % 100) as f64, (k / 100) as f64);
+            Obstacle::fixed(Vector2::new(1000.0 + 3.0 * a, 1000.0 + 3.0 * b), 0.5, 0.6)
+        }));
+        let model = VehicleModel::Kinematic(KinematicParams { speed_max: 0.5 });
+        let mut sc = scene(model, 10.0, 0.3, obstacles);
+        sc.vehicles[0].radius = 0.2;
+        sc.numerics.duration = 8.0;
+        let mut sim = Simulation::new(&sc).expect("valid scenario");
+        let (mut gap, mut margin) = (f64::INFINITY, f64::INFINITY);
+        while !sim.finished() {
+            sim.step().expect("step");
+            let p = sim.vehicles()[0].position();
+            let (c, _) = sc.obstacles[0].state_at(sim.time());
+            let dist = (p - c).norm();
+            gap = gap.min(dist - 1.0 - 0.2);
+            margin = margin.min(dist - 1.2 - 0.2);
+        }
+        let s = sim.finish(0.0).summary;
+        (gap, margin, s)
+    };
+    for far in [0, 5_000] {
+        let (gap, margin, s) = run_down(far);
+        assert!(
+            gap < -0.5,
+            "{far}: the disc ran the vehicle down (gap {gap} m)"
+        );
+        let reported = s.min_obstacle_gap_m.expect("a gap with obstacles");
+        assert!(
+            (reported - gap).abs() <= 1e-9,
+            "{far}: the summary's body gap {reported} m against {gap} m measured"
+        );
+        let m = s.min_safety_margin_m.expect("a margin with obstacles");
+        assert!(
+            (m - margin).abs() <= 1e-9,
+            "{far}: margin {m} against {margin}"
+        );
+        assert!(
+            (reported - m - 0.2).abs() <= 1e-9,
+            "{far}: the gap is the margin plus the 0.2 m of safety distance beyond the radius"
+        );
+    }
+}

@@ -810,6 +810,13 @@ velocity = {velocity}
         assert!(c.time_s > 0.0 && c.time_s < 1.0, "{c:?}");
         assert!((c.position_m[0] - 0.85).abs() < 0.1, "{c:?}");
         assert!(s.min_safety_margin_m.expect("shapes") < -0.25, "{s:?}");
+        // The body gap is the distance to the boundary less the body's radius: the margin
+        // plus the quay's 0.3 m.
+        let gap = s.min_obstacle_gap_m.expect("shapes");
+        assert!(
+            (gap - s.min_safety_margin_m.expect("shapes") - 0.3).abs() <= 1e-9,
+            "{kind}: gap {gap} m, {s:?}"
+        );
         let calm = summary("[0.0, 0.0, 0.0]", shape);
         assert!(
             calm.shape_crossings.is_empty(),

@@ -41,8 +41,9 @@
 //! The lists' room per vehicle is bounded from the index ([`ShapeIndex::max_near`]), so a step
 //! allocates nothing after warm-up (within [`MAX_SHAPE_LIST_ROOM`] entries in all).
 //!
-//! The margin reported ([`TaskOut::report_obstacle_margin`]) is distance − margin − rᵢ (m):
-//! for a polyline every edge within reach, for a polygon its nearest edge, signed.
+//! The margin reported ([`TaskOut::report_obstacle_margin`]) is distance − margin − rᵢ (m),
+//! the body gap ([`TaskOut::report_obstacle_gap`]) distance − rᵢ: for a polyline every edge
+//! within reach, for a polygon its nearest edge, signed.
 
 use nalgebra::{Matrix2, Vector2};
 use towfleet_task::{BarrierParams, ObstacleTask, Task, TaskContext, TaskEval, TaskKind};
@@ -189,7 +190,7 @@ impl ShapeBarriers {
             }
             let dist = s.distance_squared.sqrt();
             if report {
-                out.report_obstacle_margin(dist - d);
+                out.report_obstacle_distance(dist, d, || world.radii[i]);
             }
             let edge = &edges[e];
             if s.t >= 1.0 && edge.next != NONE {
@@ -249,10 +250,10 @@ impl ShapeBarriers {
         };
         let dist = s.distance_squared.sqrt();
         if self.index.outside(e, &s, p) {
-            out.report_obstacle_margin(dist - d);
+            out.report_obstacle_distance(dist, d, || world.radii[i]);
             return false;
         }
-        out.report_obstacle_margin(-dist - d);
+        out.report_obstacle_distance(-dist, d, || world.radii[i]);
         let n = self.index.outward(e, &s);
         let margin = world.reaction_margin(i, s.point);
         out.push(TaskEval {
