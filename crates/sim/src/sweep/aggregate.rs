@@ -7,9 +7,11 @@
 //! - `success_rate` = successes / valid, with its 95 % Wilson score interval
 //!   `success_rate_low`, `success_rate_high` ([`wilson_interval`]);
 //! - the mean, the smallest value and the 5 %, 50 % and 95 % quantiles of
-//!   `time_to_target_s` (over the runs that reached the target), `min_safety_margin_m` and
-//!   `min_vehicle_gap_m` (over the valid runs that have one). Quantiles interpolate linearly
-//!   between order statistics (Hyndman and Fan's type 7, numpy's default).
+//!   `time_to_target_s` (over the runs that reached the target), `min_safety_margin_m`,
+//!   `min_obstacle_gap_m` and `min_vehicle_gap_m` (over the valid runs that have one; a table
+//!   without the `min_obstacle_gap_m` column, written before it, gives empty cells for it).
+//!   Quantiles interpolate linearly between order statistics (Hyndman and Fan's type 7,
+//!   numpy's default).
 //!
 //! An empty set gives empty cells. Groups come in the order of their first run, which for the
 //! full grid is the grid's order.
@@ -112,6 +114,8 @@ pub struct Group {
     pub time_to_target: Stats,
     /// Smallest safety margin (m).
     pub safety_margin: Stats,
+    /// Smallest body gap between a vehicle and an obstacle (m; negative: they touched).
+    pub obstacle_gap: Stats,
     /// Smallest vehicle body gap (m).
     pub vehicle_gap: Stats,
 }
@@ -141,6 +145,8 @@ pub struct Aggregator {
     /// status, success, reached_target, time_to_target_s, min_safety_margin_m,
     /// min_vehicle_gap_m.
     cols: [usize; 6],
+    /// min_obstacle_gap_m, if the table has it.
+    obstacle_gap: Option<usize>,
     groups: Vec<Acc>,
     index: std::collections::HashMap<Vec<String>, usize>,
 }
@@ -150,6 +156,7 @@ struct Acc {
     group: Group,
     ttt: Vec<f64>,
     margin: Vec<f64>,
+    obstacle_gap: Vec<f64>,
     gap: Vec<f64>,
 }
 
@@ -181,6 +188,7 @@ impl Aggregator {
         Ok(Aggregator {
             keys,
             cols,
+            obstacle_gap: col("min_obstacle_gap_m").ok(),
             groups: Vec::new(),
             index: Default::default(),
         })
@@ -204,10 +212,12 @@ impl Aggregator {
                         interval: None,
                         time_to_target: Stats::default(),
                         safety_margin: Stats::default(),
+                        obstacle_gap: Stats::default(),
                         vehicle_gap: Stats::default(),
                     },
                     ttt: Vec::new(),
                     margin: Vec::new(),
+                    obstacle_gap: Vec::new(),
                     gap: Vec::new(),
                 });
                 groups.len() - 1
@@ -224,6 +234,9 @@ impl Aggregator {
                 acc.ttt.extend(row[ttt].parse::<f64>().ok());
             }
             acc.margin.extend(row[margin].parse::<f64>().ok());
+            if let Some(c) = self.obstacle_gap {
+                acc.obstacle_gap.extend(row[c].parse::<f64>().ok());
+            }
             acc.gap.extend(row[gap].parse::<f64>().ok());
         }
     }
@@ -238,6 +251,7 @@ impl Aggregator {
                 g.interval = wilson_interval(g.successes, g.valid);
                 g.time_to_target = Stats::of(a.ttt);
                 g.safety_margin = Stats::of(a.margin);
+                g.obstacle_gap = Stats::of(a.obstacle_gap);
                 g.vehicle_gap = Stats::of(a.gap);
                 a.group
             })
@@ -263,6 +277,7 @@ pub fn aggregate_csv(by: &[String], groups: &[Group]) -> String {
     for (name, with_min) in [
         ("time_to_target_s", false),
         ("min_safety_margin_m", true),
+        ("min_obstacle_gap_m", true),
         ("min_vehicle_gap_m", true),
     ] {
         header.push(format!("{name}_mean"));
@@ -296,6 +311,7 @@ pub fn aggregate_csv(by: &[String], groups: &[Group]) -> String {
         for (s, with_min) in [
             (&g.time_to_target, false),
             (&g.safety_margin, true),
+            (&g.obstacle_gap, true),
             (&g.vehicle_gap, true),
         ] {
             cells.push(opt(s.mean));
@@ -374,5 +390,25 @@ mod tests {
             aggregate(&table, &["b".to_string()]),
             Err(AggregateError(c)) if c == "b"
         ));
+        // Written before the body gap to obstacles: its cells are empty.
+        assert_eq!(g1.obstacle_gap.n, 0);
+        let i = back.column("min_obstacle_gap_m_min").expect("col");
+        assert_eq!(back.rows[0][i], "");
+    }
+
+    #[test]
+    fn the_body_gap_to_obstacles_is_aggregated_when_the_table_has_it() {
+        let text = "a,status,success,reached_target,time_to_target_s,min_safety_margin_m,min_obstacle_gap_m,min_vehicle_gap_m\n\
+                    1,ok,true,true,10,0.5,0.6,1\n\
+                    1,ok,false,true,20,-0.3,-0.2,2\n\
+                    1,failed,false,,,,-9,\n";
+        let table = CsvTable::parse(text).expect("parse");
+        let groups = aggregate(&table, &["a".to_string()]).expect("aggregate");
+        let g = &groups[0].obstacle_gap;
+        assert_eq!((g.n, g.min, g.q50), (2, Some(-0.2), Some(0.2)));
+        let csv = aggregate_csv(&["a".to_string()], &groups);
+        let back = CsvTable::parse(&csv).expect("parse");
+        let i = back.column("min_obstacle_gap_m_min").expect("col");
+        assert_eq!(back.rows[0][i], "-0.2");
     }
 }
