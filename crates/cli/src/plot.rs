@@ -8,9 +8,11 @@
 //!   with its disc and safety circle (lighter) where it was at each snapshot time;
 //! - `distances`: the length of every formation link over time (Fig. 10, 13a), when there is a
 //!   formation;
-//! - `clearance`: over time, the smallest gap between any two vehicles' bodies and the smallest
-//!   margin of any vehicle to any obstacle's safety distance or shape's margin (both 0 at
-//!   contact, drawn as a dashed line), when there are two vehicles or an obstacle;
+//! - `clearance`: over time, the smallest gap between any two vehicles' bodies, the smallest
+//!   margin of any vehicle to any obstacle's safety distance or shape's margin, and, where a
+//!   disc's safety distance exceeds its radius, the smallest body gap to a disc (each 0 at
+//!   contact or at the safety distance, drawn as a dashed line), when there are two vehicles
+//!   or an obstacle;
 //! - `yaw`: every vehicle's heading ψ in degrees over time (Fig. 13b), the line broken where ψ
 //!   wraps around ±180°;
 //! - with a `[tow]`, `cable`: the cable's shape at the snapshot times from above (with the
@@ -854,15 +856,34 @@ fn min_moving_margin(
     radii: &[f64],
     moving: &[&towfleet_sim::ObstacleInfo],
     t: f64,
+    keep: Keep,
 ) -> Option<f64> {
     let mut best = f64::INFINITY;
     for o in moving {
         let c = o.centre_at(t);
         for (v, r) in s.iter().zip(radii) {
-            best = best.min((v.x - c.x).hypot(v.y - c.y) - o.safety_distance - r);
+            best = best.min((v.x - c.x).hypot(v.y - c.y) - keep.of(o) - r);
         }
     }
     best.is_finite().then_some(best)
+}
+
+/// What a disc's clearance is measured to: its safety distance (the margin) or its physical
+/// radius (the body gap).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Keep {
+    Safety,
+    Body,
+}
+
+impl Keep {
+    /// The distance from the disc's centre (m) that the clearance is measured to.
+    fn of(self, o: &towfleet_sim::ObstacleInfo) -> f64 {
+        match self {
+            Keep::Safety => o.safety_distance,
+            Keep::Body => o.radius,
+        }
+    }
 }
 
 /// The smallest margin of any vehicle among `s` to any obstacle's safety distance (m):
@@ -872,6 +893,7 @@ fn min_obstacle_margin(
     s: &[Sample],
     radii: &[f64],
     by_x: &[&towfleet_sim::ObstacleInfo],
+    keep: Keep,
 ) -> Option<f64> {
     if by_x.is_empty() {
         return None;
@@ -891,7 +913,7 @@ fn min_obstacle_margin(
             if o.centre.x > v.x + window {
                 break;
             }
-            let m = (v.x - o.centre.x).hypot(v.y - o.centre.y) - o.safety_distance - r;
+            let m = (v.x - o.centre.x).hypot(v.y - o.centre.y) - keep.of(o) - r;
             best = best.min(m);
         }
     }
@@ -923,8 +945,8 @@ fn draw_clearance<DB: DrawingBackend>(
     let margins: Vec<Option<f64>> = times
         .iter()
         .map(|&k| {
-            let fixed = min_obstacle_margin(rec.at(k), &radii, &by_x);
-            let moved = min_moving_margin(rec.at(k), &radii, &moving, rec.times[k]);
+            let fixed = min_obstacle_margin(rec.at(k), &radii, &by_x, Keep::Safety);
+            let moved = min_moving_margin(rec.at(k), &radii, &moving, rec.times[k], Keep::Safety);
             let discs = match (fixed, moved) {
                 (Some(a), Some(b)) => Some(a.min(b)),
                 (a, b) => a.or(b),
@@ -938,6 +960,26 @@ fn draw_clearance<DB: DrawingBackend>(
             }
         })
         .collect();
+    // The discs' body gap, where some disc's safety distance exceeds its radius (otherwise
+    // it is the discs' margin, drawn already).
+    let body = |k: usize| {
+        let fixed = min_obstacle_margin(rec.at(k), &radii, &by_x, Keep::Body);
+        let moved = min_moving_margin(rec.at(k), &radii, &moving, rec.times[k], Keep::Body);
+        match (fixed, moved) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        }
+    };
+    let apart = out
+        .scene
+        .obstacles
+        .iter()
+        .any(|o| o.safety_distance > o.radius);
+    let disc_gaps: Vec<Option<f64>> = if apart {
+        times.iter().map(|&k| body(k)).collect()
+    } else {
+        Vec::new()
+    };
     let mut series: Vec<(&str, &[Option<f64>], RGBColor)> = Vec::new();
     if gaps.iter().any(Option::is_some) {
         series.push(("closest vehicles (body gap)", &gaps, RGBColor(31, 119, 180)));
@@ -947,6 +989,13 @@ fn draw_clearance<DB: DrawingBackend>(
             "closest obstacle (margin to its safety distance or margin)",
             &margins,
             RGBColor(214, 39, 40),
+        ));
+    }
+    if disc_gaps.iter().any(Option::is_some) {
+        series.push((
+            "closest disc obstacle (body gap to its radius)",
+            &disc_gaps,
+            RGBColor(148, 103, 189),
         ));
     }
     let area = root.titled(&out.scene.name, text(TITLE_SIZE))?;
@@ -983,7 +1032,7 @@ fn draw_clearance<DB: DrawingBackend>(
             4,
             BLACK.stroke_width(1),
         ))?
-        .label("contact (0)")
+        .label("0: contact (the margin: at the safety distance)")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
     for (label, values, c) in &series {
         let pts = times
@@ -1156,7 +1205,7 @@ mod tests {
         let obstacles: Vec<towfleet_sim::ObstacleInfo> = (0..15)
             .map(|_| towfleet_sim::ObstacleInfo {
                 centre: nalgebra::Vector2::new(20.0 * next(), 20.0 * next()),
-                radius: 0.3,
+                radius: 0.3 * next(),
                 safety_distance: 0.5 + next(),
                 motion: towfleet_sim::ObstacleMotion::Fixed,
             })
@@ -1168,20 +1217,25 @@ mod tests {
                 brute_gap = brute_gap.min(d - radii[i] - radii[j]);
             }
         }
-        let mut brute_margin = f64::INFINITY;
+        let (mut brute_margin, mut brute_body) = (f64::INFINITY, f64::INFINITY);
         for (v, r) in s.iter().zip(&radii) {
             for o in &obstacles {
                 let d = (v.x - o.centre.x).hypot(v.y - o.centre.y);
                 brute_margin = brute_margin.min(d - o.safety_distance - r);
+                brute_body = brute_body.min(d - o.radius - r);
             }
         }
         let mut order = Vec::new();
         assert_eq!(min_body_gap(&s, &radii, &mut order), Some(brute_gap));
         let mut by_x: Vec<&towfleet_sim::ObstacleInfo> = obstacles.iter().collect();
         by_x.sort_by(|a, b| a.centre.x.total_cmp(&b.centre.x));
-        assert_eq!(min_obstacle_margin(&s, &radii, &by_x), Some(brute_margin));
+        let margin = |keep| min_obstacle_margin(&s, &radii, &by_x, keep);
+        assert_eq!(margin(Keep::Safety), Some(brute_margin));
+        // The body gap: each disc's own radius, not its safety distance.
+        assert_eq!(margin(Keep::Body), Some(brute_body));
+        assert!(brute_body > brute_margin);
         assert_eq!(min_body_gap(&s[..1], &radii[..1], &mut order), None);
-        assert_eq!(min_obstacle_margin(&s, &radii, &[]), None);
+        assert_eq!(min_obstacle_margin(&s, &radii, &[], Keep::Safety), None);
     }
 
     #[test]
