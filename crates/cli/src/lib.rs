@@ -622,7 +622,31 @@ fn human_summary(out: &RunOutput, dir: &Path, files: usize, embedded: bool) -> S
             None => "n/a (no obstacles)".to_string(),
         }
     ));
-    if let Some(g) = s.min_obstacle_gap_m
+    if !s.obstacle_contacts.is_empty() {
+        let mut touched = s
+            .obstacle_contacts
+            .iter()
+            .take(NAMED_STALLS)
+            .map(|c| {
+                format!(
+                    "{} touched obstacles[{}] at t = {:.2} s, ({:.2}, {:.2}) m, up to {:.3} m \
+                     inside",
+                    c.vehicle, c.obstacle, c.time_s, c.position_m[0], c.position_m[1], -c.gap_m
+                )
+            })
+            .collect::<Vec<_>>()
+            .join(", ");
+        if s.obstacle_contacts.len() > NAMED_STALLS {
+            let _ = write!(
+                touched,
+                " and {} more",
+                s.obstacle_contacts.len() - NAMED_STALLS
+            );
+        }
+        lines.push(format!(
+            "COLLISION      {touched} (its body met the disc: summary.json `obstacle_contacts`)"
+        ));
+    } else if let Some(g) = s.min_obstacle_gap_m
         && g < -ROUNDING_M
     {
         lines.push(format!(
@@ -822,6 +846,23 @@ mod tests {
             t.contains("COLLISION      a vehicle's body overlapped an obstacle by 0.250 m"),
             "{t}"
         );
+        // Named where the contacts were measured (small scenes).
+        out.summary.obstacle_contacts = vec![sim::ObstacleContact {
+            vehicle: "auv1".into(),
+            obstacle: 2,
+            time_s: 12.345,
+            position_m: [1.0, -2.5],
+            gap_m: -0.25,
+        }];
+        let t = text(&out);
+        assert!(
+            t.contains(
+                "COLLISION      auv1 touched obstacles[2] at t = 12.35 s, (1.00, -2.50) m, up to \
+                 0.250 m inside (its body met the disc: summary.json `obstacle_contacts`)"
+            ),
+            "{t}"
+        );
+        assert_eq!(t.matches("COLLISION").count(), 1, "{t}");
     }
 
     #[test]

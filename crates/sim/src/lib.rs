@@ -53,12 +53,12 @@ pub use engine::{
     VEHICLES_PER_THREAD, run, run_interruptible,
 };
 pub use error::SimError;
-pub use metrics::{CompositionStats, EXACT_METRIC_PAIRS, STALL_DISPLACEMENT};
+pub use metrics::{CONTACT_TOLERANCE_M, CompositionStats, EXACT_METRIC_PAIRS, STALL_DISPLACEMENT};
 pub use mission::{Goal, MissionState, Phase};
 pub use mix::{Mix, SourceMix};
 pub use record::{
-    ObstacleInfo, Recording, Role, RunOutput, Sample, SceneInfo, ShapeCrossing, ShapeInfo,
-    StallReport, Summary, TeamSummary, VehicleInfo, VehicleSummary,
+    ObstacleContact, ObstacleInfo, Recording, Role, RunOutput, Sample, SceneInfo, ShapeCrossing,
+    ShapeInfo, StallReport, Summary, TeamSummary, VehicleInfo, VehicleSummary,
 };
 pub use registry::Registry;
 pub use scenario::{

@@ -8,7 +8,9 @@ use serde::Serialize;
 use towfleet_task::Composition;
 
 use crate::mission::MissionState;
-use crate::record::{ShapeCrossing, StallReport, Summary, TeamSummary, VehicleSummary};
+use crate::record::{
+    ObstacleContact, ShapeCrossing, StallReport, Summary, TeamSummary, VehicleSummary,
+};
 use crate::scenario::Scenario;
 use crate::shape_index::ShapeIndex;
 use crate::source::{Clearance, Exec};
@@ -21,6 +23,11 @@ const REFORMED_CAPACITY: usize = 16;
 /// metrics exactly over all pairs; larger scenes take them from what the barrier sources
 /// measured (default 4096).
 pub const EXACT_METRIC_PAIRS: usize = 4096;
+
+/// How far (m, default 1e-9) a body may overlap a disc's physical radius before it is reported
+/// as a contact (`Summary::obstacle_contacts`): the rounding of a distance held at the
+/// boundary (a safety distance equal to the radius), not a collision.
+pub const CONTACT_TOLERANCE_M: f64 = 1e-9;
 
 /// A stalled vehicle that stayed within this distance (m, default 0.5) of where it last made
 /// progress, along a path shorter than twice it, is reported `"stopped"`; one that moved more
@@ -199,6 +206,12 @@ pub(crate) struct Metrics {
     min_margin: f64,
     /// Smallest vehicle-to-obstacle body gap (m), see `Summary::min_obstacle_gap_m`.
     min_obstacle_gap: f64,
+    /// Each vehicle's entry in `contacts` (`u32::MAX`: none yet; only the first contact is
+    /// reported, with the deepest overlap since).
+    touched: Vec<u32>,
+    /// (vehicle, obstacle, time (s), position (m), least gap (m)) of each first contact, in
+    /// order (room for one per vehicle, so that recording one never allocates).
+    contacts: Vec<(usize, usize, f64, Vector2<f64>, f64)>,
     min_separation: f64,
     min_gap: f64,
     /// The team whose formation the top-level summary fields describe.
@@ -286,6 +299,8 @@ impl Metrics {
             exact_pairs: n.saturating_mul(n.saturating_sub(1)) / 2 <= EXACT_METRIC_PAIRS,
             min_margin: f64::INFINITY,
             min_obstacle_gap: f64::INFINITY,
+            touched: vec![u32::MAX; n],
+            contacts: Vec::with_capacity(n),
             min_separation: f64::INFINITY,
             min_gap: f64::INFINITY,
             main_team,
@@ -324,6 +339,32 @@ impl Metrics {
                 clear: vec![0.0; n],
                 events: Vec::with_capacity(n),
             }),
+        }
+    }
+
+    /// Each vehicle's first contact with a disc's body (`Summary::obstacle_contacts`) at `time`
+    /// (s), and the deepest overlap of every vehicle in contact (exact scenes: all pairs).
+    fn record_contacts(
+        &mut self,
+        time: f64,
+        positions: &[Vector2<f64>],
+        radii: &[f64],
+        scenario: &Scenario,
+        obstacle_centres: &[Vector2<f64>],
+    ) {
+        for (i, (p, r)) in positions.iter().zip(radii).enumerate() {
+            for (k, (o, c)) in scenario.obstacles.iter().zip(obstacle_centres).enumerate() {
+                let g = (p - c).norm() - o.radius - r;
+                if g < -CONTACT_TOLERANCE_M {
+                    match self.contacts.get_mut(self.touched[i] as usize) {
+                        Some(c) => c.4 = c.4.min(g),
+                        None => {
+                            self.touched[i] = self.contacts.len() as u32;
+                            self.contacts.push((i, k, time, *p, g));
+                        }
+                    }
+                }
+            }
         }
     }
 
@@ -414,6 +455,12 @@ impl Metrics {
                 }
             }
             (self.min_margin, self.min_obstacle_gap) = (m, gap);
+            // Once some body has touched a disc (the least gap of the run below the
+            // tolerance), every step finds whose, in a second pass: the pass above keeps
+            // its cost in runs without contact.
+            if gap < -CONTACT_TOLERANCE_M {
+                self.record_contacts(time, positions, radii, scenario, obstacle_centres);
+            }
         }
         if self.exact_pairs {
             let (mut sep, mut gap) = (self.min_separation, self.min_gap);
@@ -586,6 +633,17 @@ impl Metrics {
                     },
                     time_s: t,
                     position_m: [p.x, p.y],
+                })
+                .collect(),
+            obstacle_contacts: self
+                .contacts
+                .iter()
+                .map(|&(i, k, t, p, g)| ObstacleContact {
+                    vehicle: scenario.vehicles[i].name.clone(),
+                    obstacle: k,
+                    time_s: t,
+                    position_m: [p.x, p.y],
+                    gap_m: g,
                 })
                 .collect(),
             stalled: scenario

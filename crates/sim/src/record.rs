@@ -119,6 +119,27 @@ pub struct ShapeCrossing {
     pub position_m: [f64; 2],
 }
 
+/// A vehicle whose body touched a disc obstacle at the end of a step: its centre came closer
+/// to the disc's centre than the disc's physical `radius` plus the vehicle's radius, by more
+/// than [`CONTACT_TOLERANCE_M`](crate::CONTACT_TOLERANCE_M). Only the first of each
+/// vehicle is reported. Measured where the clearance metrics are exact (scenes of at most
+/// [`EXACT_METRIC_PAIRS`](crate::EXACT_METRIC_PAIRS) vehicle–obstacle pairs); larger
+/// scenes report the smallest gap (`min_obstacle_gap_m`) only.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ObstacleContact {
+    /// Vehicle name.
+    pub vehicle: String,
+    /// The obstacle's index in `[[obstacles]]` (from 0).
+    pub obstacle: usize,
+    /// The end of the step in which it happened (s).
+    pub time_s: f64,
+    /// Where the vehicle was at that time (m).
+    pub position_m: [f64; 2],
+    /// The vehicle's smallest body gap to any disc from then to the end of the run (m,
+    /// negative: its deepest overlap).
+    pub gap_m: f64,
+}
+
 /// A vehicle reported stalled: no progress toward its goal within `stall_time`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct StallReport {
@@ -276,6 +297,9 @@ pub struct Summary {
     /// Vehicles whose centre reached or crossed the boundary of a polygon or polyline (the
     /// first time for each vehicle, in the order they happened): empty when every wall held.
     pub shape_crossings: Vec<ShapeCrossing>,
+    /// The vehicles whose body touched a disc obstacle, each the first time, in the order they
+    /// did (see [`ObstacleContact`]).
+    pub obstacle_contacts: Vec<ObstacleContact>,
     /// Path length travelled by each vehicle (m), in scenario order.
     pub path_length_m: Vec<f64>,
     /// Leader position where its team first formed (m), or null.

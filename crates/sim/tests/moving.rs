@@ -416,7 +416,8 @@ speed = 0.8
 /// − the vehicle's) is the one measured here after every step, negative; its safety margin is
 /// below the gap by the disc's safety distance beyond its radius. The same from the barrier
 /// sources in a scene too large for the exact all-pairs check (5,000 more discs far away:
-/// more than `EXACT_METRIC_PAIRS` vehicle–obstacle pairs).
+/// more than `EXACT_METRIC_PAIRS` vehicle–obstacle pairs). The small scene also names the
+/// contact (`obstacle_contacts`: the vehicle, the disc, the first step's end, the gap then).
 #[test]
 fn a_disc_running_a_vehicle_down_is_reported_touching_its_body() {
     let run_down = |far: usize| {
@@ -435,19 +436,37 @@ fn a_disc_running_a_vehicle_down_is_reported_touching_its_body() {
         sc.numerics.duration = 8.0;
         let mut sim = Simulation::new(&sc).expect("valid scenario");
         let (mut gap, mut margin) = (f64::INFINITY, f64::INFINITY);
+        let mut first = None;
         while !sim.finished() {
             sim.step().expect("step");
             let p = sim.vehicles()[0].position();
             let (c, _) = sc.obstacles[0].state_at(sim.time());
             let dist = (p - c).norm();
-            gap = gap.min(dist - 1.0 - 0.2);
+            let g = dist - 1.0 - 0.2;
+            if g < 0.0 && first.is_none() {
+                first = Some((sim.time(), p, g));
+            }
+            gap = gap.min(g);
             margin = margin.min(dist - 1.2 - 0.2);
         }
         let s = sim.finish(0.0).summary;
-        (gap, margin, s)
+        (gap, margin, s, first.expect("the disc reaches the body"))
     };
     for far in [0, 5_000] {
-        let (gap, margin, s) = run_down(far);
+        let (gap, margin, s, (t, p, g)) = run_down(far);
+        // The contact, named where the clearance is exact (the small scene) only.
+        if far == 0 {
+            assert_eq!(s.obstacle_contacts.len(), 1, "{:?}", s.obstacle_contacts);
+            let c = &s.obstacle_contacts[0];
+            assert_eq!((c.vehicle.as_str(), c.obstacle), ("v", 0));
+            assert!((c.time_s - t).abs() < 1e-9, "{c:?} against t = {t}");
+            assert!((c.position_m[0] - p.x).abs() < 1e-12, "{c:?}");
+            assert!(g < 0.0, "{g}");
+            // The deepest overlap since the first contact.
+            assert!((c.gap_m - gap).abs() < 1e-9, "{c:?} against {gap}");
+        } else {
+            assert!(s.obstacle_contacts.is_empty(), "{:?}", s.obstacle_contacts);
+        }
         assert!(
             gap < -0.5,
             "{far}: the disc ran the vehicle down (gap {gap} m)"
