@@ -525,8 +525,23 @@ fn seconds(t: Option<f64>) -> Option<String> {
     t.map(|t| format!("{t:.2} s"))
 }
 
-/// How many stalled vehicles the human summary names before "and N more".
+/// How many stalled vehicles (or collisions) the human summary names before "and N more".
 const NAMED_STALLS: usize = 5;
+
+/// The first [`NAMED_STALLS`] of `items`, each as `name` writes it, joined by commas, and
+/// "and N more" for the rest.
+fn named<T>(items: &[T], name: impl Fn(&T) -> String) -> String {
+    let mut text = items
+        .iter()
+        .take(NAMED_STALLS)
+        .map(name)
+        .collect::<Vec<_>>()
+        .join(", ");
+    if items.len() > NAMED_STALLS {
+        let _ = write!(text, " and {} more", items.len() - NAMED_STALLS);
+    }
+    text
+}
 
 /// The few lines `run` prints on stdout. `embedded`: the run is the default scenario (the
 /// paper's Case 3 with kinematic vehicles), which gets a pointer to its marine variant.
@@ -623,26 +638,12 @@ fn human_summary(out: &RunOutput, dir: &Path, files: usize, embedded: bool) -> S
         }
     ));
     if !s.obstacle_contacts.is_empty() {
-        let mut touched = s
-            .obstacle_contacts
-            .iter()
-            .take(NAMED_STALLS)
-            .map(|c| {
-                format!(
-                    "{} touched obstacles[{}] at t = {:.2} s, ({:.2}, {:.2}) m, up to {:.3} m \
-                     inside",
-                    c.vehicle, c.obstacle, c.time_s, c.position_m[0], c.position_m[1], -c.gap_m
-                )
-            })
-            .collect::<Vec<_>>()
-            .join(", ");
-        if s.obstacle_contacts.len() > NAMED_STALLS {
-            let _ = write!(
-                touched,
-                " and {} more",
-                s.obstacle_contacts.len() - NAMED_STALLS
-            );
-        }
+        let touched = named(&s.obstacle_contacts, |c| {
+            format!(
+                "{} touched obstacles[{}] at t = {:.2} s, ({:.2}, {:.2}) m, up to {:.3} m inside",
+                c.vehicle, c.obstacle, c.time_s, c.position_m[0], c.position_m[1], -c.gap_m
+            )
+        });
         lines.push(format!(
             "COLLISION      {touched} (its body met the disc: summary.json `obstacle_contacts`)"
         ));
@@ -671,25 +672,12 @@ fn human_summary(out: &RunOutput, dir: &Path, files: usize, embedded: bool) -> S
         });
     }
     if !s.shape_crossings.is_empty() {
-        let mut crossed = s
-            .shape_crossings
-            .iter()
-            .take(NAMED_STALLS)
-            .map(|c| {
-                format!(
-                    "{} crossed {} '{}' at t = {:.2} s, ({:.2}, {:.2}) m",
-                    c.vehicle, c.kind, c.shape, c.time_s, c.position_m[0], c.position_m[1]
-                )
-            })
-            .collect::<Vec<_>>()
-            .join(", ");
-        if s.shape_crossings.len() > NAMED_STALLS {
-            let _ = write!(
-                crossed,
-                " and {} more",
-                s.shape_crossings.len() - NAMED_STALLS
-            );
-        }
+        let crossed = named(&s.shape_crossings, |c| {
+            format!(
+                "{} crossed {} '{}' at t = {:.2} s, ({:.2}, {:.2}) m",
+                c.vehicle, c.kind, c.shape, c.time_s, c.position_m[0], c.position_m[1]
+            )
+        });
         lines.push(format!(
             "COLLISION      {crossed} (its centre reached the boundary: summary.json \
              `shape_crossings`)"
@@ -704,21 +692,12 @@ fn human_summary(out: &RunOutput, dir: &Path, files: usize, embedded: bool) -> S
     let mut stalled = if open.is_empty() {
         "none".to_string()
     } else {
-        let mut named = open
-            .iter()
-            .take(NAMED_STALLS)
-            .map(|r| {
-                format!(
-                    "{} ({} at t = {:.2} s, ({:.2}, {:.2}) m)",
-                    r.vehicle, r.kind, r.time_s, r.position_m[0], r.position_m[1]
-                )
-            })
-            .collect::<Vec<_>>()
-            .join(", ");
-        if open.len() > NAMED_STALLS {
-            let _ = write!(named, " and {} more", open.len() - NAMED_STALLS);
-        }
-        named
+        named(&open, |r| {
+            format!(
+                "{} ({} at t = {:.2} s, ({:.2}, {:.2}) m)",
+                r.vehicle, r.kind, r.time_s, r.position_m[0], r.position_m[1]
+            )
+        })
     };
     if recovered > 0 {
         let _ = write!(
