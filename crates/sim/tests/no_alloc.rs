@@ -1,7 +1,8 @@
 //! A simulation step allocates nothing after warm-up, on the bench workloads (`case3`,
 //! `medium`, `large`, `crowd`, and `coast` with its polygons and 10,000-edge polyline), a scene
-//! of moving obstacles and a tow, and steps switching between the worker pool and the calling
-//! thread, proven with a counting global allocator. Warm-up lets the reusable
+//! of moving obstacles, a tow, bodies touching a disc (the summary's contacts recorded), and
+//! steps switching between the worker pool and the calling thread, proven with a counting
+//! global allocator. Warm-up lets the reusable
 //! buffers (task stacks, grid cells, candidate lists, rayon's queues) reach their working
 //! size; the counted window then covers nearly all of each run (a short window once hid a
 //! candidate list outgrowing its headroom in a later, denser part of `large`).
@@ -61,6 +62,47 @@ fn moving_scene() -> Scenario {
             .push(Obstacle::fixed(Vector2::new(20.0, y), 0.5, 1.0));
     }
     sc
+}
+
+/// Three kinematic vehicles abreast, slow (0.5 m/s), run down from behind by a disc at 3 m/s:
+/// their bodies touch it (the summary's `obstacle_contacts`, recorded during the window).
+fn run_down_scene() -> Scenario {
+    let text = r#"
+name = "run-down"
+[simulation]
+dt = 0.02
+duration = 12.0
+[mission]
+target = [10.0, 0.0]
+speed = 0.3
+[[vehicles]]
+name = "a"
+role = "leader"
+model = "kinematic"
+radius = 0.2
+speed_max = 0.5
+initial = [0.0, 0.0, 0.0]
+[[vehicles]]
+name = "b"
+model = "kinematic"
+radius = 0.2
+speed_max = 0.5
+initial = [0.0, 1.5, 0.0]
+target = [10.0, 1.5]
+[[vehicles]]
+name = "c"
+model = "kinematic"
+radius = 0.2
+speed_max = 0.5
+initial = [0.0, -1.5, 0.0]
+target = [10.0, -1.5]
+[[obstacles]]
+centre = [-6.0, 0.3]
+radius = 1.0
+safety_distance = 1.2
+velocity = [3.0, 0.0]
+"#;
+    config::load_str(text, "run-down").expect("the scene loads")
 }
 
 /// `configs/tow/ship-turn.toml`, recording every step.
@@ -156,8 +198,17 @@ fn main() {
     );
     // The two-part tow: two lumped-mass cables stepped and recorded every step.
     check("tow", allocations_of("tow", &tow_scene(), None, 20, 3000));
+    // Bodies touching a disc: the contacts recorded in the window (last: this simulation is
+    // consumed for its summary).
+    let (count, sim) = allocations_of("run down", &run_down_scene(), None, 20, 500);
+    assert_eq!(count, 0, "run down");
+    let contacts = sim.finish(0.0).summary.obstacle_contacts;
+    assert!(
+        contacts.iter().any(|c| c.time_s > 20.0 * 0.02),
+        "contacts after the warm-up: {contacts:?}"
+    );
     drop(alive);
     println!(
-        "no_alloc: 6 workloads, one switching threads, a scene of moving obstacles and a tow, 0 allocations after warm-up"
+        "no_alloc: 6 workloads, one switching threads, a scene of moving obstacles, a tow and bodies touching a disc, 0 allocations after warm-up"
     );
 }
