@@ -240,16 +240,21 @@ struct Planner {
     track_mix: bool,
     /// Tasks composed since the engine last took the count (for [`PARALLEL_MIN_WORK`]).
     tasks: usize,
+    /// (vehicle, obstacle, gap (m)) of the bodies the disc barriers found touching a disc this
+    /// step, for the metrics of scenes too large for their exact pass; room for two per
+    /// vehicle, kept (a step never allocates; more in one step are not recorded).
+    contacts: Vec<(u32, u32, f64)>,
 }
 
 impl Planner {
-    fn new(sources: usize) -> Self {
+    fn new(sources: usize, vehicles: usize) -> Self {
         Self {
             stack: Stack::with_capacity(STACK_CAPACITY, LEVEL_CAPACITY),
             composer: Composer::with_capacity(STACK_CAPACITY, LEVEL_CAPACITY),
             mix: MixCounters::new(sources),
             track_mix: false,
             tasks: 0,
+            contacts: Vec::with_capacity(2 * vehicles),
         }
     }
 
@@ -314,6 +319,7 @@ impl Planner {
                 clearance: &mut clearance,
                 neighbours: 0,
                 demands_speed: false,
+                contacts: &mut self.contacts,
             };
             // Whether the closed forms were tried already, none applying.
             let mut general = false;
@@ -943,7 +949,12 @@ impl Simulation {
             } else {
                 1
             })
-                .map(|_| Planner::new(scenario.stack.levels.iter().map(|l| l.sources.len()).sum()))
+                .map(|_| {
+                    Planner::new(
+                        scenario.stack.levels.iter().map(|l| l.sources.len()).sum(),
+                        n,
+                    )
+                })
                 .collect(),
             parallel: false,
             min_work,
@@ -1335,6 +1346,14 @@ impl Simulation {
         self.feedback()?;
         let clearance = self.prepare_and_plan();
         self.metrics.clearance(clearance);
+        // A contact found in the step has a gap below the tolerance, and so has the least.
+        if clearance.obstacle_gap < -crate::metrics::CONTACT_TOLERANCE_M {
+            for p in &mut self.planners {
+                self.metrics
+                    .source_contacts(self.time, &self.state.positions, &p.contacts);
+                p.contacts.clear();
+            }
+        }
         self.metrics.step_starts(&self.state.positions);
         self.integrate()?;
         self.tow()?;

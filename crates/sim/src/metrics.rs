@@ -356,14 +356,37 @@ impl Metrics {
             for (k, (o, c)) in scenario.obstacles.iter().zip(obstacle_centres).enumerate() {
                 let g = (p - c).norm() - o.radius - r;
                 if g < -CONTACT_TOLERANCE_M {
-                    match self.contacts.get_mut(self.touched[i] as usize) {
-                        Some(c) => c.4 = c.4.min(g),
-                        None => {
-                            self.touched[i] = self.contacts.len() as u32;
-                            self.contacts.push((i, k, time, *p, g));
-                        }
-                    }
+                    self.contact(i, k, time, *p, g);
                 }
+            }
+        }
+    }
+
+    /// The contacts the disc barriers found at the start of the step at `time` (s), with the
+    /// vehicles' positions then (m): (vehicle, obstacle, gap (m)). Only where the exact pass
+    /// ([`record_contacts`](Self::record_contacts)) does not run.
+    pub(crate) fn source_contacts(
+        &mut self,
+        time: f64,
+        positions: &[Vector2<f64>],
+        found: &[(u32, u32, f64)],
+    ) {
+        if self.exact_obstacles {
+            return;
+        }
+        for &(i, k, g) in found {
+            self.contact(i as usize, k as usize, time, positions[i as usize], g);
+        }
+    }
+
+    /// Vehicle `i`'s contact with disc `k` at `time` (s), at `p` (m), gap `g` (m): its first
+    /// is recorded, later ones deepen its overlap.
+    fn contact(&mut self, i: usize, k: usize, time: f64, p: Vector2<f64>, g: f64) {
+        match self.contacts.get_mut(self.touched[i] as usize) {
+            Some(c) => c.4 = c.4.min(g),
+            None => {
+                self.touched[i] = self.contacts.len() as u32;
+                self.contacts.push((i, k, time, p, g));
             }
         }
     }

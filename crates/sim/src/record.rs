@@ -122,9 +122,10 @@ pub struct ShapeCrossing {
 /// A vehicle whose body touched a disc obstacle at the end of a step: its centre came closer
 /// to the disc's centre than the disc's physical `radius` plus the vehicle's radius, by more
 /// than [`CONTACT_TOLERANCE_M`](crate::CONTACT_TOLERANCE_M). Only the first of each
-/// vehicle is reported. Measured where the clearance metrics are exact (scenes of at most
-/// [`EXACT_METRIC_PAIRS`](crate::EXACT_METRIC_PAIRS) vehicle–obstacle pairs); larger
-/// scenes report the smallest gap (`min_obstacle_gap_m`) only.
+/// vehicle is reported. Measured over all pairs in scenes of at most
+/// [`EXACT_METRIC_PAIRS`](crate::EXACT_METRIC_PAIRS) vehicle–obstacle pairs, by the disc
+/// barriers (the pairs within their reach, where a body can touch) in larger ones; the same
+/// states either way, but that a large scene's last state is not checked.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ObstacleContact {
     /// Vehicle name.

@@ -44,6 +44,7 @@ use towfleet_graph::{Graph, TargetPotential};
 use towfleet_task::{Stack, TaskContext, TaskEval};
 
 use crate::SimError;
+use crate::metrics::CONTACT_TOLERANCE_M;
 use crate::mission::{Goal, MissionState, Phase};
 use crate::scenario::{Obstacle, Scenario, ShapeObstacle};
 
@@ -454,6 +455,9 @@ impl WorldView<'_> {
     }
 }
 
+/// The `disc` of [`TaskOut::report_obstacle_distance`] for a shape (no disc contact).
+pub(crate) const NO_DISC: u32 = u32::MAX;
+
 /// Smallest clearances a source measured while pushing tasks, reported to the run's metrics
 /// (large scenes take their clearance metrics from these: see `Summary`).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -468,6 +472,10 @@ pub struct Clearance {
     /// Never below `obstacle_margin` (a safety distance is at least its disc's radius, a
     /// shape's margin at least 0).
     pub obstacle_gap: f64,
+    /// max(`obstacle_gap`, −[`CONTACT_TOLERANCE_M`]) (m): a disc whose margin is at or above
+    /// this can neither lower the least gap nor touch the body (a margin is never above its
+    /// gap), so its gap is not formed.
+    pub(crate) gap_filter: f64,
     /// Smallest centre-to-centre distance between two vehicles (m).
     pub separation: f64,
     /// Smallest distance between two vehicles' bodies (centre distance − both radii) (m).
@@ -479,6 +487,7 @@ impl Default for Clearance {
         Self {
             obstacle_margin: f64::INFINITY,
             obstacle_gap: f64::INFINITY,
+            gap_filter: f64::INFINITY,
             separation: f64::INFINITY,
             gap: f64::INFINITY,
         }
@@ -491,6 +500,7 @@ impl Clearance {
         Clearance {
             obstacle_margin: self.obstacle_margin.min(other.obstacle_margin),
             obstacle_gap: self.obstacle_gap.min(other.obstacle_gap),
+            gap_filter: self.gap_filter.min(other.gap_filter),
             separation: self.separation.min(other.separation),
             gap: self.gap.min(other.gap),
         }
@@ -510,6 +520,9 @@ pub struct TaskOut<'a> {
     /// moving obstacle closing in): the composition is then bounded by the vehicle's maximum
     /// speed, as among other vehicles.
     pub demands_speed: bool,
+    /// (vehicle, obstacle, gap (m)) of the bodies found touching a disc this step (by the
+    /// disc barriers), while it has room (its capacity is kept: a step never allocates).
+    pub(crate) contacts: &'a mut Vec<(u32, u32, f64)>,
 }
 
 impl TaskOut<'_> {
@@ -544,6 +557,7 @@ impl TaskOut<'_> {
     pub fn report_obstacle_gap(&mut self, gap: f64) {
         if gap < self.clearance.obstacle_gap {
             self.clearance.obstacle_gap = gap;
+            self.clearance.gap_filter = gap.max(-CONTACT_TOLERANCE_M);
         }
     }
 
@@ -551,21 +565,37 @@ impl TaskOut<'_> {
     /// [`report_obstacle_gap`](Self::report_obstacle_gap) of an obstacle at (signed) distance
     /// `dist` (m) from the vehicle's centre: `safety` (m) is the safety distance (or a shape's
     /// margin) plus the vehicle's radius, `bodies()` (m) the disc's radius (0 for a shape)
-    /// plus the vehicle's, `bodies() ≤ safety`. The gap is formed only when it can be a new
-    /// least: with `bodies ≤ safety`, `dist − safety ≤ dist − bodies` also after rounding
-    /// (both subtractions round monotonically), so a margin at or above the least gap so far
-    /// cannot lead to a smaller gap.
+    /// plus the vehicle's, `bodies() ≤ safety`; `disc` the obstacle's index ([`NO_DISC`] for a
+    /// shape) and `vehicle` the vehicle's, for the contacts. The gap is formed only when it can
+    /// be a new least or a contact (`Clearance::gap_filter`): with `bodies ≤ safety`,
+    /// `dist − safety ≤ dist − bodies` also after rounding (both subtractions round
+    /// monotonically), so a margin at or above the filter cannot lead to either.
     #[inline(always)]
     pub(crate) fn report_obstacle_distance(
         &mut self,
         dist: f64,
         safety: f64,
         bodies: impl FnOnce() -> f64,
+        disc: u32,
+        vehicle: usize,
     ) {
         let margin = dist - safety;
         self.report_obstacle_margin(margin);
-        if margin < self.clearance.obstacle_gap {
-            self.report_obstacle_gap(dist - bodies());
+        if margin < self.clearance.gap_filter {
+            self.gap_found(dist - bodies(), disc, vehicle);
+        }
+    }
+
+    /// The least gap, and a contact of `vehicle` with disc `disc` when the gap is below the
+    /// tolerance.
+    #[cold]
+    fn gap_found(&mut self, gap: f64, disc: u32, vehicle: usize) {
+        self.report_obstacle_gap(gap);
+        if gap < -CONTACT_TOLERANCE_M
+            && disc != NO_DISC
+            && self.contacts.len() < self.contacts.capacity()
+        {
+            self.contacts.push((vehicle as u32, disc, gap));
         }
     }
 

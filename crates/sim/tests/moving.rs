@@ -416,8 +416,9 @@ speed = 0.8
 /// − the vehicle's) is the one measured here after every step, negative; its safety margin is
 /// below the gap by the disc's safety distance beyond its radius. The same from the barrier
 /// sources in a scene too large for the exact all-pairs check (5,000 more discs far away:
-/// more than `EXACT_METRIC_PAIRS` vehicle–obstacle pairs). The small scene also names the
-/// contact (`obstacle_contacts`: the vehicle, the disc, the first step's end, the gap then).
+/// more than `EXACT_METRIC_PAIRS` vehicle–obstacle pairs). Both name the contact
+/// (`obstacle_contacts`: the vehicle, the disc, when and where it first touched, the deepest
+/// overlap).
 #[test]
 fn a_disc_running_a_vehicle_down_is_reported_touching_its_body() {
     let run_down = |far: usize| {
@@ -454,19 +455,21 @@ fn a_disc_running_a_vehicle_down_is_reported_touching_its_body() {
     };
     for far in [0, 5_000] {
         let (gap, margin, s, (t, p, g)) = run_down(far);
-        // The contact, named where the clearance is exact (the small scene) only.
-        if far == 0 {
-            assert_eq!(s.obstacle_contacts.len(), 1, "{:?}", s.obstacle_contacts);
-            let c = &s.obstacle_contacts[0];
-            assert_eq!((c.vehicle.as_str(), c.obstacle), ("v", 0));
-            assert!((c.time_s - t).abs() < 1e-9, "{c:?} against t = {t}");
-            assert!((c.position_m[0] - p.x).abs() < 1e-12, "{c:?}");
-            assert!(g < 0.0, "{g}");
-            // The deepest overlap since the first contact.
-            assert!((c.gap_m - gap).abs() < 1e-9, "{c:?} against {gap}");
-        } else {
-            assert!(s.obstacle_contacts.is_empty(), "{:?}", s.obstacle_contacts);
-        }
+        // The contact, from the exact pass (the small scene) and from the disc barriers (the
+        // large one) alike: the state after the step in which the body first met the disc.
+        assert_eq!(
+            s.obstacle_contacts.len(),
+            1,
+            "{far}: {:?}",
+            s.obstacle_contacts
+        );
+        let c = &s.obstacle_contacts[0];
+        assert_eq!((c.vehicle.as_str(), c.obstacle), ("v", 0));
+        assert!((c.time_s - t).abs() < 1e-9, "{far}: {c:?} against t = {t}");
+        assert!((c.position_m[0] - p.x).abs() < 1e-12, "{far}: {c:?}");
+        assert!(g < 0.0, "{g}");
+        // The deepest overlap since the first contact.
+        assert!((c.gap_m - gap).abs() < 1e-9, "{far}: {c:?} against {gap}");
         assert!(
             gap < -0.5,
             "{far}: the disc ran the vehicle down (gap {gap} m)"

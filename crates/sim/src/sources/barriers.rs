@@ -237,7 +237,7 @@ impl TaskSource for ObstacleSource {
             }
             let d = o.safety_distance + radius;
             let dist = dist2.sqrt();
-            out.report_obstacle_distance(dist, d, || o.radius + radius);
+            out.report_obstacle_distance(dist, d, || o.radius + radius, k, i);
             let margin = world.reaction_margin_towards(i, -r, dist);
             // Beyond its band (the reach allows for the largest margin) the barrier is off.
             if dist >= d + margin + self.params.activation_band {
@@ -281,7 +281,7 @@ impl ObstacleSource {
             let (c, v) = (m.centres[j], world.obstacle_velocities[k]);
             let d = obstacles[k].safety_distance + radius;
             let dist = (p - c).norm();
-            out.report_obstacle_distance(dist, d, || obstacles[k].radius + radius);
+            out.report_obstacle_distance(dist, d, || obstacles[k].radius + radius, k as u32, i);
             let margin = world.reaction_margin_moving(i, c, v);
             if dist >= d + margin + m.params.activation_band {
                 return;

@@ -52,7 +52,7 @@ use super::barriers::OBSTACLE_SKIN_FACTOR;
 use super::lists::{ChunkedLists, LIST_RADIUS_SLACK};
 use crate::SimError;
 use crate::shape_index::{NONE, ShapeIndex};
-use crate::source::{TaskOut, WorldView};
+use crate::source::{NO_DISC, TaskOut, WorldView};
 
 /// Most candidate-list entries, over all vehicles, that the shape barriers keep room for in
 /// advance (default 2²⁴ ≈ 1.7·10⁷ entries, 64 MB): the room per vehicle is the most edges any
@@ -190,7 +190,7 @@ impl ShapeBarriers {
             }
             let dist = s.distance_squared.sqrt();
             if report {
-                out.report_obstacle_distance(dist, d, || world.radii[i]);
+                out.report_obstacle_distance(dist, d, || world.radii[i], NO_DISC, i);
             }
             let edge = &edges[e];
             if s.t >= 1.0 && edge.next != NONE {
@@ -250,10 +250,10 @@ impl ShapeBarriers {
         };
         let dist = s.distance_squared.sqrt();
         if self.index.outside(e, &s, p) {
-            out.report_obstacle_distance(dist, d, || world.radii[i]);
+            out.report_obstacle_distance(dist, d, || world.radii[i], NO_DISC, i);
             return false;
         }
-        out.report_obstacle_distance(-dist, d, || world.radii[i]);
+        out.report_obstacle_distance(-dist, d, || world.radii[i], NO_DISC, i);
         let n = self.index.outward(e, &s);
         let margin = world.reaction_margin(i, s.point);
         out.push(TaskEval {
