@@ -37,7 +37,7 @@ use crate::record::{
     ObstacleInfo, Recording, RunOutput, Sample, SceneInfo, ShapeInfo, VehicleInfo,
 };
 use crate::scenario::Scenario;
-use crate::source::{Clearance, Exec, Motion, SourceBox, TaskOut, TaskSource, WorldView};
+use crate::source::{Clearance, Contacts, Exec, Motion, SourceBox, TaskOut, TaskSource, WorldView};
 use crate::tow::Tow;
 
 /// Scenes with fewer vehicles than this are stepped on one thread (default 512): below, the
@@ -240,21 +240,20 @@ struct Planner {
     track_mix: bool,
     /// Tasks composed since the engine last took the count (for [`PARALLEL_MIN_WORK`]).
     tasks: usize,
-    /// (vehicle, obstacle, gap (m)) of the bodies the disc barriers found touching a disc this
-    /// step, for the metrics of scenes too large for their exact pass; room for two per
-    /// vehicle, kept (a step never allocates; more in one step are not recorded).
-    contacts: Vec<(u32, u32, f64)>,
+    /// The bodies the disc barriers found touching a disc in this planner's chunk at the last
+    /// step, for the metrics of scenes too large for their exact pass.
+    contacts: Contacts,
 }
 
 impl Planner {
-    fn new(sources: usize, vehicles: usize) -> Self {
+    fn new(sources: usize) -> Self {
         Self {
             stack: Stack::with_capacity(STACK_CAPACITY, LEVEL_CAPACITY),
             composer: Composer::with_capacity(STACK_CAPACITY, LEVEL_CAPACITY),
             mix: MixCounters::new(sources),
             track_mix: false,
             tasks: 0,
-            contacts: Vec::with_capacity(2 * vehicles),
+            contacts: Contacts::default(),
         }
     }
 
@@ -319,7 +318,6 @@ impl Planner {
                 clearance: &mut clearance,
                 neighbours: 0,
                 demands_speed: false,
-                contacts: &mut self.contacts,
             };
             // Whether the closed forms were tried already, none applying.
             let mut general = false;
@@ -427,6 +425,7 @@ impl Planner {
                 self.mix.composed(&c, crowded, self.stack.evals());
             }
         }
+        self.contacts = clearance.contacts;
         clearance
     }
 }
@@ -949,12 +948,7 @@ impl Simulation {
             } else {
                 1
             })
-                .map(|_| {
-                    Planner::new(
-                        scenario.stack.levels.iter().map(|l| l.sources.len()).sum(),
-                        n,
-                    )
-                })
+                .map(|_| Planner::new(scenario.stack.levels.iter().map(|l| l.sources.len()).sum()))
                 .collect(),
             parallel: false,
             min_work,
@@ -1349,9 +1343,13 @@ impl Simulation {
         // A contact found in the step has a gap below the tolerance, and so has the least.
         if clearance.obstacle_gap < -crate::metrics::CONTACT_TOLERANCE_M {
             for p in &mut self.planners {
-                self.metrics
-                    .source_contacts(self.time, &self.state.positions, &p.contacts);
-                p.contacts.clear();
+                self.metrics.source_contacts(
+                    self.time,
+                    &self.state.positions,
+                    p.contacts.as_slice(),
+                );
+                // Read once: a planner the next step leaves idle holds none.
+                p.contacts = Contacts::default();
             }
         }
         self.metrics.step_starts(&self.state.positions);

@@ -125,7 +125,9 @@ pub struct ShapeCrossing {
 /// vehicle is reported. Measured over all pairs in scenes of at most
 /// [`EXACT_METRIC_PAIRS`](crate::EXACT_METRIC_PAIRS) vehicle–obstacle pairs, by the disc
 /// barriers (the pairs within their reach, where a body can touch) in larger ones; the same
-/// states either way, but that a large scene's last state is not checked.
+/// states either way, but that a large scene's last state is not checked, and that there each
+/// chunk of vehicles the planner's threads share out records at most 4 contacts a step (a
+/// vehicle still touching is recorded at a later step).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ObstacleContact {
     /// Vehicle name.

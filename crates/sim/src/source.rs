@@ -458,6 +458,44 @@ impl WorldView<'_> {
 /// The `disc` of [`TaskOut::report_obstacle_distance`] for a shape (no disc contact).
 pub(crate) const NO_DISC: u32 = u32::MAX;
 
+/// How many contacts of bodies with discs one [`Clearance`] holds (default 4): a chunk of
+/// vehicles' in one step (the engine reads every chunk's; more in a chunk and a step are not
+/// recorded that step).
+pub(crate) const CONTACTS_PER_CHUNK: usize = 4;
+
+/// The (vehicle, obstacle, gap (m)) of bodies found touching a disc, at most
+/// [`CONTACTS_PER_CHUNK`]: a fixed array, so that a [`Clearance`] stays `Copy` and a step
+/// never allocates.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct Contacts {
+    found: [(u32, u32, f64); CONTACTS_PER_CHUNK],
+    len: u8,
+}
+
+impl Contacts {
+    /// Adds one while there is room.
+    fn add(&mut self, c: (u32, u32, f64)) {
+        if let Some(slot) = self.found.get_mut(usize::from(self.len)) {
+            *slot = c;
+            self.len += 1;
+        }
+    }
+
+    /// These, then `other`'s, while there is room.
+    fn merge(&self, other: &Contacts) -> Contacts {
+        let mut all = *self;
+        for &c in other.as_slice() {
+            all.add(c);
+        }
+        all
+    }
+
+    /// The contacts held.
+    pub(crate) fn as_slice(&self) -> &[(u32, u32, f64)] {
+        &self.found[..usize::from(self.len)]
+    }
+}
+
 /// Smallest clearances a source measured while pushing tasks, reported to the run's metrics
 /// (large scenes take their clearance metrics from these: see `Summary`).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -476,6 +514,8 @@ pub struct Clearance {
     /// this can neither lower the least gap nor touch the body (a margin is never above its
     /// gap), so its gap is not formed.
     pub(crate) gap_filter: f64,
+    /// The bodies found touching a disc (by the disc barriers).
+    pub(crate) contacts: Contacts,
     /// Smallest centre-to-centre distance between two vehicles (m).
     pub separation: f64,
     /// Smallest distance between two vehicles' bodies (centre distance − both radii) (m).
@@ -488,6 +528,7 @@ impl Default for Clearance {
             obstacle_margin: f64::INFINITY,
             obstacle_gap: f64::INFINITY,
             gap_filter: f64::INFINITY,
+            contacts: Contacts::default(),
             separation: f64::INFINITY,
             gap: f64::INFINITY,
         }
@@ -501,6 +542,7 @@ impl Clearance {
             obstacle_margin: self.obstacle_margin.min(other.obstacle_margin),
             obstacle_gap: self.obstacle_gap.min(other.obstacle_gap),
             gap_filter: self.gap_filter.min(other.gap_filter),
+            contacts: self.contacts.merge(&other.contacts),
             separation: self.separation.min(other.separation),
             gap: self.gap.min(other.gap),
         }
@@ -520,9 +562,6 @@ pub struct TaskOut<'a> {
     /// moving obstacle closing in): the composition is then bounded by the vehicle's maximum
     /// speed, as among other vehicles.
     pub demands_speed: bool,
-    /// (vehicle, obstacle, gap (m)) of the bodies found touching a disc this step (by the
-    /// disc barriers), while it has room (its capacity is kept: a step never allocates).
-    pub(crate) contacts: &'a mut Vec<(u32, u32, f64)>,
 }
 
 impl TaskOut<'_> {
@@ -591,11 +630,8 @@ impl TaskOut<'_> {
     #[cold]
     fn gap_found(&mut self, gap: f64, disc: u32, vehicle: usize) {
         self.report_obstacle_gap(gap);
-        if gap < -CONTACT_TOLERANCE_M
-            && disc != NO_DISC
-            && self.contacts.len() < self.contacts.capacity()
-        {
-            self.contacts.push((vehicle as u32, disc, gap));
+        if gap < -CONTACT_TOLERANCE_M && disc != NO_DISC {
+            self.clearance.contacts.add((vehicle as u32, disc, gap));
         }
     }
 
