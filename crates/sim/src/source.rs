@@ -458,9 +458,9 @@ impl WorldView<'_> {
 /// The `disc` of [`TaskOut::report_obstacle_distance`] for a shape (no disc contact).
 pub(crate) const NO_DISC: u32 = u32::MAX;
 
-/// How many contacts of bodies with discs one [`Clearance`] holds (default 4): a chunk of
-/// vehicles' in one step (the engine reads every chunk's; more in a chunk and a step are not
-/// recorded that step).
+/// How many contacts of bodies with discs one [`Clearance`] holds (default 4): those of one
+/// chunk of vehicles in one step (the engine reads every chunk's; more in one chunk and step
+/// are not recorded that step).
 pub(crate) const CONTACTS_PER_CHUNK: usize = 4;
 
 /// The (vehicle, obstacle, gap (m)) of bodies found touching a disc, at most

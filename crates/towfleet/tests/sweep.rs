@@ -431,12 +431,15 @@ fn two_scalar_axes_give_a_heat_map_and_an_aggregate_row_per_cell() {
     let agg = read(&out.join("aggregate.csv"));
     let lines: Vec<&str> = agg.lines().collect();
     assert_eq!(lines.len(), 7, "{agg}");
+    assert!(lines[0].starts_with(
+        "avoidance.gain,mission.speed,runs,valid,successes,reached,touched,success_rate,"
+    ));
     assert!(
-        lines[0]
-            .starts_with("avoidance.gain,mission.speed,runs,valid,successes,reached,success_rate,")
+        lines[1].starts_with("0.5,0.5,1,1,0,0,0,0,0,"),
+        "{}",
+        lines[1]
     );
-    assert!(lines[1].starts_with("0.5,0.5,1,1,0,0,0,0,"), "{}", lines[1]);
-    assert!(lines[6].starts_with("2,1,1,1,0,0,0,0,"), "{}", lines[6]);
+    assert!(lines[6].starts_with("2,1,1,1,0,0,0,0,0,"), "{}", lines[6]);
     let svg = read(&out.join("success-map.svg"));
     assert!(
         svg.contains("0% (1)"),

@@ -2,8 +2,10 @@
 //! them for `aggregate.csv`, so that a group is one grid point and its Monte Carlo
 //! repetitions), with, per group:
 //!
-//! - `runs`, `valid` (status `ok`), `successes` (`success` true) and `reached`
-//!   (`reached_target` true, among the valid runs);
+//! - `runs`, `valid` (status `ok`), `successes` (`success` true), `reached`
+//!   (`reached_target` true, among the valid runs) and `touched` (valid runs in which a body
+//!   touched an obstacle: `min_obstacle_gap_m` below −[`crate::CONTACT_TOLERANCE_M`]; empty
+//!   for a table without that column);
 //! - `success_rate` = successes / valid, with its 95 % Wilson score interval
 //!   `success_rate_low`, `success_rate_high` ([`wilson_interval`]);
 //! - the mean, the smallest value and the 5 %, 50 % and 95 % quantiles of
@@ -106,6 +108,9 @@ pub struct Group {
     pub successes: u64,
     /// Valid runs whose leader reached its target.
     pub reached: u64,
+    /// Valid runs in which a vehicle's body touched an obstacle (`None`: the table has no
+    /// `min_obstacle_gap_m`).
+    pub touched: Option<u64>,
     /// successes / valid.
     pub success_rate: Option<f64>,
     /// Its 95 % Wilson interval.
@@ -208,6 +213,7 @@ impl Aggregator {
                         valid: 0,
                         successes: 0,
                         reached: 0,
+                        touched: self.obstacle_gap.map(|_| 0),
                         success_rate: None,
                         interval: None,
                         time_to_target: Stats::default(),
@@ -235,7 +241,13 @@ impl Aggregator {
             }
             acc.margin.extend(row[margin].parse::<f64>().ok());
             if let Some(c) = self.obstacle_gap {
-                acc.obstacle_gap.extend(row[c].parse::<f64>().ok());
+                let gap = row[c].parse::<f64>().ok();
+                acc.obstacle_gap.extend(gap);
+                if let (Some(t), Some(g)) = (&mut acc.group.touched, gap)
+                    && g < -crate::CONTACT_TOLERANCE_M
+                {
+                    *t += 1;
+                }
             }
             acc.gap.extend(row[gap].parse::<f64>().ok());
         }
@@ -268,6 +280,7 @@ pub fn aggregate_csv(by: &[String], groups: &[Group]) -> String {
         "valid",
         "successes",
         "reached",
+        "touched",
         "success_rate",
         "success_rate_low",
         "success_rate_high",
@@ -304,6 +317,7 @@ pub fn aggregate_csv(by: &[String], groups: &[Group]) -> String {
             Cell::UInt(g.valid),
             Cell::UInt(g.successes),
             Cell::UInt(g.reached),
+            g.touched.map_or(Cell::Empty, Cell::UInt),
             opt(g.success_rate),
             opt(g.interval.map(|i| i.0)),
             opt(g.interval.map(|i| i.1)),
@@ -391,7 +405,8 @@ mod tests {
             Err(AggregateError(c)) if c == "b"
         ));
         // Written before the body gap to obstacles: its cells are empty.
-        assert_eq!(g1.obstacle_gap.n, 0);
+        assert_eq!((g1.obstacle_gap.n, g1.touched), (0, None));
+        assert_eq!(back.rows[0][back.column("touched").expect("col")], "");
         let i = back.column("min_obstacle_gap_m_min").expect("col");
         assert_eq!(back.rows[0][i], "");
     }
@@ -406,6 +421,8 @@ mod tests {
         let groups = aggregate(&table, &["a".to_string()]).expect("aggregate");
         let g = &groups[0].obstacle_gap;
         assert_eq!((g.n, g.min, g.q50), (2, Some(-0.2), Some(0.2)));
+        // The run whose body went 0.2 m into an obstacle; not the failed one's cell.
+        assert_eq!(groups[0].touched, Some(1));
         let csv = aggregate_csv(&["a".to_string()], &groups);
         let back = CsvTable::parse(&csv).expect("parse");
         let i = back.column("min_obstacle_gap_m_min").expect("col");
