@@ -29,7 +29,11 @@
 //!
 //! per axis (surge, sway) Γ = ω²·m/d and L = max(0, 2ω − d/m) with d the damping slope at the
 //! current speed, which places the error dynamics' poles at −ω (double) for the linearised
-//! model: ω is [`GuidanceParams::current_observer`]. The references are then computed for the
+//! model: ω is [`GuidanceParams::current_observer`]. A vehicle with a damping slope below
+//! ω/2 on either axis (CyberShip II) takes a weak-damping form instead, with the model
+//! evaluated at the measured ν, L = 2ω and a gradient update along the full sensitivity, for
+//! which the standard form was unstable (see [`OBSERVER_WEAK_DAMPING`]). The references are
+//! then computed for the
 //! water-relative motion: the desired velocity through the water is v_d − V̂_c and the surge,
 //! sideslip and coupling terms use ν_r = ν − R(ψ)ᵀV̂_c. A vehicle keeping station in a
 //! current thus points into it and holds the speed of the current through the water, and one
@@ -140,6 +144,58 @@ impl GuidanceParams {
         non_negative("guidance.surge_integral_band", self.surge_integral_band)?;
         non_negative("guidance.current_observer", self.current_observer)
     }
+}
+
+/// The damping slope per unit mass, as a fraction of the observer's bandwidth ω, below which
+/// the current observer takes its weak-damping form (default 0.5: an axis with d/m < ω/2).
+///
+/// The standard form predicts ν̂ with its own dynamics and designs Γ = ω²·m/d per axis, for a
+/// model in which the current reaches the velocity only through the damping. Along a weakly
+/// damped axis that gain is large (CyberShip II: d22/m22 = 0.026 1/s, Γ_v = 9.5 at ω = 0.5),
+/// and the paths the design leaves out dominate: a current error reaches the predicted yaw
+/// rate through the Munk moment ((m11 − m22)/m33·u_r = 0.87 1/s for CyberShip II at
+/// 0.3 m/s) and from there the sway through the Coriolis term (m11/m22)·u·r. CyberShip II's
+/// estimate grew without bound on a straight run at u_max in still water (doubling in about
+/// 1.5 s from t ≈ 10 s) and sat at its cap u_max from t ≈ 25 s on.
+///
+/// The weak form is built to be stable whatever the coupling (Fossen 2011 §11.3's velocity
+/// observer made an adaptive observer with the measured state as regressor):
+/// - the prediction evaluates the model at the measured ν, so that the prediction error
+///   obeys ẽ̇ = −2ω·ẽ + B·c̃ (injection 2ω on every axis), the coupling terms gone;
+/// - the update is V̂̇_c = R(ψ)·g·B_xyᵀ·ẽ_xy, with B_xy = [[a_u, r(1 − m22/m11)],
+///   [r(m11/m22 − 1), a_v]] the sensitivity of (u̇, v̇) to the body-frame current and one
+///   gain g = ω²/(a_u·a_v) for both axes.
+///
+/// With c̃ = V_c − V̂_c constant in the earth frame, V = |ẽ_xy|²/2 + |c̃|²/(2g) then has
+/// V̇ = −2ω|ẽ_xy|² ≤ 0 (one g for both axes keeps the metric of c̃ fixed while the body turns),
+/// and the yaw error is a stable filter of c̃ that feeds nothing back. Without a turn the
+/// poles are those of s² + 2ω·s + ω²·a_u/a_v and s² + 2ω·s + ω²·a_v/a_u (a double pole at −ω
+/// for a_u = a_v; CyberShip II's a_u/a_v = 1.07). `crates/sim/tests/current.rs` keeps every
+/// preset's estimate within 0.01 m/s of still water from four starting headings, and
+/// `crates/dynamics/tests/current.rs` estimates a 0.3·u_max current to 2 % for every preset.
+/// The three other presets (d/m ≥ 0.33 1/s) take the standard form at the default ω.
+pub const OBSERVER_WEAK_DAMPING: f64 = 0.5;
+
+/// The weak form's update of V̂_c ([`OBSERVER_WEAK_DAMPING`]) in the body frame (m/s²,
+/// surge and sway): g·B_xyᵀ·ẽ_xy from the prediction error `e` (m/s, m/s, rad/s) at bandwidth
+/// `w` (rad/s), with the damping slopes `a_u`, `a_v` (1/s) and the yaw rate `r` (rad/s); zero
+/// unless both slopes are positive.
+#[inline(always)]
+fn weak_observer_update(
+    p: &MarineParams,
+    w: f64,
+    (a_u, a_v): (f64, f64),
+    r: f64,
+    e: Vector3<f64>,
+) -> (f64, f64) {
+    if !(a_u > 0.0 && a_v > 0.0) {
+        return (0.0, 0.0);
+    }
+    let (b_uv, b_vu) = (r * (1.0 - p.m22 / p.m11), r * (p.m11 / p.m22 - 1.0));
+    let g = w * w / (a_u * a_v);
+    let bu = a_u * e.x + b_vu * e.y;
+    let bv = b_uv * e.x + a_v * e.y;
+    (g * bu, g * bv)
 }
 
 /// Surge and heading controller with its integrator state and held heading; `Copy`.
@@ -300,6 +356,7 @@ impl GuidanceController {
         // The observer's correction from this step's prediction error ẽ = ν − ν̂.
         let (sn, cs) = trig;
         let mut injection = Vector3::zeros();
+        let mut weak = false;
         if observe && let Some(p) = self.predicted {
             let e = s.nu - p;
             let w = g.current_observer;
@@ -308,8 +365,14 @@ impl GuidanceController {
             // Damping slopes per unit mass at the present water speed (1/s).
             let a_u = positive_part(params.d11 + params.quadratic[0] * ur.abs()) / params.m11;
             let a_v = positive_part(params.d22 + params.quadratic[1] * vr.abs()) / params.m22;
-            let gain = |a: f64| if a > 0.0 { w * w / a } else { 0.0 };
-            let (gu, gv) = (gain(a_u) * e.x, gain(a_v) * e.y);
+            let floor = OBSERVER_WEAK_DAMPING * w;
+            weak = !(a_u >= floor && a_v >= floor);
+            let (gu, gv) = if weak {
+                weak_observer_update(params, w, (a_u, a_v), s.nu.z, e)
+            } else {
+                let gain = |a: f64| if a > 0.0 { w * w / a } else { 0.0 };
+                (gain(a_u) * e.x, gain(a_v) * e.y)
+            };
             let mut c = self.current + dt * Vector2::new(cs * gu - sn * gv, sn * gu + cs * gv);
             let n = c.norm();
             // `n < ∞`: finite (a norm is ≥ 0 or NaN, which fails the comparison).
@@ -321,11 +384,15 @@ impl GuidanceController {
                 c = Vector2::zeros();
             }
             self.current = c;
-            injection = Vector3::new(
-                positive_part(2.0 * w - a_u) * e.x,
-                positive_part(2.0 * w - a_v) * e.y,
-                2.0 * w * e.z,
-            );
+            injection = if weak {
+                2.0 * w * e
+            } else {
+                Vector3::new(
+                    positive_part(2.0 * w - a_u) * e.x,
+                    positive_part(2.0 * w - a_v) * e.y,
+                    2.0 * w * e.z,
+                )
+            };
         }
         // The motion through the water: v_d − V̂_c, and ν_r = ν − R(ψ)ᵀV̂_c.
         let c = self.current;
@@ -361,13 +428,14 @@ impl GuidanceController {
 
         let tau = lim.saturate_force(Vector3::new(tau_u, 0.0, tau_r));
         if observe {
-            // Predict the next step's velocity over ground: ν̂ + dt·(f(ψ, ν̂, τ, V̂_c) + L ẽ).
+            // Predict the next step's velocity over ground: ν̂ + dt·(f(ψ, ν̂, τ, V̂_c) + L ẽ),
+            // f at the measured ν in the weak form ([`OBSERVER_WEAK_DAMPING`]).
             let p = self.predicted.unwrap_or(ground.nu);
             // The heading is the state's own, so its (sin ψ, cos ψ) is `trig`.
             let f = params.derivative_trig(
                 &VehicleState {
                     eta: ground.eta,
-                    nu: p,
+                    nu: if weak { ground.nu } else { p },
                 },
                 trig,
                 tau,

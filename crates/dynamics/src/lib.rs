@@ -94,7 +94,7 @@ pub use envelope::{
     REACTION_HORIZON, ReactionEnvelope, SETTLED_COURSE, reaction_distance,
 };
 pub use error::{DynamicsError, PRESET_NAMES};
-pub use guidance::{GuidanceController, GuidanceParams};
+pub use guidance::{GuidanceController, GuidanceParams, OBSERVER_WEAK_DAMPING};
 pub use integrate::{
     DormandPrince45, Dp45Solution, Dp45Step, Integrator, OdeState, euler_step, rk4_step,
 };

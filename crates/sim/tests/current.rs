@@ -225,3 +225,42 @@ fn marine_vehicles_keep_their_safety_distances_in_a_following_current() {
         }
     }
 }
+
+/// In still water the current observer's estimate V̂_c stays near zero, for every preset sent
+/// 10 m to a target from headings facing it, across and away from it (`stop_at_target = false`,
+/// 200 s, so that the vehicle keeps station there). Regression: CyberShip II's estimate, with
+/// the standard gains Γ = ω²·m/d ≈ 9 (its d/m ≈ 0.03 1/s), grew without bound on its straight
+/// run at u_max (doubling in about 1.5 s from t ≈ 10 s) and sat at its cap u_max from
+/// t ≈ 25 s on: a phantom current of 0.3 m/s that its guidance steered against. It now takes
+/// the observer's weak-damping form (`towfleet_dynamics::OBSERVER_WEAK_DAMPING`).
+#[test]
+fn the_current_estimate_stays_near_zero_in_still_water() {
+    /// The largest |V̂_c| allowed in still water (m/s).
+    const PHANTOM_M_S: f64 = 0.01;
+    let mut phantom = Vec::new();
+    for preset in ["cybership2", "small_auv", "towfish", "paper_default"] {
+        for heading in [0.0, 1.5, 3.0, -1.5] {
+            let text = format!(
+                "name = \"still\"\n[simulation]\ndt = 0.01\nduration = 200.0\nrecord_every = 1000000\n\
+                 [mission]\ntarget = [10.0, 0.0]\nstop_at_target = false\n\
+                 [[vehicles]]\nname = \"v\"\nrole = \"leader\"\nmodel = \"marine\"\n\
+                 preset = \"{preset}\"\ninitial = [0.0, 0.0, {heading}]\n"
+            );
+            let sc = config::load_str(&text, "still.toml").expect("valid");
+            let mut sim = towfleet_sim::Simulation::new(&sc).expect("builds");
+            let mut worst: f64 = 0.0;
+            while !sim.finished() {
+                sim.step().expect("steps");
+                // A NaN estimate is kept (`f64::max` would drop it).
+                let n = sim.vehicles()[0].controller().current_estimate().norm();
+                if n.is_nan() || n > worst {
+                    worst = n;
+                }
+            }
+            if worst.is_nan() || worst >= PHANTOM_M_S {
+                phantom.push(format!("{preset} from heading {heading}: {worst:.4} m/s"));
+            }
+        }
+    }
+    assert!(phantom.is_empty(), "|V̂_c| in still water: {phantom:?}");
+}

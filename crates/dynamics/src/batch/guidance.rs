@@ -12,7 +12,7 @@ use nalgebra::{Vector2, Vector3};
 
 use super::lanes::{L, M, atan2, wrap};
 use super::{GuidanceLanes, LANES};
-use crate::guidance::{GuidanceController, GuidanceParams};
+use crate::guidance::{GuidanceController, GuidanceParams, OBSERVER_WEAK_DAMPING};
 use crate::model::{MarineParams, VehicleState};
 
 /// The inputs of a batched guidance step, per lane: the gains and the model the step reads, the
@@ -100,7 +100,21 @@ fn guidance_avx(b: &GuidanceBatch<'_>, dt: f64) -> GuidanceLanes {
     let ww = w * w;
     let gain_u = a_u.gt(zero).select(ww / a_u, zero);
     let gain_v = a_v.gt(zero).select(ww / a_v, zero);
-    let (gu, gv) = (gain_u * ex_, gain_v * ey_);
+    let (mut gu, mut gv) = (gain_u * ex_, gain_v * ey_);
+    // The weak form in lanes with a slope below `OBSERVER_WEAK_DAMPING`·ω
+    // (`weak_observer_update`; computed only when some lane takes it).
+    let floor = k(OBSERVER_WEAK_DAMPING) * w;
+    let strong = floor.le(a_u) & floor.le(a_v);
+    let weak_any = !strong.all();
+    if weak_any {
+        let positive_a = a_u.gt(zero) & a_v.gt(zero);
+        let (b_uv, b_vu) = (nu_z * (k(1.0) - m22 / m11), nu_z * (m11 / m22 - k(1.0)));
+        let gw = ww / (a_u * a_v);
+        let bu = a_u * ex_ + b_vu * ey_;
+        let bv = b_uv * ex_ + a_v * ey_;
+        gu = strong.select(gu, positive_a.select(gw * bu, zero));
+        gv = strong.select(gv, positive_a.select(gw * bv, zero));
+    }
     let cx = c0x + dtl * (cs * gu - sn * gv);
     let cy = c0y + dtl * (sn * gu + cs * gv);
     let n = (cx * cx + cy * cy).sqrt();
@@ -108,11 +122,15 @@ fn guidance_avx(b: &GuidanceBatch<'_>, dt: f64) -> GuidanceLanes {
     let cx = finite_n.select(over.select(cx * shrink, cx), zero);
     let cy = finite_n.select(over.select(cy * shrink, cy), zero);
     let two_w = k(2.0) * w;
-    let inj = (
+    let mut inj = (
         positive(two_w - a_u) * ex_,
         positive(two_w - a_v) * ey_,
         two_w * ez_,
     );
+    if weak_any {
+        inj.0 = strong.select(inj.0, two_w * ex_);
+        inj.1 = strong.select(inj.1, two_w * ey_);
+    }
 
     // The motion through the water: ν_r = ν − R(ψ)ᵀV̂_c, v_d − V̂_c (`reference_trig`).
     let ru = nu_x - (cs * cx + sn * cy);
@@ -186,15 +204,26 @@ fn guidance_avx(b: &GuidanceBatch<'_>, dt: f64) -> GuidanceLanes {
         - cancel * m22 * rv * rr;
     let (tu, tr) = (clip(tau_u, tau_u_max), clip(tau_r, tau_r_max));
 
-    // The next step's prediction ν̂ + dt·(f(ψ, ν̂, τ, V̂_c) + L ẽ) (`derivative_trig`).
+    // The next step's prediction ν̂ + dt·(f(ψ, ν̂, τ, V̂_c) + L ẽ) (`derivative_trig`), f at
+    // the measured ν in the weak form.
     let uc = cs * cx + sn * cy;
     let vc = -sn * cx + cs * cy;
-    let (qu, qv, qr) = (px - uc, py - vc, pz);
+    // The weak form evaluates f at the measured ν (`force_trig`).
+    let (fpx, fpy, fpz) = if weak_any {
+        (
+            strong.select(px, nu_x),
+            strong.select(py, nu_y),
+            strong.select(pz, nu_z),
+        )
+    } else {
+        (px, py, pz)
+    };
+    let (qu, qv, qr) = (fpx - uc, fpy - vc, fpz);
     let fx = (m22 * qv * qr - (d11 + quu * qu.abs()) * qu) + tu;
     let fy = (-m11 * qu * qr - (d22 + qvv * qv.abs()) * qv) + zero;
     let fz = ((m11 - m22) * qu * qv - (d33 + qrr * qr.abs()) * qr) + tr;
-    let dx = fx / m11 + pz * vc;
-    let dy = fy / m22 + -pz * uc;
+    let dx = fx / m11 + fpz * vc;
+    let dy = fy / m22 + -fpz * uc;
     let dz = fz / m33 + zero;
     let nx = px + dtl * (dx + inj.0);
     let ny = py + dtl * (dy + inj.1);
