@@ -164,16 +164,19 @@ impl GuidanceParams {
 ///   obeys ẽ̇ = −2ω·ẽ + B·c̃ (injection 2ω on every axis), the coupling terms gone;
 /// - the update is V̂̇_c = R(ψ)·g·B_xyᵀ·ẽ_xy, with B_xy = [[a_u, r(1 − m22/m11)],
 ///   [r(m11/m22 − 1), a_v]] the sensitivity of (u̇, v̇) to the body-frame current and one
-///   gain g = ω²/(a_u·a_v) for both axes.
+///   gain g = ω²/max(a_u, a_v)² for both axes.
 ///
 /// With c̃ = V_c − V̂_c constant in the earth frame, V = |ẽ_xy|²/2 + |c̃|²/(2g) then has
 /// V̇ = −2ω|ẽ_xy|² ≤ 0 (one g for both axes keeps the metric of c̃ fixed while the body turns),
 /// and the yaw error is a stable filter of c̃ that feeds nothing back. Without a turn the
-/// poles are those of s² + 2ω·s + ω²·a_u/a_v and s² + 2ω·s + ω²·a_v/a_u (a double pole at −ω
-/// for a_u = a_v; CyberShip II's a_u/a_v = 1.07). `crates/sim/tests/current.rs` keeps every
-/// preset's estimate within 0.01 m/s of still water from four starting headings, and
-/// `crates/dynamics/tests/current.rs` estimates a 0.3·u_max current to 2 % for every preset.
-/// The three other presets (d/m ≥ 0.33 1/s) take the standard form at the default ω.
+/// poles per axis are those of s² + 2ω·s + ω²·(a/max(a_u, a_v))²: a double pole at −ω on the
+/// better damped axis (its gain no higher than the standard form's, whatever the step), a
+/// slower estimate on the other (CyberShip II: a_v/a_u = 0.93). `crates/sim/tests/current.rs`
+/// keeps every preset's estimate within 0.01 m/s of still water from four starting headings;
+/// `crates/dynamics/tests/current.rs` estimates a 0.3·u_max current to 2 % for every preset,
+/// and holds vehicles with damping slopes from 0.005 to 0.3 1/s (and quadratic damping)
+/// within 5 % of u_max in still water and 5 % of a cross current. The three other presets
+/// (d/m ≥ 0.33 1/s) take the standard form at the default ω.
 pub const OBSERVER_WEAK_DAMPING: f64 = 0.5;
 
 /// The weak form's update of V̂_c ([`OBSERVER_WEAK_DAMPING`]) in the body frame (m/s²,
@@ -192,7 +195,8 @@ fn weak_observer_update(
         return (0.0, 0.0);
     }
     let (b_uv, b_vu) = (r * (1.0 - p.m22 / p.m11), r * (p.m11 / p.m22 - 1.0));
-    let g = w * w / (a_u * a_v);
+    let a = if a_u >= a_v { a_u } else { a_v };
+    let g = w * w / (a * a);
     let bu = a_u * e.x + b_vu * e.y;
     let bv = b_uv * e.x + a_v * e.y;
     (g * bu, g * bv)

@@ -122,3 +122,68 @@ fn observer_estimates_a_constant_current_and_the_vehicle_holds_station() {
         }
     }
 }
+
+/// The observer's weak-damping form (`OBSERVER_WEAK_DAMPING`) on vehicles made weak on one
+/// axis, on both, or with quadratic damping (CyberShip II's inertia with damping slopes from
+/// 0.005 to 1 1/s): from a start facing away from a point 10 m off, sent to it and held there
+/// (go-to-point at the turn-limited gain, as above, 400 s at 0.01 s), the estimate stays
+/// within 5 % of u_max in still water (measured: 0.0131 m/s, 4.4 %, at slopes of 0.005 1/s,
+/// its transient while the vehicle turns about; at most 0.0009 m/s from 0.01 1/s on), and in
+/// a 0.3·u_max cross current it ends within 5 % of the current (measured: at most 3.3 %).
+/// With the standard gains 8 of these 20 checks failed, most with the estimate at its cap u_max.
+#[test]
+fn weakly_damped_vehicles_keep_a_bounded_estimate_and_find_the_current() {
+    let base = MarineParams::preset(Preset::CyberShip2);
+    let slopes = [
+        (0.005, 0.005),
+        (0.01, 0.1),
+        (0.1, 0.01),
+        (0.02, 0.2),
+        (0.3, 0.03),
+    ];
+    let mut failed = Vec::new();
+    for (a_u, a_v) in slopes {
+        for quadratic in [[0.0; 3], [5.0, 20.0, 0.5]] {
+            let params = MarineParams {
+                d11: a_u * base.m11,
+                d22: a_v * base.m22,
+                quadratic,
+                ..base
+            };
+            let u_max = params.limits.u_max;
+            let model = VehicleModel::Marine {
+                params,
+                guidance: GuidanceParams::default(),
+            };
+            for current in [Vector2::zeros(), 0.3 * u_max * Vector2::new(0.0, 1.0)] {
+                let mut v = Vehicle::new(
+                    model,
+                    VehicleState {
+                        eta: nalgebra::Vector3::new(-10.0, 0.0, 3.0),
+                        nu: nalgebra::Vector3::zeros(),
+                    },
+                )
+                .expect("valid");
+                let gain = 0.5 * params.limits.r_max;
+                let mut worst: f64 = 0.0;
+                for _ in 0..40_000 {
+                    v.step(-gain * v.position(), current, 0.01, Integrator::Rk4);
+                    let n = v.controller().current_estimate().norm();
+                    worst = if n.is_nan() || n > worst { n } else { worst };
+                }
+                let what = format!("slopes ({a_u}, {a_v}) 1/s, quadratic {quadratic:?}");
+                if current == Vector2::zeros() {
+                    if worst.is_nan() || worst > 0.05 * u_max {
+                        failed.push(format!("{what}: |V̂_c| reached {worst} m/s in still water"));
+                    }
+                } else {
+                    let err = (v.controller().current_estimate() - current).norm();
+                    if err.is_nan() || err > 0.05 * current.norm() {
+                        failed.push(format!("{what}: estimate off by {err} m/s after 400 s"));
+                    }
+                }
+            }
+        }
+    }
+    assert!(failed.is_empty(), "{failed:#?}");
+}

@@ -109,7 +109,8 @@ fn guidance_avx(b: &GuidanceBatch<'_>, dt: f64) -> GuidanceLanes {
     if weak_any {
         let positive_a = a_u.gt(zero) & a_v.gt(zero);
         let (b_uv, b_vu) = (nu_z * (k(1.0) - m22 / m11), nu_z * (m11 / m22 - k(1.0)));
-        let gw = ww / (a_u * a_v);
+        let a = a_v.le(a_u).select(a_u, a_v);
+        let gw = ww / (a * a);
         let bu = a_u * ex_ + b_vu * ey_;
         let bv = b_uv * ex_ + a_v * ey_;
         gu = strong.select(gu, positive_a.select(gw * bu, zero));
