@@ -176,7 +176,8 @@ impl GuidanceParams {
 /// `crates/dynamics/tests/current.rs` estimates a 0.3·u_max current to 2 % for every preset,
 /// and holds vehicles with damping slopes from 0.005 to 0.3 1/s (and quadratic damping)
 /// within 5 % of u_max in still water and 5 % of a cross current. The three other presets
-/// (d/m ≥ 0.33 1/s) take the standard form at the default ω.
+/// (d/m ≥ 0.33 1/s) take the standard form at the default ω. The batched guidance leaves a
+/// vehicle in the weak form to this scalar controller.
 pub const OBSERVER_WEAK_DAMPING: f64 = 0.5;
 
 /// The weak form's update of V̂_c ([`OBSERVER_WEAK_DAMPING`]) in the body frame (m/s²,

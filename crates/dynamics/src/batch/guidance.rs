@@ -1,6 +1,7 @@
 //! The batched guidance: [`GuidanceController::force`](crate::GuidanceController::force) for
 //! four vehicles on [`L`] lanes, operation for operation, on its common path: the current
-//! observer running (ω > 0, a prediction from the last step), a finite desired speed through
+//! observer running (ω > 0, a prediction from the last step) in its standard form (both damping
+//! slopes at least `OBSERVER_WEAK_DAMPING`·ω), a finite desired speed through
 //! the water, and, steering (at or above the hover speed), cⁿ with the default n = 3 and an
 //! arctangent inside [`crate::atan2`]'s reduced range; below the hover speed (keeping station)
 //! or the threshold (stopping), the held heading. A lane off that path is reported not `ok`;
@@ -100,22 +101,11 @@ fn guidance_avx(b: &GuidanceBatch<'_>, dt: f64) -> GuidanceLanes {
     let ww = w * w;
     let gain_u = a_u.gt(zero).select(ww / a_u, zero);
     let gain_v = a_v.gt(zero).select(ww / a_v, zero);
-    let (mut gu, mut gv) = (gain_u * ex_, gain_v * ey_);
-    // The weak form in lanes with a slope below `OBSERVER_WEAK_DAMPING`·ω
-    // (`weak_observer_update`; computed only when some lane takes it).
+    let (gu, gv) = (gain_u * ex_, gain_v * ey_);
+    // A lane with a damping slope below `OBSERVER_WEAK_DAMPING`·ω takes the observer's
+    // weak-damping form, in the scalar code.
     let floor = k(OBSERVER_WEAK_DAMPING) * w;
-    let strong = floor.le(a_u) & floor.le(a_v);
-    let weak_any = !strong.all();
-    if weak_any {
-        let positive_a = a_u.gt(zero) & a_v.gt(zero);
-        let (b_uv, b_vu) = (nu_z * (k(1.0) - m22 / m11), nu_z * (m11 / m22 - k(1.0)));
-        let a = a_v.le(a_u).select(a_u, a_v);
-        let gw = ww / (a * a);
-        let bu = a_u * ex_ + b_vu * ey_;
-        let bv = b_uv * ex_ + a_v * ey_;
-        gu = strong.select(gu, positive_a.select(gw * bu, zero));
-        gv = strong.select(gv, positive_a.select(gw * bv, zero));
-    }
+    ok = ok & floor.le(a_u) & floor.le(a_v);
     let cx = c0x + dtl * (cs * gu - sn * gv);
     let cy = c0y + dtl * (sn * gu + cs * gv);
     let n = (cx * cx + cy * cy).sqrt();
@@ -123,15 +113,11 @@ fn guidance_avx(b: &GuidanceBatch<'_>, dt: f64) -> GuidanceLanes {
     let cx = finite_n.select(over.select(cx * shrink, cx), zero);
     let cy = finite_n.select(over.select(cy * shrink, cy), zero);
     let two_w = k(2.0) * w;
-    let mut inj = (
+    let inj = (
         positive(two_w - a_u) * ex_,
         positive(two_w - a_v) * ey_,
         two_w * ez_,
     );
-    if weak_any {
-        inj.0 = strong.select(inj.0, two_w * ex_);
-        inj.1 = strong.select(inj.1, two_w * ey_);
-    }
 
     // The motion through the water: ν_r = ν − R(ψ)ᵀV̂_c, v_d − V̂_c (`reference_trig`).
     let ru = nu_x - (cs * cx + sn * cy);
@@ -205,26 +191,15 @@ fn guidance_avx(b: &GuidanceBatch<'_>, dt: f64) -> GuidanceLanes {
         - cancel * m22 * rv * rr;
     let (tu, tr) = (clip(tau_u, tau_u_max), clip(tau_r, tau_r_max));
 
-    // The next step's prediction ν̂ + dt·(f(ψ, ν̂, τ, V̂_c) + L ẽ) (`derivative_trig`), f at
-    // the measured ν in the weak form.
+    // The next step's prediction ν̂ + dt·(f(ψ, ν̂, τ, V̂_c) + L ẽ) (`derivative_trig`).
     let uc = cs * cx + sn * cy;
     let vc = -sn * cx + cs * cy;
-    // The weak form evaluates f at the measured ν (`force_trig`).
-    let (fpx, fpy, fpz) = if weak_any {
-        (
-            strong.select(px, nu_x),
-            strong.select(py, nu_y),
-            strong.select(pz, nu_z),
-        )
-    } else {
-        (px, py, pz)
-    };
-    let (qu, qv, qr) = (fpx - uc, fpy - vc, fpz);
+    let (qu, qv, qr) = (px - uc, py - vc, pz);
     let fx = (m22 * qv * qr - (d11 + quu * qu.abs()) * qu) + tu;
     let fy = (-m11 * qu * qr - (d22 + qvv * qv.abs()) * qv) + zero;
     let fz = ((m11 - m22) * qu * qv - (d33 + qrr * qr.abs()) * qr) + tr;
-    let dx = fx / m11 + fpz * vc;
-    let dy = fy / m22 + -fpz * uc;
+    let dx = fx / m11 + pz * vc;
+    let dy = fy / m22 + -pz * uc;
     let dz = fz / m33 + zero;
     let nx = px + dtl * (dx + inj.0);
     let ny = py + dtl * (dy + inj.1);
