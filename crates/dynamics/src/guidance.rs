@@ -166,8 +166,8 @@ impl GuidanceParams {
 ///   [r(m11/m22 − 1), a_v]] the sensitivity of (u̇, v̇) to the body-frame current and one
 ///   gain g = ω²/max(a_u, a_v)² for both axes.
 ///
-/// With c̃ = V_c − V̂_c constant in the earth frame, V = |ẽ_xy|²/2 + |c̃|²/(2g) then has
-/// V̇ = −2ω|ẽ_xy|² ≤ 0 (one g for both axes keeps the metric of c̃ fixed while the body turns),
+/// With c̃ = V_c − V̂_c constant in the earth frame, and to first order in c̃ (B taken at the
+/// present state), V = |ẽ_xy|²/2 + |c̃|²/(2g) then has V̇ = −2ω|ẽ_xy|² ≤ 0 (one g for both axes keeps the metric of c̃ fixed while the body turns),
 /// and the yaw error is a stable filter of c̃ that feeds nothing back. Without a turn the
 /// poles per axis are those of s² + 2ω·s + ω²·(a/max(a_u, a_v))²: a double pole at −ω on the
 /// better damped axis (its gain no higher than the standard form's, whatever the step), a

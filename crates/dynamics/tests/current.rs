@@ -125,7 +125,7 @@ fn observer_estimates_a_constant_current_and_the_vehicle_holds_station() {
 
 /// The observer's weak-damping form (`OBSERVER_WEAK_DAMPING`) on vehicles made weak on one
 /// axis, on both, or with quadratic damping (CyberShip II's inertia with damping slopes from
-/// 0.005 to 1 1/s): from a start facing away from a point 10 m off, sent to it and held there
+/// 0.005 to 0.3 1/s): from a start facing away from a point 10 m off, sent to it and held there
 /// (go-to-point at the turn-limited gain, as above, 400 s at 0.01 s), the estimate stays
 /// within 5 % of u_max in still water (measured: 0.0131 m/s, 4.4 %, at slopes of 0.005 1/s,
 /// its transient while the vehicle turns about; at most 0.0009 m/s from 0.01 1/s on), and in
